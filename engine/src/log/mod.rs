@@ -1,0 +1,18 @@
+//! MCAP logs: what a run writes and how to read it back.
+//!
+//! Channels (all JSON messages with a JSON Schema, so any MCAP tool can read them):
+//! - `/sph/frame` (schema `sph.Frame`): the full particle state at logged steps, enough to restart
+//!   bit for bit. Particles are grouped by component set; each data component is a column of
+//!   little-endian f64 values, particle-major, base64-encoded.
+//! - `/sph/stats` (schema `sph.Stats`): step, time, dt and the scalar diagnostics of the scene.
+//!
+//! Metadata record `scene` holds the scene as RON text (`ron`) and its name (`name`); the same
+//! text is attached as `scene.ron`. Log times are the simulated time in nanoseconds.
+
+mod reader;
+mod recorder;
+mod schema;
+
+pub use reader::{FrameInfo, LogReader};
+pub use recorder::{Recorder, RecorderOptions};
+pub use schema::{decode_frame, encode_frame, FrameMessage, FRAME_SCHEMA, FRAME_TOPIC, STATS_SCHEMA, STATS_TOPIC};

@@ -1,0 +1,158 @@
+//! Reading logs back: the scene, the list of frames, any frame as a world, the stats.
+//!
+//! The reader walks the file record by record and does not need the summary section, so a log
+//! cut short (a killed run's `.part` file) is read up to its last complete chunk.
+
+use super::schema::*;
+use crate::error::{SimError, SimResult};
+use crate::registry::{ComponentRegistry, Snapshot};
+use crate::simulation::Clock;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Where a frame sits in the log.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameInfo {
+    pub index: usize,
+    pub step: u64,
+    pub time: f64,
+}
+
+/// An MCAP log loaded into memory.
+pub struct LogReader {
+    pub path: PathBuf,
+    /// Metadata records by name (e.g. `scene` with `name` and `ron`).
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    frames: Vec<(FrameInfo, Vec<u8>)>,
+    stats: Vec<serde_json::Value>,
+    /// Messages of other topics, by topic: counts only.
+    pub other_topics: BTreeMap<String, usize>,
+    /// Why reading stopped before the end of the file, if it did (a truncated log).
+    pub truncated: Option<String>,
+}
+
+impl LogReader {
+    pub fn open(path: &Path) -> SimResult<Self> {
+        let bytes = std::fs::read(path).map_err(|source| SimError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_bytes(path, &bytes)
+    }
+
+    pub fn from_bytes(path: &Path, bytes: &[u8]) -> SimResult<Self> {
+        let bad = |m: String| SimError::Log {
+            path: path.to_path_buf(),
+            message: m,
+        };
+        if bytes.len() < 8 || &bytes[..8] != mcap::MAGIC {
+            return Err(bad("not an MCAP file (the magic bytes are missing)".into()));
+        }
+        let mut metadata = BTreeMap::new();
+        let mut truncated = None;
+        let linear = mcap::read::LinearReader::new_with_options(bytes, mcap::read::Options::IgnoreEndMagic.into())
+            .map_err(|e| bad(e.to_string()))?;
+        for rec in linear {
+            match rec {
+                Ok(mcap::records::Record::Metadata(m)) => {
+                    metadata.insert(m.name, m.metadata);
+                }
+                Ok(_) => {}
+                Err(e) => {
+                    truncated = Some(e.to_string());
+                    break;
+                }
+            }
+        }
+        let mut frames = Vec::new();
+        let mut stats = Vec::new();
+        let mut other_topics = BTreeMap::new();
+        let stream = mcap::MessageStream::new_with_options(bytes, mcap::read::Options::IgnoreEndMagic.into())
+            .map_err(|e| bad(e.to_string()))?;
+        for msg in stream {
+            let msg = match msg {
+                Ok(m) => m,
+                Err(e) => {
+                    truncated.get_or_insert(e.to_string());
+                    break;
+                }
+            };
+            match msg.channel.topic.as_str() {
+                FRAME_TOPIC => {
+                    #[derive(serde::Deserialize)]
+                    struct Head {
+                        step: u64,
+                        time: f64,
+                    }
+                    let head: Head = serde_json::from_slice(&msg.data)
+                        .map_err(|e| bad(format!("frame {}: {e}", frames.len())))?;
+                    let info = FrameInfo {
+                        index: frames.len(),
+                        step: head.step,
+                        time: head.time,
+                    };
+                    frames.push((info, msg.data.into_owned()));
+                }
+                STATS_TOPIC => {
+                    let v = serde_json::from_slice(&msg.data)
+                        .map_err(|e| bad(format!("stats message {}: {e}", stats.len())))?;
+                    stats.push(v);
+                }
+                other => *other_topics.entry(other.to_string()).or_insert(0) += 1,
+            }
+        }
+        Ok(LogReader {
+            path: path.to_path_buf(),
+            metadata,
+            frames,
+            stats,
+            other_topics,
+            truncated,
+        })
+    }
+
+    /// The scene as RON text, if the log holds it.
+    pub fn scene_ron(&self) -> Option<&str> {
+        self.metadata.get("scene").and_then(|m| m.get("ron")).map(|s| s.as_str())
+    }
+
+    pub fn scene_name(&self) -> Option<&str> {
+        self.metadata.get("scene").and_then(|m| m.get("name")).map(|s| s.as_str())
+    }
+
+    pub fn frames(&self) -> Vec<FrameInfo> {
+        self.frames.iter().map(|f| f.0).collect()
+    }
+
+    pub fn stats(&self) -> &[serde_json::Value] {
+        &self.stats
+    }
+
+    /// The raw JSON of frame `k`.
+    pub fn frame_bytes(&self, k: usize) -> Option<&[u8]> {
+        self.frames.get(k).map(|f| f.1.as_slice())
+    }
+
+    /// Frame `k` as a snapshot and its clock.
+    pub fn frame(&self, registry: &ComponentRegistry, k: usize) -> SimResult<(Snapshot, Clock)> {
+        let bytes = self.frame_bytes(k).ok_or_else(|| SimError::Log {
+            path: self.path.clone(),
+            message: format!("no frame {k}: the log has {} frames", self.frames.len()),
+        })?;
+        decode_frame(registry, bytes).map_err(|m| SimError::Log {
+            path: self.path.clone(),
+            message: format!("frame {k}: {m}"),
+        })
+    }
+
+    /// Load frame `k` into a new world.
+    pub fn load_world(&self, registry: &ComponentRegistry, k: usize) -> SimResult<(hecs::World, Clock)> {
+        let (snap, clock) = self.frame(registry, k)?;
+        let mut world = hecs::World::new();
+        registry.restore(&snap, &mut world).map_err(|m| SimError::Log {
+            path: self.path.clone(),
+            message: format!("frame {k}: {m}"),
+        })?;
+        Ok((world, clock))
+    }
+}

@@ -1,0 +1,255 @@
+//! Registry of logged components, and the snapshot of a world's particle state built from it.
+//!
+//! A [`Snapshot`] groups particles by their component set (their hecs archetype), in the world's
+//! archetype order, and stores each data component as a flat f64 column. Spawning the groups back
+//! in order rebuilds a world whose archetypes, rows and values equal the original bit for bit.
+
+use crate::components::*;
+use hecs::{Archetype, EntityBuilder, World};
+use std::any::TypeId;
+use std::collections::HashMap;
+
+/// How one component type is read from an archetype and added to an entity.
+pub struct ComponentEntry {
+    pub name: &'static str,
+    pub fields: &'static [&'static str],
+    type_id: TypeId,
+    has: fn(&Archetype) -> bool,
+    write_column: fn(&Archetype, &mut Vec<f64>),
+    add: fn(&mut EntityBuilder, &[f64]),
+}
+
+fn has_impl<T: Logged>(a: &Archetype) -> bool {
+    a.has::<T>()
+}
+
+fn write_impl<T: Logged>(a: &Archetype, out: &mut Vec<f64>) {
+    if let Some(col) = a.get::<&T>() {
+        for c in col.iter() {
+            c.write(out);
+        }
+    }
+}
+
+fn add_impl<T: Logged>(b: &mut EntityBuilder, values: &[f64]) {
+    b.add(T::read(values));
+}
+
+/// The set of components the recorder writes and the reader knows how to restore.
+pub struct ComponentRegistry {
+    entries: Vec<ComponentEntry>,
+    by_name: HashMap<&'static str, usize>,
+}
+
+impl Default for ComponentRegistry {
+    /// The engine's own components.
+    fn default() -> Self {
+        let mut r = ComponentRegistry {
+            entries: Vec::new(),
+            by_name: HashMap::new(),
+        };
+        r.register::<Fluid>();
+        r.register::<VirtualTypeI>();
+        r.register::<VirtualTypeII>();
+        r.register::<DynamicBoundary>();
+        r.register::<Thermal>();
+        r.register::<FreeSurface>();
+        r.register::<Position>();
+        r.register::<Velocity>();
+        r.register::<Acceleration>();
+        r.register::<Mass>();
+        r.register::<Density>();
+        r.register::<DensityRate>();
+        r.register::<Pressure>();
+        r.register::<Temperature>();
+        r.register::<TemperatureRate>();
+        r
+    }
+}
+
+impl ComponentRegistry {
+    /// Register a component; registering the same type twice is harmless.
+    pub fn register<T: Logged>(&mut self) {
+        if let Some(&i) = self.by_name.get(T::NAME) {
+            assert_eq!(
+                self.entries[i].type_id,
+                TypeId::of::<T>(),
+                "two component types share the log name {}",
+                T::NAME
+            );
+            return;
+        }
+        self.by_name.insert(T::NAME, self.entries.len());
+        self.entries.push(ComponentEntry {
+            name: T::NAME,
+            fields: T::FIELDS,
+            type_id: TypeId::of::<T>(),
+            has: has_impl::<T>,
+            write_column: write_impl::<T>,
+            add: add_impl::<T>,
+        });
+    }
+
+    pub fn entries(&self) -> &[ComponentEntry] {
+        &self.entries
+    }
+
+    pub fn get(&self, name: &str) -> Option<&ComponentEntry> {
+        self.by_name.get(name).map(|&i| &self.entries[i])
+    }
+
+    /// Components of `arch` that the registry does not know (they would not be logged).
+    pub fn unknown_in(&self, arch: &Archetype) -> usize {
+        let known = self.entries.iter().filter(|e| (e.has)(arch)).count();
+        arch.component_types().len() - known
+    }
+
+    /// The particle state of `world`: every non-empty archetype, in world order.
+    pub fn snapshot(&self, world: &World) -> Snapshot {
+        let mut groups = Vec::new();
+        for arch in world.archetypes() {
+            if arch.is_empty() {
+                continue;
+            }
+            let mut components = Vec::new();
+            let mut columns = Vec::new();
+            for e in &self.entries {
+                if (e.has)(arch) {
+                    components.push(e.name.to_string());
+                    if !e.fields.is_empty() {
+                        let mut col = Vec::with_capacity(arch.len() as usize * e.fields.len());
+                        (e.write_column)(arch, &mut col);
+                        columns.push(col);
+                    }
+                }
+            }
+            groups.push(Group {
+                components,
+                count: arch.len() as usize,
+                columns,
+            });
+        }
+        Snapshot { groups }
+    }
+
+    /// Spawn the particles of `snap` into `world`, group by group, row by row.
+    pub fn restore(&self, snap: &Snapshot, world: &mut World) -> Result<(), String> {
+        for g in &snap.groups {
+            let mut entries = Vec::with_capacity(g.components.len());
+            for name in &g.components {
+                let e = self
+                    .get(name)
+                    .ok_or_else(|| format!("the log holds component `{name}`, which no loaded plugin registers"))?;
+                entries.push(e);
+            }
+            let data: Vec<&ComponentEntry> = entries.iter().copied().filter(|e| !e.fields.is_empty()).collect();
+            if data.len() != g.columns.len() {
+                return Err(format!(
+                    "group {:?}: {} data columns expected, {} found",
+                    g.components,
+                    data.len(),
+                    g.columns.len()
+                ));
+            }
+            for (e, col) in data.iter().zip(&g.columns) {
+                if col.len() != g.count * e.fields.len() {
+                    return Err(format!(
+                        "column `{}` holds {} values, {} particles x {} fields expected",
+                        e.name,
+                        col.len(),
+                        g.count,
+                        e.fields.len()
+                    ));
+                }
+            }
+            let mut builder = EntityBuilder::new();
+            for row in 0..g.count {
+                let mut c = 0;
+                for e in &entries {
+                    let w = e.fields.len();
+                    if w == 0 {
+                        (e.add)(&mut builder, &[]);
+                    } else {
+                        (e.add)(&mut builder, &g.columns[c][row * w..(row + 1) * w]);
+                        c += 1;
+                    }
+                }
+                world.spawn(builder.build());
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One component set and its particles.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Group {
+    /// Component names, in registry order.
+    pub components: Vec<String>,
+    pub count: usize,
+    /// One column per data component (markers have none), `count * fields` values each.
+    pub columns: Vec<Vec<f64>>,
+}
+
+/// The full particle state of a world.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Snapshot {
+    pub groups: Vec<Group>,
+}
+
+impl Snapshot {
+    pub fn particle_count(&self) -> usize {
+        self.groups.iter().map(|g| g.count).sum()
+    }
+
+    /// Equality of every value by its bits (so NaN equals the same NaN, and -0 differs from 0).
+    pub fn bit_equal(&self, other: &Snapshot) -> bool {
+        self.groups.len() == other.groups.len()
+            && self.groups.iter().zip(&other.groups).all(|(a, b)| {
+                a.components == b.components
+                    && a.count == b.count
+                    && a.columns.len() == b.columns.len()
+                    && a.columns.iter().zip(&b.columns).all(|(x, y)| {
+                        x.len() == y.len() && x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits())
+                    })
+            })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec2;
+
+    #[test]
+    fn snapshot_restores_bit_for_bit() {
+        let reg = ComponentRegistry::default();
+        let mut w = World::new();
+        for i in 0..10 {
+            let x = i as f64 * 0.1 + 1e-17;
+            w.spawn((Fluid, Position(DVec2::new(x, -x)), Velocity(DVec2::new(f64::MIN_POSITIVE, -0.0)), Density(1000.0 + x)));
+        }
+        w.spawn((VirtualTypeI, Position(DVec2::new(0.5, 0.0)), Temperature(100.0)));
+        let a = reg.snapshot(&w);
+        let mut w2 = World::new();
+        reg.restore(&a, &mut w2).unwrap();
+        let b = reg.snapshot(&w2);
+        assert!(a.bit_equal(&b));
+        assert_eq!(b.particle_count(), 11);
+        assert_eq!(b.groups[0].components, vec!["fluid", "position", "velocity", "density"]);
+    }
+
+    #[test]
+    fn unknown_component_is_an_error() {
+        let reg = ComponentRegistry::default();
+        let snap = Snapshot {
+            groups: vec![Group {
+                components: vec!["warp_drive".into()],
+                count: 1,
+                columns: vec![],
+            }],
+        };
+        let err = reg.restore(&snap, &mut World::new()).unwrap_err();
+        assert!(err.contains("warp_drive"));
+    }
+}

@@ -1,0 +1,261 @@
+//! Scene files: RON text parsed into typed settings, with errors that name the file, the line,
+//! the column and the field, and `--set key=value` overrides applied without editing a file.
+
+use serde::de::DeserializeOwned;
+use serde::Serialize;
+
+/// A scene that could not be read, parsed or validated.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("{file}:{line}:{col}: {message}{}", field.as_ref().map(|f| format!(" (field `{f}`)")).unwrap_or_default())]
+    Parse {
+        file: String,
+        line: usize,
+        col: usize,
+        field: Option<String>,
+        message: String,
+    },
+    #[error("{file}: cannot read: {source}")]
+    Io {
+        file: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{file}: --set {key}: {message}")]
+    Override {
+        file: String,
+        key: String,
+        message: String,
+    },
+    #[error("{file}: field `{field}`: {message}")]
+    Invalid {
+        file: String,
+        field: String,
+        message: String,
+    },
+}
+
+/// Parse `text` (read from `file`) as T. Unknown and missing fields are errors when T's serde
+/// derive says so (`deny_unknown_fields`, no defaults).
+pub fn parse_ron<T: DeserializeOwned>(file: &str, text: &str) -> Result<T, SceneError> {
+    ron::Options::default().from_str(text).map_err(|e: ron::error::SpannedError| {
+        let field = match &e.code {
+            ron::Error::NoSuchStructField { found, .. } => Some(found.clone()),
+            ron::Error::MissingStructField { field, .. } => Some(field.to_string()),
+            ron::Error::DuplicateStructField { field, .. } => Some(field.to_string()),
+            _ => field_before(text, e.span.start.line, e.span.start.col),
+        };
+        SceneError::Parse {
+            file: file.to_string(),
+            line: e.span.start.line,
+            col: e.span.start.col,
+            field,
+            message: e.code.to_string(),
+        }
+    })
+}
+
+/// The last `name:` written before (line, col), i.e. the field whose value failed to parse.
+fn field_before(text: &str, line: usize, col: usize) -> Option<String> {
+    let mut upto = String::new();
+    for (i, l) in text.lines().enumerate() {
+        if i + 1 < line {
+            upto.push_str(l);
+            upto.push('\n');
+        } else if i + 1 == line {
+            upto.extend(l.chars().take(col.saturating_sub(1)));
+            break;
+        }
+    }
+    // Drop comments so that a `word:` inside one is not taken for a field.
+    let cleaned: String = upto
+        .lines()
+        .map(|l| l.split("//").next().unwrap_or(""))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let bytes = cleaned.as_bytes();
+    let mut i = bytes.len();
+    while i > 0 {
+        i -= 1;
+        if bytes[i] == b':' {
+            let mut j = i;
+            while j > 0 && bytes[j - 1] == b' ' {
+                j -= 1;
+            }
+            let end = j;
+            while j > 0 && (bytes[j - 1].is_ascii_alphanumeric() || bytes[j - 1] == b'_') {
+                j -= 1;
+            }
+            if j < end {
+                return Some(cleaned[j..end].to_string());
+            }
+        }
+    }
+    None
+}
+
+/// Read and parse a scene file.
+pub fn load_ron<T: DeserializeOwned>(path: &std::path::Path) -> Result<(T, String), SceneError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+        file: file.clone(),
+        source,
+    })?;
+    let v = parse_ron(&file, &text)?;
+    Ok((v, text))
+}
+
+/// Apply `key=value` overrides to `value`. A key is a field name that occurs exactly once in
+/// the scene (`n_p`) or a dotted path (`case.heat_plate.n_p`); the value is JSON (`70`, `true`,
+/// `"x"`) or a bare word, taken as a string (`quintic`, the name of an enum variant).
+pub fn apply_overrides<T: Serialize + DeserializeOwned>(
+    file: &str,
+    value: &T,
+    sets: &[(String, String)],
+) -> Result<T, SceneError> {
+    let mut tree = serde_json::to_value(value).map_err(|e| SceneError::Override {
+        file: file.into(),
+        key: String::new(),
+        message: e.to_string(),
+    })?;
+    for (key, raw) in sets {
+        let err = |message: String| SceneError::Override {
+            file: file.into(),
+            key: key.clone(),
+            message,
+        };
+        let new: serde_json::Value =
+            serde_json::from_str(raw).unwrap_or_else(|_| serde_json::Value::String(raw.clone()));
+        let paths = if key.contains('.') {
+            vec![key.split('.').map(String::from).collect::<Vec<_>>()]
+        } else {
+            let mut found = Vec::new();
+            find_key(&tree, key, &mut Vec::new(), &mut found);
+            found
+        };
+        match paths.len() {
+            0 => {
+                let mut all = Vec::new();
+                leaf_keys(&tree, &mut all);
+                all.sort();
+                all.dedup();
+                return Err(err(format!("no such field; fields are: {}", all.join(", "))));
+            }
+            1 => {}
+            _ => {
+                let names: Vec<String> = paths.iter().map(|p| p.join(".")).collect();
+                return Err(err(format!("ambiguous; use one of {}", names.join(", "))));
+            }
+        }
+        let slot = paths[0]
+            .iter()
+            .try_fold(&mut tree, |node, part| node.get_mut(part.as_str()))
+            .ok_or_else(|| err("no such field".into()))?;
+        *slot = new;
+    }
+    serde_json::from_value(tree).map_err(|e| SceneError::Override {
+        file: file.into(),
+        key: sets.iter().map(|s| s.0.clone()).collect::<Vec<_>>().join(", "),
+        message: e.to_string(),
+    })
+}
+
+fn find_key(v: &serde_json::Value, key: &str, path: &mut Vec<String>, out: &mut Vec<Vec<String>>) {
+    if let serde_json::Value::Object(map) = v {
+        for (k, child) in map {
+            path.push(k.clone());
+            if k == key {
+                out.push(path.clone());
+            }
+            find_key(child, key, path, out);
+            path.pop();
+        }
+    }
+}
+
+fn leaf_keys(v: &serde_json::Value, out: &mut Vec<String>) {
+    if let serde_json::Value::Object(map) = v {
+        for (k, child) in map {
+            out.push(k.clone());
+            leaf_keys(child, out);
+        }
+    }
+}
+
+/// Parse `key=value`.
+pub fn parse_set(s: &str) -> Result<(String, String), String> {
+    let (k, v) = s
+        .split_once('=')
+        .ok_or_else(|| format!("`{s}`: expected key=value"))?;
+    if k.trim().is_empty() {
+        return Err(format!("`{s}`: empty key"));
+    }
+    Ok((k.trim().to_string(), v.trim().to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde::Deserialize;
+
+    #[derive(Serialize, Deserialize, Debug, PartialEq)]
+    #[serde(deny_unknown_fields)]
+    struct Inner {
+        n_p: u32,
+        kernel: String,
+    }
+    #[derive(Serialize, Deserialize, Debug, PartialEq)]
+    #[serde(deny_unknown_fields)]
+    struct Outer {
+        name: String,
+        inner: Inner,
+        dt: f64,
+    }
+
+    #[test]
+    fn malformed_file_gives_line_and_column() {
+        let text = "Outer(\n  name: \"a\",\n  inner: (n_p: 5, kernel: \"c\"),\n  dt: oops,\n)";
+        match parse_ron::<Outer>("x.ron", text).unwrap_err() {
+            SceneError::Parse { line, col, field, .. } => {
+                assert_eq!(line, 4);
+                assert!((5..=7).contains(&col), "col {col}");
+                assert_eq!(field.as_deref(), Some("dt"));
+            }
+            e => panic!("{e}"),
+        }
+    }
+
+    #[test]
+    fn unknown_and_missing_fields_are_named() {
+        let unknown = "Outer(name: \"a\", inner: (n_p: 5, kernel: \"c\", speed: 3), dt: 1.0)";
+        let e = parse_ron::<Outer>("x.ron", unknown).unwrap_err();
+        assert!(matches!(&e, SceneError::Parse { field: Some(f), line: 1, .. } if f == "speed"), "{e}");
+        let missing = "Outer(name: \"a\", inner: (kernel: \"c\"), dt: 1.0)";
+        let e = parse_ron::<Outer>("x.ron", missing).unwrap_err();
+        assert!(matches!(&e, SceneError::Parse { field: Some(f), .. } if f == "n_p"), "{e}");
+        assert!(e.to_string().starts_with("x.ron:1:"), "{e}");
+    }
+
+    #[test]
+    fn overrides_by_name_and_path() {
+        let o = Outer {
+            name: "a".into(),
+            inner: Inner {
+                n_p: 5,
+                kernel: "c".into(),
+            },
+            dt: 1.0,
+        };
+        let sets = vec![
+            ("n_p".to_string(), "70".to_string()),
+            ("inner.kernel".to_string(), "quintic".to_string()),
+        ];
+        let p = apply_overrides("x.ron", &o, &sets).unwrap();
+        assert_eq!(p.inner.n_p, 70);
+        assert_eq!(p.inner.kernel, "quintic");
+        let bad = apply_overrides("x.ron", &o, &[("speed".into(), "1".into())]).unwrap_err();
+        assert!(bad.to_string().contains("no such field"), "{bad}");
+        let wrong_type = apply_overrides("x.ron", &o, &[("dt".into(), "fast".into())]).unwrap_err();
+        assert!(wrong_type.to_string().contains("dt"), "{wrong_type}");
+    }
+}

@@ -1,0 +1,148 @@
+//! Stages and the schedule: the order in which systems run within one time step.
+
+use crate::error::SimResult;
+use crate::resources::Resources;
+use hecs::World;
+use serde::{Deserialize, Serialize};
+
+/// The stages of a time step, in the order they run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub enum Stage {
+    /// Build the particle frame and neighbour lists.
+    Neighbours,
+    /// Impose Dirichlet values, move wavemakers, mirror ghosts.
+    BoundaryPre,
+    /// Continuity or summation density, Shepard or CSPM corrections.
+    Density,
+    /// Equation of state, modified pressure, free surface.
+    State,
+    /// Pressure, viscosity, gravity, heat flux.
+    Forces,
+    /// Repulsive boundary forces.
+    BoundaryForces,
+    /// Advance the state by one step.
+    Integrate,
+    /// Geometric reflection, periodic wrap.
+    BoundaryPost,
+    /// Checks and statistics, on the state after the step (the clock has advanced).
+    Diagnostics,
+    /// Logging.
+    Record,
+}
+
+impl Stage {
+    pub const ALL: [Stage; 10] = [
+        Stage::Neighbours,
+        Stage::BoundaryPre,
+        Stage::Density,
+        Stage::State,
+        Stage::Forces,
+        Stage::BoundaryForces,
+        Stage::Integrate,
+        Stage::BoundaryPost,
+        Stage::Diagnostics,
+        Stage::Record,
+    ];
+}
+
+/// A unit of work run once per step in its stage.
+pub trait System: Send {
+    /// A short name, shown by `sph run --verbose` and in errors.
+    fn name(&self) -> &str;
+    /// Called once before the first step (or the first step after a restore).
+    fn start(&mut self, _world: &mut World, _res: &mut Resources) -> SimResult<()> {
+        Ok(())
+    }
+    /// Do the step's work.
+    fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()>;
+    /// Called once when the run ends (normally or not): flush files, print nothing.
+    fn finish(&mut self, _world: &mut World, _res: &mut Resources) -> SimResult<()> {
+        Ok(())
+    }
+}
+
+/// A system made of a closure.
+pub struct FnSystem<F> {
+    name: String,
+    f: F,
+}
+
+impl<F> System for FnSystem<F>
+where
+    F: FnMut(&mut World, &mut Resources) -> SimResult<()> + Send,
+{
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        (self.f)(world, res)
+    }
+}
+
+/// Wrap a closure as a system.
+pub fn system<F>(name: impl Into<String>, f: F) -> FnSystem<F>
+where
+    F: FnMut(&mut World, &mut Resources) -> SimResult<()> + Send,
+{
+    FnSystem {
+        name: name.into(),
+        f,
+    }
+}
+
+/// Systems by stage; within a stage, in the order they were added.
+#[derive(Default)]
+pub struct Schedule {
+    systems: Vec<(Stage, Box<dyn System>)>,
+}
+
+impl Schedule {
+    pub fn add(&mut self, stage: Stage, system: impl System + 'static) {
+        self.add_boxed(stage, Box::new(system));
+    }
+
+    pub fn add_boxed(&mut self, stage: Stage, system: Box<dyn System>) {
+        // Keep the list sorted by stage; a stable insert after the last system of the same stage.
+        let at = self.systems.partition_point(|(s, _)| *s <= stage);
+        self.systems.insert(at, (stage, system));
+    }
+
+    /// (stage, name) of every system, in run order.
+    pub fn list(&self) -> Vec<(Stage, String)> {
+        self.systems.iter().map(|(s, sys)| (*s, sys.name().to_string())).collect()
+    }
+
+    pub fn contains(&self, name: &str) -> bool {
+        self.systems.iter().any(|(_, s)| s.name() == name)
+    }
+
+    /// Run the systems of the stages in `range` (inclusive), in order.
+    pub fn run_stages(&mut self, from: Stage, to: Stage, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        for (stage, sys) in self.systems.iter_mut() {
+            if *stage >= from && *stage <= to {
+                sys.run(world, res)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Call every system's `start`, in run order.
+    pub fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        for (_, sys) in self.systems.iter_mut() {
+            sys.start(world, res)?;
+        }
+        Ok(())
+    }
+
+    /// Call every system's `finish`; reports the first error after finishing all of them.
+    pub fn finish(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        let mut first = Ok(());
+        for (_, sys) in self.systems.iter_mut() {
+            let r = sys.finish(world, res);
+            if first.is_ok() {
+                first = r;
+            }
+        }
+        first
+    }
+}

@@ -1,0 +1,176 @@
+//! The simulation: a world of particles, shared resources and a schedule of systems.
+
+use crate::error::{SimError, SimResult};
+use crate::registry::ComponentRegistry;
+use crate::resources::Resources;
+use crate::schedule::{Schedule, Stage, System};
+use hecs::World;
+use std::collections::BTreeMap;
+
+/// Step counter and simulated time. Systems of the stages up to `BoundaryPost` see the time at
+/// the start of the step; `Diagnostics` and `Record` see it after the step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Clock {
+    pub step: u64,
+    pub time: f64,
+    /// The step size of the coming step, s.
+    pub dt: f64,
+}
+
+/// Scalar diagnostics of the latest step, by name; the recorder logs them.
+#[derive(Clone, Debug, Default)]
+pub struct Stats {
+    pub values: BTreeMap<String, f64>,
+}
+
+impl Stats {
+    pub fn set(&mut self, name: &str, value: f64) {
+        self.values.insert(name.to_string(), value);
+    }
+    pub fn get(&self, name: &str) -> Option<f64> {
+        self.values.get(name).copied()
+    }
+}
+
+/// A system's request to end the run early (e.g. steady state reached), with the reason.
+#[derive(Clone, Debug, Default)]
+pub struct Control {
+    pub stop: Option<String>,
+}
+
+/// Something that sets part of a scene up: spawns its particles, inserts its resources, adds
+/// its systems and registers its components. Boundary treatments are plugins.
+pub trait Plugin {
+    fn name(&self) -> &str;
+    fn build(&self, sim: &mut Simulation) -> SimResult<()>;
+}
+
+/// How a run ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RunEnd {
+    /// The end time was reached.
+    EndTime,
+    /// A system asked to stop (the reason).
+    Stopped(String),
+}
+
+pub struct Simulation {
+    pub world: World,
+    pub resources: Resources,
+    pub schedule: Schedule,
+    started: bool,
+    plugins: Vec<String>,
+}
+
+impl Default for Simulation {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Simulation {
+    /// An empty simulation with the engine's components registered and a zero clock.
+    pub fn new() -> Self {
+        let mut resources = Resources::default();
+        resources.insert(ComponentRegistry::default());
+        resources.insert(Clock::default());
+        resources.insert(Stats::default());
+        resources.insert(Control::default());
+        Simulation {
+            world: World::new(),
+            resources,
+            schedule: Schedule::default(),
+            started: false,
+            plugins: Vec::new(),
+        }
+    }
+
+    pub fn add_plugin(&mut self, plugin: &dyn Plugin) -> SimResult<()> {
+        self.plugins.push(plugin.name().to_string());
+        plugin.build(self)
+    }
+
+    /// Names of the plugins added, in order.
+    pub fn plugins(&self) -> &[String] {
+        &self.plugins
+    }
+
+    pub fn add_system(&mut self, stage: Stage, system: impl System + 'static) {
+        self.schedule.add(stage, system);
+    }
+
+    pub fn registry(&self) -> &ComponentRegistry {
+        self.resources.expect::<ComponentRegistry>()
+    }
+
+    pub fn registry_mut(&mut self) -> &mut ComponentRegistry {
+        self.resources.expect_mut::<ComponentRegistry>()
+    }
+
+    pub fn clock(&self) -> Clock {
+        *self.resources.expect::<Clock>()
+    }
+
+    pub fn clock_mut(&mut self) -> &mut Clock {
+        self.resources.expect_mut::<Clock>()
+    }
+
+    pub fn stats(&self) -> &Stats {
+        self.resources.expect::<Stats>()
+    }
+
+    /// Replace the particles and the clock, e.g. with a frame read from a log.
+    pub fn restore(&mut self, world: World, clock: Clock) {
+        self.world = world;
+        *self.clock_mut() = clock;
+        self.started = false;
+    }
+
+    /// Run every system's `start` (once; `step` calls it if needed).
+    pub fn start(&mut self) -> SimResult<()> {
+        if !self.started {
+            self.started = true;
+            self.schedule.start(&mut self.world, &mut self.resources)?;
+        }
+        Ok(())
+    }
+
+    /// Advance one time step through all stages.
+    pub fn step(&mut self) -> SimResult<()> {
+        self.start()?;
+        if !(self.clock().dt > 0.0) {
+            return Err(SimError::config("dt", format!("time step must be positive, got {}", self.clock().dt)));
+        }
+        self.schedule
+            .run_stages(Stage::Neighbours, Stage::BoundaryPost, &mut self.world, &mut self.resources)?;
+        {
+            let c = self.clock_mut();
+            c.time += c.dt;
+            c.step += 1;
+        }
+        self.schedule
+            .run_stages(Stage::Diagnostics, Stage::Record, &mut self.world, &mut self.resources)
+    }
+
+    /// Step until `t_end` (within half a step) or until a system asks to stop. `on_step` sees
+    /// the clock after each step (for a progress bar). Does not call `finish`.
+    pub fn run_until(&mut self, t_end: f64, mut on_step: impl FnMut(&Clock)) -> SimResult<RunEnd> {
+        self.start()?;
+        loop {
+            let c = self.clock();
+            if c.time >= t_end - 0.5 * c.dt {
+                return Ok(RunEnd::EndTime);
+            }
+            self.step()?;
+            on_step(&self.clock());
+            if let Some(reason) = self.resources.expect_mut::<Control>().stop.take() {
+                return Ok(RunEnd::Stopped(reason));
+            }
+        }
+    }
+
+    /// End the run: every system's `finish` (the recorder writes the last frame and closes the log).
+    pub fn finish(&mut self) -> SimResult<()> {
+        self.schedule.finish(&mut self.world, &mut self.resources)
+    }
+}
