@@ -1,1 +1,9 @@
+//! # sph-cases
+//!
+//! The validation cases of the paper as scene types, builders, reference solutions and error
+//! metrics. Scene files (`*.ron` beside this crate) are embedded as the built-in cases.
 
+pub mod heat_plate;
+pub mod scene;
+
+pub use scene::{builtin, builtins, load_scene, Case, Scene};

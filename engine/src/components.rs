@@ -181,3 +181,14 @@ pub const KIND_NAMES: [&str; 6] = [
     "dynamic_boundary",
     "thermal",
 ];
+
+/// Number of particles of each kind code (index = [`kind_code`]).
+pub fn count_kinds(world: &hecs::World) -> [usize; 6] {
+    let mut n = [0usize; 6];
+    for arch in world.archetypes() {
+        if arch.has::<Position>() {
+            n[kind_code(arch) as usize] += arch.len() as usize;
+        }
+    }
+    n
+}

@@ -38,7 +38,9 @@ pub enum SceneError {
 /// Parse `text` (read from `file`) as T. Unknown and missing fields are errors when T's serde
 /// derive says so (`deny_unknown_fields`, no defaults).
 pub fn parse_ron<T: DeserializeOwned>(file: &str, text: &str) -> Result<T, SceneError> {
-    ron::Options::default().from_str(text).map_err(|e: ron::error::SpannedError| {
+    ron::Options::default()
+        .with_default_extension(ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES)
+        .from_str(text).map_err(|e: ron::error::SpannedError| {
         let field = match &e.code {
             ron::Error::NoSuchStructField { found, .. } => Some(found.clone()),
             ron::Error::MissingStructField { field, .. } => Some(field.to_string()),

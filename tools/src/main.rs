@@ -1,1 +1,107 @@
-fn main() {}
+//! `sph`: run the built-in cases or a scene file, sweep parameters, benchmark.
+//!
+//! Exit codes: 0 success, 1 other failure, 2 bad input (scene, option), 3 the run diverged.
+
+mod bench;
+mod heat_report;
+mod plot;
+mod run;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "sph", version, about = "A 2D SPH engine: boundary treatments compared on the paper's cases")]
+struct Cli {
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long, global = true)]
+    threads: Option<usize>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// List the built-in cases.
+    List,
+    /// Run a built-in case or a scene file.
+    Run(run::RunArgs),
+    /// Measure particle-steps per second and how cost grows with particle count.
+    Bench(bench::BenchArgs),
+}
+
+/// An error with the exit code it should give.
+pub struct Failure {
+    pub code: u8,
+    pub message: String,
+}
+
+impl Failure {
+    pub fn input(m: impl std::fmt::Display) -> Self {
+        Failure {
+            code: 2,
+            message: m.to_string(),
+        }
+    }
+    pub fn other(m: impl std::fmt::Display) -> Self {
+        Failure {
+            code: 1,
+            message: m.to_string(),
+        }
+    }
+}
+
+impl From<sph_engine::error::SimError> for Failure {
+    fn from(e: sph_engine::error::SimError) -> Self {
+        use sph_engine::error::SimError;
+        let code = match e {
+            SimError::Diverged { .. } => 3,
+            SimError::Config { .. } => 2,
+            _ => 1,
+        };
+        Failure {
+            code,
+            message: e.to_string(),
+        }
+    }
+}
+
+impl From<anyhow::Error> for Failure {
+    fn from(e: anyhow::Error) -> Self {
+        Failure::other(format!("{e:#}"))
+    }
+}
+
+/// Where a case's outputs go by default.
+pub fn default_out(case: &str) -> PathBuf {
+    PathBuf::from("out").join(case)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    if let Some(n) = cli.threads {
+        if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(n).build_global() {
+            eprintln!("error: --threads {n}: {e}");
+            return ExitCode::from(2);
+        }
+    }
+    let result = match cli.command {
+        Command::List => {
+            println!("Built-in cases (run with `sph run NAME`):");
+            for (name, about) in sph_cases::builtins() {
+                println!("  {name:<14} {about}");
+            }
+            Ok(())
+        }
+        Command::Run(args) => run::run(args),
+        Command::Bench(args) => bench::bench(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            eprintln!("error: {}", f.message);
+            ExitCode::from(f.code)
+        }
+    }
+}

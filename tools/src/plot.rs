@@ -410,6 +410,8 @@ pub fn line_chart(path: &Path, axes: &Axes, series: &[Series]) -> Result<()> {
         axes,
         series,
         runs: &runs,
+        x_fmt: axis_formatter(&xr, axes.log_x),
+        y_fmt: axis_formatter(&yr, axes.log_y),
     };
     write_png(path, (1000, 800), |root| match (axes.log_x, axes.log_y) {
         (false, false) => ctx.draw(root, xr, yr),
@@ -417,6 +419,18 @@ pub fn line_chart(path: &Path, axes: &Axes, series: &[Series]) -> Result<()> {
         (false, true) => ctx.draw(root, xr, log_coord(yr)),
         (true, true) => ctx.draw(root, log_coord(xr), log_coord(yr)),
     })
+}
+
+type TickFormatter = Box<dyn Fn(&f64) -> String>;
+
+/// Tick labels for an axis over `r`: [`fmt_log`] on a log axis, else a precision that
+/// suits plotters' linear ticks (and no "-0.0").
+fn axis_formatter(r: &Range<f64>, log: bool) -> TickFormatter {
+    if log {
+        return Box::new(fmt_log);
+    }
+    let step = nice_ticks(r.start, r.end, 10).1 / 10.0;
+    Box::new(move |v: &f64| trim_zeros(&fmt_tick(*v, step)))
 }
 
 /// A log axis over `r` with the ticks of [`log_ticks`].
@@ -429,6 +443,8 @@ struct LineCtx<'s> {
     axes: &'s Axes,
     series: &'s [Series],
     runs: &'s [Vec<Vec<(f64, f64)>>],
+    x_fmt: TickFormatter,
+    y_fmt: TickFormatter,
 }
 
 impl LineCtx<'_> {
@@ -456,12 +472,8 @@ impl LineCtx<'_> {
             .axis_desc_style(font(22))
             .light_line_style(BLACK.mix(0.05))
             .bold_line_style(BLACK.mix(0.15));
-        if axes.log_x {
-            mesh.x_label_formatter(&fmt_log);
-        }
-        if axes.log_y {
-            mesh.y_label_formatter(&fmt_log);
-        }
+        mesh.x_label_formatter(&self.x_fmt)
+            .y_label_formatter(&self.y_fmt);
         mesh.draw().map_err(plot_err)?;
 
         let mut labelled = false;
@@ -665,10 +677,14 @@ fn draw_panel(
     let scale = ((x1 - x0) / pw).max((y1 - y0) / ph); // world units per pixel
     let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
     let (hx, hy) = (scale * pw / 2.0, scale * ph / 2.0);
-    let mut chart = field_chart(&body, (cx - hx)..(cx + hx), (cy - hy)..(cy + hy))?;
+    let (xr, yr) = ((cx - hx)..(cx + hx), (cy - hy)..(cy + hy));
+    let (x_fmt, y_fmt) = (axis_formatter(&xr, false), axis_formatter(&yr, false));
+    let mut chart = field_chart(&body, xr, yr)?;
     chart
         .configure_mesh()
         .disable_mesh()
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&y_fmt)
         .label_style(font(16))
         .x_labels(8)
         .y_labels(8)
@@ -776,6 +792,9 @@ fn draw_colorbar(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Name, points, range, marker size.
+    type FieldCase<'a> = (&'a str, &'a [(f64, f64, f64)], Option<(f64, f64)>, f64);
 
     const PNG_SIGNATURE: [u8; 8] = [0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a];
 
@@ -963,7 +982,7 @@ mod tests {
             (0.5, 0.5, f64::INFINITY),
         ];
         let single = [(0.3, 0.4, 1.0)];
-        let cases: [(&str, &[(f64, f64, f64)], Option<(f64, f64)>, f64); 7] = [
+        let cases: [FieldCase; 7] = [
             ("empty", &[], None, 0.01),
             ("single", &single, None, 0.0),
             ("single_marker", &single, None, 0.05),

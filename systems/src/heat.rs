@@ -1,0 +1,237 @@
+//! Heat conduction (paper eq. 21, Brookshaw's Laplacian) and its explicit Euler integration.
+//!
+//! dT_a/dt = alpha_a * 2 sum_b V_b (T_a - T_b) (x_ab . grad_a W_ab) / r_ab^2
+//!         = sum_b w_ab (T_b - T_a),  with w_ab = -2 alpha_a V_b (dW/dr)/r >= 0.
+//!
+//! Rates are computed for the particles that carry a [`TemperatureRate`] (those whose
+//! temperature evolves); boundary particles carry a temperature only and act as neighbours.
+//! The weights depend on positions alone, so for particles that never move they are built once.
+
+use crate::neighbours::NeighbourState;
+use rayon::prelude::*;
+use sph_engine::neighbours::CHUNK;
+use sph_engine::prelude::*;
+
+/// Laplacian weights in compressed rows, for the particles whose temperature evolves.
+struct Weights {
+    version: u64,
+    /// Frame indices of the evolving particles.
+    rows: Vec<u32>,
+    offsets: Vec<u32>,
+    cols: Vec<u32>,
+    w: Vec<f64>,
+    /// Largest sum_b w_ab: explicit Euler keeps the maximum principle for dt <= 1 / this.
+    max_diag: f64,
+}
+
+/// The heat-flux system of the Forces stage.
+pub struct HeatConduction {
+    kernel: Kernel,
+    weights: Option<Weights>,
+    temps: Vec<Temperature>,
+    rates: Vec<TemperatureRate>,
+}
+
+/// Stability bound of explicit Euler on the current stencil, s (a resource, for reports).
+#[derive(Clone, Copy, Debug)]
+pub struct HeatStepBound(pub f64);
+
+impl HeatConduction {
+    pub fn new(kernel: Kernel) -> Self {
+        HeatConduction {
+            kernel,
+            weights: None,
+            temps: Vec::new(),
+            rates: Vec::new(),
+        }
+    }
+
+    fn build_weights(&self, world: &World, ns: &NeighbourState) -> SimResult<Weights> {
+        let frame = &ns.frame;
+        let evolving = frame.mask::<TemperatureRate>(world);
+        let thermal = frame.gather(world, Thermal { diffusivity: f64::NAN });
+        let mass = frame.gather(world, Mass(f64::NAN));
+        let rho = frame.gather(world, Density(f64::NAN));
+        let has_t = frame.mask::<Temperature>(world);
+        let rows: Vec<u32> = (0..frame.len() as u32).filter(|&i| evolving[i as usize]).collect();
+        let mut offsets = vec![0u32];
+        let mut cols = Vec::new();
+        let mut w = Vec::new();
+        let mut max_diag: f64 = 0.0;
+        for &a in &rows {
+            let a = a as usize;
+            let alpha = thermal[a].diffusivity;
+            if !(alpha.is_finite() && alpha >= 0.0) {
+                return Err(SimError::config(
+                    "thermal.diffusivity",
+                    format!("particle {a} evolves a temperature but has no valid Thermal diffusivity"),
+                ));
+            }
+            let mut diag = 0.0;
+            for &b in ns.list.of(a) {
+                let b = b as usize;
+                if !has_t[b] {
+                    continue;
+                }
+                let v = mass[b].0 / rho[b].0;
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(SimError::config(
+                        "mass/density",
+                        format!("particle {b} takes part in heat conduction without a positive volume m/rho"),
+                    ));
+                }
+                let r = (frame.positions[a] - frame.positions[b]).length();
+                let wab = -2.0 * alpha * v * self.kernel.f_over_r(r);
+                cols.push(b as u32);
+                w.push(wab);
+                diag += wab;
+            }
+            max_diag = max_diag.max(diag);
+            offsets.push(cols.len() as u32);
+        }
+        Ok(Weights {
+            version: ns.version,
+            rows,
+            offsets,
+            cols,
+            w,
+            max_diag,
+        })
+    }
+}
+
+impl System for HeatConduction {
+    fn name(&self) -> &str {
+        "heat_conduction"
+    }
+
+    fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        let ns = res.expect::<NeighbourState>();
+        let weights = self.build_weights(world, ns)?;
+        let bound = if weights.max_diag > 0.0 { 1.0 / weights.max_diag } else { f64::INFINITY };
+        self.weights = Some(weights);
+        res.insert(HeatStepBound(bound));
+        let dt = res.expect::<Clock>().dt;
+        if dt > bound {
+            return Err(SimError::config(
+                "dt",
+                format!(
+                    "time step {dt:e} s is above the stability bound {bound:e} s of the heat stencil \
+                     (explicit Euler keeps temperatures bounded only for dt <= 1/max_a sum_b w_ab)"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        let ns = res.expect::<NeighbourState>();
+        if self.weights.as_ref().is_none_or(|w| w.version != ns.version) {
+            self.weights = Some(self.build_weights(world, ns)?);
+        }
+        let wts = self.weights.as_ref().expect("built above");
+        ns.frame.gather_into(world, &mut self.temps, Temperature(0.0));
+        let temps = &self.temps;
+        let mut row_rates = vec![0.0; wts.rows.len()];
+        row_rates.par_chunks_mut(CHUNK).enumerate().for_each(|(c, out)| {
+            for (k, r) in out.iter_mut().enumerate() {
+                let row = c * CHUNK + k;
+                let ta = temps[wts.rows[row] as usize].0;
+                let (s, e) = (wts.offsets[row] as usize, wts.offsets[row + 1] as usize);
+                let mut acc = 0.0;
+                for (&b, &w) in wts.cols[s..e].iter().zip(&wts.w[s..e]) {
+                    acc += w * (temps[b as usize].0 - ta);
+                }
+                *r = acc;
+            }
+        });
+        self.rates.clear();
+        self.rates.resize(ns.frame.len(), TemperatureRate(0.0));
+        for (&i, &r) in wts.rows.iter().zip(&row_rates) {
+            self.rates[i as usize] = TemperatureRate(r);
+        }
+        ns.frame.scatter(world, &self.rates);
+        Ok(())
+    }
+}
+
+/// Explicit Euler for temperatures: T += dt dT/dt on the particles that carry a rate.
+pub struct EulerTemperature;
+
+impl System for EulerTemperature {
+    fn name(&self) -> &str {
+        "euler_temperature"
+    }
+    fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        let dt = res.expect::<Clock>().dt;
+        for (t, r) in world.query_mut::<(&mut Temperature, &TemperatureRate)>() {
+            t.0 += dt * r.0;
+        }
+        Ok(())
+    }
+}
+
+/// Stops the run at thermal steady state: when max |dT/dt| falls below `tolerance` (degrees
+/// C per second). Logs `max_dTdt` in the stats.
+pub struct SteadyState {
+    pub tolerance: f64,
+}
+
+/// When steady state was reached, s.
+#[derive(Clone, Copy, Debug)]
+pub struct SteadyAt(pub f64);
+
+impl System for SteadyState {
+    fn name(&self) -> &str {
+        "steady_state"
+    }
+    fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        let mut max: f64 = 0.0;
+        for r in world.query_mut::<&TemperatureRate>() {
+            if r.0.is_nan() {
+                max = f64::NAN;
+                break;
+            }
+            max = max.max(r.0.abs());
+        }
+        let clock = *res.expect::<Clock>();
+        res.expect_mut::<Stats>().set("max_dTdt", max);
+        if max.is_nan() {
+            return Err(SimError::Diverged {
+                step: clock.step,
+                time: clock.time,
+                particle: 0,
+                reason: "a temperature rate is NaN".into(),
+            });
+        }
+        if max < self.tolerance && !res.contains::<SteadyAt>() {
+            res.insert(SteadyAt(clock.time));
+            res.expect_mut::<Control>().stop = Some(format!(
+                "steady state: max |dT/dt| = {max:.3e} < {} degC/s at t = {:.4} s",
+                self.tolerance, clock.time
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Heat conduction with explicit Euler, and optionally a steady-state stop.
+pub struct HeatPlugin {
+    pub kernel: Kernel,
+    /// Stop when max |dT/dt| < this (degrees C per second); None runs to the end time.
+    pub steady_tolerance: Option<f64>,
+}
+
+impl Plugin for HeatPlugin {
+    fn name(&self) -> &str {
+        "heat_conduction"
+    }
+    fn build(&self, sim: &mut Simulation) -> SimResult<()> {
+        sim.add_system(Stage::Forces, HeatConduction::new(self.kernel));
+        sim.add_system(Stage::Integrate, EulerTemperature);
+        if let Some(tol) = self.steady_tolerance {
+            sim.add_system(Stage::Diagnostics, SteadyState { tolerance: tol });
+        }
+        Ok(())
+    }
+}

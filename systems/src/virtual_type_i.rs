@@ -1,0 +1,69 @@
+//! Virtual particles of type I: fixed particles on the contour that carry imposed values
+//! (a Dirichlet temperature, a wall velocity) and act as neighbours of the interior particles.
+
+use sph_engine::prelude::*;
+
+/// One straight piece of contour.
+#[derive(Clone, Debug)]
+pub struct ContourSegment {
+    pub a: DVec2,
+    pub b: DVec2,
+    /// Imposed temperature, degrees C.
+    pub temperature: Option<f64>,
+    /// Imposed velocity (a moving lid), m/s.
+    pub velocity: Option<DVec2>,
+}
+
+/// Spawns virtual type I particles along segments, `spacing` apart, ends included. A point shared
+/// by two segments (a corner) is spawned once, with the values of the segment listed first.
+pub struct VirtualTypeIPlugin {
+    pub segments: Vec<ContourSegment>,
+    pub spacing: f64,
+    /// Volume m/rho each particle stands for, m^2.
+    pub volume: f64,
+    pub density: f64,
+}
+
+impl VirtualTypeIPlugin {
+    /// The particle positions and the segment each comes from.
+    pub fn points(&self) -> Vec<(DVec2, usize)> {
+        let mut out: Vec<(DVec2, usize)> = Vec::new();
+        let tol = 1e-9 * self.spacing;
+        for (s, seg) in self.segments.iter().enumerate() {
+            let len = (seg.b - seg.a).length();
+            let n = (len / self.spacing).round().max(1.0) as usize;
+            for k in 0..=n {
+                let p = seg.a + (seg.b - seg.a) * (k as f64 / n as f64);
+                if !out.iter().any(|(q, _)| (*q - p).length() < tol) {
+                    out.push((p, s));
+                }
+            }
+        }
+        out
+    }
+}
+
+impl Plugin for VirtualTypeIPlugin {
+    fn name(&self) -> &str {
+        "virtual_type_i"
+    }
+    fn build(&self, sim: &mut Simulation) -> SimResult<()> {
+        if !(self.spacing > 0.0) {
+            return Err(SimError::config("spacing", "virtual type I spacing must be positive"));
+        }
+        let mass = Mass(self.volume * self.density);
+        for (p, s) in self.points() {
+            let seg = &self.segments[s];
+            let mut b = hecs::EntityBuilder::new();
+            b.add(VirtualTypeI).add(Position(p)).add(mass).add(Density(self.density));
+            if let Some(t) = seg.temperature {
+                b.add(Temperature(t));
+            }
+            if let Some(v) = seg.velocity {
+                b.add(Velocity(v));
+            }
+            sim.world.spawn(b.build());
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,46 @@
+//! `sph bench`: particle-steps per second of a case at growing particle counts.
+
+use crate::run::{build, execute};
+use crate::Failure;
+use clap::Args;
+use sph_cases::{load_scene, Case};
+
+#[derive(Args, Clone)]
+pub struct BenchArgs {
+    /// Case to measure.
+    #[arg(default_value = "heat-plate")]
+    pub scene: String,
+    /// Simulated time per measurement, s (the heat plate runs this long, steady state or not).
+    #[arg(long, default_value_t = 0.05)]
+    pub duration: f64,
+}
+
+pub fn bench(args: BenchArgs) -> Result<(), Failure> {
+    let (scene, _) = load_scene(&args.scene, &[]).map_err(Failure::input)?;
+    println!("{} on {} threads", scene.case.name(), rayon::current_num_threads());
+    println!("{:>10} {:>10} {:>10} {:>14} {:>18}", "particles", "steps", "wall_s", "steps/s", "particle-steps/s");
+    match &scene.case {
+        Case::HeatPlate(p) => {
+            for n_p in [25, 50, 100, 200] {
+                let mut p = p.clone();
+                p.n_p = n_p;
+                p.steady_tolerance = 1e-300; // measure a fixed number of steps
+                let mut sc = scene.clone();
+                sc.case = Case::HeatPlate(p);
+                sc.t_end = args.duration;
+                let mut sim = build(&sc)?;
+                sim.start()?;
+                let o = execute(sim, &sc, false).map_err(|(_, f)| f)?;
+                println!(
+                    "{:>10} {:>10} {:>10.3} {:>14.0} {:>18.4e}",
+                    o.active,
+                    o.steps,
+                    o.wall_s,
+                    o.steps as f64 / o.wall_s,
+                    o.particle_steps_per_s()
+                );
+            }
+        }
+    }
+    Ok(())
+}

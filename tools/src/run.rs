@@ -1,0 +1,161 @@
+//! `sph run`: load a scene, run it with a progress bar, write the log and the case's outputs.
+
+use crate::{default_out, heat_report, Failure};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use sph_cases::{load_scene, Case, Scene};
+use sph_engine::components::{count_kinds, KIND_NAMES};
+use sph_engine::log::{Recorder, RecorderOptions};
+use sph_engine::prelude::*;
+use sph_engine::scene::parse_set;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Args, Clone)]
+pub struct RunArgs {
+    /// A built-in case (see `sph list`) or a path to a scene file (.ron).
+    pub scene: String,
+    /// Override a scene field without editing a file, e.g. `--set n_p=70 --set kernel=quintic`.
+    #[arg(long = "set", value_parser = parse_set)]
+    pub sets: Vec<(String, String)>,
+    /// Output directory (default: out/CASE).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Run the case's parameter sweep instead (heat plate: every n_p, kernel and boundary).
+    #[arg(long)]
+    pub sweep: bool,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// What one run measured.
+pub struct RunOutcome {
+    pub sim: Simulation,
+    pub steps: u64,
+    pub wall_s: f64,
+    pub end: RunEnd,
+    /// Particles whose state is integrated (the cost driver).
+    pub active: usize,
+}
+
+impl RunOutcome {
+    pub fn particle_steps_per_s(&self) -> f64 {
+        self.active as f64 * self.steps as f64 / self.wall_s.max(1e-12)
+    }
+}
+
+/// Build the scene's simulation (no recorder).
+pub fn build(scene: &Scene) -> Result<Simulation, Failure> {
+    let sim = match &scene.case {
+        Case::HeatPlate(p) => sph_cases::heat_plate::build(p, scene.dt, scene.stats_every)?,
+    };
+    Ok(sim)
+}
+
+/// Step `sim` to the scene's end time with an optional progress bar; `finish` is always called,
+/// so the log is complete even when the run diverges.
+pub fn execute(mut sim: Simulation, scene: &Scene, progress: bool) -> Result<RunOutcome, (Simulation, Failure)> {
+    let bar = if progress {
+        let total = (scene.t_end / scene.dt).round() as u64;
+        let b = ProgressBar::new(total.max(1));
+        b.set_style(
+            ProgressStyle::with_template("{bar:40.cyan/blue} t = {msg} [{elapsed_precise}]")
+                .expect("valid template"),
+        );
+        Some(b)
+    } else {
+        None
+    };
+    let active = sim.world.query::<&TemperatureRate>().iter().len()
+        + sim.world.query::<&Fluid>().iter().len();
+    let step0 = sim.clock().step;
+    let t0 = Instant::now();
+    let mut last = Instant::now();
+    let result = sim.run_until(scene.t_end, |c| {
+        if let Some(b) = &bar {
+            if c.step % 200 == 0 && last.elapsed().as_millis() >= 100 {
+                last = Instant::now();
+                let rate = (c.step - step0) as f64 / t0.elapsed().as_secs_f64();
+                b.set_position(c.step);
+                b.set_message(format!("{:.4} s, {:.0} steps/s", c.time, rate));
+            }
+        }
+    });
+    let wall_s = t0.elapsed().as_secs_f64();
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let steps = sim.clock().step - step0;
+    let fin = sim.finish();
+    match (result, fin) {
+        (Ok(end), Ok(())) => Ok(RunOutcome {
+            sim,
+            steps,
+            wall_s,
+            end,
+            active,
+        }),
+        (Err(e), _) | (Ok(_), Err(e)) => Err((sim, e.into())),
+    }
+}
+
+pub fn run(args: RunArgs) -> Result<(), Failure> {
+    let (scene, label) = load_scene(&args.scene, &args.sets).map_err(Failure::input)?;
+    let out = args.out.clone().unwrap_or_else(|| default_out(scene.case.name()));
+    if args.sweep {
+        return match &scene.case {
+            Case::HeatPlate(p) => heat_report::sweep(&scene, p, &out, !args.quiet),
+        };
+    }
+    let mut sim = build(&scene)?;
+    // Start the systems before anything is written: a setting that cannot work (a time step
+    // above the stability bound, say) stops here with exit code 2 and no output.
+    sim.start()?;
+    std::fs::create_dir_all(&out).map_err(|e| Failure::other(format!("{}: {e}", out.display())))?;
+    let log_path = out.join("run.mcap");
+    let mut rec = Recorder::create(RecorderOptions {
+        path: log_path.clone(),
+        frame_every: scene.frame_every,
+        stats_every: scene.stats_every,
+        scene_name: scene.case.name().to_string(),
+        scene_ron: scene.to_ron(),
+    })?;
+    rec.start(&mut sim.world, &mut sim.resources)?;
+    sim.add_system(Stage::Record, rec);
+
+    let kinds = count_kinds(&sim.world);
+    let listing: Vec<String> = kinds
+        .iter()
+        .enumerate()
+        .filter(|(_, &n)| n > 0)
+        .map(|(k, n)| format!("{n} {}", KIND_NAMES[k]))
+        .collect();
+    println!("{}: {} ({})", scene.case.name(), label, listing.join(", "));
+    let outcome = match execute(sim, &scene, !args.quiet) {
+        Ok(o) => o,
+        Err((_sim, f)) => {
+            eprintln!("the log so far is in {}", log_path.display());
+            return Err(f);
+        }
+    };
+    println!("  particles      {}", listing.join(", "));
+    println!("  steps          {}", outcome.steps);
+    println!("  simulated time {:.6} s", outcome.sim.clock().time);
+    println!("  wall time      {:.3} s", outcome.wall_s);
+    println!(
+        "  speed          {:.3e} particle-steps/s ({} active particles, {} threads)",
+        outcome.particle_steps_per_s(),
+        outcome.active,
+        rayon::current_num_threads()
+    );
+    match &outcome.end {
+        RunEnd::EndTime => println!("  ended at       t_end"),
+        RunEnd::Stopped(why) => println!("  stopped        {why}"),
+    }
+    match &scene.case {
+        Case::HeatPlate(p) => heat_report::report_run(&scene, p, &outcome, &out)?,
+    }
+    println!("  log            {}", log_path.display());
+    Ok(())
+}
