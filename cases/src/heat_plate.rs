@@ -17,6 +17,7 @@ use std::f64::consts::PI;
 #[serde(rename_all = "snake_case")]
 pub enum HeatBoundary {
     VirtualTypeI,
+    #[serde(rename = "mirrored_type_ii")]
     MirroredTypeII,
 }
 
@@ -48,21 +49,40 @@ impl HeatPlateParams {
     /// (field, message) for a value that cannot work.
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
         if self.n_p < 4 || self.n_p > 2000 {
-            return Err(("n_p", format!("must be between 4 and 2000 particles per side, got {}", self.n_p)));
+            return Err((
+                "n_p",
+                format!(
+                    "must be between 4 and 2000 particles per side, got {}",
+                    self.n_p
+                ),
+            ));
         }
         if !(self.support_dx >= 1.0 && self.support_dx <= 6.0) {
             return Err((
                 "support_dx",
-                format!("must be between 1 and 6 spacings (the paper uses 2.5), got {}", self.support_dx),
+                format!(
+                    "must be between 1 and 6 spacings (the paper uses 2.5), got {}",
+                    self.support_dx
+                ),
             ));
         }
         if !(self.diffusivity > 0.0 && self.diffusivity.is_finite()) {
-            return Err(("diffusivity", format!("must be positive, got {}", self.diffusivity)));
+            return Err((
+                "diffusivity",
+                format!("must be positive, got {}", self.diffusivity),
+            ));
         }
         if !(self.steady_tolerance > 0.0) {
-            return Err(("steady_tolerance", format!("must be positive, got {}", self.steady_tolerance)));
+            return Err((
+                "steady_tolerance",
+                format!("must be positive, got {}", self.steady_tolerance),
+            ));
         }
-        for (f, v) in [("t_bottom", self.t_bottom), ("t_walls", self.t_walls), ("t_initial", self.t_initial)] {
+        for (f, v) in [
+            ("t_bottom", self.t_bottom),
+            ("t_walls", self.t_walls),
+            ("t_initial", self.t_initial),
+        ] {
             if !v.is_finite() {
                 return Err((f, "must be a finite temperature".into()));
             }
@@ -257,7 +277,10 @@ impl HeatErrorStats {
     fn update(&mut self, world: &mut World, res: &mut Resources) {
         let mut q = world.query::<(&Position, &Temperature, &TemperatureRate)>();
         if self.exact.len() != q.iter().len() {
-            self.exact = q.iter().map(|(x, _, _)| exact(&self.params, x.0.x, x.0.y)).collect();
+            self.exact = q
+                .iter()
+                .map(|(x, _, _)| exact(&self.params, x.0.x, x.0.y))
+                .collect();
         }
         let pts: Vec<(DVec2, f64, f64)> = q
             .iter()
@@ -283,7 +306,9 @@ impl System for HeatErrorStats {
         Ok(())
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
-        if res.expect::<Clock>().step % self.every == 0 || res.expect::<Control>().stop.is_some() {
+        if res.expect::<Clock>().step.is_multiple_of(self.every)
+            || res.expect::<Control>().stop.is_some()
+        {
             self.update(world, res);
         }
         Ok(())

@@ -42,10 +42,16 @@ impl Scene {
             message,
         };
         if !(self.dt > 0.0 && self.dt.is_finite()) {
-            return Err(bad("dt", format!("must be a positive number of seconds, got {}", self.dt)));
+            return Err(bad(
+                "dt",
+                format!("must be a positive number of seconds, got {}", self.dt),
+            ));
         }
         if !(self.t_end > 0.0 && self.t_end.is_finite()) {
-            return Err(bad("t_end", format!("must be positive, got {}", self.t_end)));
+            return Err(bad(
+                "t_end",
+                format!("must be positive, got {}", self.t_end),
+            ));
         }
         if self.frame_every == 0 {
             return Err(bad("frame_every", "must be at least 1".into()));
@@ -60,7 +66,8 @@ impl Scene {
 
     /// The scene as RON text (what the log stores).
     pub fn to_ron(&self) -> String {
-        let cfg = ron::ser::PrettyConfig::new().extensions(ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES);
+        let cfg = ron::ser::PrettyConfig::new()
+            .extensions(ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES);
         ron::ser::to_string_pretty(self, cfg).expect("scenes serialise")
     }
 
@@ -85,12 +92,18 @@ pub fn builtins() -> Vec<(&'static str, &'static str)> {
 
 /// The RON text of a built-in case.
 pub fn builtin(name: &str) -> Option<&'static str> {
-    BUILTINS.iter().find(|(n, _, _)| *n == name).map(|(_, t, _)| *t)
+    BUILTINS
+        .iter()
+        .find(|(n, _, _)| *n == name)
+        .map(|(_, t, _)| *t)
 }
 
 /// Load a scene by built-in name or file path and apply `key=value` overrides.
 /// Returns the scene and the label used in messages (the file path or `builtin:NAME`).
-pub fn load_scene(name_or_path: &str, sets: &[(String, String)]) -> Result<(Scene, String), SceneError> {
+pub fn load_scene(
+    name_or_path: &str,
+    sets: &[(String, String)],
+) -> Result<(Scene, String), SceneError> {
     let (label, text) = match builtin(name_or_path) {
         Some(t) => (format!("builtin:{name_or_path}"), t.to_string()),
         None => {
@@ -102,7 +115,11 @@ pub fn load_scene(name_or_path: &str, sets: &[(String, String)]) -> Result<(Scen
         }
     };
     let scene: Scene = parse_ron(&label, &text)?;
-    let scene = if sets.is_empty() { scene } else { apply_overrides(&label, &scene, sets)? };
+    let scene = if sets.is_empty() {
+        scene
+    } else {
+        apply_overrides(&label, &scene, sets)?
+    };
     scene.validate(&label)?;
     Ok((scene, label))
 }

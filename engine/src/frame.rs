@@ -32,7 +32,7 @@ impl ParticleFrame {
         let mut spans = Vec::new();
         let mut len = 0;
         for (i, arch) in world.archetypes().enumerate() {
-            if arch.has::<Position>() && arch.len() > 0 {
+            if arch.has::<Position>() && !arch.is_empty() {
                 spans.push(Span {
                     arch: i,
                     start: len,
@@ -58,7 +58,7 @@ impl ParticleFrame {
         }
         let mut it = self.spans.iter().peekable();
         for (i, arch) in world.archetypes().enumerate() {
-            let has = arch.has::<Position>() && arch.len() > 0;
+            let has = arch.has::<Position>() && !arch.is_empty();
             match it.peek() {
                 Some(s) if s.arch == i => {
                     if !has || s.len != arch.len() as usize {
@@ -108,7 +108,12 @@ impl ParticleFrame {
     }
 
     /// Like [`ParticleFrame::gather`], reusing `out`'s allocation.
-    pub fn gather_into<T: hecs::Component + Copy>(&self, world: &World, out: &mut Vec<T>, default: T) {
+    pub fn gather_into<T: hecs::Component + Copy>(
+        &self,
+        world: &World,
+        out: &mut Vec<T>,
+        default: T,
+    ) {
         out.clear();
         out.resize(self.len, default);
         self.for_each_span(world, |s, arch| {
@@ -120,7 +125,11 @@ impl ParticleFrame {
 
     /// Write `values` (frame order) back into the particles that have T; others are skipped.
     pub fn scatter<T: hecs::Component + Copy>(&self, world: &World, values: &[T]) {
-        assert_eq!(values.len(), self.len, "scatter needs one value per particle");
+        assert_eq!(
+            values.len(),
+            self.len,
+            "scatter needs one value per particle"
+        );
         self.for_each_span(world, |s, arch| {
             if let Some(mut col) = arch.get::<&mut T>() {
                 col.copy_from_slice(&values[s.start..s.start + s.len]);
@@ -158,13 +167,20 @@ mod tests {
     fn gather_and_scatter_follow_archetypes() {
         let mut w = World::new();
         w.spawn((Position(DVec2::new(1.0, 0.0)), Temperature(1.0)));
-        w.spawn((Position(DVec2::new(2.0, 0.0)), VirtualTypeI, Temperature(5.0)));
+        w.spawn((
+            Position(DVec2::new(2.0, 0.0)),
+            VirtualTypeI,
+            Temperature(5.0),
+        ));
         w.spawn((Position(DVec2::new(3.0, 0.0)), Temperature(2.0)));
         w.spawn((Temperature(9.0),)); // no position: not in the frame
         let f = ParticleFrame::build(&w);
         assert_eq!(f.len(), 3);
         let t = f.gather(&w, Temperature(0.0));
-        assert_eq!(t.iter().map(|t| t.0).collect::<Vec<_>>(), vec![1.0, 2.0, 5.0]);
+        assert_eq!(
+            t.iter().map(|t| t.0).collect::<Vec<_>>(),
+            vec![1.0, 2.0, 5.0]
+        );
         let mask = f.mask::<VirtualTypeI>(&w);
         assert_eq!(mask, vec![false, false, true]);
         f.scatter(&w, &[Temperature(7.0), Temperature(8.0), Temperature(9.5)]);

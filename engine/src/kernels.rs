@@ -267,9 +267,14 @@ mod tests {
             let x = DVec2::new(0.31, -0.52);
             let g = k.grad(x);
             let e = 1e-7;
-            let gx = (k.w((x + DVec2::X * e).length()) - k.w((x - DVec2::X * e).length())) / (2.0 * e);
-            let gy = (k.w((x + DVec2::Y * e).length()) - k.w((x - DVec2::Y * e).length())) / (2.0 * e);
-            assert!((g - DVec2::new(gx, gy)).length() < 1e-6 * k.w(0.0) / k.h, "{kind:?}");
+            let gx =
+                (k.w((x + DVec2::X * e).length()) - k.w((x - DVec2::X * e).length())) / (2.0 * e);
+            let gy =
+                (k.w((x + DVec2::Y * e).length()) - k.w((x - DVec2::Y * e).length())) / (2.0 * e);
+            assert!(
+                (g - DVec2::new(gx, gy)).length() < 1e-6 * k.w(0.0) / k.h,
+                "{kind:?}"
+            );
         }
     }
 

@@ -73,7 +73,10 @@ impl CellGrid {
     /// Sort `positions` into cells of side `radius` (or wider, if particles are so spread out that
     /// the grid would need more than a few cells per particle: wider cells stay correct).
     pub fn build(positions: &[DVec2], radius: f64) -> Self {
-        assert!(radius > 0.0 && radius.is_finite(), "search radius must be positive");
+        assert!(
+            radius > 0.0 && radius.is_finite(),
+            "search radius must be positive"
+        );
         let (lo, hi) = bounding_box(positions);
         let extent = (hi - lo).max(DVec2::splat(radius));
         let max_cells = (4 * positions.len()).max(1 << 16) as f64;
@@ -250,7 +253,9 @@ mod tests {
         }
         check(&pts, radius);
         // Exact multiples of the cell size with a few points duplicated.
-        let mut edge: Vec<DVec2> = (0..30).map(|i| DVec2::new(i as f64 * radius, 0.0)).collect();
+        let mut edge: Vec<DVec2> = (0..30)
+            .map(|i| DVec2::new(i as f64 * radius, 0.0))
+            .collect();
         edge.push(DVec2::new(0.0, 0.0));
         edge.push(DVec2::new(2.9, radius));
         check(&edge, radius);
@@ -259,7 +264,9 @@ mod tests {
     #[test]
     fn clustered_and_spread_points_match() {
         let mut rng = Rng(11);
-        let mut pts: Vec<DVec2> = (0..300).map(|_| DVec2::new(rng.next(), rng.next()) * 0.01).collect();
+        let mut pts: Vec<DVec2> = (0..300)
+            .map(|_| DVec2::new(rng.next(), rng.next()) * 0.01)
+            .collect();
         // One particle very far away: the grid widens its cells instead of allocating millions.
         pts.push(DVec2::new(1e6, -1e6));
         check(&pts, 0.002);
@@ -268,9 +275,17 @@ mod tests {
     #[test]
     fn thread_count_does_not_change_lists() {
         let mut rng = Rng(3);
-        let pts: Vec<DVec2> = (0..3000).map(|_| DVec2::new(rng.next(), rng.next())).collect();
-        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-        let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let pts: Vec<DVec2> = (0..3000)
+            .map(|_| DVec2::new(rng.next(), rng.next()))
+            .collect();
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let two = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
         let a = one.install(|| CellGrid::build(&pts, 0.03).neighbour_list(&pts, 0.03));
         let b = two.install(|| CellGrid::build(&pts, 0.03).neighbour_list(&pts, 0.03));
         assert_eq!(a, b);

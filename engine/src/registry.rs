@@ -137,12 +137,16 @@ impl ComponentRegistry {
         for g in &snap.groups {
             let mut entries = Vec::with_capacity(g.components.len());
             for name in &g.components {
-                let e = self
-                    .get(name)
-                    .ok_or_else(|| format!("the log holds component `{name}`, which no loaded plugin registers"))?;
+                let e = self.get(name).ok_or_else(|| {
+                    format!("the log holds component `{name}`, which no loaded plugin registers")
+                })?;
                 entries.push(e);
             }
-            let data: Vec<&ComponentEntry> = entries.iter().copied().filter(|e| !e.fields.is_empty()).collect();
+            let data: Vec<&ComponentEntry> = entries
+                .iter()
+                .copied()
+                .filter(|e| !e.fields.is_empty())
+                .collect();
             if data.len() != g.columns.len() {
                 return Err(format!(
                     "group {:?}: {} data columns expected, {} found",
@@ -210,7 +214,8 @@ impl Snapshot {
                     && a.count == b.count
                     && a.columns.len() == b.columns.len()
                     && a.columns.iter().zip(&b.columns).all(|(x, y)| {
-                        x.len() == y.len() && x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits())
+                        x.len() == y.len()
+                            && x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits())
                     })
             })
     }
@@ -227,16 +232,28 @@ mod tests {
         let mut w = World::new();
         for i in 0..10 {
             let x = i as f64 * 0.1 + 1e-17;
-            w.spawn((Fluid, Position(DVec2::new(x, -x)), Velocity(DVec2::new(f64::MIN_POSITIVE, -0.0)), Density(1000.0 + x)));
+            w.spawn((
+                Fluid,
+                Position(DVec2::new(x, -x)),
+                Velocity(DVec2::new(f64::MIN_POSITIVE, -0.0)),
+                Density(1000.0 + x),
+            ));
         }
-        w.spawn((VirtualTypeI, Position(DVec2::new(0.5, 0.0)), Temperature(100.0)));
+        w.spawn((
+            VirtualTypeI,
+            Position(DVec2::new(0.5, 0.0)),
+            Temperature(100.0),
+        ));
         let a = reg.snapshot(&w);
         let mut w2 = World::new();
         reg.restore(&a, &mut w2).unwrap();
         let b = reg.snapshot(&w2);
         assert!(a.bit_equal(&b));
         assert_eq!(b.particle_count(), 11);
-        assert_eq!(b.groups[0].components, vec!["fluid", "position", "velocity", "density"]);
+        assert_eq!(
+            b.groups[0].components,
+            vec!["fluid", "position", "velocity", "density"]
+        );
     }
 
     #[test]

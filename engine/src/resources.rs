@@ -15,11 +15,15 @@ impl Resources {
     }
 
     pub fn get<T: Any + Send + Sync>(&self) -> Option<&T> {
-        self.map.get(&TypeId::of::<T>()).and_then(|b| b.downcast_ref())
+        self.map
+            .get(&TypeId::of::<T>())
+            .and_then(|b| b.downcast_ref())
     }
 
     pub fn get_mut<T: Any + Send + Sync>(&mut self) -> Option<&mut T> {
-        self.map.get_mut(&TypeId::of::<T>()).and_then(|b| b.downcast_mut())
+        self.map
+            .get_mut(&TypeId::of::<T>())
+            .and_then(|b| b.downcast_mut())
     }
 
     /// The resource of type T, inserting `T::default()` first if there is none.
@@ -33,7 +37,8 @@ impl Resources {
 
     /// The resource of type T; panics with the type's name if a plugin forgot to insert it.
     pub fn expect<T: Any + Send + Sync>(&self) -> &T {
-        self.get().unwrap_or_else(|| panic!("resource {} missing", std::any::type_name::<T>()))
+        self.get()
+            .unwrap_or_else(|| panic!("resource {} missing", std::any::type_name::<T>()))
     }
 
     pub fn expect_mut<T: Any + Send + Sync>(&mut self) -> &mut T {

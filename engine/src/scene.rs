@@ -40,21 +40,22 @@ pub enum SceneError {
 pub fn parse_ron<T: DeserializeOwned>(file: &str, text: &str) -> Result<T, SceneError> {
     ron::Options::default()
         .with_default_extension(ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES)
-        .from_str(text).map_err(|e: ron::error::SpannedError| {
-        let field = match &e.code {
-            ron::Error::NoSuchStructField { found, .. } => Some(found.clone()),
-            ron::Error::MissingStructField { field, .. } => Some(field.to_string()),
-            ron::Error::DuplicateStructField { field, .. } => Some(field.to_string()),
-            _ => field_before(text, e.span.start.line, e.span.start.col),
-        };
-        SceneError::Parse {
-            file: file.to_string(),
-            line: e.span.start.line,
-            col: e.span.start.col,
-            field,
-            message: e.code.to_string(),
-        }
-    })
+        .from_str(text)
+        .map_err(|e: ron::error::SpannedError| {
+            let field = match &e.code {
+                ron::Error::NoSuchStructField { found, .. } => Some(found.clone()),
+                ron::Error::MissingStructField { field, .. } => Some(field.to_string()),
+                ron::Error::DuplicateStructField { field, .. } => Some(field.to_string()),
+                _ => field_before(text, e.span.start.line, e.span.start.col),
+            };
+            SceneError::Parse {
+                file: file.to_string(),
+                line: e.span.start.line,
+                col: e.span.start.col,
+                field,
+                message: e.code.to_string(),
+            }
+        })
 }
 
 /// The last `name:` written before (line, col), i.e. the field whose value failed to parse.
@@ -141,7 +142,10 @@ pub fn apply_overrides<T: Serialize + DeserializeOwned>(
                 leaf_keys(&tree, &mut all);
                 all.sort();
                 all.dedup();
-                return Err(err(format!("no such field; fields are: {}", all.join(", "))));
+                return Err(err(format!(
+                    "no such field; fields are: {}",
+                    all.join(", ")
+                )));
             }
             1 => {}
             _ => {
@@ -157,7 +161,11 @@ pub fn apply_overrides<T: Serialize + DeserializeOwned>(
     }
     serde_json::from_value(tree).map_err(|e| SceneError::Override {
         file: file.into(),
-        key: sets.iter().map(|s| s.0.clone()).collect::<Vec<_>>().join(", "),
+        key: sets
+            .iter()
+            .map(|s| s.0.clone())
+            .collect::<Vec<_>>()
+            .join(", "),
         message: e.to_string(),
     })
 }
@@ -218,7 +226,9 @@ mod tests {
     fn malformed_file_gives_line_and_column() {
         let text = "Outer(\n  name: \"a\",\n  inner: (n_p: 5, kernel: \"c\"),\n  dt: oops,\n)";
         match parse_ron::<Outer>("x.ron", text).unwrap_err() {
-            SceneError::Parse { line, col, field, .. } => {
+            SceneError::Parse {
+                line, col, field, ..
+            } => {
                 assert_eq!(line, 4);
                 assert!((5..=7).contains(&col), "col {col}");
                 assert_eq!(field.as_deref(), Some("dt"));
@@ -231,10 +241,16 @@ mod tests {
     fn unknown_and_missing_fields_are_named() {
         let unknown = "Outer(name: \"a\", inner: (n_p: 5, kernel: \"c\", speed: 3), dt: 1.0)";
         let e = parse_ron::<Outer>("x.ron", unknown).unwrap_err();
-        assert!(matches!(&e, SceneError::Parse { field: Some(f), line: 1, .. } if f == "speed"), "{e}");
+        assert!(
+            matches!(&e, SceneError::Parse { field: Some(f), line: 1, .. } if f == "speed"),
+            "{e}"
+        );
         let missing = "Outer(name: \"a\", inner: (kernel: \"c\"), dt: 1.0)";
         let e = parse_ron::<Outer>("x.ron", missing).unwrap_err();
-        assert!(matches!(&e, SceneError::Parse { field: Some(f), .. } if f == "n_p"), "{e}");
+        assert!(
+            matches!(&e, SceneError::Parse { field: Some(f), .. } if f == "n_p"),
+            "{e}"
+        );
         assert!(e.to_string().starts_with("x.ron:1:"), "{e}");
     }
 

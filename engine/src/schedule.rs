@@ -109,7 +109,10 @@ impl Schedule {
 
     /// (stage, name) of every system, in run order.
     pub fn list(&self) -> Vec<(Stage, String)> {
-        self.systems.iter().map(|(s, sys)| (*s, sys.name().to_string())).collect()
+        self.systems
+            .iter()
+            .map(|(s, sys)| (*s, sys.name().to_string()))
+            .collect()
     }
 
     pub fn contains(&self, name: &str) -> bool {
@@ -117,7 +120,13 @@ impl Schedule {
     }
 
     /// Run the systems of the stages in `range` (inclusive), in order.
-    pub fn run_stages(&mut self, from: Stage, to: Stage, world: &mut World, res: &mut Resources) -> SimResult<()> {
+    pub fn run_stages(
+        &mut self,
+        from: Stage,
+        to: Stage,
+        world: &mut World,
+        res: &mut Resources,
+    ) -> SimResult<()> {
         for (stage, sys) in self.systems.iter_mut() {
             if *stage >= from && *stage <= to {
                 sys.run(world, res)?;

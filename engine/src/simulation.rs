@@ -139,17 +139,28 @@ impl Simulation {
     pub fn step(&mut self) -> SimResult<()> {
         self.start()?;
         if !(self.clock().dt > 0.0) {
-            return Err(SimError::config("dt", format!("time step must be positive, got {}", self.clock().dt)));
+            return Err(SimError::config(
+                "dt",
+                format!("time step must be positive, got {}", self.clock().dt),
+            ));
         }
-        self.schedule
-            .run_stages(Stage::Neighbours, Stage::BoundaryPost, &mut self.world, &mut self.resources)?;
+        self.schedule.run_stages(
+            Stage::Neighbours,
+            Stage::BoundaryPost,
+            &mut self.world,
+            &mut self.resources,
+        )?;
         {
             let c = self.clock_mut();
             c.time += c.dt;
             c.step += 1;
         }
-        self.schedule
-            .run_stages(Stage::Diagnostics, Stage::Record, &mut self.world, &mut self.resources)
+        self.schedule.run_stages(
+            Stage::Diagnostics,
+            Stage::Record,
+            &mut self.world,
+            &mut self.resources,
+        )
     }
 
     /// Step until `t_end` (within half a step) or until a system asks to stop. `on_step` sees

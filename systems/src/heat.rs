@@ -49,11 +49,18 @@ impl HeatConduction {
     fn build_weights(&self, world: &World, ns: &NeighbourState) -> SimResult<Weights> {
         let frame = &ns.frame;
         let evolving = frame.mask::<TemperatureRate>(world);
-        let thermal = frame.gather(world, Thermal { diffusivity: f64::NAN });
+        let thermal = frame.gather(
+            world,
+            Thermal {
+                diffusivity: f64::NAN,
+            },
+        );
         let mass = frame.gather(world, Mass(f64::NAN));
         let rho = frame.gather(world, Density(f64::NAN));
         let has_t = frame.mask::<Temperature>(world);
-        let rows: Vec<u32> = (0..frame.len() as u32).filter(|&i| evolving[i as usize]).collect();
+        let rows: Vec<u32> = (0..frame.len() as u32)
+            .filter(|&i| evolving[i as usize])
+            .collect();
         let mut offsets = vec![0u32];
         let mut cols = Vec::new();
         let mut w = Vec::new();
@@ -64,7 +71,9 @@ impl HeatConduction {
             if !(alpha.is_finite() && alpha >= 0.0) {
                 return Err(SimError::config(
                     "thermal.diffusivity",
-                    format!("particle {a} evolves a temperature but has no valid Thermal diffusivity"),
+                    format!(
+                        "particle {a} evolves a temperature but has no valid Thermal diffusivity"
+                    ),
                 ));
             }
             let mut diag = 0.0;
@@ -108,7 +117,11 @@ impl System for HeatConduction {
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         let ns = res.expect::<NeighbourState>();
         let weights = self.build_weights(world, ns)?;
-        let bound = if weights.max_diag > 0.0 { 1.0 / weights.max_diag } else { f64::INFINITY };
+        let bound = if weights.max_diag > 0.0 {
+            1.0 / weights.max_diag
+        } else {
+            f64::INFINITY
+        };
         self.weights = Some(weights);
         res.insert(HeatStepBound(bound));
         let dt = res.expect::<Clock>().dt;
@@ -126,23 +139,34 @@ impl System for HeatConduction {
 
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         let ns = res.expect::<NeighbourState>();
-        if self.weights.as_ref().is_none_or(|w| w.version != ns.version) {
+        if self
+            .weights
+            .as_ref()
+            .is_none_or(|w| w.version != ns.version)
+        {
             self.weights = Some(self.build_weights(world, ns)?);
         }
         let wts = self.weights.as_ref().expect("built above");
-        ns.frame.gather_into(world, &mut self.temps, Temperature(0.0));
+        ns.frame
+            .gather_into(world, &mut self.temps, Temperature(0.0));
         let temps = &self.temps;
         let mut row_rates = vec![0.0; wts.rows.len()];
-        row_rates.par_chunks_mut(CHUNK).enumerate().for_each(|(c, out)| {
-            for (k, r) in out.iter_mut().enumerate() {
-                let row = c * CHUNK + k;
-                let ta = temps[wts.rows[row] as usize].0;
-                let (s, e) = (wts.offsets[row] as usize, wts.offsets[row + 1] as usize);
-                let mut acc = 0.0;
-                for (&b, &w) in wts.cols[s..e].iter().zip(&wts.w[s..e]) {
-                    acc += w * (temps[b as usize].0 - ta);
+        row_rates
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, out)| {
+                for (k, r) in out.iter_mut().enumerate() {
+                    let row = c * CHUNK + k;
+                    let ta = temps[wts.rows[row] as usize].0;
+                    let (s, e) = (wts.offsets[row] as usize, wts.offsets[row + 1] as usize);
+                    *r = weighted_difference(&wts.cols[s..e], &wts.w[s..e], temps, ta);
                 }
-                *r = acc;
+            });
+        let max_rate = row_rates.iter().fold(0.0f64, |m, r| {
+            if r.is_nan() || m.is_nan() {
+                f64::NAN
+            } else {
+                m.max(r.abs())
             }
         });
         self.rates.clear();
@@ -151,9 +175,34 @@ impl System for HeatConduction {
             self.rates[i as usize] = TemperatureRate(r);
         }
         ns.frame.scatter(world, &self.rates);
+        res.insert(MaxTemperatureRate(max_rate));
         Ok(())
     }
 }
+
+/// sum_b w_b (T_b - T_a) with four partial sums: one running sum is bound by the latency of
+/// floating-point addition, four keep the pipeline full. The order is fixed, so the result does
+/// not depend on the thread count.
+#[inline]
+fn weighted_difference(cols: &[u32], w: &[f64], temps: &[Temperature], ta: f64) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let mut cc = cols.chunks_exact(4);
+    let mut wc = w.chunks_exact(4);
+    for (c, w) in (&mut cc).zip(&mut wc) {
+        for k in 0..4 {
+            acc[k] += w[k] * (temps[c[k] as usize].0 - ta);
+        }
+    }
+    let mut rest = 0.0;
+    for (&c, &w) in cc.remainder().iter().zip(wc.remainder()) {
+        rest += w * (temps[c as usize].0 - ta);
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + rest
+}
+
+/// Largest |dT/dt| of the last heat step (NaN if any rate is NaN), degrees C per second.
+#[derive(Clone, Copy, Debug)]
+pub struct MaxTemperatureRate(pub f64);
 
 /// Explicit Euler for temperatures: T += dt dT/dt on the particles that carry a rate.
 pub struct EulerTemperature;
@@ -185,15 +234,10 @@ impl System for SteadyState {
     fn name(&self) -> &str {
         "steady_state"
     }
-    fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
-        let mut max: f64 = 0.0;
-        for r in world.query_mut::<&TemperatureRate>() {
-            if r.0.is_nan() {
-                max = f64::NAN;
-                break;
-            }
-            max = max.max(r.0.abs());
-        }
+    fn run(&mut self, _world: &mut World, res: &mut Resources) -> SimResult<()> {
+        let max = res
+            .get::<MaxTemperatureRate>()
+            .map_or(f64::INFINITY, |m| m.0);
         let clock = *res.expect::<Clock>();
         res.expect_mut::<Stats>().set("max_dTdt", max);
         if max.is_nan() {

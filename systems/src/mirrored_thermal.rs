@@ -65,7 +65,8 @@ impl MirroredThermalLayers {
                 if inside_x && inside_y {
                     continue;
                 }
-                let p = self.lo + DVec2::new((i as f64 + 0.5) * self.dx, (j as f64 + 0.5) * self.dx);
+                let p =
+                    self.lo + DVec2::new((i as f64 + 0.5) * self.dx, (j as f64 + 0.5) * self.dx);
                 let mut image = p;
                 let mut walls = Vec::new();
                 if i < 0 {
@@ -134,9 +135,14 @@ impl MirrorTemperatures {
         self.links.clear();
         for g in (0..frame.len()).filter(|&i| is_ghost[i]) {
             let rule = rules[g];
-            let near = tree.nearest_neighbor(rule.image.to_array()).ok_or_else(|| {
-                SimError::config("temperature_mirror", "mirrored ghosts need interior particles with a temperature")
-            })?;
+            let near = tree
+                .nearest_neighbor(rule.image.to_array())
+                .ok_or_else(|| {
+                    SimError::config(
+                        "temperature_mirror",
+                        "mirrored ghosts need interior particles with a temperature",
+                    )
+                })?;
             let d = (DVec2::from_array(*near.geom()) - rule.image).length();
             let scale = frame.positions[g].length().max(1.0);
             if d > 1e-9 * scale {
@@ -169,7 +175,8 @@ impl System for MirrorTemperatures {
         if self.version != Some(ns.version) {
             self.resolve(world, ns)?;
         }
-        ns.frame.gather_into(world, &mut self.temps, Temperature(0.0));
+        ns.frame
+            .gather_into(world, &mut self.temps, Temperature(0.0));
         for &(g, img, rule) in &self.links {
             self.temps[g] = Temperature(rule.offset + rule.sign * self.temps[img].0);
         }
@@ -184,7 +191,10 @@ impl Plugin for MirroredThermalLayers {
     }
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
         if self.layers == 0 || !(self.dx > 0.0) {
-            return Err(SimError::config("layers", "mirrored layers need layers >= 1 and dx > 0"));
+            return Err(SimError::config(
+                "layers",
+                "mirrored layers need layers >= 1 and dx > 0",
+            ));
         }
         sim.registry_mut().register::<TemperatureMirror>();
         let mass = Mass(self.dx * self.dx * self.density);

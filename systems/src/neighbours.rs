@@ -47,7 +47,9 @@ impl System for NeighbourSearch {
     }
 
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
-        let current = res.get::<NeighbourState>().is_some_and(|s| s.frame.is_current(world));
+        let current = res
+            .get::<NeighbourState>()
+            .is_some_and(|s| s.frame.is_current(world));
         if !(self.static_particles && current) {
             self.rebuild(world, res);
         }

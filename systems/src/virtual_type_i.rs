@@ -49,13 +49,19 @@ impl Plugin for VirtualTypeIPlugin {
     }
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
         if !(self.spacing > 0.0) {
-            return Err(SimError::config("spacing", "virtual type I spacing must be positive"));
+            return Err(SimError::config(
+                "spacing",
+                "virtual type I spacing must be positive",
+            ));
         }
         let mass = Mass(self.volume * self.density);
         for (p, s) in self.points() {
             let seg = &self.segments[s];
             let mut b = hecs::EntityBuilder::new();
-            b.add(VirtualTypeI).add(Position(p)).add(mass).add(Density(self.density));
+            b.add(VirtualTypeI)
+                .add(Position(p))
+                .add(mass)
+                .add(Density(self.density));
             if let Some(t) = seg.temperature {
                 b.add(Temperature(t));
             }

@@ -17,8 +17,15 @@ pub struct BenchArgs {
 
 pub fn bench(args: BenchArgs) -> Result<(), Failure> {
     let (scene, _) = load_scene(&args.scene, &[]).map_err(Failure::input)?;
-    println!("{} on {} threads", scene.case.name(), rayon::current_num_threads());
-    println!("{:>10} {:>10} {:>10} {:>14} {:>18}", "particles", "steps", "wall_s", "steps/s", "particle-steps/s");
+    println!(
+        "{} on {} threads",
+        scene.case.name(),
+        rayon::current_num_threads()
+    );
+    println!(
+        "{:>10} {:>10} {:>10} {:>14} {:>18}",
+        "particles", "steps", "wall_s", "steps/s", "particle-steps/s"
+    );
     match &scene.case {
         Case::HeatPlate(p) => {
             for n_p in [25, 50, 100, 200] {
@@ -27,10 +34,13 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
                 p.steady_tolerance = 1e-300; // measure a fixed number of steps
                 let mut sc = scene.clone();
                 sc.case = Case::HeatPlate(p);
+                // The Euler bound of the heat stencil scales as dx^2: shrink dt past n_p = 50.
+                // The cost of a step does not depend on dt.
+                sc.dt = scene.dt * (50.0 / n_p as f64).powi(2).min(1.0);
                 sc.t_end = args.duration;
                 let mut sim = build(&sc)?;
                 sim.start()?;
-                let o = execute(sim, &sc, false).map_err(|(_, f)| f)?;
+                let o = execute(sim, &sc, false)?;
                 println!(
                     "{:>10} {:>10} {:>10.3} {:>14.0} {:>18.4e}",
                     o.active,

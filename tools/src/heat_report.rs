@@ -14,7 +14,11 @@ const CSV_HEADER: &str = "n_p,kernel,boundary,particles,steps,t_steady_s,wall_s,
 
 fn csv_row(p: &HeatPlateParams, o: &RunOutcome, e: &HeatErrors) -> String {
     let steady = o.sim.resources.get::<SteadyAt>().map_or(f64::NAN, |s| s.0);
-    let bound = o.sim.resources.get::<HeatStepBound>().map_or(f64::NAN, |b| b.0);
+    let bound = o
+        .sim
+        .resources
+        .get::<HeatStepBound>()
+        .map_or(f64::NAN, |b| b.0);
     format!(
         "{},{},{},{},{},{:.5},{:.4},{:.4e},{:.4e},{:.5},{:.5},{:.5},{:.5}",
         p.n_p,
@@ -41,22 +45,37 @@ fn write_atomic(path: &Path, text: &str) -> Result<(), Failure> {
 }
 
 /// After `sph run heat-plate`: print the figures and write field.png, error.png, errors.csv.
-pub fn report_run(_scene: &Scene, p: &HeatPlateParams, o: &RunOutcome, out: &Path) -> Result<(), Failure> {
+pub fn report_run(
+    _scene: &Scene,
+    p: &HeatPlateParams,
+    o: &RunOutcome,
+    out: &Path,
+) -> Result<(), Failure> {
     let field = plate_field(p, &o.sim.world);
     let e = errors_of(p, &field);
     if let Some(s) = o.sim.resources.get::<SteadyAt>() {
-        println!("  steady state   t = {:.4} s (max |dT/dt| < {} degC/s)", s.0, p.steady_tolerance);
+        println!(
+            "  steady state   t = {:.4} s (max |dT/dt| < {} degC/s)",
+            s.0, p.steady_tolerance
+        );
     } else {
-        println!("  steady state   not reached (max |dT/dt| >= {} degC/s)", p.steady_tolerance);
+        println!(
+            "  steady state   not reached (max |dT/dt| >= {} degC/s)",
+            p.steady_tolerance
+        );
     }
     if let Some(b) = o.sim.resources.get::<HeatStepBound>() {
-        println!("  dt bound       {:.3e} s (dt = {:.3e} s)", b.0, o.sim.clock().dt);
+        println!(
+            "  dt bound       {:.3e} s (dt = {:.3e} s)",
+            b.0,
+            o.sim.clock().dt
+        );
     }
     println!(
         "  error (degC)   max {:.4}, rms {:.4}, interior max {:.4} ({} particles); corner zones max {:.3} ({} particles)",
         e.max, e.rms, e.interior_max, e.body_count, e.corner_max, e.corner_count
     );
-    let marker = 0.5 * p.dx();
+    let marker = 0.55 * p.dx(); // a little over half a spacing: squares overlap, no pixel gaps
     let t_pts: Vec<(f64, f64, f64)> = field.iter().map(|(x, t, _)| (x.x, x.y, *t)).collect();
     let err_pts: Vec<(f64, f64, f64)> = field.iter().map(|(x, t, te)| (x.x, x.y, t - te)).collect();
     plot::field_png(
@@ -95,7 +114,10 @@ pub fn report_run(_scene: &Scene, p: &HeatPlateParams, o: &RunOutcome, out: &Pat
             lines: &[],
         },
     )?;
-    write_atomic(&out.join("errors.csv"), &format!("{CSV_HEADER}\n{}\n", csv_row(p, o, &e)))?;
+    write_atomic(
+        &out.join("errors.csv"),
+        &format!("{CSV_HEADER}\n{}\n", csv_row(p, o, &e)),
+    )?;
     println!(
         "  outputs        {}/field.png, error.png, errors.csv",
         out.display()
@@ -103,12 +125,30 @@ pub fn report_run(_scene: &Scene, p: &HeatPlateParams, o: &RunOutcome, out: &Pat
     Ok(())
 }
 
+/// One run of the sweep.
+struct SweepPoint {
+    n_p: f64,
+    err: f64,
+    wall: f64,
+}
+
+/// The runs of one kernel and boundary, by n_p.
+struct SweepLine {
+    kernel: KernelKind,
+    boundary: HeatBoundary,
+    pts: Vec<SweepPoint>,
+}
+
 /// `sph run heat-plate --sweep`: every n_p, kernel and boundary; errors.csv, convergence.png, pareto.png.
-pub fn sweep(scene: &Scene, base: &HeatPlateParams, out: &Path, progress: bool) -> Result<(), Failure> {
+pub fn sweep(
+    scene: &Scene,
+    base: &HeatPlateParams,
+    out: &Path,
+    progress: bool,
+) -> Result<(), Failure> {
     std::fs::create_dir_all(out).map_err(|e| Failure::other(format!("{}: {e}", out.display())))?;
     let mut csv = format!("{CSV_HEADER}\n");
-    // (kernel, boundary) -> [(n_p, err_max, wall)]
-    let mut lines: Vec<((KernelKind, HeatBoundary), Vec<(f64, f64, f64)>)> = Vec::new();
+    let mut lines: Vec<SweepLine> = Vec::new();
     for boundary in HeatBoundary::ALL {
         for kernel in KernelKind::ALL {
             let mut pts = Vec::new();
@@ -125,26 +165,34 @@ pub fn sweep(scene: &Scene, base: &HeatPlateParams, out: &Path, progress: bool) 
                 };
                 let mut sim = build(&sc)?;
                 sim.start()?;
-                let o = execute(sim, &sc, false).map_err(|(_, f)| f)?;
+                let o = execute(sim, &sc, false)?;
                 let e = errors_of(&p, &plate_field(&p, &o.sim.world));
                 let row = csv_row(&p, &o, &e);
                 if progress {
                     println!("{row}");
                 }
                 let _ = writeln!(csv, "{row}");
-                pts.push((n_p as f64, e.max, o.wall_s));
+                pts.push(SweepPoint {
+                    n_p: n_p as f64,
+                    err: e.max,
+                    wall: o.wall_s,
+                });
             }
-            lines.push(((kernel, boundary), pts));
+            lines.push(SweepLine {
+                kernel,
+                boundary,
+                pts,
+            });
         }
     }
     write_atomic(&out.join("errors.csv"), &csv)?;
-    let series = |f: &dyn Fn(&(f64, f64, f64)) -> (f64, f64)| -> Vec<Series> {
+    let series = |f: fn(&SweepPoint) -> (f64, f64)| -> Vec<Series> {
         lines
             .iter()
-            .map(|((k, b), pts)| Series {
-                name: format!("{} / {}", k.name(), b.name()),
-                points: pts.iter().map(f).collect(),
-                style: if *b == HeatBoundary::VirtualTypeI {
+            .map(|l| Series {
+                name: format!("{} / {}", l.kernel.name(), l.boundary.name()),
+                points: l.pts.iter().map(f).collect(),
+                style: if l.boundary == HeatBoundary::VirtualTypeI {
                     SeriesStyle::LineMarkers
                 } else {
                     SeriesStyle::Dashed
@@ -161,7 +209,7 @@ pub fn sweep(scene: &Scene, base: &HeatPlateParams, out: &Path, progress: bool) 
             log_x: true,
             log_y: true,
         },
-        &series(&|&(n, e, _)| (n, e)),
+        &series(|p| (p.n_p, p.err)),
     )?;
     plot::line_chart(
         &out.join("pareto.png"),
@@ -172,8 +220,11 @@ pub fn sweep(scene: &Scene, base: &HeatPlateParams, out: &Path, progress: bool) 
             log_x: true,
             log_y: true,
         },
-        &series(&|&(_, e, w)| (w, e)),
+        &series(|p| (p.wall, p.err)),
     )?;
-    println!("wrote {}/errors.csv, convergence.png, pareto.png", out.display());
+    println!(
+        "wrote {}/errors.csv, convergence.png, pareto.png",
+        out.display()
+    );
     Ok(())
 }

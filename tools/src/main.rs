@@ -12,7 +12,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "sph", version, about = "A 2D SPH engine: boundary treatments compared on the paper's cases")]
+#[command(
+    name = "sph",
+    version,
+    about = "A 2D SPH engine: boundary treatments compared on the paper's cases"
+)]
 struct Cli {
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long, global = true)]
@@ -80,13 +84,19 @@ pub fn default_out(case: &str) -> PathBuf {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    if let Some(n) = cli.threads {
-        if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(n).build_global() {
-            eprintln!("error: --threads {n}: {e}");
+    // Run the whole command on a worker of the pool: parallel loops started from a worker are
+    // shared by work stealing, without waking a sleeping thread from outside at every step.
+    let pool = match rayon::ThreadPoolBuilder::new()
+        .num_threads(cli.threads.unwrap_or(0))
+        .build()
+    {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: --threads: {e}");
             return ExitCode::from(2);
         }
-    }
-    let result = match cli.command {
+    };
+    let result = pool.install(|| match cli.command {
         Command::List => {
             println!("Built-in cases (run with `sph run NAME`):");
             for (name, about) in sph_cases::builtins() {
@@ -96,7 +106,7 @@ fn main() -> ExitCode {
         }
         Command::Run(args) => run::run(args),
         Command::Bench(args) => bench::bench(args),
-    };
+    });
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {

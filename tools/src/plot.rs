@@ -78,8 +78,9 @@ pub struct Series {
     pub style: SeriesStyle,
 }
 
-/// How a [`Series`] is drawn.
+/// How a [`Series`] is drawn. (Markers suit reference data points, e.g. Ghia's profiles.)
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[allow(dead_code)] // not every style is used by every case yet
 pub enum SeriesStyle {
     Line,
     Markers,

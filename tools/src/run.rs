@@ -55,7 +55,7 @@ pub fn build(scene: &Scene) -> Result<Simulation, Failure> {
 
 /// Step `sim` to the scene's end time with an optional progress bar; `finish` is always called,
 /// so the log is complete even when the run diverges.
-pub fn execute(mut sim: Simulation, scene: &Scene, progress: bool) -> Result<RunOutcome, (Simulation, Failure)> {
+pub fn execute(mut sim: Simulation, scene: &Scene, progress: bool) -> Result<RunOutcome, Failure> {
     let bar = if progress {
         let total = (scene.t_end / scene.dt).round() as u64;
         let b = ProgressBar::new(total.max(1));
@@ -96,13 +96,16 @@ pub fn execute(mut sim: Simulation, scene: &Scene, progress: bool) -> Result<Run
             end,
             active,
         }),
-        (Err(e), _) | (Ok(_), Err(e)) => Err((sim, e.into())),
+        (Err(e), _) | (Ok(_), Err(e)) => Err(e.into()),
     }
 }
 
 pub fn run(args: RunArgs) -> Result<(), Failure> {
     let (scene, label) = load_scene(&args.scene, &args.sets).map_err(Failure::input)?;
-    let out = args.out.clone().unwrap_or_else(|| default_out(scene.case.name()));
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| default_out(scene.case.name()));
     if args.sweep {
         return match &scene.case {
             Case::HeatPlate(p) => heat_report::sweep(&scene, p, &out, !args.quiet),
@@ -134,7 +137,7 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
     println!("{}: {} ({})", scene.case.name(), label, listing.join(", "));
     let outcome = match execute(sim, &scene, !args.quiet) {
         Ok(o) => o,
-        Err((_sim, f)) => {
+        Err(f) => {
             eprintln!("the log so far is in {}", log_path.display());
             return Err(f);
         }

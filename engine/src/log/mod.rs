@@ -15,4 +15,6 @@ mod schema;
 
 pub use reader::{FrameInfo, LogReader};
 pub use recorder::{Recorder, RecorderOptions};
-pub use schema::{decode_frame, encode_frame, FrameMessage, FRAME_SCHEMA, FRAME_TOPIC, STATS_SCHEMA, STATS_TOPIC};
+pub use schema::{
+    decode_frame, encode_frame, FrameMessage, FRAME_SCHEMA, FRAME_TOPIC, STATS_SCHEMA, STATS_TOPIC,
+};

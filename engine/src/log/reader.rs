@@ -50,8 +50,11 @@ impl LogReader {
         }
         let mut metadata = BTreeMap::new();
         let mut truncated = None;
-        let linear = mcap::read::LinearReader::new_with_options(bytes, mcap::read::Options::IgnoreEndMagic.into())
-            .map_err(|e| bad(e.to_string()))?;
+        let linear = mcap::read::LinearReader::new_with_options(
+            bytes,
+            mcap::read::Options::IgnoreEndMagic.into(),
+        )
+        .map_err(|e| bad(e.to_string()))?;
         for rec in linear {
             match rec {
                 Ok(mcap::records::Record::Metadata(m)) => {
@@ -67,8 +70,11 @@ impl LogReader {
         let mut frames = Vec::new();
         let mut stats = Vec::new();
         let mut other_topics = BTreeMap::new();
-        let stream = mcap::MessageStream::new_with_options(bytes, mcap::read::Options::IgnoreEndMagic.into())
-            .map_err(|e| bad(e.to_string()))?;
+        let stream = mcap::MessageStream::new_with_options(
+            bytes,
+            mcap::read::Options::IgnoreEndMagic.into(),
+        )
+        .map_err(|e| bad(e.to_string()))?;
         for msg in stream {
             let msg = match msg {
                 Ok(m) => m,
@@ -113,11 +119,17 @@ impl LogReader {
 
     /// The scene as RON text, if the log holds it.
     pub fn scene_ron(&self) -> Option<&str> {
-        self.metadata.get("scene").and_then(|m| m.get("ron")).map(|s| s.as_str())
+        self.metadata
+            .get("scene")
+            .and_then(|m| m.get("ron"))
+            .map(|s| s.as_str())
     }
 
     pub fn scene_name(&self) -> Option<&str> {
-        self.metadata.get("scene").and_then(|m| m.get("name")).map(|s| s.as_str())
+        self.metadata
+            .get("scene")
+            .and_then(|m| m.get("name"))
+            .map(|s| s.as_str())
     }
 
     pub fn frames(&self) -> Vec<FrameInfo> {
@@ -146,13 +158,19 @@ impl LogReader {
     }
 
     /// Load frame `k` into a new world.
-    pub fn load_world(&self, registry: &ComponentRegistry, k: usize) -> SimResult<(hecs::World, Clock)> {
+    pub fn load_world(
+        &self,
+        registry: &ComponentRegistry,
+        k: usize,
+    ) -> SimResult<(hecs::World, Clock)> {
         let (snap, clock) = self.frame(registry, k)?;
         let mut world = hecs::World::new();
-        registry.restore(&snap, &mut world).map_err(|m| SimError::Log {
-            path: self.path.clone(),
-            message: format!("frame {k}: {m}"),
-        })?;
+        registry
+            .restore(&snap, &mut world)
+            .map_err(|m| SimError::Log {
+                path: self.path.clone(),
+                message: format!("frame {k}: {m}"),
+            })?;
         Ok((world, clock))
     }
 }

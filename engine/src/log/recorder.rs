@@ -88,7 +88,10 @@ impl Recorder {
         let mut meta = BTreeMap::new();
         meta.insert("name".to_string(), opts.scene_name.clone());
         meta.insert("ron".to_string(), opts.scene_ron.clone());
-        meta.insert("engine".to_string(), format!("sph-engine {}", env!("CARGO_PKG_VERSION")));
+        meta.insert(
+            "engine".to_string(),
+            format!("sph-engine {}", env!("CARGO_PKG_VERSION")),
+        );
         writer
             .write_metadata(&mcap::records::Metadata {
                 name: "scene".to_string(),
@@ -122,7 +125,10 @@ impl Recorder {
     }
 
     fn write(&mut self, channel: u16, clock: &Clock, data: &[u8]) -> SimResult<()> {
-        let w = self.writer.as_mut().ok_or_else(|| log_err(&self.part, "log already finished"))?;
+        let w = self
+            .writer
+            .as_mut()
+            .ok_or_else(|| log_err(&self.part, "log already finished"))?;
         let t = log_time(clock.time);
         w.write_to_known_channel(
             &mcap::records::MessageHeader {
@@ -145,6 +151,11 @@ impl Recorder {
         let snap = registry.snapshot(world);
         let bytes = encode_frame(registry, &snap, &clock);
         self.write(self.frame_channel, &clock, &bytes)?;
+        // Close the chunk: each frame reaches the disk whole, so a killed run's log still
+        // holds every frame written before the kill.
+        if let Some(w) = self.writer.as_mut() {
+            w.flush().map_err(|e| log_err(&self.part, e))?;
+        }
         self.last_frame_step = Some(clock.step);
         self.frames += 1;
         Ok(())
@@ -193,10 +204,10 @@ impl System for Recorder {
 
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         let step = res.expect::<Clock>().step;
-        if step % self.opts.stats_every.max(1) == 0 {
+        if step.is_multiple_of(self.opts.stats_every.max(1)) {
             self.log_stats(res)?;
         }
-        if step % self.opts.frame_every.max(1) == 0 {
+        if step.is_multiple_of(self.opts.frame_every.max(1)) {
             self.log_frame(world, res)?;
         }
         Ok(())

@@ -75,7 +75,10 @@ fn decode_f64s(text: &str) -> Result<Vec<f64>, String> {
         .decode(text)
         .map_err(|e| format!("bad base64: {e}"))?;
     if bytes.len() % 8 != 0 {
-        return Err(format!("{} bytes is not a whole number of f64 values", bytes.len()));
+        return Err(format!(
+            "{} bytes is not a whole number of f64 values",
+            bytes.len()
+        ));
     }
     Ok(bytes
         .chunks_exact(8)
@@ -91,8 +94,13 @@ pub fn encode_frame(registry: &ComponentRegistry, snap: &Snapshot, clock: &Clock
         let mut columns = BTreeMap::new();
         let mut c = 0;
         for name in &g.components {
-            let e = registry.get(name).expect("snapshot components come from the registry");
-            fields.insert(name.clone(), e.fields.iter().map(|s| s.to_string()).collect());
+            let e = registry
+                .get(name)
+                .expect("snapshot components come from the registry");
+            fields.insert(
+                name.clone(),
+                e.fields.iter().map(|s| s.to_string()).collect(),
+            );
             if !e.fields.is_empty() {
                 columns.insert(name.clone(), encode_f64s(&g.columns[c]));
                 c += 1;
@@ -116,15 +124,19 @@ pub fn encode_frame(registry: &ComponentRegistry, snap: &Snapshot, clock: &Clock
 }
 
 /// Parse a frame message back into a snapshot and the clock it was taken at.
-pub fn decode_frame(registry: &ComponentRegistry, bytes: &[u8]) -> Result<(Snapshot, Clock), String> {
-    let msg: FrameMessage = serde_json::from_slice(bytes).map_err(|e| format!("frame message: {e}"))?;
+pub fn decode_frame(
+    registry: &ComponentRegistry,
+    bytes: &[u8],
+) -> Result<(Snapshot, Clock), String> {
+    let msg: FrameMessage =
+        serde_json::from_slice(bytes).map_err(|e| format!("frame message: {e}"))?;
     let mut groups = Vec::with_capacity(msg.groups.len());
     for g in msg.groups {
         let mut columns = Vec::new();
         for name in &g.components {
-            let e = registry
-                .get(name)
-                .ok_or_else(|| format!("unknown component `{name}` (no loaded plugin registers it)"))?;
+            let e = registry.get(name).ok_or_else(|| {
+                format!("unknown component `{name}` (no loaded plugin registers it)")
+            })?;
             if e.fields.is_empty() {
                 continue;
             }

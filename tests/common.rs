@@ -1,0 +1,42 @@
+//! Helpers shared by the integration tests.
+
+use sph_cases::heat_plate::{HeatBoundary, HeatPlateParams};
+use sph_engine::prelude::*;
+
+/// Heat-plate parameters at a reduced size.
+#[allow(dead_code)]
+pub fn plate(n_p: usize, boundary: HeatBoundary) -> HeatPlateParams {
+    HeatPlateParams {
+        n_p,
+        kernel: KernelKind::Cubic,
+        support_dx: 2.5,
+        boundary,
+        diffusivity: 1.0,
+        t_bottom: 100.0,
+        t_walls: 0.0,
+        t_initial: 0.0,
+        steady_tolerance: 0.1,
+    }
+}
+
+/// A fresh directory under the system temp dir.
+#[allow(dead_code)]
+pub fn temp_dir(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("sph-test-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Run `sim` for `steps` steps (or until it stops) and finish it.
+#[allow(dead_code)]
+pub fn run_steps(sim: &mut Simulation, steps: u64) {
+    sim.start().unwrap();
+    for _ in 0..steps {
+        sim.step().unwrap();
+        if sim.resources.expect_mut::<Control>().stop.take().is_some() {
+            break;
+        }
+    }
+    sim.finish().unwrap();
+}

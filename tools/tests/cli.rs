@@ -1,0 +1,147 @@
+//! The `sph` command line: exit codes, messages and "nothing written" on bad input.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn sph() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_sph"))
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sph-cli-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn list_names_every_builtin() {
+    let out = sph().arg("list").output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    for (name, _) in sph_cases::builtins() {
+        assert!(text.contains(name), "{text}");
+    }
+}
+
+#[test]
+fn malformed_scene_gives_file_line_column_and_exit_2_and_writes_nothing() {
+    let dir = temp_dir("malformed");
+    let scene = dir.join("bad.ron");
+    let good = sph_cases::builtin("heat-plate").unwrap();
+    // Break the value of one field on a known line.
+    let line = good
+        .lines()
+        .position(|l| l.contains("diffusivity:"))
+        .unwrap()
+        + 1;
+    let bad = good.replace("diffusivity: 1.0,", "diffusivity: one,");
+    std::fs::write(&scene, bad).unwrap();
+    let out_dir = dir.join("out");
+    let out = sph()
+        .args([
+            "run",
+            scene.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(&format!("bad.ron:{line}:")), "{err}");
+    assert!(err.contains("diffusivity"), "{err}");
+    assert!(!out_dir.exists(), "nothing may be written on bad input");
+}
+
+#[test]
+fn unknown_field_and_bad_override_are_named() {
+    let dir = temp_dir("unknown");
+    let scene = dir.join("extra.ron");
+    let text = sph_cases::builtin("heat-plate")
+        .unwrap()
+        .replace("n_p: 50,", "n_p: 50, speed: 3,");
+    std::fs::write(&scene, text).unwrap();
+    let out = sph()
+        .args(["run", scene.to_str().unwrap(), "-q"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("speed"));
+
+    let out = sph()
+        .args(["run", "heat-plate", "-q", "--set", "warp=9"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("warp") && err.contains("n_p"),
+        "lists the valid fields: {err}"
+    );
+
+    let out = sph()
+        .args(["run", "heat-plate", "-q", "--set", "kernel=octic"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("quintic"),
+        "lists the valid kernels"
+    );
+}
+
+#[test]
+fn unstable_time_step_is_refused_before_anything_is_written() {
+    let dir = temp_dir("dt");
+    let out_dir = dir.join("out");
+    let out = sph()
+        .args([
+            "run",
+            "heat-plate",
+            "-q",
+            "--set",
+            "dt=1e-3",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("stability bound"));
+    assert!(!out_dir.exists());
+}
+
+#[test]
+fn a_small_run_writes_its_outputs() {
+    let dir = temp_dir("small");
+    let out_dir = dir.join("out");
+    let out = sph()
+        .args([
+            "run",
+            "heat-plate",
+            "-q",
+            "--set",
+            "n_p=12",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for f in ["run.mcap", "field.png", "error.png", "errors.csv"] {
+        assert!(out_dir.join(f).exists(), "{f} missing");
+    }
+    let csv = std::fs::read_to_string(out_dir.join("errors.csv")).unwrap();
+    assert!(csv.starts_with("n_p,kernel,boundary"));
+    assert!(csv
+        .lines()
+        .nth(1)
+        .unwrap()
+        .starts_with("12,cubic,virtual_type_i,"));
+}
