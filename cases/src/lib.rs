@@ -5,5 +5,6 @@
 
 pub mod heat_plate;
 pub mod scene;
+pub mod still_water;
 
 pub use scene::{builtin, builtins, load_scene, Case, Scene};

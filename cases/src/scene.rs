@@ -23,12 +23,14 @@ pub struct Scene {
 #[serde(rename_all = "snake_case")]
 pub enum Case {
     HeatPlate(crate::heat_plate::HeatPlateParams),
+    StillWater(crate::still_water::StillWaterParams),
 }
 
 impl Case {
     pub fn name(&self) -> &'static str {
         match self {
             Case::HeatPlate(_) => "heat-plate",
+            Case::StillWater(_) => "still-water",
         }
     }
 }
@@ -61,6 +63,7 @@ impl Scene {
         }
         match &self.case {
             Case::HeatPlate(p) => p.validate().map_err(|(f, m)| bad(f, m)),
+            Case::StillWater(p) => p.validate().map_err(|(f, m)| bad(f, m)),
         }
     }
 
@@ -79,11 +82,18 @@ impl Scene {
     }
 }
 
-const BUILTINS: &[(&str, &str, &str)] = &[(
-    "heat-plate",
-    include_str!("../heat-plate.ron"),
-    "heat diffusion in a unit plate, Dirichlet walls (paper 4.1); vs the series solution",
-)];
+const BUILTINS: &[(&str, &str, &str)] = &[
+    (
+        "heat-plate",
+        include_str!("../heat-plate.ron"),
+        "heat diffusion in a unit plate, Dirichlet walls (paper 4.1); vs the series solution",
+    ),
+    (
+        "still-water",
+        include_str!("../still-water.ron"),
+        "still water in an open tank, virtual type II walls (paper 4.2); vs hydrostatics",
+    ),
+];
 
 /// (name, one-line description) of every built-in case.
 pub fn builtins() -> Vec<(&'static str, &'static str)> {

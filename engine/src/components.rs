@@ -192,3 +192,8 @@ pub fn count_kinds(world: &hecs::World) -> [usize; 6] {
     }
     n
 }
+
+/// Where a particle started, m: drift and displacement figures are measured from it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Origin(pub DVec2);
+logged_vec2!(Origin, "origin");

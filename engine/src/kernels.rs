@@ -82,23 +82,27 @@ impl Kernel {
     }
 
     /// Support radius k h: W and its gradient vanish at and beyond it.
+    #[inline]
     pub fn support(&self) -> f64 {
         self.kind.support_factor() * self.h
     }
 
     /// W(r).
+    #[inline]
     pub fn w(&self, r: f64) -> f64 {
         let q = r / self.h;
         self.sigma * shape(self.kind, q)
     }
 
     /// dW/dr at distance r (zero at r = 0 and outside the support).
+    #[inline]
     pub fn dw_dr(&self, r: f64) -> f64 {
         let q = r / self.h;
         self.sigma * shape_derivative(self.kind, q) / self.h
     }
 
     /// grad_a W(x_a - x_b) for `x_ab = x_a - x_b`.
+    #[inline]
     pub fn grad(&self, x_ab: DVec2) -> DVec2 {
         let r = x_ab.length();
         if r <= 0.0 {
@@ -107,16 +111,20 @@ impl Kernel {
         x_ab * (self.dw_dr(r) / r)
     }
 
-    /// (dW/dr)/r, the factor F with grad W = x_ab F; finite at r = 0 for smooth kernels.
+    /// (dW/dr)/r, the factor F with grad W = x_ab F; zero at r = 0. This is the hot function of
+    /// every pair loop, so it is written as sigma/h^2 (f'(q)/q), with one division at most.
+    #[inline]
     pub fn f_over_r(&self, r: f64) -> f64 {
         if r <= 0.0 {
             return 0.0;
         }
-        self.dw_dr(r) / r
+        let q = r / self.h;
+        self.sigma / (self.h * self.h) * shape_derivative_over_q(self.kind, q)
     }
 }
 
 /// The dimensionless shape f(q) with W = sigma f(q).
+#[inline]
 fn shape(kind: KernelKind, q: f64) -> f64 {
     match kind {
         KernelKind::Cubic => {
@@ -152,6 +160,7 @@ fn shape(kind: KernelKind, q: f64) -> f64 {
 }
 
 /// df/dq.
+#[inline]
 fn shape_derivative(kind: KernelKind, q: f64) -> f64 {
     match kind {
         KernelKind::Cubic => {
@@ -180,6 +189,44 @@ fn shape_derivative(kind: KernelKind, q: f64) -> f64 {
             if q < 2.0 {
                 // d/dq [(1 - q/2)^4 (2q + 1)] = -5 q (1 - q/2)^3
                 -5.0 * q * (1.0 - 0.5 * q).powi(3)
+            } else {
+                0.0
+            }
+        }
+    }
+}
+
+/// f'(q)/q, without dividing where the polynomial allows it.
+#[inline]
+fn shape_derivative_over_q(kind: KernelKind, q: f64) -> f64 {
+    match kind {
+        KernelKind::Cubic => {
+            if q < 1.0 {
+                -3.0 + 2.25 * q
+            } else if q < 2.0 {
+                -0.75 * (2.0 - q) * (2.0 - q) / q
+            } else {
+                0.0
+            }
+        }
+        KernelKind::Quintic => {
+            if q < 3.0 {
+                shape_derivative(kind, q) / q
+            } else {
+                0.0
+            }
+        }
+        KernelKind::Gaussian => {
+            if q < 3.0 {
+                -2.0 * (-q * q).exp()
+            } else {
+                0.0
+            }
+        }
+        KernelKind::WendlandC2 => {
+            if q < 2.0 {
+                let t = 1.0 - 0.5 * q;
+                -5.0 * t * t * t
             } else {
                 0.0
             }
@@ -289,6 +336,22 @@ mod tests {
                 assert!(d.dot(k.grad(d)) < 0.0, "{kind:?}");
             }
             assert_eq!(k.grad(DVec2::ZERO), DVec2::ZERO);
+        }
+    }
+
+    #[test]
+    fn f_over_r_is_the_radial_derivative_over_r() {
+        for kind in KernelKind::ALL {
+            let k = Kernel::new(kind, 0.9);
+            for i in 1..100 {
+                let r = i as f64 * k.support() / 100.0;
+                let a = k.f_over_r(r);
+                let b = k.dw_dr(r) / r;
+                assert!(
+                    (a - b).abs() <= 1e-12 * b.abs().max(1e-300) + 1e-300,
+                    "{kind:?} r={r}: {a} vs {b}"
+                );
+            }
         }
     }
 

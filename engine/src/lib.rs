@@ -40,7 +40,9 @@ pub mod prelude {
     pub use crate::registry::{ComponentRegistry, Snapshot};
     pub use crate::resources::Resources;
     pub use crate::schedule::{system, Stage, System};
-    pub use crate::simulation::{Clock, Control, Plugin, RunEnd, Simulation, Stats};
+    pub use crate::simulation::{
+        Clock, Control, Passes, Plugin, RunEnd, Simulation, Stats, Substep,
+    };
     pub use glam::DVec2;
     pub use hecs::World;
 }

@@ -63,6 +63,7 @@ impl Default for ComponentRegistry {
         r.register::<Pressure>();
         r.register::<Temperature>();
         r.register::<TemperatureRate>();
+        r.register::<Origin>();
         r
     }
 }

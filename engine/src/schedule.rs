@@ -94,6 +94,8 @@ where
 #[derive(Default)]
 pub struct Schedule {
     systems: Vec<(Stage, Box<dyn System>)>,
+    /// Wall time spent in each system's `run`, same order as `systems`.
+    times: Vec<std::time::Duration>,
 }
 
 impl Schedule {
@@ -105,6 +107,7 @@ impl Schedule {
         // Keep the list sorted by stage; a stable insert after the last system of the same stage.
         let at = self.systems.partition_point(|(s, _)| *s <= stage);
         self.systems.insert(at, (stage, system));
+        self.times.insert(at, std::time::Duration::ZERO);
     }
 
     /// (stage, name) of every system, in run order.
@@ -112,6 +115,15 @@ impl Schedule {
         self.systems
             .iter()
             .map(|(s, sys)| (*s, sys.name().to_string()))
+            .collect()
+    }
+
+    /// (stage, name, seconds spent in `run`) of every system, in run order.
+    pub fn timings(&self) -> Vec<(Stage, String, f64)> {
+        self.systems
+            .iter()
+            .zip(&self.times)
+            .map(|((s, sys), t)| (*s, sys.name().to_string(), t.as_secs_f64()))
             .collect()
     }
 
@@ -127,9 +139,11 @@ impl Schedule {
         world: &mut World,
         res: &mut Resources,
     ) -> SimResult<()> {
-        for (stage, sys) in self.systems.iter_mut() {
+        for ((stage, sys), t) in self.systems.iter_mut().zip(self.times.iter_mut()) {
             if *stage >= from && *stage <= to {
+                let t0 = std::time::Instant::now();
                 sys.run(world, res)?;
+                *t += t0.elapsed();
             }
         }
         Ok(())

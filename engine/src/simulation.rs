@@ -32,6 +32,18 @@ impl Stats {
     }
 }
 
+/// How many passes through the stages `Neighbours` to `BoundaryPost` make one time step: 1 for
+/// one-stage integrators (Euler), 2 for the symplectic scheme. Set by the integrator's plugin.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Passes(pub u32);
+
+/// The pass now running within the step (0-based), for systems that act differently in each.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Substep {
+    pub index: u32,
+    pub count: u32,
+}
+
 /// A system's request to end the run early (e.g. steady state reached), with the reason.
 #[derive(Clone, Debug, Default)]
 pub struct Control {
@@ -135,7 +147,7 @@ impl Simulation {
         Ok(())
     }
 
-    /// Advance one time step through all stages.
+    /// Advance one time step through all stages (the first ones once per integrator pass).
     pub fn step(&mut self) -> SimResult<()> {
         self.start()?;
         if !(self.clock().dt > 0.0) {

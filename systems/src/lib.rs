@@ -3,10 +3,12 @@
 //! The physics systems and boundary plugins of the SPH engine. Each module holds one concept:
 //! a system (something that runs in a stage each step) and the plugin that sets it up.
 
+pub mod fluid;
 pub mod heat;
 pub mod mirrored_thermal;
 pub mod neighbours;
 pub mod virtual_type_i;
+pub mod virtual_type_ii;
 
 pub use heat::HeatPlugin;
 pub use mirrored_thermal::MirroredThermalLayers;

@@ -1,39 +1,102 @@
 //! The Neighbours stage: number the particles (the frame) and build their neighbour lists.
 
+use rayon::prelude::*;
 use sph_engine::frame::ParticleFrame;
-use sph_engine::neighbours::{CellGrid, NeighbourList};
+use sph_engine::neighbours::{CellGrid, NeighbourList, CHUNK};
 use sph_engine::prelude::*;
 
 /// The frame and neighbour lists of the current step, shared by every pair loop.
 pub struct NeighbourState {
     pub frame: ParticleFrame,
     pub list: NeighbourList,
+    /// The cell grid the lists came from, for queries at arbitrary points (probes, ghost images).
+    pub grid: CellGrid,
+    /// Kernel gradient factor F = (dW/dr)/r of each pair, in list order: grad_a W_ab = x_ab F.
+    /// Computed once per rebuild and shared by every pair loop of the step.
+    pub pair_f: Vec<f64>,
     /// Search radius (the kernel support).
     pub radius: f64,
     /// Incremented at each rebuild, so that systems caching per-pair data know when to redo it.
     pub version: u64,
 }
 
+impl NeighbourState {
+    /// x_a - x_b for frame indices a and b.
+    #[inline]
+    pub fn delta(&self, a: usize, b: usize) -> DVec2 {
+        self.frame.positions[a] - self.frame.positions[b]
+    }
+
+    /// The neighbours of `a` with their kernel gradient factors F.
+    #[inline]
+    pub fn pairs(&self, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let (s, e) = (
+            self.list.offsets[a] as usize,
+            self.list.offsets[a + 1] as usize,
+        );
+        self.list.indices[s..e]
+            .iter()
+            .map(|&b| b as usize)
+            .zip(self.pair_f[s..e].iter().copied())
+    }
+
+    /// Call `f(j, x - x_j)` for every particle j within the search radius of the point `x`.
+    pub fn for_each_near(&self, x: DVec2, mut f: impl FnMut(usize, DVec2)) {
+        let r2 = self.radius * self.radius;
+        self.grid.for_each_candidate(x, |j| {
+            let d = x - self.frame.positions[j as usize];
+            if d.length_squared() < r2 {
+                f(j as usize, d);
+            }
+        });
+    }
+}
+
 /// Builds [`NeighbourState`] each step, or once when particles never move.
 pub struct NeighbourSearch {
-    pub radius: f64,
+    pub kernel: Kernel,
     /// Particles never move: build once (and again only if particles are added or removed).
     pub static_particles: bool,
 }
 
 impl NeighbourSearch {
     fn rebuild(&self, world: &World, res: &mut Resources) {
+        let radius = self.kernel.support();
         let frame = ParticleFrame::build(world);
-        let grid = CellGrid::build(&frame.positions, self.radius);
-        let list = grid.neighbour_list(&frame.positions, self.radius);
+        let grid = CellGrid::build(&frame.positions, radius);
+        let list = grid.neighbour_list(&frame.positions, radius);
+        let pair_f = kernel_factors(&frame, &list, &self.kernel);
         let version = res.get::<NeighbourState>().map_or(0, |s| s.version + 1);
         res.insert(NeighbourState {
             frame,
             list,
-            radius: self.radius,
+            grid,
+            pair_f,
+            radius,
             version,
         });
     }
+}
+
+/// F = (dW/dr)/r for every pair, in parallel over fixed chunks of particles.
+fn kernel_factors(frame: &ParticleFrame, list: &NeighbourList, kernel: &Kernel) -> Vec<f64> {
+    let n = list.len();
+    let parts: Vec<Vec<f64>> = (0..n)
+        .into_par_iter()
+        .step_by(CHUNK)
+        .map(|start| {
+            let end = (start + CHUNK).min(n);
+            let mut out = Vec::with_capacity((list.offsets[end] - list.offsets[start]) as usize);
+            for a in start..end {
+                for &b in list.of(a) {
+                    let r = (frame.positions[a] - frame.positions[b as usize]).length();
+                    out.push(kernel.f_over_r(r));
+                }
+            }
+            out
+        })
+        .collect();
+    parts.concat()
 }
 
 impl System for NeighbourSearch {
@@ -72,7 +135,7 @@ impl Plugin for NeighbourPlugin {
         sim.add_system(
             Stage::Neighbours,
             NeighbourSearch {
-                radius: self.kernel.support(),
+                kernel: self.kernel,
                 static_particles: self.static_particles,
             },
         );

@@ -27,6 +27,11 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
         "particles", "steps", "wall_s", "steps/s", "particle-steps/s"
     );
     match &scene.case {
+        Case::StillWater(_) => {
+            return Err(Failure::input(
+                "sph bench still-water: not yet (see the still-water study)",
+            ))
+        }
         Case::HeatPlate(p) => {
             for n_p in [25, 50, 100, 200] {
                 let mut p = p.clone();

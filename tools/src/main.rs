@@ -6,6 +6,7 @@ mod bench;
 mod heat_report;
 mod plot;
 mod run;
+mod still_water_report;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;

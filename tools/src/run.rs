@@ -1,6 +1,6 @@
 //! `sph run`: load a scene, run it with a progress bar, write the log and the case's outputs.
 
-use crate::{default_out, heat_report, Failure};
+use crate::{default_out, heat_report, still_water_report, Failure};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use sph_cases::{load_scene, Case, Scene};
@@ -27,6 +27,9 @@ pub struct RunArgs {
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Print the schedule and the wall time spent in each system.
+    #[arg(long)]
+    pub profile: bool,
 }
 
 /// What one run measured.
@@ -35,13 +38,23 @@ pub struct RunOutcome {
     pub steps: u64,
     pub wall_s: f64,
     pub end: RunEnd,
-    /// Particles whose state is integrated (the cost driver).
+    /// Particles whose state is integrated.
     pub active: usize,
+    /// All particles (boundary particles included: they take part in every pair loop).
+    pub total: usize,
+    /// Why the run stopped early, if it diverged (the log is complete up to there).
+    pub error: Option<sph_engine::error::SimError>,
 }
 
 impl RunOutcome {
+    /// Integrated particles x steps per second of wall time.
     pub fn particle_steps_per_s(&self) -> f64 {
         self.active as f64 * self.steps as f64 / self.wall_s.max(1e-12)
+    }
+
+    /// All particles x steps per second (the figure PySPH and DualSPHysics report, walls included).
+    pub fn all_particle_steps_per_s(&self) -> f64 {
+        self.total as f64 * self.steps as f64 / self.wall_s.max(1e-12)
     }
 }
 
@@ -49,12 +62,14 @@ impl RunOutcome {
 pub fn build(scene: &Scene) -> Result<Simulation, Failure> {
     let sim = match &scene.case {
         Case::HeatPlate(p) => sph_cases::heat_plate::build(p, scene.dt, scene.stats_every)?,
+        Case::StillWater(p) => sph_cases::still_water::build(p, scene.dt)?,
     };
     Ok(sim)
 }
 
 /// Step `sim` to the scene's end time with an optional progress bar; `finish` is always called,
-/// so the log is complete even when the run diverges.
+/// so the log is complete even when the run diverges. A divergence is returned in the outcome
+/// (`error`), so that studies can report it; other failures are errors.
 pub fn execute(mut sim: Simulation, scene: &Scene, progress: bool) -> Result<RunOutcome, Failure> {
     let bar = if progress {
         let total = (scene.t_end / scene.dt).round() as u64;
@@ -69,6 +84,7 @@ pub fn execute(mut sim: Simulation, scene: &Scene, progress: bool) -> Result<Run
     };
     let active = sim.world.query::<&TemperatureRate>().iter().len()
         + sim.world.query::<&Fluid>().iter().len();
+    let total = sim.world.query::<&Position>().iter().len();
     let step0 = sim.clock().step;
     let t0 = Instant::now();
     let mut last = Instant::now();
@@ -88,16 +104,22 @@ pub fn execute(mut sim: Simulation, scene: &Scene, progress: bool) -> Result<Run
     }
     let steps = sim.clock().step - step0;
     let fin = sim.finish();
-    match (result, fin) {
-        (Ok(end), Ok(())) => Ok(RunOutcome {
-            sim,
-            steps,
-            wall_s,
-            end,
-            active,
-        }),
-        (Err(e), _) | (Ok(_), Err(e)) => Err(e.into()),
-    }
+    let (end, error) = match (result, fin) {
+        (Ok(end), Ok(())) => (end, None),
+        (Err(e @ SimError::Diverged { .. }), Ok(())) => {
+            (RunEnd::Stopped("diverged".into()), Some(e))
+        }
+        (Err(e), _) | (Ok(_), Err(e)) => return Err(e.into()),
+    };
+    Ok(RunOutcome {
+        sim,
+        steps,
+        wall_s,
+        end,
+        active,
+        total,
+        error,
+    })
 }
 
 pub fn run(args: RunArgs) -> Result<(), Failure> {
@@ -109,6 +131,7 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
     if args.sweep {
         return match &scene.case {
             Case::HeatPlate(p) => heat_report::sweep(&scene, p, &out, !args.quiet),
+            Case::StillWater(p) => still_water_report::study(&scene, p, &out, !args.quiet),
         };
     }
     let mut sim = build(&scene)?;
@@ -135,29 +158,48 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
         .map(|(k, n)| format!("{n} {}", KIND_NAMES[k]))
         .collect();
     println!("{}: {} ({})", scene.case.name(), label, listing.join(", "));
-    let outcome = match execute(sim, &scene, !args.quiet) {
+    let mut outcome = match execute(sim, &scene, !args.quiet) {
         Ok(o) => o,
         Err(f) => {
             eprintln!("the log so far is in {}", log_path.display());
             return Err(f);
         }
     };
+    if let Some(e) = outcome.error.take() {
+        eprintln!("the log up to the divergence is in {}", log_path.display());
+        return Err(e.into());
+    }
     println!("  particles      {}", listing.join(", "));
     println!("  steps          {}", outcome.steps);
     println!("  simulated time {:.6} s", outcome.sim.clock().time);
     println!("  wall time      {:.3} s", outcome.wall_s);
     println!(
-        "  speed          {:.3e} particle-steps/s ({} active particles, {} threads)",
+        "  speed          {:.3e} particle-steps/s ({} integrated particles; {:.3e} counting all {}), {} threads",
         outcome.particle_steps_per_s(),
         outcome.active,
+        outcome.all_particle_steps_per_s(),
+        outcome.total,
         rayon::current_num_threads()
     );
     match &outcome.end {
         RunEnd::EndTime => println!("  ended at       t_end"),
         RunEnd::Stopped(why) => println!("  stopped        {why}"),
     }
+    if args.profile {
+        println!("  schedule (stage, system, wall time in run):");
+        for (stage, name, secs) in outcome.sim.schedule.timings() {
+            println!(
+                "    {:<15} {:<26} {:>8.3} s {:>5.1} %",
+                format!("{stage:?}"),
+                name,
+                secs,
+                100.0 * secs / outcome.wall_s
+            );
+        }
+    }
     match &scene.case {
         Case::HeatPlate(p) => heat_report::report_run(&scene, p, &outcome, &out)?,
+        Case::StillWater(p) => still_water_report::report_run(p, outcome, &out, &log_path)?,
     }
     println!("  log            {}", log_path.display());
     Ok(())

@@ -1,0 +1,72 @@
+//! The Density stage: the continuity equation (paper eq. 05), with optional delta-SPH diffusion.
+//!
+//! drho_a/dt = sum_b m_b v_ab . grad_a W_ab
+//!           + delta h c0 2 sum_b V_b psi_ab (x_ab . grad_a W_ab) / (r^2 + eta^2)   (fluid b only)
+//! with psi_ab = (rho_a - rho_b) - (rho_a - rho_b)_hydrostatic (Fourtakas et al. 2019): diffusing
+//! the full density would smear the hydrostatic stratification and drive a spurious flow.
+
+use super::params::FluidParams;
+use crate::neighbours::NeighbourState;
+use rayon::prelude::*;
+use sph_engine::neighbours::CHUNK;
+use sph_engine::prelude::*;
+
+#[derive(Default)]
+pub struct Continuity {
+    vel: Vec<Velocity>,
+    rho: Vec<Density>,
+    mass: Vec<Mass>,
+    out: Vec<DensityRate>,
+}
+
+impl System for Continuity {
+    fn name(&self) -> &str {
+        "continuity"
+    }
+    fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        let ns = res.expect::<NeighbourState>();
+        let f = *res.expect::<FluidParams>();
+        let kernel = *res.expect::<Kernel>();
+        let frame = &ns.frame;
+        frame.gather_into(world, &mut self.vel, Velocity(DVec2::ZERO));
+        frame.gather_into(world, &mut self.rho, Density(f.rho0));
+        frame.gather_into(world, &mut self.mass, Mass(0.0));
+        let rows = frame.mask::<DensityRate>(world);
+        let fluid = frame.mask::<Fluid>(world);
+        let (vel, rho, mass) = (&self.vel, &self.rho, &self.mass);
+        let eta2 = FluidParams::eta2(kernel.h);
+        let diffusion = f.delta * kernel.h * f.c0 * 2.0;
+        let b = f.b();
+        let inv_gamma = 1.0 / f.gamma as f64;
+        self.out.clear();
+        self.out.resize(frame.len(), DensityRate(0.0));
+        self.out
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, out)| {
+                for (k, o) in out.iter_mut().enumerate() {
+                    let a = c * CHUNK + k;
+                    if !rows[a] {
+                        continue;
+                    }
+                    let mut d = 0.0;
+                    let mut diff = 0.0;
+                    for (bi, fr) in ns.pairs(a) {
+                        let x_ab = ns.delta(a, bi);
+                        let r2 = x_ab.length_squared();
+                        let grad = x_ab * fr;
+                        d += mass[bi].0 * (vel[a].0 - vel[bi].0).dot(grad);
+                        if diffusion > 0.0 && fluid[bi] {
+                            let hydro = f.rho0
+                                * ((1.0 + f.rho0 * f.gravity.dot(x_ab) / b).powf(inv_gamma) - 1.0);
+                            let psi = (rho[a].0 - rho[bi].0) - hydro;
+                            diff += mass[bi].0 / rho[bi].0 * psi * r2 * fr / (r2 + eta2);
+                        }
+                    }
+                    *o = DensityRate(d + diffusion * diff);
+                }
+            });
+        frame.scatter(world, &self.out);
+        Ok(())
+    }
+}

@@ -1,0 +1,67 @@
+//! Divergence checks (Diagnostics): a non-finite state, a particle far outside the domain, or a
+//! density ratio outside [0.5, 2] stops the run, naming the step, the time and the particle.
+
+use super::params::FluidParams;
+use crate::neighbours::NeighbourState;
+use sph_engine::prelude::*;
+
+pub struct DivergenceCheck {
+    /// The domain; a particle more than `margin` outside it has escaped.
+    pub lo: DVec2,
+    pub hi: DVec2,
+    pub margin: f64,
+}
+
+impl System for DivergenceCheck {
+    fn name(&self) -> &str {
+        "divergence_check"
+    }
+    fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        let rho0 = res.expect::<FluidParams>().rho0;
+        let clock = *res.expect::<Clock>();
+        let Some(ns) = res.get::<NeighbourState>() else {
+            return Ok(());
+        };
+        let frame = &ns.frame;
+        let x = frame.gather(world, Position(DVec2::NAN));
+        let v = frame.gather(world, Velocity(DVec2::ZERO));
+        let rho = frame.gather(world, Density(rho0));
+        let evolving = frame.mask::<DensityRate>(world);
+        let fail = |i: usize, reason: String| SimError::Diverged {
+            step: clock.step,
+            time: clock.time,
+            particle: i,
+            reason,
+        };
+        for i in 0..frame.len() {
+            if !evolving[i] {
+                continue;
+            }
+            let (p, u, r) = (x[i].0, v[i].0, rho[i].0);
+            if !(p.is_finite() && u.is_finite() && r.is_finite()) {
+                return Err(fail(
+                    i,
+                    format!("non-finite state: x = {p:?}, v = {u:?}, rho = {r}"),
+                ));
+            }
+            let out = p.cmplt(self.lo - self.margin).any() || p.cmpgt(self.hi + self.margin).any();
+            if out {
+                return Err(fail(
+                    i,
+                    format!(
+                        "it left the domain [{:?}, {:?}]: x = {p:?}, v = {u:?}",
+                        self.lo, self.hi
+                    ),
+                ));
+            }
+            let ratio = r / rho0;
+            if !(0.5..=2.0).contains(&ratio) {
+                return Err(fail(
+                    i,
+                    format!("density ratio rho/rho0 = {ratio:.4} outside [0.5, 2]"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}

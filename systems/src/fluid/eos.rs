@@ -1,0 +1,34 @@
+//! The State stage: pressure from density by the Tait equation of state.
+
+use super::params::{FluidParams, PressureModel};
+use sph_engine::prelude::*;
+
+/// Sets `Pressure` of every particle that evolves its density (fluid, dynamic boundary).
+pub struct EquationOfState;
+
+impl System for EquationOfState {
+    fn name(&self) -> &str {
+        "equation_of_state"
+    }
+    fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        self.run(world, res)
+    }
+    fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        let f = *res.expect::<FluidParams>();
+        match f.pressure {
+            PressureModel::Absolute => {
+                for (rho, p, _) in world.query_mut::<(&Density, &mut Pressure, &DensityRate)>() {
+                    p.0 = f.eos(rho.0);
+                }
+            }
+            PressureModel::Modified => {
+                for (x, rho, p, _) in
+                    world.query_mut::<(&Position, &Density, &mut Pressure, &DensityRate)>()
+                {
+                    p.0 = f.eos(rho.0) - f.eos(f.hydrostatic_density(x.0.y));
+                }
+            }
+        }
+        Ok(())
+    }
+}

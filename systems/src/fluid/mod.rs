@@ -1,0 +1,14 @@
+//! The weakly-compressible fluid solver: continuity, equation of state, momentum, gravity,
+//! integrators, time-step control and divergence checks, each a system of its own.
+
+pub mod continuity;
+pub mod divergence;
+pub mod eos;
+pub mod integrate;
+pub mod momentum;
+pub mod params;
+pub mod plugin;
+pub mod timestep;
+
+pub use params::{FluidParams, PressureModel};
+pub use plugin::{FluidPlugin, Integrator, TimeStepping};

@@ -1,0 +1,64 @@
+//! Fluid properties shared by the fluid systems (a resource).
+
+use serde::{Deserialize, Serialize};
+use sph_engine::prelude::*;
+
+/// How the pressure in the momentum equation is formed.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PressureModel {
+    /// P = B ((rho/rho0)^gamma - 1) and gravity as a body force.
+    Absolute,
+    /// The paper's eqs. 22-23: P_mod = (P - P0) - rho0 g (H - y), gravity dropped. Written as
+    /// EOS(rho) - EOS(rho_h(y)) with rho_h the hydrostatic density, which is the same quantity
+    /// and exactly zero for a fluid that starts in hydrostatic equilibrium.
+    Modified,
+}
+
+/// Properties of a weakly-compressible fluid (Tait equation of state).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FluidParams {
+    /// Reference density, kg/m^3.
+    pub rho0: f64,
+    /// Speed of sound, m/s: B = c0^2 rho0 / gamma.
+    pub c0: f64,
+    pub gamma: i32,
+    /// Kinematic viscosity, m^2/s (laminar term of the paper's eq. 06).
+    pub nu: f64,
+    /// Monaghan's artificial viscosity alpha (0: none).
+    pub alpha: f64,
+    /// delta-SPH density diffusion coefficient (0: none), with the hydrostatic correction.
+    pub delta: f64,
+    /// Gravity, m/s^2.
+    pub gravity: DVec2,
+    pub pressure: PressureModel,
+    /// Free-surface height H for the modified pressure, m.
+    pub surface: f64,
+}
+
+impl FluidParams {
+    /// The Tait stiffness B, Pa.
+    pub fn b(&self) -> f64 {
+        self.c0 * self.c0 * self.rho0 / self.gamma as f64
+    }
+
+    /// Tait equation of state, Pa.
+    pub fn eos(&self, rho: f64) -> f64 {
+        self.b() * ((rho / self.rho0).powi(self.gamma) - 1.0)
+    }
+
+    /// Density for a pressure (inverse of the EOS).
+    pub fn density_for(&self, p: f64) -> f64 {
+        self.rho0 * (1.0 + p / self.b()).max(1e-6).powf(1.0 / self.gamma as f64)
+    }
+
+    /// Hydrostatic density at height y under a free surface at `surface` (p = rho0 g (H - y)).
+    pub fn hydrostatic_density(&self, y: f64) -> f64 {
+        self.density_for(self.rho0 * self.gravity.length() * (self.surface - y).max(0.0))
+    }
+
+    /// Smoothing parameter of the viscous terms, eta^2 = 0.01 h^2.
+    pub fn eta2(h: f64) -> f64 {
+        0.01 * h * h
+    }
+}

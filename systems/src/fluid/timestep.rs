@@ -1,0 +1,110 @@
+//! Time-step control (Monaghan; Gomez-Gesteira et al. 2010), as a Diagnostics system.
+//!
+//! bound = min( min_a sqrt(h / |a_a|), h / (c0 + max_ab |h v_ab . x_ab / (r^2 + eta^2)|) ),
+//! and 0.125 h^2 / nu for the viscous term. Adaptive stepping sets dt = cfl * bound for the next
+//! step; a fixed step is checked against cfl * bound and the run stops if it is exceeded.
+
+use super::momentum::MaxViscousRate;
+use super::params::FluidParams;
+use crate::neighbours::NeighbourState;
+use sph_engine::prelude::*;
+
+/// The smallest bound met so far and the step at which it was met (for reports).
+#[derive(Clone, Copy, Debug)]
+pub struct StepBound {
+    pub dt_bound: f64,
+    pub min_bound: f64,
+}
+
+pub struct TimeStepControl {
+    pub cfl: f64,
+    /// true: dt = cfl * bound each step; false: dt is fixed and checked.
+    pub adaptive: bool,
+    /// Upper limit of an adaptive step (the scene's dt).
+    pub dt_max: f64,
+}
+
+impl TimeStepControl {
+    /// The bound and the particle (frame index) that sets the force bound.
+    fn bound(&self, world: &World, res: &Resources) -> (f64, usize) {
+        let f = res.expect::<FluidParams>();
+        let h = res.expect::<Kernel>().h;
+        let mu = res.get::<MaxViscousRate>().map_or(0.0, |m| m.0);
+        let mut a_max = 0.0f64;
+        let mut who = 0usize;
+        if let Some(ns) = res.get::<NeighbourState>() {
+            let acc = ns.frame.gather(world, Acceleration(DVec2::ZERO));
+            for (i, a) in acc.iter().enumerate() {
+                let m = a.0.length();
+                if m > a_max || m.is_nan() {
+                    a_max = m;
+                    who = i;
+                    if m.is_nan() {
+                        break;
+                    }
+                }
+            }
+        }
+        let force = if a_max > 0.0 {
+            (h / a_max).sqrt()
+        } else {
+            f64::INFINITY
+        };
+        let acoustic = h / (f.c0 + mu);
+        let viscous = if f.nu > 0.0 {
+            0.125 * h * h / f.nu
+        } else {
+            f64::INFINITY
+        };
+        (force.min(acoustic).min(viscous), who)
+    }
+}
+
+impl System for TimeStepControl {
+    fn name(&self) -> &str {
+        "time_step_control"
+    }
+    fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        let (b, _) = self.bound(world, res);
+        if self.adaptive {
+            res.expect_mut::<Clock>().dt = (self.cfl * b).min(self.dt_max);
+        }
+        Ok(())
+    }
+    fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        let (b, who) = self.bound(world, res);
+        let clock = *res.expect::<Clock>();
+        let allowed = self.cfl * b;
+        let min_bound = res
+            .get::<StepBound>()
+            .map_or(allowed, |s| s.min_bound.min(allowed));
+        res.insert(StepBound {
+            dt_bound: allowed,
+            min_bound,
+        });
+        res.expect_mut::<Stats>().set("dt_bound", allowed);
+        if allowed.is_nan() {
+            return Err(SimError::Diverged {
+                step: clock.step,
+                time: clock.time,
+                particle: who,
+                reason: "its acceleration is NaN".into(),
+            });
+        }
+        if self.adaptive {
+            res.expect_mut::<Clock>().dt = allowed.min(self.dt_max);
+        } else if clock.dt > allowed {
+            return Err(SimError::Diverged {
+                step: clock.step,
+                time: clock.time,
+                particle: who,
+                reason: format!(
+                    "the fixed time step {:.3e} s is above the CFL bound {allowed:.3e} s \
+                     (CFL {} x min(sqrt(h/|a|), h/(c0 + max mu), 0.125 h^2/nu)); lower dt or use adaptive stepping",
+                    clock.dt, self.cfl
+                ),
+            });
+        }
+        Ok(())
+    }
+}
