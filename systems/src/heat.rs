@@ -89,7 +89,7 @@ impl HeatConduction {
                         format!("particle {b} takes part in heat conduction without a positive volume m/rho"),
                     ));
                 }
-                let r = (frame.positions[a] - frame.positions[b]).length();
+                let r = ns.delta(a, b).length();
                 let wab = -2.0 * alpha * v * self.kernel.f_over_r(r);
                 cols.push(b as u32);
                 w.push(wab);

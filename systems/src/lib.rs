@@ -7,6 +7,7 @@ pub mod fluid;
 pub mod heat;
 pub mod mirrored_thermal;
 pub mod neighbours;
+pub mod periodic;
 pub mod virtual_type_i;
 pub mod virtual_type_ii;
 

@@ -2,7 +2,7 @@
 
 use rayon::prelude::*;
 use sph_engine::frame::ParticleFrame;
-use sph_engine::neighbours::{CellGrid, NeighbourList, CHUNK};
+use sph_engine::neighbours::{CellGrid, NeighbourList, Periodicity, CHUNK};
 use sph_engine::prelude::*;
 
 /// The frame and neighbour lists of the current step, shared by every pair loop.
@@ -14,6 +14,8 @@ pub struct NeighbourState {
     /// Kernel gradient factor F = (dW/dr)/r of each pair, in list order: grad_a W_ab = x_ab F.
     /// Computed once per rebuild and shared by every pair loop of the step.
     pub pair_f: Vec<f64>,
+    /// Periodic directions (none for most scenes): pair differences use the minimum image.
+    pub periodicity: Periodicity,
     /// Search radius (the kernel support).
     pub radius: f64,
     /// Incremented at each rebuild, so that systems caching per-pair data know when to redo it.
@@ -24,7 +26,8 @@ impl NeighbourState {
     /// x_a - x_b for frame indices a and b.
     #[inline]
     pub fn delta(&self, a: usize, b: usize) -> DVec2 {
-        self.frame.positions[a] - self.frame.positions[b]
+        self.periodicity
+            .delta(self.frame.positions[a], self.frame.positions[b])
     }
 
     /// The neighbours of `a` with their kernel gradient factors F.
@@ -43,8 +46,9 @@ impl NeighbourState {
     /// Call `f(j, x - x_j)` for every particle j within the search radius of the point `x`.
     pub fn for_each_near(&self, x: DVec2, mut f: impl FnMut(usize, DVec2)) {
         let r2 = self.radius * self.radius;
+        let x = self.periodicity.wrap(x);
         self.grid.for_each_candidate(x, |j| {
-            let d = x - self.frame.positions[j as usize];
+            let d = self.periodicity.delta(x, self.frame.positions[j as usize]);
             if d.length_squared() < r2 {
                 f(j as usize, d);
             }
@@ -60,26 +64,39 @@ pub struct NeighbourSearch {
 }
 
 impl NeighbourSearch {
-    fn rebuild(&self, world: &World, res: &mut Resources) {
+    fn rebuild(&self, world: &World, res: &mut Resources) -> SimResult<()> {
         let radius = self.kernel.support();
+        let periodicity = res.get::<Periodicity>().copied().unwrap_or_default();
         let frame = ParticleFrame::build(world);
-        let grid = CellGrid::build(&frame.positions, radius);
+        let grid = if periodicity.is_none() {
+            CellGrid::build(&frame.positions, radius)
+        } else {
+            CellGrid::build_periodic(&frame.positions, radius, periodicity)
+                .map_err(|m| SimError::config("periodicity", m))?
+        };
         let list = grid.neighbour_list(&frame.positions, radius);
-        let pair_f = kernel_factors(&frame, &list, &self.kernel);
+        let pair_f = kernel_factors(&frame, &list, &self.kernel, &periodicity);
         let version = res.get::<NeighbourState>().map_or(0, |s| s.version + 1);
         res.insert(NeighbourState {
             frame,
             list,
             grid,
             pair_f,
+            periodicity,
             radius,
             version,
         });
+        Ok(())
     }
 }
 
 /// F = (dW/dr)/r for every pair, in parallel over fixed chunks of particles.
-fn kernel_factors(frame: &ParticleFrame, list: &NeighbourList, kernel: &Kernel) -> Vec<f64> {
+fn kernel_factors(
+    frame: &ParticleFrame,
+    list: &NeighbourList,
+    kernel: &Kernel,
+    periodicity: &Periodicity,
+) -> Vec<f64> {
     let n = list.len();
     let parts: Vec<Vec<f64>> = (0..n)
         .into_par_iter()
@@ -89,7 +106,9 @@ fn kernel_factors(frame: &ParticleFrame, list: &NeighbourList, kernel: &Kernel) 
             let mut out = Vec::with_capacity((list.offsets[end] - list.offsets[start]) as usize);
             for a in start..end {
                 for &b in list.of(a) {
-                    let r = (frame.positions[a] - frame.positions[b as usize]).length();
+                    let r = periodicity
+                        .delta(frame.positions[a], frame.positions[b as usize])
+                        .length();
                     out.push(kernel.f_over_r(r));
                 }
             }
@@ -105,8 +124,7 @@ impl System for NeighbourSearch {
     }
 
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
-        self.rebuild(world, res);
-        Ok(())
+        self.rebuild(world, res)
     }
 
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
@@ -114,7 +132,7 @@ impl System for NeighbourSearch {
             .get::<NeighbourState>()
             .is_some_and(|s| s.frame.is_current(world));
         if !(self.static_particles && current) {
-            self.rebuild(world, res);
+            self.rebuild(world, res)?;
         }
         Ok(())
     }

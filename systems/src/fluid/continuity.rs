@@ -2,7 +2,8 @@
 //!
 //! drho_a/dt = sum_b m_b v_ab . grad_a W_ab
 //!           + delta h c0 2 sum_b V_b psi_ab (x_ab . grad_a W_ab) / (r^2 + eta^2)   (fluid b only)
-//! with psi_ab = (rho_a - rho_b) - (rho_a - rho_b)_hydrostatic (Fourtakas et al. 2019): diffusing
+//! with psi_ab = (rho_a - rho_b) - (rho_a - rho_b)_hydrostatic (Fourtakas et al. 2019; here to
+//! first order, rho0 g . x_ab / c0^2): diffusing
 //! the full density would smear the hydrostatic stratification and drive a spurious flow.
 
 use super::params::FluidParams;
@@ -36,8 +37,10 @@ impl System for Continuity {
         let (vel, rho, mass) = (&self.vel, &self.rho, &self.mass);
         let eta2 = FluidParams::eta2(kernel.h);
         let diffusion = f.delta * kernel.h * f.c0 * 2.0;
-        let b = f.b();
-        let inv_gamma = 1.0 / f.gamma as f64;
+        // Hydrostatic density difference rho0 ((1 + rho0 g . x_ab / B)^(1/gamma) - 1), to first
+        // order: rho0 g . x_ab / c0^2 (the next term is ~1e-3 of it for water at kh = 5 cm;
+        // a power per pair would cost more than the rest of the loop).
+        let hydro_scale = f.rho0 / (f.c0 * f.c0);
         self.out.clear();
         self.out.resize(frame.len(), DensityRate(0.0));
         self.out
@@ -57,8 +60,7 @@ impl System for Continuity {
                         let grad = x_ab * fr;
                         d += mass[bi].0 * (vel[a].0 - vel[bi].0).dot(grad);
                         if diffusion > 0.0 && fluid[bi] {
-                            let hydro = f.rho0
-                                * ((1.0 + f.rho0 * f.gravity.dot(x_ab) / b).powf(inv_gamma) - 1.0);
+                            let hydro = hydro_scale * f.gravity.dot(x_ab);
                             let psi = (rho[a].0 - rho[bi].0) - hydro;
                             diff += mass[bi].0 / rho[bi].0 * psi * r2 * fr / (r2 + eta2);
                         }

@@ -33,19 +33,27 @@ impl System for DivergenceCheck {
             particle: i,
             reason,
         };
-        for i in 0..frame.len() {
-            if !evolving[i] {
-                continue;
-            }
+        // A NaN spreads to every neighbour within a step; the particle whose position went bad
+        // is the one nearest the cause, so positions are scanned first, then velocities.
+        let active = (0..frame.len()).filter(|&i| evolving[i]);
+        if let Some(i) = active.clone().find(|&i| !x[i].0.is_finite()) {
+            return Err(fail(
+                i,
+                format!("non-finite position {:?} (velocity {:?})", x[i].0, v[i].0),
+            ));
+        }
+        if let Some(i) = active.clone().find(|&i| !v[i].0.is_finite()) {
+            return Err(fail(
+                i,
+                format!("non-finite velocity {:?} at x = {:?}", v[i].0, x[i].0),
+            ));
+        }
+        for i in active {
             let (p, u, r) = (x[i].0, v[i].0, rho[i].0);
-            if !(p.is_finite() && u.is_finite() && r.is_finite()) {
-                return Err(fail(
-                    i,
-                    format!("non-finite state: x = {p:?}, v = {u:?}, rho = {r}"),
-                ));
+            if !r.is_finite() {
+                return Err(fail(i, format!("non-finite density {r} at x = {p:?}")));
             }
-            let out = p.cmplt(self.lo - self.margin).any() || p.cmpgt(self.hi + self.margin).any();
-            if out {
+            if p.cmplt(self.lo - self.margin).any() || p.cmpgt(self.hi + self.margin).any() {
                 return Err(fail(
                     i,
                     format!(
@@ -58,7 +66,7 @@ impl System for DivergenceCheck {
             if !(0.5..=2.0).contains(&ratio) {
                 return Err(fail(
                     i,
-                    format!("density ratio rho/rho0 = {ratio:.4} outside [0.5, 2]"),
+                    format!("density ratio rho/rho0 = {ratio:.4} outside [0.5, 2] at x = {p:?}"),
                 ));
             }
         }

@@ -103,6 +103,15 @@ impl Plugin for FluidPlugin {
                 sim.add_system(Stage::Integrate, Symplectic);
             }
         }
+        // The divergence check runs first: its message names the particle nearest the cause.
+        sim.add_system(
+            Stage::Diagnostics,
+            DivergenceCheck {
+                lo: self.domain.0,
+                hi: self.domain.1,
+                margin: 0.5 * (self.domain.1 - self.domain.0).max_element(),
+            },
+        );
         let dt_max = sim.clock().dt;
         sim.add_system(
             Stage::Diagnostics,
@@ -110,14 +119,6 @@ impl Plugin for FluidPlugin {
                 cfl: self.stepping.cfl,
                 adaptive: self.stepping.adaptive,
                 dt_max,
-            },
-        );
-        sim.add_system(
-            Stage::Diagnostics,
-            DivergenceCheck {
-                lo: self.domain.0,
-                hi: self.domain.1,
-                margin: 0.5 * (self.domain.1 - self.domain.0).max_element(),
             },
         );
         Ok(())
