@@ -156,12 +156,19 @@ impl Simulation {
                 format!("time step must be positive, got {}", self.clock().dt),
             ));
         }
-        self.schedule.run_stages(
-            Stage::Neighbours,
-            Stage::BoundaryPost,
-            &mut self.world,
-            &mut self.resources,
-        )?;
+        let passes = self.resources.get::<Passes>().map_or(1, |p| p.0.max(1));
+        for index in 0..passes {
+            self.resources.insert(Substep {
+                index,
+                count: passes,
+            });
+            self.schedule.run_stages(
+                Stage::Neighbours,
+                Stage::BoundaryPost,
+                &mut self.world,
+                &mut self.resources,
+            )?;
+        }
         {
             let c = self.clock_mut();
             c.time += c.dt;
