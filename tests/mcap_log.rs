@@ -21,7 +21,9 @@ fn scene(boundary: HeatBoundary) -> Scene {
 /// Run 220 steps of a small plate with a recorder writing to `path`; returns the final world's snapshot.
 fn recorded_run(path: &Path, boundary: HeatBoundary) -> Snapshot {
     let sc = scene(boundary);
-    let Case::HeatPlate(p) = &sc.case;
+    let Case::HeatPlate(p) = &sc.case else {
+        unreachable!("a heat-plate scene")
+    };
     let mut sim = build(p, sc.dt, sc.stats_every).unwrap();
     let rec = Recorder::create(RecorderOptions {
         path: path.to_path_buf(),

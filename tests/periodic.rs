@@ -3,7 +3,9 @@
 
 use sph_engine::neighbours::{CellGrid, Periodic, Periodicity};
 use sph_engine::prelude::*;
-use sph_systems::fluid::{FluidParams, FluidPlugin, Integrator, PressureModel, TimeStepping};
+use sph_systems::fluid::{
+    FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel, TimeStepping,
+};
 use sph_systems::periodic::PeriodicPlugin;
 use sph_systems::{NeighbourPlugin, NeighbourState};
 
@@ -25,6 +27,7 @@ fn channel(velocity: DVec2) -> Simulation {
             delta: 0.0,
             gravity: DVec2::ZERO,
             pressure: PressureModel::Absolute,
+            gradient: PressureGradient::Symmetric,
             surface: h,
         },
         integrator: Integrator::Symplectic,
@@ -64,11 +67,19 @@ fn uniform_flow_in_a_periodic_channel_stays_uniform() {
     sim.run_until(0.5, |_| {}).unwrap();
     sim.finish().unwrap();
     let (w, h) = (NX as f64 * DX, NY as f64 * DX);
-    for (x, v, rho, _) in sim.world.query::<(&Position, &Velocity, &Density, &Fluid)>().iter() {
+    for (x, v, rho, _) in sim
+        .world
+        .query::<(&Position, &Velocity, &Density, &Fluid)>()
+        .iter()
+    {
         // Every particle sees a full, uniform stencil: no force, no compression (to rounding).
         assert!((v.0 - u).length() < 1e-9, "velocity {:?}", v.0);
         assert!((rho.0 - 1000.0).abs() < 1e-9, "density {}", rho.0);
-        assert!(x.0.x >= 0.0 && x.0.x < w && x.0.y >= 0.0 && x.0.y < h, "not wrapped: {:?}", x.0);
+        assert!(
+            x.0.x >= 0.0 && x.0.x < w && x.0.y >= 0.0 && x.0.y < h,
+            "not wrapped: {:?}",
+            x.0
+        );
     }
     // The lattice moved as a whole: u t = (0.5, 0.125) m, i.e. 25 and 6.25 spacings.
     let moved = sim
@@ -94,16 +105,22 @@ fn periodic_pairs_equal_those_of_the_tiled_domain() {
     let mut tiled = Vec::new();
     for ty in -1..=1 {
         for tx in -1..=1 {
-            tiled.extend(base.iter().map(|p| *p + DVec2::new(tx as f64 * w, ty as f64 * h)));
+            tiled.extend(
+                base.iter()
+                    .map(|p| *p + DVec2::new(tx as f64 * w, ty as f64 * h)),
+            );
         }
     }
     let r = ns.radius;
     let list = CellGrid::build(&tiled, r).neighbour_list(&tiled, r);
     let middle = 4 * base.len();
     for i in 0..base.len() {
-        assert_eq!(ns.list.of(i).len(), list.of(middle + i).len(), "particle {i}");
+        assert_eq!(
+            ns.list.of(i).len(),
+            list.of(middle + i).len(),
+            "particle {i}"
+        );
     }
     // On a full lattice at k h = 2.5 dx each particle has 20 neighbours.
     assert!(ns.list.offsets.windows(2).all(|w| w[1] - w[0] == 20));
 }
-

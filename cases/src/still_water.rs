@@ -6,7 +6,9 @@
 
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
-use sph_systems::fluid::{FluidParams, FluidPlugin, Integrator, PressureModel, TimeStepping};
+use sph_systems::fluid::{
+    FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel, TimeStepping,
+};
 use sph_systems::virtual_type_ii::{GhostValues, Side, VirtualTypeIIPlugin};
 use sph_systems::NeighbourPlugin;
 
@@ -33,6 +35,7 @@ pub struct StillWaterParams {
     pub nu: f64,
     pub gravity: f64,
     pub pressure: PressureModel,
+    pub pressure_gradient: PressureGradient,
     pub initial_density: InitialDensity,
     pub walls: GhostValues,
     pub density_diffusion: f64,
@@ -112,6 +115,7 @@ impl StillWaterParams {
             delta: self.density_diffusion,
             gravity: DVec2::new(0.0, -self.gravity),
             pressure: self.pressure,
+            gradient: self.pressure_gradient,
             surface: self.depth(),
         }
     }

@@ -430,25 +430,49 @@ impl CellGrid {
     /// All pairs closer than `radius` (strictly, by the minimum image on periodic axes), built in
     /// parallel.
     pub fn neighbour_list(&self, positions: &[DVec2], radius: f64) -> NeighbourList {
+        self.neighbour_list_with_values(positions, radius, |_| 0.0)
+            .0
+    }
+
+    /// Like [`CellGrid::neighbour_list`], and `value(r)` of every pair (in list order), computed
+    /// in the same pass while the distance is at hand (e.g. the kernel gradient factor).
+    pub fn neighbour_list_with_values<F>(
+        &self,
+        positions: &[DVec2],
+        radius: f64,
+        value: F,
+    ) -> (NeighbourList, Vec<f64>)
+    where
+        F: Fn(f64) -> f64 + Sync,
+    {
         // Choose once per list: the open grid compiles to its plain loop, with no per-pair test.
         if self.periodicity.is_none() {
-            self.list_with::<false>(positions, radius)
+            self.list_with::<false, F>(positions, radius, value)
         } else {
-            self.list_with::<true>(positions, radius)
+            self.list_with::<true, F>(positions, radius, value)
         }
     }
 
-    fn list_with<const PERIODIC: bool>(&self, positions: &[DVec2], radius: f64) -> NeighbourList {
+    fn list_with<const PERIODIC: bool, F>(
+        &self,
+        positions: &[DVec2],
+        radius: f64,
+        value: F,
+    ) -> (NeighbourList, Vec<f64>)
+    where
+        F: Fn(f64) -> f64 + Sync,
+    {
         let r2 = radius * radius;
         let n = positions.len();
         let per = self.periodicity;
-        let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n)
+        let chunks: Vec<(Vec<u32>, Vec<u32>, Vec<f64>)> = (0..n)
             .into_par_iter()
             .step_by(CHUNK)
             .map(|start| {
                 let end = (start + CHUNK).min(n);
                 let mut counts = Vec::with_capacity(end - start);
                 let mut idx = Vec::with_capacity((end - start) * 24);
+                let mut vals = Vec::with_capacity((end - start) * 24);
                 for i in start..end {
                     let before = idx.len();
                     let pi = positions[i];
@@ -457,9 +481,10 @@ impl CellGrid {
                     // with the plain difference, and no per-candidate test.
                     if !PERIODIC || self.away_from_seams(cx, cy) {
                         self.scan_block(cx, cy, |j| {
-                            if j as usize != i && (pi - positions[j as usize]).length_squared() < r2
-                            {
+                            let d2 = (pi - positions[j as usize]).length_squared();
+                            if j as usize != i && d2 < r2 {
                                 idx.push(j);
+                                vals.push(value(d2.sqrt()));
                             }
                         });
                     } else {
@@ -471,17 +496,27 @@ impl CellGrid {
                             // cells it may not be, but then both exceed the radius and the test
                             // agrees.
                             let d = if seam { per.delta(pi, pj) } else { pi - pj };
-                            if j as usize != i && d.length_squared() < r2 {
+                            let d2 = d.length_squared();
+                            if j as usize != i && d2 < r2 {
                                 idx.push(j);
+                                vals.push(value(d2.sqrt()));
                             }
                         });
                     }
                     counts.push((idx.len() - before) as u32);
                 }
-                (counts, idx)
+                (counts, idx, vals)
             })
             .collect();
-        NeighbourList::from_chunks(chunks, n)
+        let mut values = Vec::with_capacity(chunks.iter().map(|c| c.2.len()).sum());
+        let lists = chunks
+            .into_iter()
+            .map(|(c, i, v)| {
+                values.extend_from_slice(&v);
+                (c, i)
+            })
+            .collect();
+        (NeighbourList::from_chunks(lists, n), values)
     }
 }
 

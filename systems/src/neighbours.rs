@@ -1,8 +1,7 @@
 //! The Neighbours stage: number the particles (the frame) and build their neighbour lists.
 
-use rayon::prelude::*;
 use sph_engine::frame::ParticleFrame;
-use sph_engine::neighbours::{CellGrid, NeighbourList, Periodicity, CHUNK};
+use sph_engine::neighbours::{CellGrid, NeighbourList, Periodicity};
 use sph_engine::prelude::*;
 
 /// The frame and neighbour lists of the current step, shared by every pair loop.
@@ -74,8 +73,9 @@ impl NeighbourSearch {
             CellGrid::build_periodic(&frame.positions, radius, periodicity)
                 .map_err(|m| SimError::config("periodicity", m))?
         };
-        let list = grid.neighbour_list(&frame.positions, radius);
-        let pair_f = kernel_factors(&frame, &list, &self.kernel, &periodicity);
+        let kernel = self.kernel;
+        let (list, pair_f) =
+            grid.neighbour_list_with_values(&frame.positions, radius, |r| kernel.f_over_r(r));
         let version = res.get::<NeighbourState>().map_or(0, |s| s.version + 1);
         res.insert(NeighbourState {
             frame,
@@ -88,34 +88,6 @@ impl NeighbourSearch {
         });
         Ok(())
     }
-}
-
-/// F = (dW/dr)/r for every pair, in parallel over fixed chunks of particles.
-fn kernel_factors(
-    frame: &ParticleFrame,
-    list: &NeighbourList,
-    kernel: &Kernel,
-    periodicity: &Periodicity,
-) -> Vec<f64> {
-    let n = list.len();
-    let parts: Vec<Vec<f64>> = (0..n)
-        .into_par_iter()
-        .step_by(CHUNK)
-        .map(|start| {
-            let end = (start + CHUNK).min(n);
-            let mut out = Vec::with_capacity((list.offsets[end] - list.offsets[start]) as usize);
-            for a in start..end {
-                for &b in list.of(a) {
-                    let r = periodicity
-                        .delta(frame.positions[a], frame.positions[b as usize])
-                        .length();
-                    out.push(kernel.f_over_r(r));
-                }
-            }
-            out
-        })
-        .collect();
-    parts.concat()
 }
 
 impl System for NeighbourSearch {

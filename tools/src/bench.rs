@@ -13,10 +13,16 @@ pub struct BenchArgs {
     /// Simulated time per measurement, s (the heat plate runs this long, steady state or not).
     #[arg(long, default_value_t = 0.05)]
     pub duration: f64,
+    /// Steps per measurement for fluid cases.
+    #[arg(long, default_value_t = 200)]
+    pub steps: u64,
+    /// Override a scene field, as for `sph run`.
+    #[arg(long = "set", value_parser = sph_engine::scene::parse_set)]
+    pub sets: Vec<(String, String)>,
 }
 
 pub fn bench(args: BenchArgs) -> Result<(), Failure> {
-    let (scene, _) = load_scene(&args.scene, &[]).map_err(Failure::input)?;
+    let (scene, _) = load_scene(&args.scene, &args.sets).map_err(Failure::input)?;
     println!(
         "{} on {} threads",
         scene.case.name(),
@@ -26,11 +32,37 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
         "{:>10} {:>10} {:>10} {:>14} {:>18}",
         "particles", "steps", "wall_s", "steps/s", "particle-steps/s"
     );
+    println!("(particles: all, boundary included, as PySPH and DualSPHysics count them)");
     match &scene.case {
-        Case::StillWater(_) => {
-            return Err(Failure::input(
-                "sph bench still-water: not yet (see the still-water study)",
-            ))
+        Case::StillWater(p) => {
+            // The scene as given (the built-in: modified pressure; `--set pressure=absolute`
+            // for the ordinary formulation), at dx, dx/2, dx/4 over the same tank: 1x, 4x, 16x
+            // the particles. dt shrinks with dx (the CFL bound does); a step's cost does not
+            // depend on it. Each size runs `steps` steps.
+            for refine in [1usize, 2, 4] {
+                let mut p = p.clone();
+                p.nx *= refine;
+                p.ny *= refine;
+                p.dx /= refine as f64;
+                let mut sc = scene.clone();
+                sc.case = Case::StillWater(p);
+                sc.dt = scene.dt / refine as f64;
+                sc.t_end = sc.dt * args.steps as f64;
+                let mut sim = build(&sc)?;
+                sim.start()?;
+                let o = execute(sim, &sc, false)?;
+                if let Some(e) = &o.error {
+                    return Err(Failure::other(format!("the benchmark run diverged: {e}")));
+                }
+                println!(
+                    "{:>10} {:>10} {:>10.3} {:>14.0} {:>18.4e}",
+                    o.total,
+                    o.steps,
+                    o.wall_s,
+                    o.steps as f64 / o.wall_s,
+                    o.all_particle_steps_per_s()
+                );
+            }
         }
         Case::HeatPlate(p) => {
             for n_p in [25, 50, 100, 200] {
@@ -48,11 +80,11 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
                 let o = execute(sim, &sc, false)?;
                 println!(
                     "{:>10} {:>10} {:>10.3} {:>14.0} {:>18.4e}",
-                    o.active,
+                    o.total,
                     o.steps,
                     o.wall_s,
                     o.steps as f64 / o.wall_s,
-                    o.particle_steps_per_s()
+                    o.all_particle_steps_per_s()
                 );
             }
         }

@@ -125,7 +125,8 @@ pub fn report_run(
     Ok(())
 }
 
-/// One run of the sweep.
+/// One run of the sweep. The charts use the RMS error: the max error sits next to the corner
+/// zones, where the corner singularity makes it the same at every n_p (errors.csv has both).
 struct SweepPoint {
     n_p: f64,
     err: f64,
@@ -174,7 +175,7 @@ pub fn sweep(
                 let _ = writeln!(csv, "{row}");
                 pts.push(SweepPoint {
                     n_p: n_p as f64,
-                    err: e.max,
+                    err: e.rms,
                     wall: o.wall_s,
                 });
             }
@@ -203,9 +204,9 @@ pub fn sweep(
     plot::line_chart(
         &out.join("convergence.png"),
         &Axes {
-            title: "Heat plate: max error (corner zones excluded) against resolution".into(),
+            title: "Heat plate: RMS error (corner zones excluded) against resolution".into(),
             x_label: "particles per side n_p".into(),
-            y_label: "max |T - T_series| (degC)".into(),
+            y_label: "RMS of T - T_series (degC)".into(),
             log_x: true,
             log_y: true,
         },
@@ -216,7 +217,7 @@ pub fn sweep(
         &Axes {
             title: "Heat plate: accuracy against cost (each point one n_p)".into(),
             x_label: "wall time to steady state (s)".into(),
-            y_label: "max |T - T_series| (degC)".into(),
+            y_label: "RMS of T - T_series (degC)".into(),
             log_x: true,
             log_y: true,
         },

@@ -10,5 +10,5 @@ pub mod params;
 pub mod plugin;
 pub mod timestep;
 
-pub use params::{FluidParams, PressureModel};
+pub use params::{FluidParams, PressureGradient, PressureModel};
 pub use plugin::{FluidPlugin, Integrator, TimeStepping};

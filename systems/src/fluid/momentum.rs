@@ -4,7 +4,7 @@
 //!           + 2 nu sum_b V_b v_ab (x_ab . grad_a W_ab) / (r^2 + eta^2)
 //!           - sum_b m_b Pi_ab grad_a W_ab          (Monaghan's artificial viscosity, if alpha > 0)
 
-use super::params::FluidParams;
+use super::params::{FluidParams, PressureGradient};
 use crate::neighbours::NeighbourState;
 use rayon::prelude::*;
 use sph_engine::neighbours::CHUNK;
@@ -43,6 +43,7 @@ impl System for Momentum {
         let eta2 = FluidParams::eta2(h);
         let two_nu = 2.0 * f.nu;
         let alpha = f.alpha;
+        let difference = f.gradient == PressureGradient::Difference;
         self.out.clear();
         self.out.resize(frame.len(), Acceleration(DVec2::ZERO));
         self.mu.clear();
@@ -65,8 +66,11 @@ impl System for Momentum {
                         let r2 = x_ab.length_squared();
                         let grad = x_ab * fr;
                         let v_ab = vel[a].0 - vel[bi].0;
-                        let pb = p[bi].0 / (rho[bi].0 * rho[bi].0);
-                        let mut scalar = -mass[bi].0 * (pa + pb);
+                        let mut scalar = if difference {
+                            -mass[bi].0 * (p[bi].0 - p[a].0) / (rho[a].0 * rho[bi].0)
+                        } else {
+                            -mass[bi].0 * (pa + p[bi].0 / (rho[bi].0 * rho[bi].0))
+                        };
                         let vx = v_ab.dot(x_ab);
                         let mu = h * vx / (r2 + eta2);
                         mu_max = mu_max.max(mu.abs());

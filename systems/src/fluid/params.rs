@@ -15,6 +15,19 @@ pub enum PressureModel {
     Modified,
 }
 
+/// How the pressure gradient of the momentum equation is discretised.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PressureGradient {
+    /// -sum_b m_b (P_a/rho_a^2 + P_b/rho_b^2) grad W (the paper's eq. 06): conserves momentum,
+    /// but a uniform background pressure P_a acts on a perturbed lattice through
+    /// sum_b m_b grad W != 0, and under compression that force can push particles off the lattice.
+    Symmetric,
+    /// -(1/rho_a) sum_b V_b (P_b - P_a) grad W: blind to a uniform pressure, exact for a linear
+    /// one on a full stencil; does not conserve momentum exactly.
+    Difference,
+}
+
 /// Properties of a weakly-compressible fluid (Tait equation of state).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FluidParams {
@@ -32,6 +45,7 @@ pub struct FluidParams {
     /// Gravity, m/s^2.
     pub gravity: DVec2,
     pub pressure: PressureModel,
+    pub gradient: PressureGradient,
     /// Free-surface height H for the modified pressure, m.
     pub surface: f64,
 }
