@@ -71,6 +71,7 @@ fn a_scene_spawned_in_code_with_a_plugin_defined_in_the_test() {
     sim.add_plugin(&NeighbourPlugin {
         kernel,
         static_particles: true,
+        skin: 0.0,
     })
     .unwrap();
     sim.add_plugin(&HeatPlugin {

@@ -53,6 +53,7 @@ fn channel(velocity: DVec2) -> Simulation {
     sim.add_plugin(&NeighbourPlugin {
         kernel: Kernel::with_support(KernelKind::Cubic, 2.5 * DX),
         static_particles: false,
+        skin: 0.0, // exact lists: the pair counts are compared below
     })
     .unwrap();
     sim.add_plugin(&fluid).unwrap();

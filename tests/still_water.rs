@@ -26,7 +26,7 @@ fn treatment_c(n: usize) -> StillWaterParams {
         initial_density: InitialDensity::Hydrostatic,
         walls: GhostValues::Mirrored,
         density_diffusion: 0.1,
-        artificial_viscosity: 0.02,
+        artificial_viscosity: 0.1,
         integrator: Integrator::Symplectic,
         ..tank(n)
     }

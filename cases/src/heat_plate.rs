@@ -190,6 +190,7 @@ pub fn build(p: &HeatPlateParams, dt: f64, stats_every: u64) -> SimResult<Simula
     sim.add_plugin(&NeighbourPlugin {
         kernel,
         static_particles: true,
+        skin: 0.0,
     })?;
     sim.add_plugin(&HeatPlugin {
         kernel,

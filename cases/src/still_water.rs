@@ -161,6 +161,7 @@ pub fn build(p: &StillWaterParams, dt: f64) -> SimResult<Simulation> {
     sim.add_plugin(&NeighbourPlugin {
         kernel,
         static_particles: false,
+        skin: 0.2,
     })?;
     sim.add_plugin(&plugin)?;
     sim.add_system(Stage::Diagnostics, StillWaterStats { params: p.clone() });

@@ -56,6 +56,9 @@ pub struct Kernel {
     pub kind: KernelKind,
     pub h: f64,
     sigma: f64,
+    /// 1/h and sigma/h^2, so that the hot functions multiply instead of divide.
+    inv_h: f64,
+    f_scale: f64,
 }
 
 /// 1 - exp(-9): the mass of the Gaussian inside 3h, used to renormalise its truncation.
@@ -73,7 +76,13 @@ impl Kernel {
             KernelKind::Gaussian => 1.0 / (PI * h2 * gaussian_mass_inside_3h()),
             KernelKind::WendlandC2 => 7.0 / (4.0 * PI * h2),
         };
-        Kernel { kind, h, sigma }
+        Kernel {
+            kind,
+            h,
+            sigma,
+            inv_h: 1.0 / h,
+            f_scale: sigma / h2,
+        }
     }
 
     /// Kernel whose support radius (the paper's k h) is `radius`.
@@ -118,8 +127,7 @@ impl Kernel {
         if r <= 0.0 {
             return 0.0;
         }
-        let q = r / self.h;
-        self.sigma / (self.h * self.h) * shape_derivative_over_q(self.kind, q)
+        self.f_scale * shape_derivative_over_q(self.kind, r * self.inv_h)
     }
 }
 
@@ -196,40 +204,32 @@ fn shape_derivative(kind: KernelKind, q: f64) -> f64 {
     }
 }
 
-/// f'(q)/q, without dividing where the polynomial allows it.
+/// f'(q)/q without branches on q: the pieces of the splines are written with t = max(c - q, 0),
+/// so that pairs at mixed distances do not cost a branch misprediction each (this function runs
+/// once per pair per step and dominated the neighbour pass when written with if/else).
 #[inline]
 fn shape_derivative_over_q(kind: KernelKind, q: f64) -> f64 {
     match kind {
         KernelKind::Cubic => {
-            if q < 1.0 {
-                -3.0 + 2.25 * q
-            } else if q < 2.0 {
-                -0.75 * (2.0 - q) * (2.0 - q) / q
-            } else {
-                0.0
-            }
+            // f = t2^3 / 4 - t1^3, f' = -3/4 t2^2 + 3 t1^2.
+            let t1 = (1.0 - q).max(0.0);
+            let t2 = (2.0 - q).max(0.0);
+            (3.0 * t1 * t1 - 0.75 * t2 * t2) / q
         }
         KernelKind::Quintic => {
-            if q < 3.0 {
-                shape_derivative(kind, q) / q
-            } else {
-                0.0
-            }
+            let t1 = (1.0 - q).max(0.0);
+            let t2 = (2.0 - q).max(0.0);
+            let t3 = (3.0 - q).max(0.0);
+            let (t1, t2, t3) = (t1 * t1 * t1 * t1, t2 * t2 * t2 * t2, t3 * t3 * t3 * t3);
+            -5.0 * (t3 - 6.0 * t2 + 15.0 * t1) / q
         }
         KernelKind::Gaussian => {
-            if q < 3.0 {
-                -2.0 * (-q * q).exp()
-            } else {
-                0.0
-            }
+            let inside = if q < 3.0 { 1.0 } else { 0.0 };
+            -2.0 * (-q * q).exp() * inside
         }
         KernelKind::WendlandC2 => {
-            if q < 2.0 {
-                let t = 1.0 - 0.5 * q;
-                -5.0 * t * t * t
-            } else {
-                0.0
-            }
+            let t = (1.0 - 0.5 * q).max(0.0);
+            -5.0 * t * t * t
         }
     }
 }

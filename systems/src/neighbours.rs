@@ -1,7 +1,8 @@
 //! The Neighbours stage: number the particles (the frame) and build their neighbour lists.
 
+use rayon::prelude::*;
 use sph_engine::frame::ParticleFrame;
-use sph_engine::neighbours::{CellGrid, NeighbourList, Periodicity};
+use sph_engine::neighbours::{CellGrid, NeighbourList, Periodicity, CHUNK};
 use sph_engine::prelude::*;
 
 /// The frame and neighbour lists of the current step, shared by every pair loop.
@@ -15,7 +16,7 @@ pub struct NeighbourState {
     pub pair_f: Vec<f64>,
     /// Periodic directions (none for most scenes): pair differences use the minimum image.
     pub periodicity: Periodicity,
-    /// Search radius (the kernel support).
+    /// The kernel support (lists may hold pairs somewhat beyond it, with F = 0).
     pub radius: f64,
     /// Incremented at each rebuild, so that systems caching per-pair data know when to redo it.
     pub version: u64,
@@ -55,39 +56,123 @@ impl NeighbourState {
     }
 }
 
-/// Builds [`NeighbourState`] each step, or once when particles never move.
+/// Builds [`NeighbourState`]: once when particles never move; otherwise as a Verlet list. The
+/// lists hold every pair closer than support + skin and are rebuilt only when some particle has
+/// moved more than skin/2 since the last build (so no pair can have come within the support
+/// unseen); in between, only the kernel factors are recomputed. Each particle's list is sorted by
+/// index and pairs beyond the support get F = 0, which adds exact zeros: sums do not depend on
+/// when the list was built, so a run restored from a log continues bit for bit.
 pub struct NeighbourSearch {
     pub kernel: Kernel,
     /// Particles never move: build once (and again only if particles are added or removed).
     pub static_particles: bool,
+    /// Verlet skin, m (0: rebuild every step).
+    pub skin: f64,
+    /// Positions at the last build.
+    anchor: Vec<DVec2>,
 }
 
 impl NeighbourSearch {
-    fn rebuild(&self, world: &World, res: &mut Resources) -> SimResult<()> {
+    pub fn new(kernel: Kernel, static_particles: bool, skin: f64) -> Self {
+        NeighbourSearch {
+            kernel,
+            static_particles,
+            skin,
+            anchor: Vec::new(),
+        }
+    }
+
+    fn rebuild(&mut self, world: &World, res: &mut Resources) -> SimResult<()> {
         let radius = self.kernel.support();
+        let list_radius = radius + self.skin;
         let periodicity = res.get::<Periodicity>().copied().unwrap_or_default();
         let frame = ParticleFrame::build(world);
         let grid = if periodicity.is_none() {
-            CellGrid::build(&frame.positions, radius)
+            CellGrid::build(&frame.positions, list_radius)
         } else {
-            CellGrid::build_periodic(&frame.positions, radius, periodicity)
+            CellGrid::build_periodic(&frame.positions, list_radius, periodicity)
                 .map_err(|m| SimError::config("periodicity", m))?
         };
-        let kernel = self.kernel;
-        let (list, pair_f) =
-            grid.neighbour_list_with_values(&frame.positions, radius, |r| kernel.f_over_r(r));
+        let mut list = grid.neighbour_list(&frame.positions, list_radius);
+        sort_rows(&mut list);
         let version = res.get::<NeighbourState>().map_or(0, |s| s.version + 1);
-        res.insert(NeighbourState {
+        let mut ns = NeighbourState {
             frame,
             list,
             grid,
-            pair_f,
+            pair_f: Vec::new(),
             periodicity,
             radius,
             version,
-        });
+        };
+        ns.pair_f = kernel_factors(&ns, &self.kernel);
+        self.anchor.clone_from(&ns.frame.positions);
+        res.insert(ns);
         Ok(())
     }
+
+    /// Move the frame to the current positions and recompute the kernel factors; false if a
+    /// particle moved too far for the lists to stay complete.
+    fn refresh(&mut self, world: &World, res: &mut Resources) -> bool {
+        let Some(ns) = res.get_mut::<NeighbourState>() else {
+            return false;
+        };
+        if self.skin <= 0.0 || !ns.frame.is_current(world) {
+            return false;
+        }
+        ns.frame.refresh_positions(world);
+        let limit = 0.25 * self.skin * self.skin;
+        let moved_far = ns
+            .frame
+            .positions
+            .iter()
+            .zip(&self.anchor)
+            .any(|(&x, &x0)| !(ns.periodicity.delta(x, x0).length_squared() <= limit));
+        if moved_far {
+            return false;
+        }
+        ns.pair_f = kernel_factors(ns, &self.kernel);
+        ns.version += 1;
+        true
+    }
+}
+
+/// Sort each particle's neighbours by index: the summation order then depends on the set of
+/// neighbours only.
+fn sort_rows(list: &mut NeighbourList) {
+    let offsets = &list.offsets;
+    let mut rest: &mut [u32] = &mut list.indices;
+    let mut rows: Vec<&mut [u32]> = Vec::with_capacity(offsets.len());
+    for w in offsets.windows(2) {
+        let (row, tail) = rest.split_at_mut((w[1] - w[0]) as usize);
+        rows.push(row);
+        rest = tail;
+    }
+    rows.par_iter_mut()
+        .with_min_len(256)
+        .for_each(|r| r.sort_unstable());
+}
+
+/// F = (dW/dr)/r of every listed pair at the frame's positions (0 beyond the support).
+fn kernel_factors(ns: &NeighbourState, kernel: &Kernel) -> Vec<f64> {
+    let n = ns.list.len();
+    let parts: Vec<Vec<f64>> = (0..n)
+        .into_par_iter()
+        .step_by(CHUNK)
+        .map(|start| {
+            let end = (start + CHUNK).min(n);
+            let lo = ns.list.offsets[start] as usize;
+            let hi = ns.list.offsets[end] as usize;
+            let mut out = Vec::with_capacity(hi - lo);
+            for a in start..end {
+                for &b in ns.list.of(a) {
+                    out.push(kernel.f_over_r(ns.delta(a, b as usize).length()));
+                }
+            }
+            out
+        })
+        .collect();
+    parts.concat()
 }
 
 impl System for NeighbourSearch {
@@ -100,10 +185,16 @@ impl System for NeighbourSearch {
     }
 
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
-        let current = res
-            .get::<NeighbourState>()
-            .is_some_and(|s| s.frame.is_current(world));
-        if !(self.static_particles && current) {
+        if self.static_particles {
+            let current = res
+                .get::<NeighbourState>()
+                .is_some_and(|s| s.frame.is_current(world));
+            if !current {
+                self.rebuild(world, res)?;
+            }
+            return Ok(());
+        }
+        if !self.refresh(world, res) {
             self.rebuild(world, res)?;
         }
         Ok(())
@@ -114,6 +205,9 @@ impl System for NeighbourSearch {
 pub struct NeighbourPlugin {
     pub kernel: Kernel,
     pub static_particles: bool,
+    /// Verlet skin as a fraction of the kernel support (0: rebuild every step; 0.2 suits
+    /// fluids: lists about 44 % longer, rebuilt every few steps).
+    pub skin: f64,
 }
 
 impl Plugin for NeighbourPlugin {
@@ -124,10 +218,11 @@ impl Plugin for NeighbourPlugin {
         sim.resources.insert(self.kernel);
         sim.add_system(
             Stage::Neighbours,
-            NeighbourSearch {
-                kernel: self.kernel,
-                static_particles: self.static_particles,
-            },
+            NeighbourSearch::new(
+                self.kernel,
+                self.static_particles,
+                self.skin * self.kernel.support(),
+            ),
         );
         Ok(())
     }

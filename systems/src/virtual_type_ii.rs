@@ -251,21 +251,25 @@ fn build_images(world: &World, ns: &NeighbourState, kernel: &Kernel) -> GhostIma
         // with M = sum_b V_b W_b (1, d_b)(1, d_b)^T and d_b = x_b - x_i. It reproduces linear
         // fields exactly (a hydrostatic pressure, a shear flow), where a Shepard average is
         // biased wherever the image's support is cut by the free surface or a wall.
-        let mut m = [[0.0f64; 3]; 3];
-        let mut sum = 0.0;
         ns.for_each_near(rule.image, |j, d| {
             if fluid[j] {
-                let w = kernel.w(d.length()) * mass[j].0 / rho[j].0;
-                let e = [1.0, -d.x, -d.y];
-                for r in 0..3 {
-                    for c in 0..3 {
-                        m[r][c] += w * e[r] * e[c];
-                    }
-                }
-                terms.push((j, w, -d));
-                sum += w;
+                terms.push((j, kernel.w(d.length()) * mass[j].0 / rho[j].0, -d));
             }
         });
+        // Sum in index order, not in the grid's cell order: the result must not depend on when
+        // the grid was built (a resumed run builds it at another step).
+        terms[start..].sort_unstable_by_key(|t| t.0);
+        let mut m = [[0.0f64; 3]; 3];
+        let mut sum = 0.0;
+        for &(_, w, d) in &terms[start..] {
+            let e = [1.0, d.x, d.y];
+            for r in 0..3 {
+                for c in 0..3 {
+                    m[r][c] += w * e[r] * e[c];
+                }
+            }
+            sum += w;
+        }
         match first_row_of_inverse(&m) {
             Some(row) => {
                 for t in &mut terms[start..] {
@@ -324,8 +328,12 @@ impl System for MirrorGhosts {
             }
             frame.scatter(world, &v);
         } else {
-            let mut p = frame.gather(world, Pressure(0.0));
+            // The fluid's pressure from its density, as the equation of state gives it: the
+            // ghosts do not depend on whether that system has run yet in this pass.
             let mut rho = frame.gather(world, Density(f.rho0));
+            let mut p: Vec<Pressure> = (0..frame.len())
+                .map(|i| Pressure(f.pressure_of(rho[i].0, frame.positions[i].y)))
+                .collect();
             for (g, rule, range) in &img.ghosts {
                 let terms = &img.terms[range.clone()];
                 let (pi, ri) = if terms.is_empty() {

@@ -140,7 +140,8 @@ fn plots(runs: &[Finished], out: &Path) -> Result<(), Failure> {
         points: vec![(0.0, p0.rho0 * p0.gravity * p0.depth()), (p0.depth(), 0.0)],
         style: SeriesStyle::Line,
     }];
-    for r in runs {
+    // A diverged run's pressures span orders of magnitude and would hide the others.
+    for r in runs.iter().filter(|r| r.outcome.error.is_none()) {
         let mut pts: Vec<(f64, f64)> = pressure_profile(&r.params, &r.outcome.sim.world)
             .into_iter()
             .map(|(y, p)| (p, y))
@@ -159,7 +160,9 @@ fn plots(runs: &[Finished], out: &Path) -> Result<(), Failure> {
     plot::line_chart(
         &out.join("pressure.png"),
         &Axes {
-            title: "Still water: pressure of every fluid particle at the end".into(),
+            title:
+                "Still water: pressure of every fluid particle at the end (diverged runs left out)"
+                    .into(),
             x_label: "p (Pa)".into(),
             y_label: "y (m)".into(),
             log_x: false,
@@ -197,7 +200,9 @@ pub fn report_run(
 }
 
 /// `sph run still-water --sweep`: the study of (a) the paper's modified pressure, (b) the ordinary
-/// formulation, (c) the ordinary formulation with mirrored walls and delta-SPH diffusion.
+/// formulation with the paper's Euler stepping, (b2) the same with symplectic stepping, (c) the
+/// ordinary formulation kept stable: hydrostatic start, mirrored (MLS) ghost pressures, delta-SPH
+/// diffusion, artificial viscosity alpha = 0.1, symplectic stepping.
 pub fn study(
     scene: &Scene,
     base: &StillWaterParams,
@@ -245,6 +250,7 @@ pub fn study(
                 initial_density: InitialDensity::Hydrostatic,
                 walls: GhostValues::Mirrored,
                 density_diffusion: 0.1,
+                artificial_viscosity: 0.1,
                 integrator: symplectic,
                 ..base.clone()
             },

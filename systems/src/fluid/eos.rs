@@ -1,6 +1,6 @@
 //! The State stage: pressure from density by the Tait equation of state.
 
-use super::params::{FluidParams, PressureModel};
+use super::params::FluidParams;
 use sph_engine::prelude::*;
 
 /// Sets `Pressure` of every particle that evolves its density (fluid, dynamic boundary).
@@ -15,19 +15,10 @@ impl System for EquationOfState {
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         let f = *res.expect::<FluidParams>();
-        match f.pressure {
-            PressureModel::Absolute => {
-                for (rho, p, _) in world.query_mut::<(&Density, &mut Pressure, &DensityRate)>() {
-                    p.0 = f.eos(rho.0);
-                }
-            }
-            PressureModel::Modified => {
-                for (x, rho, p, _) in
-                    world.query_mut::<(&Position, &Density, &mut Pressure, &DensityRate)>()
-                {
-                    p.0 = f.eos(rho.0) - f.eos(f.hydrostatic_density(x.0.y));
-                }
-            }
+        for (x, rho, p, _) in
+            world.query_mut::<(&Position, &Density, &mut Pressure, &DensityRate)>()
+        {
+            p.0 = f.pressure_of(rho.0, x.0.y);
         }
         Ok(())
     }

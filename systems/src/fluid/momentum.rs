@@ -22,6 +22,18 @@ pub struct Momentum {
     mass: Vec<Mass>,
     out: Vec<Acceleration>,
     mu: Vec<f64>,
+    nb: Vec<NeighbourData>,
+}
+
+/// A particle's data as the momentum loop reads it from a neighbour.
+#[derive(Clone, Copy, Debug, Default)]
+struct NeighbourData {
+    v: DVec2,
+    m: f64,
+    vol: f64,
+    p: f64,
+    p_rho2: f64,
+    rho: f64,
 }
 
 impl System for Momentum {
@@ -38,11 +50,25 @@ impl System for Momentum {
         frame.gather_into(world, &mut self.p, Pressure(0.0));
         frame.gather_into(world, &mut self.mass, Mass(0.0));
         let rows = frame.mask::<Acceleration>(world);
-        let (vel, rho, p, mass) = (&self.vel, &self.rho, &self.p, &self.mass);
+        // What a particle contributes as a neighbour, in one record: one cache line per pair
+        // instead of one per column, and the per-particle divisions done once per step.
+        self.nb.clear();
+        self.nb.extend((0..frame.len()).map(|i| {
+            let (r, m) = (self.rho[i].0, self.mass[i].0);
+            NeighbourData {
+                v: self.vel[i].0,
+                m,
+                vol: m / r,
+                p: self.p[i].0,
+                p_rho2: self.p[i].0 / (r * r),
+                rho: r,
+            }
+        }));
+        let nb = &self.nb;
         let h = kernel.h;
         let eta2 = FluidParams::eta2(h);
         let two_nu = 2.0 * f.nu;
-        let alpha = f.alpha;
+        let av = f.alpha * f.c0;
         let difference = f.gradient == PressureGradient::Difference;
         self.out.clear();
         self.out.resize(frame.len(), Acceleration(DVec2::ZERO));
@@ -58,31 +84,37 @@ impl System for Momentum {
                     if !rows[a] {
                         continue;
                     }
-                    let pa = p[a].0 / (rho[a].0 * rho[a].0);
-                    let mut acc = DVec2::ZERO;
+                    let na = nb[a];
+                    let inv_rho_a = 1.0 / na.rho;
+                    // Pressure and viscous sums kept apart: two independent addition chains.
+                    let mut acc_p = DVec2::ZERO;
+                    let mut acc_v = DVec2::ZERO;
                     let mut mu_max: f64 = 0.0;
                     for (bi, fr) in ns.pairs(a) {
+                        let b = &nb[bi];
                         let x_ab = ns.delta(a, bi);
                         let r2 = x_ab.length_squared();
                         let grad = x_ab * fr;
-                        let v_ab = vel[a].0 - vel[bi].0;
+                        let v_ab = na.v - b.v;
                         let mut scalar = if difference {
-                            -mass[bi].0 * (p[bi].0 - p[a].0) / (rho[a].0 * rho[bi].0)
+                            -b.vol * (b.p - na.p) * inv_rho_a
                         } else {
-                            -mass[bi].0 * (pa + p[bi].0 / (rho[bi].0 * rho[bi].0))
+                            -b.m * (na.p_rho2 + b.p_rho2)
                         };
-                        let vx = v_ab.dot(x_ab);
-                        let mu = h * vx / (r2 + eta2);
-                        mu_max = mu_max.max(mu.abs());
-                        if alpha > 0.0 && vx < 0.0 {
-                            let rho_bar = 0.5 * (rho[a].0 + rho[bi].0);
-                            scalar += mass[bi].0 * alpha * f.c0 * mu / rho_bar;
+                        let inv_d = 1.0 / (r2 + eta2);
+                        let mu = h * v_ab.dot(x_ab) * inv_d;
+                        // Pairs beyond the support (Verlet skin) take no part, in the bound too.
+                        let in_support = if fr != 0.0 { 1.0 } else { 0.0 };
+                        mu_max = mu_max.max(mu.abs() * in_support);
+                        if av > 0.0 {
+                            // Monaghan's viscosity acts on approaching pairs only (mu < 0).
+                            scalar += b.m * av * mu.min(0.0) * 2.0 / (na.rho + b.rho);
                         }
-                        acc += grad * scalar;
+                        acc_p += grad * scalar;
                         // Laminar viscosity: x_ab . grad W = r^2 F.
-                        acc += v_ab * (two_nu * mass[bi].0 / rho[bi].0 * r2 * fr / (r2 + eta2));
+                        acc_v += v_ab * (two_nu * b.vol * r2 * fr * inv_d);
                     }
-                    *o = Acceleration(acc);
+                    *o = Acceleration(acc_p + acc_v);
                     *m_o = mu_max;
                 }
             });

@@ -61,6 +61,15 @@ impl FluidParams {
         self.b() * ((rho / self.rho0).powi(self.gamma) - 1.0)
     }
 
+    /// The pressure the momentum equation uses for density `rho` at height `y`: the Tait
+    /// pressure, or under the modified model EOS(rho) - EOS(rho_h(y)).
+    pub fn pressure_of(&self, rho: f64, y: f64) -> f64 {
+        match self.pressure {
+            PressureModel::Absolute => self.eos(rho),
+            PressureModel::Modified => self.eos(rho) - self.eos(self.hydrostatic_density(y)),
+        }
+    }
+
     /// Density for a pressure (inverse of the EOS).
     pub fn density_for(&self, p: f64) -> f64 {
         self.rho0 * (1.0 + p / self.b()).max(1e-6).powf(1.0 / self.gamma as f64)

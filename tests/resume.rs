@@ -1,0 +1,78 @@
+//! Restoring a logged frame and continuing gives the same state, bit for bit, as the run that
+//! never stopped: the logged state is the whole state, and neither the Verlet lists (sorted rows,
+//! exact zeros beyond the support) nor any other cache changes the sums.
+
+mod common;
+use common::temp_dir;
+use sph_cases::still_water::{build, InitialDensity, StillWaterParams};
+use sph_engine::log::{LogReader, Recorder, RecorderOptions};
+use sph_engine::prelude::*;
+use sph_systems::fluid::{Integrator, PressureModel};
+use sph_systems::virtual_type_ii::GhostValues;
+
+fn params() -> StillWaterParams {
+    let (scene, _) = sph_cases::load_scene("still-water", &[]).unwrap();
+    let sph_cases::Case::StillWater(p) = scene.case else {
+        unreachable!()
+    };
+    StillWaterParams {
+        nx: 12,
+        ny: 12,
+        pressure: PressureModel::Absolute,
+        initial_density: InitialDensity::Hydrostatic,
+        walls: GhostValues::Mirrored,
+        density_diffusion: 0.1,
+        artificial_viscosity: 0.1,
+        integrator: Integrator::Symplectic,
+        ..p
+    }
+}
+
+#[test]
+fn a_run_resumed_from_a_frame_continues_bit_for_bit() {
+    let p = params();
+    let dir = temp_dir("resume");
+    let path = dir.join("run.mcap");
+    let mut full = build(&p, 1e-4).unwrap();
+    full.add_system(
+        Stage::Record,
+        Recorder::create(RecorderOptions {
+            path: path.clone(),
+            frame_every: 25,
+            stats_every: 25,
+            scene_name: "still-water".into(),
+            scene_ron: String::new(),
+        })
+        .unwrap(),
+    );
+    full.start().unwrap();
+    for _ in 0..100 {
+        full.step().unwrap();
+    }
+    full.finish().unwrap();
+    let end = full.registry().snapshot(&full.world);
+
+    // Restore step 25 into a freshly built scene and run the remaining 75 steps.
+    let log = LogReader::open(&path).unwrap();
+    let k = log.frames().iter().position(|f| f.step == 25).unwrap();
+    let mut resumed = build(&p, 1e-4).unwrap();
+    let (world, clock) = log.load_world(resumed.registry(), k).unwrap();
+    resumed.restore(world, clock);
+    resumed.start().unwrap();
+    for _ in 0..75 {
+        resumed.step().unwrap();
+    }
+    assert_eq!(resumed.clock(), full.clock());
+    let again = resumed.registry().snapshot(&resumed.world);
+    assert!(
+        again.bit_equal(&end),
+        "the resumed run differs from the uninterrupted one"
+    );
+    // And the particles did move (the test would be empty on a frozen tank).
+    let moved = full
+        .world
+        .query::<(&Position, &Origin)>()
+        .iter()
+        .any(|(x, o)| x.0 != o.0);
+    assert!(moved);
+}
