@@ -145,3 +145,33 @@ fn a_small_run_writes_its_outputs() {
         .unwrap()
         .starts_with("12,cubic,virtual_type_i,"));
 }
+
+/// The ordinary formulation with the paper's Euler stepping blows up (see the still-water study):
+/// the run stops with exit code 3, names the step and the particle, and the log is complete.
+#[test]
+fn a_diverging_run_exits_3_and_leaves_a_readable_log() {
+    let dir = temp_dir("diverge");
+    let out_dir = dir.join("out");
+    let out = sph()
+        .args([
+            "run",
+            "still-water",
+            "-q",
+            "--set",
+            "pressure=absolute",
+            "--set",
+            "nx=12",
+            "--set",
+            "ny=12",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("diverged at step") && err.contains("particle"), "{err}");
+    let log = sph_engine::log::LogReader::open(&out_dir.join("run.mcap")).unwrap();
+    assert!(log.truncated.is_none());
+    assert!(log.frames().len() >= 2, "the initial frame and the last one");
+}
