@@ -4,28 +4,23 @@
 
 mod common;
 use common::temp_dir;
-use sph_cases::still_water::{build, InitialDensity, StillWaterParams};
+use sph_cases::still_water::{build, study, StillWaterParams};
 use sph_engine::log::{LogReader, Recorder, RecorderOptions};
 use sph_engine::prelude::*;
-use sph_systems::fluid::{Integrator, PressureModel};
-use sph_systems::virtual_type_ii::GhostValues;
 
+/// The study's treatment (c) on a 12 x 12 tank: every kind of state (mirrored ghosts, two-pass
+/// stepping, Verlet lists, delta-SPH) takes part.
 fn params() -> StillWaterParams {
     let (scene, _) = sph_cases::load_scene("still-water", &[]).unwrap();
     let sph_cases::Case::StillWater(p) = scene.case else {
         unreachable!()
     };
-    StillWaterParams {
+    let tank = StillWaterParams {
         nx: 12,
         ny: 12,
-        pressure: PressureModel::Absolute,
-        initial_density: InitialDensity::Hydrostatic,
-        walls: GhostValues::Mirrored,
-        density_diffusion: 0.1,
-        artificial_viscosity: 0.1,
-        integrator: Integrator::Symplectic,
         ..p
-    }
+    };
+    study(&tank).into_iter().find(|(t, _)| *t == "c").unwrap().1
 }
 
 #[test]

@@ -2,11 +2,9 @@
 
 mod common;
 use common::temp_dir;
-use sph_cases::still_water::{build, figures, InitialDensity, StillWaterParams};
+use sph_cases::still_water::{build, figures, study, StillWaterParams};
 use sph_engine::log::{LogReader, Recorder, RecorderOptions};
 use sph_engine::prelude::*;
-use sph_systems::fluid::{Integrator, PressureModel};
-use sph_systems::virtual_type_ii::GhostValues;
 
 /// The built-in scene's parameters (the paper's tank), resized.
 fn tank(n: usize) -> StillWaterParams {
@@ -19,17 +17,13 @@ fn tank(n: usize) -> StillWaterParams {
     p
 }
 
-/// Treatment (c): the ordinary formulation kept stable.
-fn treatment_c(n: usize) -> StillWaterParams {
-    StillWaterParams {
-        pressure: PressureModel::Absolute,
-        initial_density: InitialDensity::Hydrostatic,
-        walls: GhostValues::Mirrored,
-        density_diffusion: 0.1,
-        artificial_viscosity: 0.1,
-        integrator: Integrator::Symplectic,
-        ..tank(n)
-    }
+/// A variant of the study (see `sph_cases::still_water::study`) on an n x n tank.
+fn variant(tag: &str, n: usize) -> StillWaterParams {
+    study(&tank(n))
+        .into_iter()
+        .find(|(t, _)| *t == tag)
+        .unwrap()
+        .1
 }
 
 fn run(p: &StillWaterParams, t_end: f64) -> (Simulation, Result<RunEnd, SimError>) {
@@ -66,7 +60,7 @@ fn modified_pressure_keeps_the_tank_exactly_at_rest() {
 /// 0.5 % of rho g H, drift below 0.1 dx.
 #[test]
 fn treatment_c_stays_hydrostatic() {
-    let p = treatment_c(16);
+    let p = variant("c", 16);
     let (sim, r) = run(&p, 0.6);
     assert_eq!(r.unwrap(), RunEnd::EndTime);
     let f = figures(&p, &sim.world);
@@ -81,17 +75,14 @@ fn treatment_c_stays_hydrostatic() {
 /// runs it does not merely drift, the acoustic modes grow until the run is stopped.
 #[test]
 fn ordinary_formulation_drifts_more_than_treatment_c() {
-    let b = StillWaterParams {
-        pressure: PressureModel::Absolute,
-        ..tank(16)
-    };
+    let b = variant("b", 16);
     let (sim_b, r_b) = run(&b, 0.6);
     let drift_b = match r_b {
         Err(SimError::Diverged { .. }) => f64::INFINITY,
         Ok(_) => figures(&b, &sim_b.world).max_displacement,
         Err(e) => panic!("{e}"),
     };
-    let c = treatment_c(16);
+    let c = variant("c", 16);
     let (sim_c, _) = run(&c, 0.6);
     let drift_c = figures(&c, &sim_c.world).max_displacement;
     assert!(drift_b > 10.0 * drift_c, "b {drift_b} vs c {drift_c}");

@@ -121,6 +121,49 @@ impl StillWaterParams {
     }
 }
 
+/// The study of the still-water issue, on the tank `base`: (a) the paper's modified pressure;
+/// (b) the ordinary formulation (absolute pressure, gravity as a body force) with the paper's Euler
+/// stepping; (b2) the same with symplectic stepping; (c) the ordinary formulation kept stable:
+/// mirrored (MLS) ghost pressures, delta-SPH 0.1, artificial viscosity 0.1, symplectic stepping.
+/// All start from the hydrostatic density, so (a) and (b) differ in the pressure model only.
+pub fn study(base: &StillWaterParams) -> Vec<(&'static str, StillWaterParams)> {
+    let ordinary = StillWaterParams {
+        pressure: PressureModel::Absolute,
+        initial_density: InitialDensity::Hydrostatic,
+        walls: GhostValues::Imposed,
+        density_diffusion: 0.0,
+        integrator: Integrator::Euler,
+        ..base.clone()
+    };
+    vec![
+        (
+            "a",
+            StillWaterParams {
+                pressure: PressureModel::Modified,
+                ..ordinary.clone()
+            },
+        ),
+        ("b", ordinary.clone()),
+        (
+            "b2",
+            StillWaterParams {
+                integrator: Integrator::Symplectic,
+                ..ordinary.clone()
+            },
+        ),
+        (
+            "c",
+            StillWaterParams {
+                walls: GhostValues::Mirrored,
+                density_diffusion: 0.1,
+                artificial_viscosity: 0.1,
+                integrator: Integrator::Symplectic,
+                ..ordinary
+            },
+        ),
+    ]
+}
+
 /// Build the tank.
 pub fn build(p: &StillWaterParams, dt: f64) -> SimResult<Simulation> {
     p.validate().map_err(|(f, m)| SimError::config(f, m))?;

@@ -210,52 +210,7 @@ pub fn study(
     progress: bool,
 ) -> Result<(), Failure> {
     std::fs::create_dir_all(out).map_err(|e| Failure::other(format!("{}: {e}", out.display())))?;
-    let symplectic = Integrator::Symplectic;
-    let variants = [
-        (
-            "a",
-            StillWaterParams {
-                pressure: PressureModel::Modified,
-                initial_density: InitialDensity::Hydrostatic,
-                walls: GhostValues::Imposed,
-                density_diffusion: 0.0,
-                ..base.clone()
-            },
-        ),
-        (
-            "b",
-            StillWaterParams {
-                pressure: PressureModel::Absolute,
-                initial_density: InitialDensity::Hydrostatic,
-                walls: GhostValues::Imposed,
-                density_diffusion: 0.0,
-                ..base.clone()
-            },
-        ),
-        (
-            "b2",
-            StillWaterParams {
-                pressure: PressureModel::Absolute,
-                initial_density: InitialDensity::Hydrostatic,
-                walls: GhostValues::Imposed,
-                density_diffusion: 0.0,
-                integrator: symplectic,
-                ..base.clone()
-            },
-        ),
-        (
-            "c",
-            StillWaterParams {
-                pressure: PressureModel::Absolute,
-                initial_density: InitialDensity::Hydrostatic,
-                walls: GhostValues::Mirrored,
-                density_diffusion: 0.1,
-                artificial_viscosity: 0.1,
-                integrator: symplectic,
-                ..base.clone()
-            },
-        ),
-    ];
+    let variants = sph_cases::still_water::study(base);
     let mut runs = Vec::new();
     for (tag, p) in variants {
         let sc = Scene {

@@ -168,10 +168,21 @@ fn a_diverging_run_exits_3_and_leaves_a_readable_log() {
         ])
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("diverged at step") && err.contains("particle"), "{err}");
+    assert!(
+        err.contains("diverged at step") && err.contains("particle"),
+        "{err}"
+    );
     let log = sph_engine::log::LogReader::open(&out_dir.join("run.mcap")).unwrap();
     assert!(log.truncated.is_none());
-    assert!(log.frames().len() >= 2, "the initial frame and the last one");
+    assert!(
+        log.frames().len() >= 2,
+        "the initial frame and the last one"
+    );
 }
