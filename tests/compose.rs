@@ -94,6 +94,7 @@ fn a_scene_spawned_in_code_with_a_plugin_defined_in_the_test() {
             stats_every: 100,
             scene_name: "rod".into(),
             scene_ron: "(composed in code)".into(),
+            point_cloud: None,
         })
         .unwrap(),
     );

@@ -31,6 +31,7 @@ fn recorded_run(path: &Path, boundary: HeatBoundary) -> Snapshot {
         stats_every: sc.stats_every,
         scene_name: "heat-plate".into(),
         scene_ron: sc.to_ron(),
+        point_cloud: None,
     })
     .unwrap();
     sim.add_system(Stage::Record, rec);

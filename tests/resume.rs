@@ -37,6 +37,7 @@ fn a_run_resumed_from_a_frame_continues_bit_for_bit() {
             stats_every: 25,
             scene_name: "still-water".into(),
             scene_ron: String::new(),
+            point_cloud: None,
         })
         .unwrap(),
     );

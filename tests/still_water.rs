@@ -104,6 +104,7 @@ fn a_step_above_the_cfl_bound_is_caught_and_the_log_stays_readable() {
             stats_every: 1,
             scene_name: "still-water".into(),
             scene_ron: String::new(),
+            point_cloud: None,
         })
         .unwrap(),
     );

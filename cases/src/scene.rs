@@ -27,6 +27,14 @@ pub enum Case {
 }
 
 impl Case {
+    /// The field the Foxglove point cloud and `sph replay` colour particles by, by default.
+    pub fn cloud_field(&self) -> sph_engine::log::CloudField {
+        match self {
+            Case::HeatPlate(_) => sph_engine::log::CloudField::Temperature,
+            Case::StillWater(_) => sph_engine::log::CloudField::Pressure,
+        }
+    }
+
     pub fn name(&self) -> &'static str {
         match self {
             Case::HeatPlate(_) => "heat-plate",

@@ -185,6 +185,19 @@ impl Simulation {
     /// Step until `t_end` (within half a step) or until a system asks to stop. `on_step` sees
     /// the clock after each step (for a progress bar). Does not call `finish`.
     pub fn run_until(&mut self, t_end: f64, mut on_step: impl FnMut(&Clock)) -> SimResult<RunEnd> {
+        self.run_while(t_end, |c| {
+            on_step(c);
+            true
+        })
+    }
+
+    /// Like [`Simulation::run_until`]; `on_step` returns false to stop the run (e.g. on Ctrl-C),
+    /// which then ends with `RunEnd::Stopped("interrupted")`.
+    pub fn run_while(
+        &mut self,
+        t_end: f64,
+        mut on_step: impl FnMut(&Clock) -> bool,
+    ) -> SimResult<RunEnd> {
         self.start()?;
         loop {
             let c = self.clock();
@@ -192,7 +205,9 @@ impl Simulation {
                 return Ok(RunEnd::EndTime);
             }
             self.step()?;
-            on_step(&self.clock());
+            if !on_step(&self.clock()) {
+                return Ok(RunEnd::Stopped("interrupted".into()));
+            }
             if let Some(reason) = self.resources.expect_mut::<Control>().stop.take() {
                 return Ok(RunEnd::Stopped(reason));
             }

@@ -1,10 +1,14 @@
 //! `sph`: run the built-in cases or a scene file, sweep parameters, benchmark.
 //!
-//! Exit codes: 0 success, 1 other failure, 2 bad input (scene, option), 3 the run diverged.
+//! Exit codes: 0 success, 1 other failure, 2 bad input (scene, option), 3 the run diverged,
+//! 130 interrupted (Ctrl-C or SIGTERM; the log is closed properly first).
 
 mod bench;
 mod heat_report;
+mod inspect;
 mod plot;
+mod replay;
+mod resume;
 mod run;
 mod still_water_report;
 
@@ -34,7 +38,16 @@ enum Command {
     Run(run::RunArgs),
     /// Measure particle-steps per second and how cost grows with particle count.
     Bench(bench::BenchArgs),
+    /// Show what a log holds: the scene, channels, frames, particles, stats.
+    Inspect(inspect::InspectArgs),
+    /// Draw a logged frame (PNG) or all frames (GIF).
+    Replay(replay::ReplayArgs),
+    /// Restore the state at a logged frame and continue the run.
+    Resume(resume::ResumeArgs),
 }
+
+/// Set by Ctrl-C (SIGINT) or SIGTERM: runs stop at the end of the step and finish their log.
+pub static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 /// An error with the exit code it should give.
 pub struct Failure {
@@ -85,6 +98,12 @@ pub fn default_out(case: &str) -> PathBuf {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // Ctrl-C or SIGTERM: finish the step, close the log, exit 130. A second one kills at once.
+    let _ = ctrlc::set_handler(|| {
+        if INTERRUPTED.swap(true, std::sync::atomic::Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+    });
     // Run the whole command on a worker of the pool: parallel loops started from a worker are
     // shared by work stealing, without waking a sleeping thread from outside at every step.
     let pool = match rayon::ThreadPoolBuilder::new()
@@ -107,6 +126,9 @@ fn main() -> ExitCode {
         }
         Command::Run(args) => run::run(args),
         Command::Bench(args) => bench::bench(args),
+        Command::Inspect(args) => inspect::inspect(args),
+        Command::Replay(args) => replay::replay(args),
+        Command::Resume(args) => resume::resume(args),
     });
     match result {
         Ok(()) => ExitCode::SUCCESS,

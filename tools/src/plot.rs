@@ -551,6 +551,35 @@ pub fn field_panels_png(path: &Path, panels: &[FieldPlot]) -> Result<()> {
         bail!("no field panels to plot in {}", path.display());
     };
     let diverging = first.diverging;
+    let n = panels.len() as u32;
+    let Layout {
+        crange,
+        world,
+        panel_w,
+        size: (width, height),
+    } = layout(first, panels, n);
+    write_png(path, (width, height), |root| {
+        let (left, bar) = root.split_horizontally(n * panel_w);
+        let mut rows = None;
+        for (panel, col) in panels.iter().zip(left.split_evenly((1, panels.len()))) {
+            let r = draw_panel(&col, panel, world, crange, diverging)?;
+            rows.get_or_insert(r);
+        }
+        let rows = rows.context("no panel was drawn")?;
+        draw_colorbar(&bar, rows, crange, diverging, &first.colorbar_label)
+    })
+}
+
+/// Colour range, world extent, panel width and image size shared by `panels`.
+struct Layout {
+    crange: (f64, f64),
+    world: (f64, f64, f64, f64),
+    panel_w: u32,
+    size: (u32, u32),
+}
+
+fn layout(first: &FieldPlot, panels: &[FieldPlot], n: u32) -> Layout {
+    let diverging = first.diverging;
     let given = panels
         .iter()
         .filter_map(|p| p.range)
@@ -568,7 +597,6 @@ pub fn field_panels_png(path: &Path, panels: &[FieldPlot]) -> Result<()> {
     let world = world_bounds(panels);
 
     // Size the plotting areas after the domain's aspect ratio.
-    let n = panels.len() as u32;
     let aspect = (world.3 - world.2) / (world.1 - world.0);
     let target_w = if n == 1 {
         820.0
@@ -585,16 +613,43 @@ pub fn field_panels_png(path: &Path, panels: &[FieldPlot]) -> Result<()> {
     let height = ph.round() as u32 + TITLE_H + X_LABEL_AREA + 2 * MARGIN;
     let width = n * panel_w + BAR_W;
 
-    write_png(path, (width, height), |root| {
-        let (left, bar) = root.split_horizontally(n * panel_w);
-        let mut rows = None;
-        for (panel, col) in panels.iter().zip(left.split_evenly((1, panels.len()))) {
-            let r = draw_panel(&col, panel, world, crange, diverging)?;
-            rows.get_or_insert(r);
+    Layout {
+        crange,
+        world,
+        panel_w,
+        size: (width, height),
+    }
+}
+
+/// An animated GIF, one frame per plot, all with the colour range and world extent of the
+/// whole sequence (so colours mean the same in every frame); `delay_ms` between frames.
+pub fn field_gif(path: &Path, frames: &[FieldPlot], delay_ms: u32) -> Result<()> {
+    let Some(first) = frames.first() else {
+        bail!("no frames to animate in {}", path.display());
+    };
+    ensure_font()?;
+    let diverging = first.diverging;
+    let lay = layout(first, frames, 1);
+    let tmp = path.with_extension("tmp.gif");
+    let result = (|| -> Result<()> {
+        let root = BitMapBackend::gif(&tmp, lay.size, delay_ms)
+            .map_err(plot_err)?
+            .into_drawing_area();
+        for f in frames {
+            root.fill(&WHITE).map_err(plot_err)?;
+            let (left, bar) = root.split_horizontally(lay.panel_w);
+            let rows = draw_panel(&left, f, lay.world, lay.crange, diverging)?;
+            draw_colorbar(&bar, rows, lay.crange, diverging, &first.colorbar_label)?;
+            root.present().map_err(plot_err)?;
         }
-        let rows = rows.context("no panel was drawn")?;
-        draw_colorbar(&bar, rows, crange, diverging, &first.colorbar_label)
-    })
+        drop(root);
+        std::fs::rename(&tmp, path)
+            .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.with_context(|| format!("writing animation {}", path.display()))
 }
 
 /// `(x0, x1, y0, y1)` around every finite position and wall of every panel, widened by the

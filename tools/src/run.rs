@@ -88,7 +88,7 @@ pub fn execute(mut sim: Simulation, scene: &Scene, progress: bool) -> Result<Run
     let step0 = sim.clock().step;
     let t0 = Instant::now();
     let mut last = Instant::now();
-    let result = sim.run_until(scene.t_end, |c| {
+    let result = sim.run_while(scene.t_end, |c| {
         if let Some(b) = &bar {
             if c.step % 200 == 0 && last.elapsed().as_millis() >= 100 {
                 last = Instant::now();
@@ -97,6 +97,7 @@ pub fn execute(mut sim: Simulation, scene: &Scene, progress: bool) -> Result<Run
                 b.set_message(format!("{:.4} s, {:.0} steps/s", c.time, rate));
             }
         }
+        !crate::INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed)
     });
     let wall_s = t0.elapsed().as_secs_f64();
     if let Some(b) = bar {
@@ -146,6 +147,7 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
         stats_every: scene.stats_every,
         scene_name: scene.case.name().to_string(),
         scene_ron: scene.to_ron(),
+        point_cloud: Some(scene.case.cloud_field()),
     })?;
     rec.start(&mut sim.world, &mut sim.resources)?;
     sim.add_system(Stage::Record, rec);
@@ -168,6 +170,17 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
     if let Some(e) = outcome.error.take() {
         eprintln!("the log up to the divergence is in {}", log_path.display());
         return Err(e.into());
+    }
+    if outcome.end == RunEnd::Stopped("interrupted".into()) {
+        println!(
+            "  interrupted at t = {:.6} s; the log is complete up to there",
+            outcome.sim.clock().time
+        );
+        println!("  log            {}", log_path.display());
+        return Err(Failure {
+            code: 130,
+            message: "interrupted".into(),
+        });
     }
     println!("  particles      {}", listing.join(", "));
     println!("  steps          {}", outcome.steps);

@@ -226,6 +226,7 @@ pub fn study(
             stats_every: sc.stats_every,
             scene_name: "still-water".into(),
             scene_ron: sc.to_ron(),
+            point_cloud: None,
         })?;
         rec.start(&mut sim.world, &mut sim.resources)?;
         sim.add_system(Stage::Record, rec);

@@ -18,6 +18,15 @@ pub struct FrameInfo {
     pub time: f64,
 }
 
+/// A channel of the log.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct ChannelInfo {
+    pub schema: String,
+    pub schema_encoding: String,
+    pub message_encoding: String,
+    pub messages: usize,
+}
+
 /// An MCAP log loaded into memory.
 pub struct LogReader {
     pub path: PathBuf,
@@ -25,8 +34,8 @@ pub struct LogReader {
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
     frames: Vec<(FrameInfo, Vec<u8>)>,
     stats: Vec<serde_json::Value>,
-    /// Messages of other topics, by topic: counts only.
-    pub other_topics: BTreeMap<String, usize>,
+    /// Every channel seen, by topic: its schema and encodings, and how many messages it holds.
+    pub channels: BTreeMap<String, ChannelInfo>,
     /// Why reading stopped before the end of the file, if it did (a truncated log).
     pub truncated: Option<String>,
 }
@@ -55,11 +64,13 @@ impl LogReader {
             mcap::read::Options::IgnoreEndMagic.into(),
         )
         .map_err(|e| bad(e.to_string()))?;
+        let mut footer = false;
         for rec in linear {
             match rec {
                 Ok(mcap::records::Record::Metadata(m)) => {
                     metadata.insert(m.name, m.metadata);
                 }
+                Ok(mcap::records::Record::Footer(_)) => footer = true,
                 Ok(_) => {}
                 Err(e) => {
                     truncated = Some(e.to_string());
@@ -67,9 +78,12 @@ impl LogReader {
                 }
             }
         }
+        if !footer && truncated.is_none() {
+            truncated = Some("no footer: the log was never closed (the run was killed)".into());
+        }
         let mut frames = Vec::new();
         let mut stats = Vec::new();
-        let mut other_topics = BTreeMap::new();
+        let mut channels: BTreeMap<String, ChannelInfo> = BTreeMap::new();
         let stream = mcap::MessageStream::new_with_options(
             bytes,
             mcap::read::Options::IgnoreEndMagic.into(),
@@ -83,6 +97,25 @@ impl LogReader {
                     break;
                 }
             };
+            let info = channels
+                .entry(msg.channel.topic.clone())
+                .or_insert_with(|| ChannelInfo {
+                    schema: msg
+                        .channel
+                        .schema
+                        .as_ref()
+                        .map(|s| s.name.clone())
+                        .unwrap_or_default(),
+                    schema_encoding: msg
+                        .channel
+                        .schema
+                        .as_ref()
+                        .map(|s| s.encoding.clone())
+                        .unwrap_or_default(),
+                    message_encoding: msg.channel.message_encoding.clone(),
+                    messages: 0,
+                });
+            info.messages += 1;
             match msg.channel.topic.as_str() {
                 FRAME_TOPIC => {
                     #[derive(serde::Deserialize)]
@@ -104,7 +137,7 @@ impl LogReader {
                         .map_err(|e| bad(format!("stats message {}: {e}", stats.len())))?;
                     stats.push(v);
                 }
-                other => *other_topics.entry(other.to_string()).or_insert(0) += 1,
+                _ => {}
             }
         }
         Ok(LogReader {
@@ -112,7 +145,7 @@ impl LogReader {
             metadata,
             frames,
             stats,
-            other_topics,
+            channels,
             truncated,
         })
     }

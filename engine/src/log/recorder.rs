@@ -4,6 +4,7 @@
 //! earlier log is never half overwritten, and a run killed outright leaves a `.part` file that the
 //! reader still opens up to its last complete chunk.
 
+use super::foxglove::{point_cloud, CloudField, POINT_CLOUD_SCHEMA, POINT_CLOUD_TOPIC};
 use super::schema::*;
 use crate::error::{SimError, SimResult};
 use crate::registry::ComponentRegistry;
@@ -27,6 +28,8 @@ pub struct RecorderOptions {
     pub scene_name: String,
     /// The scene as RON text, stored in the log so that it can be replayed and resumed.
     pub scene_ron: String,
+    /// Also write a `foxglove.PointCloud` of the particles, coloured by this field, with each frame.
+    pub point_cloud: Option<CloudField>,
 }
 
 pub struct Recorder {
@@ -35,6 +38,7 @@ pub struct Recorder {
     writer: Option<mcap::Writer<BufWriter<File>>>,
     frame_channel: u16,
     stats_channel: u16,
+    cloud_channel: Option<u16>,
     last_frame_step: Option<u64>,
     last_stats_step: Option<u64>,
     frames: u64,
@@ -85,6 +89,23 @@ impl Recorder {
         let stats_channel = writer
             .add_channel(ss, STATS_TOPIC, "json", &BTreeMap::new())
             .map_err(|e| log_err(&part, e))?;
+        let cloud_channel = match opts.point_cloud {
+            Some(_) => {
+                let cs = writer
+                    .add_schema(
+                        "foxglove.PointCloud",
+                        "jsonschema",
+                        POINT_CLOUD_SCHEMA.as_bytes(),
+                    )
+                    .map_err(|e| log_err(&part, e))?;
+                Some(
+                    writer
+                        .add_channel(cs, POINT_CLOUD_TOPIC, "json", &BTreeMap::new())
+                        .map_err(|e| log_err(&part, e))?,
+                )
+            }
+            None => None,
+        };
         let mut meta = BTreeMap::new();
         meta.insert("name".to_string(), opts.scene_name.clone());
         meta.insert("ron".to_string(), opts.scene_ron.clone());
@@ -113,6 +134,7 @@ impl Recorder {
             writer: Some(writer),
             frame_channel,
             stats_channel,
+            cloud_channel,
             last_frame_step: None,
             last_stats_step: None,
             frames: 0,
@@ -151,6 +173,10 @@ impl Recorder {
         let snap = registry.snapshot(world);
         let bytes = encode_frame(registry, &snap, &clock);
         self.write(self.frame_channel, &clock, &bytes)?;
+        if let (Some(ch), Some(field)) = (self.cloud_channel, self.opts.point_cloud) {
+            let cloud = point_cloud(world, field, clock.time);
+            self.write(ch, &clock, &cloud)?;
+        }
         // Close the chunk: each frame reaches the disk whole, so a killed run's log still
         // holds every frame written before the kill.
         if let Some(w) = self.writer.as_mut() {
