@@ -70,6 +70,8 @@ pub struct NeighbourSearch {
     pub skin: f64,
     /// Positions at the last build.
     anchor: Vec<DVec2>,
+    /// Index of the reverse of each pair (see `mirror_pairs`).
+    mirror: Vec<u32>,
 }
 
 impl NeighbourSearch {
@@ -79,6 +81,7 @@ impl NeighbourSearch {
             static_particles,
             skin,
             anchor: Vec::new(),
+            mirror: Vec::new(),
         }
     }
 
@@ -105,7 +108,8 @@ impl NeighbourSearch {
             radius,
             version,
         };
-        ns.pair_f = kernel_factors(&ns, &self.kernel);
+        self.mirror = mirror_pairs(&ns.list);
+        ns.pair_f = kernel_factors(&ns, &self.kernel, &self.mirror);
         self.anchor.clone_from(&ns.frame.positions);
         res.insert(ns);
         Ok(())
@@ -131,7 +135,7 @@ impl NeighbourSearch {
         if moved_far {
             return false;
         }
-        ns.pair_f = kernel_factors(ns, &self.kernel);
+        ns.pair_f = kernel_factors(ns, &self.kernel, &self.mirror);
         ns.version += 1;
         true
     }
@@ -153,8 +157,34 @@ fn sort_rows(list: &mut NeighbourList) {
         .for_each(|r| r.sort_unstable());
 }
 
-/// F = (dW/dr)/r of every listed pair at the frame's positions (0 beyond the support).
-fn kernel_factors(ns: &NeighbourState, kernel: &Kernel) -> Vec<f64> {
+/// For each pair (a, b), the index of (b, a) in the lists (they are symmetric and sorted).
+fn mirror_pairs(list: &NeighbourList) -> Vec<u32> {
+    let n = list.len();
+    let parts: Vec<Vec<u32>> = (0..n)
+        .into_par_iter()
+        .step_by(CHUNK)
+        .map(|start| {
+            let end = (start + CHUNK).min(n);
+            let mut out = Vec::new();
+            for a in start..end {
+                for &b in list.of(a) {
+                    let row = list.of(b as usize);
+                    let k = row
+                        .binary_search(&(a as u32))
+                        .expect("neighbour lists are symmetric");
+                    out.push(list.offsets[b as usize] + k as u32);
+                }
+            }
+            out
+        })
+        .collect();
+    parts.concat()
+}
+
+/// F = (dW/dr)/r of every listed pair at the frame's positions (0 beyond the support). F is
+/// symmetric, so it is evaluated for pairs with a < b only and copied to (b, a): half the
+/// square roots and divisions of this pass, the costliest of the neighbour stage.
+fn kernel_factors(ns: &NeighbourState, kernel: &Kernel, mirror: &[u32]) -> Vec<f64> {
     let n = ns.list.len();
     let parts: Vec<Vec<f64>> = (0..n)
         .into_par_iter()
@@ -166,13 +196,30 @@ fn kernel_factors(ns: &NeighbourState, kernel: &Kernel) -> Vec<f64> {
             let mut out = Vec::with_capacity(hi - lo);
             for a in start..end {
                 for &b in ns.list.of(a) {
-                    out.push(kernel.f_over_r(ns.delta(a, b as usize).length()));
+                    let b = b as usize;
+                    out.push(if b > a {
+                        kernel.f_over_r(ns.delta(a, b).length())
+                    } else {
+                        0.0
+                    });
                 }
             }
             out
         })
         .collect();
-    parts.concat()
+    let half = parts.concat();
+    (0..half.len())
+        .into_par_iter()
+        .with_min_len(4096)
+        .map(|p| {
+            let m = mirror[p] as usize;
+            if m < p {
+                half[m]
+            } else {
+                half[p]
+            }
+        })
+        .collect()
 }
 
 impl System for NeighbourSearch {
