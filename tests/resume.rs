@@ -28,7 +28,7 @@ fn a_run_resumed_from_a_frame_continues_bit_for_bit() {
     let p = params();
     let dir = temp_dir("resume");
     let path = dir.join("run.mcap");
-    let mut full = build(&p, 1e-4).unwrap();
+    let mut full = build(&p, 1e-4, 25).unwrap();
     full.add_system(
         Stage::Record,
         Recorder::create(RecorderOptions {
@@ -51,7 +51,7 @@ fn a_run_resumed_from_a_frame_continues_bit_for_bit() {
     // Restore step 25 into a freshly built scene and run the remaining 75 steps.
     let log = LogReader::open(&path).unwrap();
     let k = log.frames().iter().position(|f| f.step == 25).unwrap();
-    let mut resumed = build(&p, 1e-4).unwrap();
+    let mut resumed = build(&p, 1e-4, 25).unwrap();
     let (world, clock) = log.load_world(resumed.registry(), k).unwrap();
     resumed.restore(world, clock);
     resumed.start().unwrap();

@@ -27,7 +27,7 @@ fn variant(tag: &str, n: usize) -> StillWaterParams {
 }
 
 fn run(p: &StillWaterParams, t_end: f64) -> (Simulation, Result<RunEnd, SimError>) {
-    let mut sim = build(p, 1e-4).unwrap();
+    let mut sim = build(p, 1e-4, 25).unwrap();
     let r = sim.run_until(t_end, |_| {});
     sim.finish().unwrap();
     (sim, r)
@@ -35,7 +35,7 @@ fn run(p: &StillWaterParams, t_end: f64) -> (Simulation, Result<RunEnd, SimError
 
 #[test]
 fn the_paper_tank_has_2500_fluid_and_636_virtual_particles() {
-    let sim = build(&tank(50), 1e-4).unwrap();
+    let sim = build(&tank(50), 1e-4, 25).unwrap();
     let n = sph_engine::components::count_kinds(&sim.world);
     assert_eq!(n[1], 2500, "fluid");
     assert_eq!(n[3], 636, "virtual type II");
@@ -93,7 +93,7 @@ fn ordinary_formulation_drifts_more_than_treatment_c() {
 #[test]
 fn a_step_above_the_cfl_bound_is_caught_and_the_log_stays_readable() {
     let p = tank(12);
-    let mut sim = build(&p, 1e-3).unwrap();
+    let mut sim = build(&p, 1e-3, 1).unwrap();
     let dir = temp_dir("cfl");
     let path = dir.join("run.mcap");
     sim.add_system(
@@ -131,7 +131,7 @@ fn a_step_above_the_cfl_bound_is_caught_and_the_log_stays_readable() {
 #[test]
 fn a_nan_is_caught_and_names_the_particle() {
     let p = tank(12);
-    let mut sim = build(&p, 1e-4).unwrap();
+    let mut sim = build(&p, 1e-4, 25).unwrap();
     sim.start().unwrap();
     sim.step().unwrap();
     // Poison the 8th fluid particle (frame order: fluid first, by spawn order).

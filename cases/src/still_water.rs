@@ -164,8 +164,8 @@ pub fn study(base: &StillWaterParams) -> Vec<(&'static str, StillWaterParams)> {
     ]
 }
 
-/// Build the tank.
-pub fn build(p: &StillWaterParams, dt: f64) -> SimResult<Simulation> {
+/// Build the tank; the figures go to the stats every `stats_every` steps.
+pub fn build(p: &StillWaterParams, dt: f64, stats_every: u64) -> SimResult<Simulation> {
     p.validate().map_err(|(f, m)| SimError::config(f, m))?;
     let mut sim = Simulation::new();
     sim.clock_mut().dt = dt;
@@ -207,7 +207,13 @@ pub fn build(p: &StillWaterParams, dt: f64) -> SimResult<Simulation> {
         skin: 0.2,
     })?;
     sim.add_plugin(&plugin)?;
-    sim.add_system(Stage::Diagnostics, StillWaterStats { params: p.clone() });
+    sim.add_system(
+        Stage::Diagnostics,
+        StillWaterStats {
+            params: p.clone(),
+            every: stats_every.max(1),
+        },
+    );
     Ok(sim)
 }
 
@@ -277,6 +283,8 @@ pub fn pressure_profile(p: &StillWaterParams, world: &World) -> Vec<(f64, f64)> 
 /// Logs the figures to the stats.
 pub struct StillWaterStats {
     params: StillWaterParams,
+    /// Only the logged steps need the figures (they cost a pass over the fluid).
+    every: u64,
 }
 
 impl System for StillWaterStats {
@@ -284,9 +292,23 @@ impl System for StillWaterStats {
         "still_water_figures"
     }
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
-        self.run(world, res)
+        self.update(world, res);
+        Ok(())
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        if res.expect::<Clock>().step % self.every == 0 {
+            self.update(world, res);
+        }
+        Ok(())
+    }
+    fn finish(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        self.update(world, res);
+        Ok(())
+    }
+}
+
+impl StillWaterStats {
+    fn update(&self, world: &World, res: &mut Resources) {
         let f = figures(&self.params, world);
         let s = res.expect_mut::<Stats>();
         s.set("max_displacement", f.max_displacement);
@@ -294,6 +316,5 @@ impl System for StillWaterStats {
         s.set("p_rms_error", f.p_rms_error);
         s.set("p_bottom_rel_error", f.p_bottom_rel_error);
         s.set("kinetic_energy", f.kinetic_energy);
-        Ok(())
     }
 }

@@ -72,6 +72,13 @@ pub struct NeighbourSearch {
     anchor: Vec<DVec2>,
     /// Index of the reverse of each pair (see `mirror_pairs`).
     mirror: Vec<u32>,
+    /// Full rebuilds after the first (logged as the `neighbour_rebuilds` stat).
+    rebuilds: u64,
+    /// Scratch for `kernel_factors`.
+    half: Vec<f64>,
+    /// The Verlet lists (support + skin) and their factors; `NeighbourState::list` holds the
+    /// pairs within the support only, so that pair loops do no work on the skin.
+    verlet: NeighbourList,
 }
 
 impl NeighbourSearch {
@@ -82,6 +89,9 @@ impl NeighbourSearch {
             skin,
             anchor: Vec::new(),
             mirror: Vec::new(),
+            rebuilds: 0,
+            half: Vec::new(),
+            verlet: NeighbourList::default(),
         }
     }
 
@@ -96,23 +106,40 @@ impl NeighbourSearch {
             CellGrid::build_periodic(&frame.positions, list_radius, periodicity)
                 .map_err(|m| SimError::config("periodicity", m))?
         };
-        let mut list = grid.neighbour_list(&frame.positions, list_radius);
-        sort_rows(&mut list);
+        let mut verlet = grid.neighbour_list(&frame.positions, list_radius);
+        sort_rows(&mut verlet);
+        self.mirror = mirror_pairs(&verlet);
+        self.verlet = verlet;
         let version = res.get::<NeighbourState>().map_or(0, |s| s.version + 1);
         let mut ns = NeighbourState {
             frame,
-            list,
+            list: NeighbourList::default(),
             grid,
             pair_f: Vec::new(),
             periodicity,
             radius,
             version,
         };
-        self.mirror = mirror_pairs(&ns.list);
-        ns.pair_f = kernel_factors(&ns, &self.kernel, &self.mirror);
+        self.update_pairs(&mut ns);
         self.anchor.clone_from(&ns.frame.positions);
         res.insert(ns);
         Ok(())
+    }
+
+    /// Kernel factors of the Verlet pairs at the frame's positions, and the lists of the pairs
+    /// within the support.
+    fn update_pairs(&mut self, ns: &mut NeighbourState) {
+        let (positions, periodicity) = (&ns.frame.positions, ns.periodicity);
+        let delta = |a: usize, b: usize| periodicity.delta(positions[a], positions[b]);
+        kernel_factors(
+            &self.verlet,
+            delta,
+            &self.kernel,
+            &self.mirror,
+            &mut self.half,
+            &mut ns.list,
+            &mut ns.pair_f,
+        );
     }
 
     /// Move the frame to the current positions and recompute the kernel factors; false if a
@@ -135,7 +162,7 @@ impl NeighbourSearch {
         if moved_far {
             return false;
         }
-        ns.pair_f = kernel_factors(ns, &self.kernel, &self.mirror);
+        self.update_pairs(ns);
         ns.version += 1;
         true
     }
@@ -181,45 +208,88 @@ fn mirror_pairs(list: &NeighbourList) -> Vec<u32> {
     parts.concat()
 }
 
-/// F = (dW/dr)/r of every listed pair at the frame's positions (0 beyond the support). F is
-/// symmetric, so it is evaluated for pairs with a < b only and copied to (b, a): half the
-/// square roots and divisions of this pass, the costliest of the neighbour stage.
-fn kernel_factors(ns: &NeighbourState, kernel: &Kernel, mirror: &[u32]) -> Vec<f64> {
-    let n = ns.list.len();
-    let parts: Vec<Vec<f64>> = (0..n)
+/// The pairs of `list` within the support (into `out`) with their factors F = (dW/dr)/r at
+/// the frame's positions (into `values`), in list order. F is symmetric, so it is evaluated for pairs with a < b only (into `half`) and copied
+/// to (b, a): half the square roots and divisions of this pass, the costliest of the stage.
+/// Both buffers are reused from step to step: fresh ones would be mapped and zeroed each time.
+fn kernel_factors(
+    list: &NeighbourList,
+    delta: impl Fn(usize, usize) -> DVec2 + Sync,
+    kernel: &Kernel,
+    mirror: &[u32],
+    half: &mut Vec<f64>,
+    out: &mut NeighbourList,
+    values: &mut Vec<f64>,
+) {
+    let n = list.len();
+    let pairs = list.pair_count();
+    half.resize(pairs, 0.0);
+    // Split `half` at the row-chunk boundaries so that chunks fill their own slices in parallel.
+    let mut slices: Vec<(usize, &mut [f64])> = Vec::with_capacity(n / CHUNK + 1);
+    let mut rest: &mut [f64] = half;
+    for start in (0..n).step_by(CHUNK) {
+        let end = (start + CHUNK).min(n);
+        let len = (list.offsets[end] - list.offsets[start]) as usize;
+        let (head, tail) = rest.split_at_mut(len);
+        slices.push((start, head));
+        rest = tail;
+    }
+    slices.par_iter_mut().for_each(|(start, slot)| {
+        let end = (*start + CHUNK).min(n);
+        let mut k = 0;
+        for a in *start..end {
+            for &b in list.of(a) {
+                let b = b as usize;
+                slot[k] = if b > a {
+                    kernel.f_over_r(delta(a, b).length())
+                } else {
+                    0.0
+                };
+                k += 1;
+            }
+        }
+    });
+    // The pairs within the support, with their factors: mirrored where a > b, in list order.
+    let half = &*half;
+    let parts: Vec<(Vec<u32>, Vec<u32>, Vec<f64>)> = (0..n)
         .into_par_iter()
         .step_by(CHUNK)
         .map(|start| {
             let end = (start + CHUNK).min(n);
-            let lo = ns.list.offsets[start] as usize;
-            let hi = ns.list.offsets[end] as usize;
-            let mut out = Vec::with_capacity(hi - lo);
+            let cap = (list.offsets[end] - list.offsets[start]) as usize;
+            let (mut counts, mut idx, mut vals) = (
+                Vec::with_capacity(end - start),
+                Vec::with_capacity(cap),
+                Vec::with_capacity(cap),
+            );
             for a in start..end {
-                for &b in ns.list.of(a) {
-                    let b = b as usize;
-                    out.push(if b > a {
-                        kernel.f_over_r(ns.delta(a, b).length())
-                    } else {
-                        0.0
-                    });
+                let before = idx.len();
+                let (s, e) = (list.offsets[a] as usize, list.offsets[a + 1] as usize);
+                for (p, &b) in (s..e).zip(&list.indices[s..e]) {
+                    let m = mirror[p] as usize;
+                    let f = if m < p { half[m] } else { half[p] };
+                    if f != 0.0 {
+                        idx.push(b);
+                        vals.push(f);
+                    }
                 }
+                counts.push((idx.len() - before) as u32);
             }
-            out
+            (counts, idx, vals)
         })
         .collect();
-    let half = parts.concat();
-    (0..half.len())
-        .into_par_iter()
-        .with_min_len(4096)
-        .map(|p| {
-            let m = mirror[p] as usize;
-            if m < p {
-                half[m]
-            } else {
-                half[p]
-            }
-        })
-        .collect()
+    out.offsets.clear();
+    out.offsets.push(0u32);
+    out.indices.clear();
+    values.clear();
+    for (counts, idx, vals) in parts {
+        for c in counts {
+            let last = *out.offsets.last().expect("starts with 0");
+            out.offsets.push(last + c);
+        }
+        out.indices.extend_from_slice(&idx);
+        values.extend_from_slice(&vals);
+    }
 }
 
 impl System for NeighbourSearch {
@@ -243,6 +313,9 @@ impl System for NeighbourSearch {
         }
         if !self.refresh(world, res) {
             self.rebuild(world, res)?;
+            self.rebuilds += 1;
+            res.expect_mut::<Stats>()
+                .set("neighbour_rebuilds", self.rebuilds as f64);
         }
         Ok(())
     }

@@ -62,7 +62,7 @@ impl RunOutcome {
 pub fn build(scene: &Scene) -> Result<Simulation, Failure> {
     let sim = match &scene.case {
         Case::HeatPlate(p) => sph_cases::heat_plate::build(p, scene.dt, scene.stats_every)?,
-        Case::StillWater(p) => sph_cases::still_water::build(p, scene.dt)?,
+        Case::StillWater(p) => sph_cases::still_water::build(p, scene.dt, scene.stats_every)?,
     };
     Ok(sim)
 }
