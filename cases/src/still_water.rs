@@ -296,7 +296,7 @@ impl System for StillWaterStats {
         Ok(())
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
-        if res.expect::<Clock>().step % self.every == 0 {
+        if res.expect::<Clock>().step.is_multiple_of(self.every) {
             self.update(world, res);
         }
         Ok(())
