@@ -88,43 +88,51 @@ fn ordinary_formulation_drifts_more_than_treatment_c() {
     assert!(drift_b > 10.0 * drift_c, "b {drift_b} vs c {drift_c}");
 }
 
-/// A fixed step above the CFL bound stops the run with the step and the particle named, and the
-/// log written so far is complete and readable.
+/// A fixed step above the CFL bound is refused before the first step, naming the field.
 #[test]
-fn a_step_above_the_cfl_bound_is_caught_and_the_log_stays_readable() {
-    let p = tank(12);
-    let mut sim = build(&p, 1e-3, 1).unwrap();
+fn a_step_above_the_cfl_bound_is_refused_at_the_start() {
+    let mut sim = build(&tank(12), 1e-3, 1).unwrap();
+    match sim.start() {
+        Err(SimError::Config { field, message }) => {
+            assert_eq!(field, "dt");
+            assert!(message.contains("CFL bound"), "{message}");
+        }
+        other => panic!("expected a dt error, got {other:?}"),
+    }
+}
+
+/// A step that becomes too large during the run (the paper's Euler stepping of the ordinary
+/// formulation: the acoustic modes grow) stops the run with the step and the particle named, and
+/// the log written so far is complete and readable.
+#[test]
+fn a_step_that_becomes_unstable_is_caught_and_the_log_stays_readable() {
+    let p = variant("b", 12);
+    let mut sim = build(&p, 1e-4, 1).unwrap();
     let dir = temp_dir("cfl");
     let path = dir.join("run.mcap");
     sim.add_system(
         Stage::Record,
         Recorder::create(RecorderOptions {
             path: path.clone(),
-            frame_every: 1,
-            stats_every: 1,
+            frame_every: 50,
+            stats_every: 50,
             scene_name: "still-water".into(),
             scene_ron: String::new(),
             point_cloud: None,
         })
         .unwrap(),
     );
-    let err = sim.run_until(1.0, |_| {}).unwrap_err();
+    let err = sim.run_until(2.0, |_| {}).unwrap_err();
     sim.finish().unwrap();
-    match &err {
-        SimError::Diverged { step, reason, .. } => {
-            assert_eq!(*step, 1, "caught at the first step");
-            assert!(reason.contains("CFL bound"), "{reason}");
-        }
-        e => panic!("{e}"),
-    }
+    let SimError::Diverged { step, .. } = &err else {
+        panic!("{err}")
+    };
     assert!(err.to_string().contains("particle"), "{err}");
     let log = LogReader::open(&path).unwrap();
     assert!(log.truncated.is_none());
-    assert_eq!(
-        log.frames().len(),
-        2,
-        "the initial frame and the one at the stop"
-    );
+    // The frames every 50 steps, and the one at the stop.
+    assert_eq!(log.frames().last().unwrap().step, *step);
+    assert!(log.frames().len() >= 2);
 }
 
 /// A NaN appearing in the state is caught at the step it appears, naming the particle.

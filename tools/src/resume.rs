@@ -25,6 +25,9 @@ pub struct ResumeArgs {
     pub out: Option<PathBuf>,
     #[arg(long, short)]
     pub quiet: bool,
+    /// Replace an existing log at the output path.
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn resume(args: ResumeArgs) -> Result<(), Failure> {
@@ -46,6 +49,7 @@ pub fn resume(args: ResumeArgs) -> Result<(), Failure> {
     let path = args
         .out
         .unwrap_or_else(|| args.log.with_file_name("resumed.mcap"));
+    crate::run::refuse_to_overwrite(&path, args.force)?;
     let mut rec = Recorder::create(RecorderOptions {
         path: path.clone(),
         frame_every: scene.frame_every,

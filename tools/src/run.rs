@@ -30,6 +30,9 @@ pub struct RunArgs {
     /// Print the schedule and the wall time spent in each system.
     #[arg(long)]
     pub profile: bool,
+    /// Replace the log of an earlier run in the output directory (without it, that is an error).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// What one run measured.
@@ -56,6 +59,17 @@ impl RunOutcome {
     pub fn all_particle_steps_per_s(&self) -> f64 {
         self.total as f64 * self.steps as f64 / self.wall_s.max(1e-12)
     }
+}
+
+/// A run never silently destroys an earlier log: replacing one needs `--force`.
+pub fn refuse_to_overwrite(log: &std::path::Path, force: bool) -> Result<(), Failure> {
+    if log.exists() && !force {
+        return Err(Failure::input(format!(
+            "{} holds the log of an earlier run; pass --force to replace it, or --out DIR to write elsewhere",
+            log.display()
+        )));
+    }
+    Ok(())
 }
 
 /// Build the scene's simulation (no recorder).
@@ -135,6 +149,7 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
             Case::StillWater(p) => still_water_report::study(&scene, p, &out, !args.quiet),
         };
     }
+    refuse_to_overwrite(&out.join("run.mcap"), args.force)?;
     let mut sim = build(&scene)?;
     // Start the systems before anything is written: a setting that cannot work (a time step
     // above the stability bound, say) stops here with exit code 2 and no output.

@@ -186,3 +186,56 @@ fn a_diverging_run_exits_3_and_leaves_a_readable_log() {
         "the initial frame and the last one"
     );
 }
+
+#[test]
+fn an_earlier_log_is_not_replaced_without_force() {
+    let dir = temp_dir("force");
+    let out_dir = dir.join("out");
+    let args = [
+        "run",
+        "heat-plate",
+        "-q",
+        "--set",
+        "n_p=8",
+        "--out",
+        out_dir.to_str().unwrap(),
+    ];
+    assert!(sph().args(args).output().unwrap().status.success());
+    let before = std::fs::read(out_dir.join("run.mcap")).unwrap();
+    let again = sph().args(args).output().unwrap();
+    assert_eq!(again.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
+    assert_eq!(
+        std::fs::read(out_dir.join("run.mcap")).unwrap(),
+        before,
+        "the earlier log is untouched"
+    );
+    let forced = sph().args(args).arg("--force").output().unwrap();
+    assert!(forced.status.success());
+}
+
+#[test]
+fn an_unwritable_output_directory_is_named() {
+    let dir = temp_dir("unwritable");
+    // A file where the output directory should be: creating it fails whatever the user's rights.
+    let blocker = dir.join("blocker");
+    std::fs::write(&blocker, b"not a directory").unwrap();
+    let out = sph()
+        .args([
+            "run",
+            "heat-plate",
+            "-q",
+            "--set",
+            "n_p=8",
+            "--out",
+            blocker.join("out").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_ne!(out.status.code(), Some(0));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("blocker"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -59,86 +59,151 @@ impl LogReader {
         }
         let mut metadata = BTreeMap::new();
         let mut truncated = None;
+        let mut footer = false;
+        let mut frames = Vec::new();
+        let mut stats = Vec::new();
+        let mut channels: BTreeMap<String, ChannelInfo> = BTreeMap::new();
+        // Schemas and channels by id, as the file declares them.
+        let mut schema_of: BTreeMap<u16, (String, String)> = BTreeMap::new();
+        let mut channel_of: BTreeMap<u16, mcap::records::Channel> = BTreeMap::new();
+        let mut handle = |rec: mcap::records::Record<'_>,
+                          frames: &mut Vec<(FrameInfo, Vec<u8>)>,
+                          stats: &mut Vec<serde_json::Value>|
+         -> Result<(), String> {
+            use mcap::records::Record;
+            match rec {
+                Record::Schema { header, .. } => {
+                    schema_of.insert(header.id, (header.name, header.encoding));
+                }
+                Record::Channel(c) => {
+                    channel_of.insert(c.id, c);
+                }
+                Record::Message { header, data } => {
+                    let Some(c) = channel_of.get(&header.channel_id) else {
+                        return Err(format!(
+                            "a message on undeclared channel {}",
+                            header.channel_id
+                        ));
+                    };
+                    let (schema, schema_encoding) =
+                        schema_of.get(&c.schema_id).cloned().unwrap_or_default();
+                    let info = channels
+                        .entry(c.topic.clone())
+                        .or_insert_with(|| ChannelInfo {
+                            schema,
+                            schema_encoding,
+                            message_encoding: c.message_encoding.clone(),
+                            messages: 0,
+                        });
+                    info.messages += 1;
+                    match c.topic.as_str() {
+                        FRAME_TOPIC => {
+                            #[derive(serde::Deserialize)]
+                            struct Head {
+                                step: u64,
+                                time: f64,
+                            }
+                            let head: Head = serde_json::from_slice(&data)
+                                .map_err(|e| format!("frame {}: {e}", frames.len()))?;
+                            let info = FrameInfo {
+                                index: frames.len(),
+                                step: head.step,
+                                time: head.time,
+                            };
+                            frames.push((info, data.into_owned()));
+                        }
+                        STATS_TOPIC => {
+                            let v = serde_json::from_slice(&data)
+                                .map_err(|e| format!("stats message {}: {e}", stats.len()))?;
+                            stats.push(v);
+                        }
+                        _ => {}
+                    }
+                }
+                _ => {}
+            }
+            Ok(())
+        };
         let linear = mcap::read::LinearReader::new_with_options(
             bytes,
             mcap::read::Options::IgnoreEndMagic.into(),
         )
         .map_err(|e| bad(e.to_string()))?;
-        let mut footer = false;
         for rec in linear {
-            match rec {
-                Ok(mcap::records::Record::Metadata(m)) => {
-                    metadata.insert(m.name, m.metadata);
-                }
-                Ok(mcap::records::Record::Footer(_)) => footer = true,
-                Ok(_) => {}
+            let rec = match rec {
+                Ok(r) => r,
                 Err(e) => {
                     truncated = Some(e.to_string());
                     break;
+                }
+            };
+            match rec {
+                mcap::records::Record::Metadata(m) => {
+                    metadata.insert(m.name, m.metadata);
+                }
+                mcap::records::Record::Footer(_) => footer = true,
+                mcap::records::Record::Chunk { header, data } => {
+                    // A corrupt header could declare any size, and the decompressor would try to
+                    // allocate it: refuse sizes no real chunk of ours reaches.
+                    let plausible = header.uncompressed_size <= (1 << 30)
+                        && header.uncompressed_size <= 1000 * data.len() as u64 + (1 << 20);
+                    if !plausible {
+                        truncated = Some(format!(
+                            "a chunk declares {} bytes uncompressed from {} bytes: the file is damaged",
+                            header.uncompressed_size,
+                            data.len()
+                        ));
+                        break;
+                    }
+                    // Decompress here, then read the records with a length limit: the crate's own
+                    // chunk reader trusts each record's declared length and would try to reserve it.
+                    let plain: Result<std::borrow::Cow<'_, [u8]>, String> = match header
+                        .compression
+                        .as_str()
+                    {
+                        "" => Ok(std::borrow::Cow::Borrowed(&data[..])),
+                        "zstd" => zstd::bulk::decompress(&data, header.uncompressed_size as usize)
+                            .map(std::borrow::Cow::Owned)
+                            .map_err(|e| format!("a chunk does not decompress: {e}")),
+                        other => Err(format!(
+                            "chunks compressed with `{other}` are not supported"
+                        )),
+                    };
+                    let mut stop = None;
+                    match plain {
+                        Ok(plain) => {
+                            for r in mcap::read::LinearReader::sans_magic(&plain) {
+                                match r {
+                                    Ok(r) => {
+                                        if let Err(m) = handle(r, &mut frames, &mut stats) {
+                                            stop = Some(m);
+                                            break;
+                                        }
+                                    }
+                                    Err(e) => {
+                                        stop = Some(e.to_string());
+                                        break;
+                                    }
+                                }
+                            }
+                        }
+                        Err(m) => stop = Some(m),
+                    }
+                    if let Some(m) = stop {
+                        truncated = Some(m);
+                        break;
+                    }
+                }
+                other => {
+                    if let Err(m) = handle(other, &mut frames, &mut stats) {
+                        truncated = Some(m);
+                        break;
+                    }
                 }
             }
         }
         if !footer && truncated.is_none() {
             truncated = Some("no footer: the log was never closed (the run was killed)".into());
-        }
-        let mut frames = Vec::new();
-        let mut stats = Vec::new();
-        let mut channels: BTreeMap<String, ChannelInfo> = BTreeMap::new();
-        let stream = mcap::MessageStream::new_with_options(
-            bytes,
-            mcap::read::Options::IgnoreEndMagic.into(),
-        )
-        .map_err(|e| bad(e.to_string()))?;
-        for msg in stream {
-            let msg = match msg {
-                Ok(m) => m,
-                Err(e) => {
-                    truncated.get_or_insert(e.to_string());
-                    break;
-                }
-            };
-            let info = channels
-                .entry(msg.channel.topic.clone())
-                .or_insert_with(|| ChannelInfo {
-                    schema: msg
-                        .channel
-                        .schema
-                        .as_ref()
-                        .map(|s| s.name.clone())
-                        .unwrap_or_default(),
-                    schema_encoding: msg
-                        .channel
-                        .schema
-                        .as_ref()
-                        .map(|s| s.encoding.clone())
-                        .unwrap_or_default(),
-                    message_encoding: msg.channel.message_encoding.clone(),
-                    messages: 0,
-                });
-            info.messages += 1;
-            match msg.channel.topic.as_str() {
-                FRAME_TOPIC => {
-                    #[derive(serde::Deserialize)]
-                    struct Head {
-                        step: u64,
-                        time: f64,
-                    }
-                    let head: Head = serde_json::from_slice(&msg.data)
-                        .map_err(|e| bad(format!("frame {}: {e}", frames.len())))?;
-                    let info = FrameInfo {
-                        index: frames.len(),
-                        step: head.step,
-                        time: head.time,
-                    };
-                    frames.push((info, msg.data.into_owned()));
-                }
-                STATS_TOPIC => {
-                    let v = serde_json::from_slice(&msg.data)
-                        .map_err(|e| bad(format!("stats message {}: {e}", stats.len())))?;
-                    stats.push(v);
-                }
-                _ => {}
-            }
         }
         Ok(LogReader {
             path: path.to_path_buf(),

@@ -66,8 +66,20 @@ impl System for TimeStepControl {
     }
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         let (b, _) = self.bound(world, res);
+        let allowed = self.cfl * b;
         if self.adaptive {
-            res.expect_mut::<Clock>().dt = (self.cfl * b).min(self.dt_max);
+            res.expect_mut::<Clock>().dt = allowed.min(self.dt_max);
+        } else if res.expect::<Clock>().dt > allowed {
+            // Refused before the first step (and before anything is written), like a bad value.
+            return Err(SimError::config(
+                "dt",
+                format!(
+                    "the fixed time step {:.3e} s is above the CFL bound {allowed:.3e} s at the start \
+                     (CFL {} x min(sqrt(h/|a|), h/(c0 + max mu), 0.125 h^2/nu)); the largest allowed is {allowed:.3e} s",
+                    res.expect::<Clock>().dt,
+                    self.cfl
+                ),
+            ));
         }
         Ok(())
     }
