@@ -65,10 +65,13 @@ fn mutated_scene_files_never_panic() {
     let (cases, secs) = budget();
     let t0 = std::time::Instant::now();
     let mut done = 0usize;
-    for (name, _) in sph_cases::builtins() {
+    let builtins = sph_cases::builtins();
+    let share = builtins.len().max(1) as u32;
+    for (k, (name, _)) in builtins.iter().enumerate() {
         let base = sph_cases::builtin(name).unwrap().as_bytes().to_vec();
-        for _ in 0..cases / 2 {
-            if secs.is_some_and(|s| t0.elapsed() > s / 2) {
+        for _ in 0..cases / share as usize {
+            // Each built-in scene gets its share of the time budget.
+            if secs.is_some_and(|s| t0.elapsed() > s * (k as u32 + 1) / share) {
                 break;
             }
             done += 1;

@@ -21,6 +21,17 @@ pub struct BenchArgs {
     pub sets: Vec<(String, String)>,
 }
 
+fn print_row(o: &crate::run::RunOutcome) {
+    println!(
+        "{:>10} {:>10} {:>10.3} {:>14.0} {:>18.4e}",
+        o.total,
+        o.steps,
+        o.wall_s,
+        o.steps as f64 / o.wall_s,
+        o.all_particle_steps_per_s()
+    );
+}
+
 pub fn bench(args: BenchArgs) -> Result<(), Failure> {
     let (scene, _) = load_scene(&args.scene, &args.sets).map_err(Failure::input)?;
     println!(
@@ -54,14 +65,7 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
                 if let Some(e) = &o.error {
                     return Err(Failure::other(format!("the benchmark run diverged: {e}")));
                 }
-                println!(
-                    "{:>10} {:>10} {:>10.3} {:>14.0} {:>18.4e}",
-                    o.total,
-                    o.steps,
-                    o.wall_s,
-                    o.steps as f64 / o.wall_s,
-                    o.all_particle_steps_per_s()
-                );
+                print_row(&o);
             }
         }
         Case::HeatPlate(p) => {
@@ -78,14 +82,7 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
                 let mut sim = build(&sc)?;
                 sim.start()?;
                 let o = execute(sim, &sc, false)?;
-                println!(
-                    "{:>10} {:>10} {:>10.3} {:>14.0} {:>18.4e}",
-                    o.total,
-                    o.steps,
-                    o.wall_s,
-                    o.steps as f64 / o.wall_s,
-                    o.all_particle_steps_per_s()
-                );
+                print_row(&o);
             }
         }
     }

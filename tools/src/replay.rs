@@ -4,7 +4,6 @@ use crate::plot::{self, FieldPlot};
 use crate::run::build;
 use crate::Failure;
 use clap::Args;
-use sph_cases::Scene;
 use sph_engine::log::{CloudField, LogReader};
 use sph_engine::prelude::*;
 use std::path::PathBuf;
@@ -67,11 +66,7 @@ fn points(world: &World, field: CloudField) -> Vec<(f64, f64, f64)> {
 
 pub fn replay(args: ReplayArgs) -> Result<(), Failure> {
     let log = LogReader::open(&args.log)?;
-    let ron = log
-        .scene_ron()
-        .ok_or_else(|| Failure::input(format!("{}: the log holds no scene", args.log.display())))?;
-    let scene =
-        Scene::from_ron(&format!("{} (scene)", args.log.display()), ron).map_err(Failure::input)?;
+    let (scene, _) = crate::resume::scene_of(&log)?;
     // The scene's plugins register the components the frames hold.
     let sim = build(&scene)?;
     let registry = sim.registry();

@@ -30,13 +30,19 @@ pub struct ResumeArgs {
     pub force: bool,
 }
 
-pub fn resume(args: ResumeArgs) -> Result<(), Failure> {
-    let log = LogReader::open(&args.log)?;
+/// The scene a log was written by, and its RON text.
+pub fn scene_of(log: &LogReader) -> Result<(Scene, String), Failure> {
     let ron = log
         .scene_ron()
-        .ok_or_else(|| Failure::input(format!("{}: the log holds no scene", args.log.display())))?;
-    let label = format!("{} (scene)", args.log.display());
-    let mut scene = Scene::from_ron(&label, ron).map_err(Failure::input)?;
+        .ok_or_else(|| Failure::input(format!("{}: the log holds no scene", log.path.display())))?;
+    let label = format!("{} (scene)", log.path.display());
+    let scene = Scene::from_ron(&label, ron).map_err(Failure::input)?;
+    Ok((scene, ron.to_string()))
+}
+
+pub fn resume(args: ResumeArgs) -> Result<(), Failure> {
+    let log = LogReader::open(&args.log)?;
+    let (mut scene, ron) = scene_of(&log)?;
     if let Some(t) = args.until {
         scene.t_end = t;
     }
@@ -55,7 +61,7 @@ pub fn resume(args: ResumeArgs) -> Result<(), Failure> {
         frame_every: scene.frame_every,
         stats_every: scene.stats_every,
         scene_name: scene.case.name().to_string(),
-        scene_ron: ron.to_string(),
+        scene_ron: ron,
         point_cloud: Some(scene.case.cloud_field()),
     })?;
     rec.start(&mut sim.world, &mut sim.resources)?;
