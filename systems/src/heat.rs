@@ -20,6 +20,8 @@ struct Weights {
     offsets: Vec<u32>,
     cols: Vec<u32>,
     w: Vec<f64>,
+    /// sum_b w_ab of each row: dT_a/dt = sum_b w_ab T_b - diag_a T_a, one operation less per pair.
+    diag: Vec<f64>,
     /// Largest sum_b w_ab: explicit Euler keeps the maximum principle for dt <= 1 / this.
     max_diag: f64,
 }
@@ -65,6 +67,7 @@ impl HeatConduction {
         let mut cols = Vec::new();
         let mut w = Vec::new();
         let mut max_diag: f64 = 0.0;
+        let mut diags = Vec::with_capacity(rows.len());
         for &a in &rows {
             let a = a as usize;
             let alpha = thermal[a].diffusivity;
@@ -96,6 +99,7 @@ impl HeatConduction {
                 diag += wab;
             }
             max_diag = max_diag.max(diag);
+            diags.push(diag);
             offsets.push(cols.len() as u32);
         }
         Ok(Weights {
@@ -104,6 +108,7 @@ impl HeatConduction {
             offsets,
             cols,
             w,
+            diag: diags,
             max_diag,
         })
     }
@@ -159,7 +164,7 @@ impl System for HeatConduction {
                     let row = c * CHUNK + k;
                     let ta = temps[wts.rows[row] as usize].0;
                     let (s, e) = (wts.offsets[row] as usize, wts.offsets[row + 1] as usize);
-                    *r = weighted_difference(&wts.cols[s..e], &wts.w[s..e], temps, ta);
+                    *r = weighted_sum(&wts.cols[s..e], &wts.w[s..e], temps) - wts.diag[row] * ta;
                 }
             });
         let max_rate = row_rates.iter().fold(0.0f64, |m, r| {
@@ -180,22 +185,22 @@ impl System for HeatConduction {
     }
 }
 
-/// sum_b w_b (T_b - T_a) with four partial sums: one running sum is bound by the latency of
+/// sum_b w_b T_b with four partial sums: one running sum is bound by the latency of
 /// floating-point addition, four keep the pipeline full. The order is fixed, so the result does
 /// not depend on the thread count.
 #[inline]
-fn weighted_difference(cols: &[u32], w: &[f64], temps: &[Temperature], ta: f64) -> f64 {
+fn weighted_sum(cols: &[u32], w: &[f64], temps: &[Temperature]) -> f64 {
     let mut acc = [0.0f64; 4];
     let mut cc = cols.chunks_exact(4);
     let mut wc = w.chunks_exact(4);
     for (c, w) in (&mut cc).zip(&mut wc) {
         for k in 0..4 {
-            acc[k] += w[k] * (temps[c[k] as usize].0 - ta);
+            acc[k] += w[k] * temps[c[k] as usize].0;
         }
     }
     let mut rest = 0.0;
     for (&c, &w) in cc.remainder().iter().zip(wc.remainder()) {
-        rest += w * (temps[c as usize].0 - ta);
+        rest += w * temps[c as usize].0;
     }
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + rest
 }
