@@ -150,19 +150,30 @@ where
 {
     ensure_font()?;
     let tmp = temp_path(path);
-    let result = (|| -> Result<()> {
+    write_atomically(path, &tmp, "plot", || {
         let root = BitMapBackend::new(&tmp, size).into_drawing_area();
         root.fill(&WHITE).map_err(plot_err)?;
         draw(&root)?;
-        root.present().map_err(plot_err)?;
-        drop(root);
-        std::fs::rename(&tmp, path)
+        root.present().map_err(plot_err)
+    })
+}
+
+/// Run `write` (which writes `tmp`), then rename `tmp` over `path`; on any failure remove `tmp`,
+/// so that `path` is either the old file or the complete new one.
+fn write_atomically(
+    path: &Path,
+    tmp: &Path,
+    what: &str,
+    write: impl FnOnce() -> Result<()>,
+) -> Result<()> {
+    let result = write().and_then(|()| {
+        std::fs::rename(tmp, path)
             .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
-    })();
+    });
     if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+        let _ = std::fs::remove_file(tmp);
     }
-    result.with_context(|| format!("writing plot {}", path.display()))
+    result.with_context(|| format!("writing {what} {}", path.display()))
 }
 
 fn temp_path(path: &Path) -> PathBuf {
@@ -631,7 +642,7 @@ pub fn field_gif(path: &Path, frames: &[FieldPlot], delay_ms: u32) -> Result<()>
     let diverging = first.diverging;
     let lay = layout(first, frames, 1);
     let tmp = path.with_extension("tmp.gif");
-    let result = (|| -> Result<()> {
+    write_atomically(path, &tmp, "animation", || {
         let root = BitMapBackend::gif(&tmp, lay.size, delay_ms)
             .map_err(plot_err)?
             .into_drawing_area();
@@ -642,14 +653,8 @@ pub fn field_gif(path: &Path, frames: &[FieldPlot], delay_ms: u32) -> Result<()>
             draw_colorbar(&bar, rows, lay.crange, diverging, &first.colorbar_label)?;
             root.present().map_err(plot_err)?;
         }
-        drop(root);
-        std::fs::rename(&tmp, path)
-            .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.with_context(|| format!("writing animation {}", path.display()))
+        Ok(())
+    })
 }
 
 /// `(x0, x1, y0, y1)` around every finite position and wall of every panel, widened by the
