@@ -36,6 +36,7 @@ fn channel(velocity: DVec2) -> Simulation {
             adaptive: false,
         },
         domain: (DVec2::ZERO, DVec2::new(w, h)),
+        cspm_density_every: 0,
     };
     for j in 0..NY {
         for i in 0..NX {

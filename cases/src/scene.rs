@@ -24,6 +24,7 @@ pub struct Scene {
 pub enum Case {
     HeatPlate(crate::heat_plate::HeatPlateParams),
     StillWater(crate::still_water::StillWaterParams),
+    DamBreak(crate::dam_break::DamBreakParams),
 }
 
 impl Case {
@@ -32,6 +33,7 @@ impl Case {
         match self {
             Case::HeatPlate(_) => sph_engine::log::CloudField::Temperature,
             Case::StillWater(_) => sph_engine::log::CloudField::Pressure,
+            Case::DamBreak(_) => sph_engine::log::CloudField::Pressure,
         }
     }
 
@@ -39,6 +41,7 @@ impl Case {
         match self {
             Case::HeatPlate(_) => "heat-plate",
             Case::StillWater(_) => "still-water",
+            Case::DamBreak(_) => "dam-break",
         }
     }
 }
@@ -72,6 +75,7 @@ impl Scene {
         match &self.case {
             Case::HeatPlate(p) => p.validate().map_err(|(f, m)| bad(f, m)),
             Case::StillWater(p) => p.validate().map_err(|(f, m)| bad(f, m)),
+            Case::DamBreak(p) => p.validate().map_err(|(f, m)| bad(f, m)),
         }
     }
 
@@ -91,6 +95,11 @@ impl Scene {
 }
 
 const BUILTINS: &[(&str, &str, &str)] = &[
+    (
+        "dam-break",
+        include_str!("../dam-break.ron"),
+        "collapse of a water column, geometric or dynamic walls (paper 4.5); vs Martin & Moyce",
+    ),
     (
         "heat-plate",
         include_str!("../heat-plate.ron"),

@@ -180,6 +180,7 @@ pub fn build(p: &StillWaterParams, dt: f64, stats_every: u64) -> SimResult<Simul
             adaptive: p.adaptive_dt,
         },
         domain: (lo, hi),
+        cspm_density_every: 0,
     };
     for j in 0..p.ny {
         for i in 0..p.nx {

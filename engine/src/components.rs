@@ -92,15 +92,36 @@ pub struct DynamicBoundary;
 pub struct Thermal {
     pub diffusivity: f64,
 }
-/// Set by a free-surface detection system.
+/// Free-surface detection on a fluid particle: the divergence of position
+/// (2 inside a full 2D support, lower where the support is cut by the surface) and the flag the
+/// detection set. A data component on every particle that takes part, rather than a marker
+/// added and removed: toggling a component moves an entity between archetypes, which would
+/// renumber the particles and force a neighbour rebuild every step.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct FreeSurface;
+pub struct FreeSurface {
+    pub divergence: f64,
+    pub on_surface: bool,
+}
 
 logged_marker!(Fluid, "fluid");
 logged_marker!(VirtualTypeI, "virtual_type_i");
 logged_marker!(VirtualTypeII, "virtual_type_ii");
 logged_marker!(DynamicBoundary, "dynamic_boundary");
-logged_marker!(FreeSurface, "free_surface");
+
+impl Logged for FreeSurface {
+    const NAME: &'static str = "free_surface";
+    const FIELDS: &'static [&'static str] = &["free_surface.divergence", "free_surface.flag"];
+    fn write(&self, out: &mut Vec<f64>) {
+        out.push(self.divergence);
+        out.push(if self.on_surface { 1.0 } else { 0.0 });
+    }
+    fn read(values: &[f64]) -> Self {
+        FreeSurface {
+            divergence: values[0],
+            on_surface: values[1] != 0.0,
+        }
+    }
+}
 
 impl Logged for Thermal {
     const NAME: &'static str = "thermal";

@@ -109,8 +109,9 @@ pub fn load_ron<T: DeserializeOwned>(path: &std::path::Path) -> Result<(T, Strin
 }
 
 /// Apply `key=value` overrides to `value`. A key is a field name that occurs exactly once in
-/// the scene (`n_p`) or a dotted path (`case.heat_plate.n_p`); the value is JSON (`70`, `true`,
-/// `"x"`) or a bare word, taken as a string (`quintic`, the name of an enum variant).
+/// the scene (`n_p`), or a dotted path or the unique end of one (`case.dam_break.geometric.dx`,
+/// `geometric.dx`); the value is JSON (`70`, `true`, `"x"`) or a bare word, taken as a string
+/// (`quintic`, the name of an enum variant).
 pub fn apply_overrides<T: Serialize + DeserializeOwned>(
     file: &str,
     value: &T,
@@ -129,13 +130,9 @@ pub fn apply_overrides<T: Serialize + DeserializeOwned>(
         };
         let new: serde_json::Value =
             serde_json::from_str(raw).unwrap_or_else(|_| serde_json::Value::String(raw.clone()));
-        let paths = if key.contains('.') {
-            vec![key.split('.').map(String::from).collect::<Vec<_>>()]
-        } else {
-            let mut found = Vec::new();
-            find_key(&tree, key, &mut Vec::new(), &mut found);
-            found
-        };
+        let parts: Vec<&str> = key.split('.').collect();
+        let mut paths = Vec::new();
+        find_key(&tree, &parts, &mut Vec::new(), &mut paths);
         match paths.len() {
             0 => {
                 let mut all = Vec::new();
@@ -170,11 +167,22 @@ pub fn apply_overrides<T: Serialize + DeserializeOwned>(
     })
 }
 
-fn find_key(v: &serde_json::Value, key: &str, path: &mut Vec<String>, out: &mut Vec<Vec<String>>) {
+/// Every path in `v` that ends with the parts of a key.
+fn find_key(
+    v: &serde_json::Value,
+    key: &[&str],
+    path: &mut Vec<String>,
+    out: &mut Vec<Vec<String>>,
+) {
     if let serde_json::Value::Object(map) = v {
         for (k, child) in map {
             path.push(k.clone());
-            if k == key {
+            if path.len() >= key.len()
+                && path[path.len() - key.len()..]
+                    .iter()
+                    .zip(key)
+                    .all(|(a, b)| a == b)
+            {
                 out.push(path.clone());
             }
             find_key(child, key, path, out);

@@ -14,6 +14,12 @@ pub struct NeighbourState {
     /// Kernel gradient factor F = (dW/dr)/r of each pair, in list order: grad_a W_ab = x_ab F.
     /// Computed once per rebuild and shared by every pair loop of the step.
     pub pair_f: Vec<f64>,
+    /// Kernel value W of each pair, in list order; filled only when a system asked for it by
+    /// inserting the [`WantKernelValues`] resource (empty otherwise).
+    pub pair_w: Vec<f64>,
+    /// Mirror images across wall planes, per particle (empty without such walls); rebuilt
+    /// each step by [`crate::wall_images::WallImageBuilder`].
+    pub images: crate::wall_images::ImagePairs,
     /// Periodic directions (none for most scenes): pair differences use the minimum image.
     pub periodicity: Periodicity,
     /// The kernel support (lists may hold pairs somewhat beyond it, with F = 0).
@@ -28,6 +34,19 @@ impl NeighbourState {
     pub fn delta(&self, a: usize, b: usize) -> DVec2 {
         self.periodicity
             .delta(self.frame.positions[a], self.frame.positions[b])
+    }
+
+    /// The neighbours of `a` with their kernel values W (needs [`WantKernelValues`]).
+    #[inline]
+    pub fn pairs_w(&self, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let (s, e) = (
+            self.list.offsets[a] as usize,
+            self.list.offsets[a + 1] as usize,
+        );
+        self.list.indices[s..e]
+            .iter()
+            .map(|&b| b as usize)
+            .zip(self.pair_w[s..e].iter().copied())
     }
 
     /// The neighbours of `a` with their kernel gradient factors F.
@@ -56,6 +75,11 @@ impl NeighbourState {
     }
 }
 
+/// Insert this resource (at build) to have [`NeighbourState::pair_w`] filled each step: the
+/// kernel values then cost one polynomial per pair in the pass that already computes r.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WantKernelValues;
+
 /// Builds [`NeighbourState`]: once when particles never move; otherwise as a Verlet list. The
 /// lists hold every pair closer than support + skin and are rebuilt only when some particle has
 /// moved more than skin/2 since the last build (so no pair can have come within the support
@@ -74,8 +98,9 @@ pub struct NeighbourSearch {
     mirror: Vec<u32>,
     /// Full rebuilds after the first (logged as the `neighbour_rebuilds` stat).
     rebuilds: u64,
-    /// Scratch for `kernel_factors`.
+    /// Scratch for `kernel_factors`: F and W of the pairs with a < b.
     half: Vec<f64>,
+    half_w: Vec<f64>,
     /// The Verlet lists (support + skin) and their factors; `NeighbourState::list` holds the
     /// pairs within the support only, so that pair loops do no work on the skin.
     verlet: NeighbourList,
@@ -91,6 +116,7 @@ impl NeighbourSearch {
             mirror: Vec::new(),
             rebuilds: 0,
             half: Vec::new(),
+            half_w: Vec::new(),
             verlet: NeighbourList::default(),
         }
     }
@@ -116,11 +142,13 @@ impl NeighbourSearch {
             list: NeighbourList::default(),
             grid,
             pair_f: Vec::new(),
+            pair_w: Vec::new(),
+            images: Default::default(),
             periodicity,
             radius,
             version,
         };
-        self.update_pairs(&mut ns);
+        self.update_pairs(&mut ns, res.contains::<WantKernelValues>());
         self.anchor.clone_from(&ns.frame.positions);
         res.insert(ns);
         Ok(())
@@ -128,7 +156,7 @@ impl NeighbourSearch {
 
     /// Kernel factors of the Verlet pairs at the frame's positions, and the lists of the pairs
     /// within the support.
-    fn update_pairs(&mut self, ns: &mut NeighbourState) {
+    fn update_pairs(&mut self, ns: &mut NeighbourState, want_w: bool) {
         let (positions, periodicity) = (&ns.frame.positions, ns.periodicity);
         let delta = |a: usize, b: usize| periodicity.delta(positions[a], positions[b]);
         kernel_factors(
@@ -136,15 +164,16 @@ impl NeighbourSearch {
             delta,
             &self.kernel,
             &self.mirror,
-            &mut self.half,
+            (&mut self.half, want_w.then_some(&mut self.half_w)),
             &mut ns.list,
-            &mut ns.pair_f,
+            (&mut ns.pair_f, want_w.then_some(&mut ns.pair_w)),
         );
     }
 
     /// Move the frame to the current positions and recompute the kernel factors; false if a
     /// particle moved too far for the lists to stay complete.
     fn refresh(&mut self, world: &World, res: &mut Resources) -> bool {
+        let want_w = res.contains::<WantKernelValues>();
         let Some(ns) = res.get_mut::<NeighbourState>() else {
             return false;
         };
@@ -162,7 +191,7 @@ impl NeighbourSearch {
         if moved_far {
             return false;
         }
-        self.update_pairs(ns);
+        self.update_pairs(ns, want_w);
         ns.version += 1;
         true
     }
@@ -217,78 +246,101 @@ fn kernel_factors(
     delta: impl Fn(usize, usize) -> DVec2 + Sync,
     kernel: &Kernel,
     mirror: &[u32],
-    half: &mut Vec<f64>,
+    (half, half_w): (&mut Vec<f64>, Option<&mut Vec<f64>>),
     out: &mut NeighbourList,
-    values: &mut Vec<f64>,
+    (values, values_w): (&mut Vec<f64>, Option<&mut Vec<f64>>),
 ) {
     let n = list.len();
     let pairs = list.pair_count();
     half.resize(pairs, 0.0);
+    let want_w = half_w.is_some();
+    let mut no_w = Vec::new();
+    let half_w = half_w.unwrap_or(&mut no_w);
+    half_w.resize(if want_w { pairs } else { 0 }, 0.0);
     // Split `half` at the row-chunk boundaries so that chunks fill their own slices in parallel.
-    let mut slices: Vec<(usize, &mut [f64])> = Vec::with_capacity(n / CHUNK + 1);
+    let mut slices: Vec<(usize, &mut [f64], &mut [f64])> = Vec::with_capacity(n / CHUNK + 1);
     let mut rest: &mut [f64] = half;
+    let mut rest_w: &mut [f64] = half_w;
     for start in (0..n).step_by(CHUNK) {
         let end = (start + CHUNK).min(n);
         let len = (list.offsets[end] - list.offsets[start]) as usize;
         let (head, tail) = rest.split_at_mut(len);
-        slices.push((start, head));
+        let (head_w, tail_w) = rest_w.split_at_mut(if want_w { len } else { 0 });
+        slices.push((start, head, head_w));
         rest = tail;
+        rest_w = tail_w;
     }
-    slices.par_iter_mut().for_each(|(start, slot)| {
+    slices.par_iter_mut().for_each(|(start, slot, slot_w)| {
         let end = (*start + CHUNK).min(n);
         let mut k = 0;
         for a in *start..end {
             for &b in list.of(a) {
                 let b = b as usize;
-                slot[k] = if b > a {
-                    kernel.f_over_r(delta(a, b).length())
+                if b > a {
+                    let r = delta(a, b).length();
+                    slot[k] = kernel.f_over_r(r);
+                    if want_w {
+                        slot_w[k] = kernel.w(r);
+                    }
                 } else {
-                    0.0
-                };
+                    slot[k] = 0.0;
+                }
                 k += 1;
             }
         }
     });
     // The pairs within the support, with their factors: mirrored where a > b, in list order.
     let half = &*half;
-    let parts: Vec<(Vec<u32>, Vec<u32>, Vec<f64>)> = (0..n)
+    let half_w = &*half_w;
+    // Per chunk: row counts, neighbour indices, F and W.
+    type Part = (Vec<u32>, Vec<u32>, Vec<f64>, Vec<f64>);
+    let parts: Vec<Part> = (0..n)
         .into_par_iter()
         .step_by(CHUNK)
         .map(|start| {
             let end = (start + CHUNK).min(n);
             let cap = (list.offsets[end] - list.offsets[start]) as usize;
-            let (mut counts, mut idx, mut vals) = (
+            let (mut counts, mut idx, mut vals, mut vals_w) = (
                 Vec::with_capacity(end - start),
                 Vec::with_capacity(cap),
                 Vec::with_capacity(cap),
+                Vec::with_capacity(if want_w { cap } else { 0 }),
             );
             for a in start..end {
                 let before = idx.len();
                 let (s, e) = (list.offsets[a] as usize, list.offsets[a + 1] as usize);
                 for (p, &b) in (s..e).zip(&list.indices[s..e]) {
                     let m = mirror[p] as usize;
-                    let f = if m < p { half[m] } else { half[p] };
+                    let q = if m < p { m } else { p };
+                    let f = half[q];
                     if f != 0.0 {
                         idx.push(b);
                         vals.push(f);
+                        if want_w {
+                            vals_w.push(half_w[q]);
+                        }
                     }
                 }
                 counts.push((idx.len() - before) as u32);
             }
-            (counts, idx, vals)
+            (counts, idx, vals, vals_w)
         })
         .collect();
     out.offsets.clear();
     out.offsets.push(0u32);
     out.indices.clear();
     values.clear();
-    for (counts, idx, vals) in parts {
+    let mut no_w = Vec::new();
+    let values_w = values_w.unwrap_or(&mut no_w);
+    values_w.clear();
+    for (counts, idx, vals, vals_w) in parts {
         for c in counts {
             let last = *out.offsets.last().expect("starts with 0");
             out.offsets.push(last + c);
         }
         out.indices.extend_from_slice(&idx);
         values.extend_from_slice(&vals);
+        values_w.extend_from_slice(&vals_w);
     }
 }
 

@@ -1,6 +1,6 @@
 //! `sph run`: load a scene, run it with a progress bar, write the log and the case's outputs.
 
-use crate::{default_out, heat_report, still_water_report, Failure};
+use crate::{dam_break_report, default_out, heat_report, still_water_report, Failure};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use sph_cases::{load_scene, Case, Scene};
@@ -77,6 +77,7 @@ pub fn build(scene: &Scene) -> Result<Simulation, Failure> {
     let sim = match &scene.case {
         Case::HeatPlate(p) => sph_cases::heat_plate::build(p, scene.dt, scene.stats_every)?,
         Case::StillWater(p) => sph_cases::still_water::build(p, scene.dt, scene.stats_every)?,
+        Case::DamBreak(p) => sph_cases::dam_break::build(p, scene.dt, scene.stats_every)?,
     };
     Ok(sim)
 }
@@ -86,8 +87,8 @@ pub fn build(scene: &Scene) -> Result<Simulation, Failure> {
 /// (`error`), so that studies can report it; other failures are errors.
 pub fn execute(mut sim: Simulation, scene: &Scene, progress: bool) -> Result<RunOutcome, Failure> {
     let bar = if progress {
-        let total = (scene.t_end / scene.dt).round() as u64;
-        let b = ProgressBar::new(total.max(1));
+        // By simulated time (in thousandths of t_end): variable steps make step counts unknown.
+        let b = ProgressBar::new(1000);
         b.set_style(
             ProgressStyle::with_template("{bar:40.cyan/blue} t = {msg} [{elapsed_precise}]")
                 .expect("valid template"),
@@ -107,7 +108,7 @@ pub fn execute(mut sim: Simulation, scene: &Scene, progress: bool) -> Result<Run
             if c.step % 200 == 0 && last.elapsed().as_millis() >= 100 {
                 last = Instant::now();
                 let rate = (c.step - step0) as f64 / t0.elapsed().as_secs_f64();
-                b.set_position(c.step);
+                b.set_position((1000.0 * c.time / scene.t_end).min(1000.0) as u64);
                 b.set_message(format!("{:.4} s, {:.0} steps/s", c.time, rate));
             }
         }
@@ -147,6 +148,7 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
         return match &scene.case {
             Case::HeatPlate(p) => heat_report::sweep(&scene, p, &out, !args.quiet),
             Case::StillWater(p) => still_water_report::study(&scene, p, &out, !args.quiet),
+            Case::DamBreak(p) => dam_break_report::sweep(&scene, p, &out, !args.quiet),
         };
     }
     refuse_to_overwrite(&out.join("run.mcap"), args.force)?;
@@ -228,6 +230,7 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
     match &scene.case {
         Case::HeatPlate(p) => heat_report::report_run(&scene, p, &outcome, &out)?,
         Case::StillWater(p) => still_water_report::report_run(p, outcome, &out, &log_path)?,
+        Case::DamBreak(p) => dam_break_report::report_run(p, outcome, &out, &log_path)?,
     }
     println!("  log            {}", log_path.display());
     Ok(())

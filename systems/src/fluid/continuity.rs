@@ -54,12 +54,21 @@ impl System for Continuity {
                     }
                     let mut d = 0.0;
                     let mut diff = 0.0;
-                    for (bi, fr) in ns.pairs(a) {
-                        let x_ab = ns.delta(a, bi);
+                    // Real neighbours, then wall images (mirrored velocity).
+                    let real = ns
+                        .pairs(a)
+                        .map(|(bi, fr)| (bi, ns.delta(a, bi), fr, vel[bi].0));
+                    let images = ns.images.of(a).iter().map(|im| {
+                        let bi = im.b as usize;
+                        (bi, im.delta, im.f, im.velocity(vel[bi].0))
+                    });
+                    for (bi, x_ab, fr, v_b) in real.chain(images) {
                         let r2 = x_ab.length_squared();
                         let grad = x_ab * fr;
-                        d += mass[bi].0 * (vel[a].0 - vel[bi].0).dot(grad);
-                        if diffusion > 0.0 && fluid[bi] {
+                        d += mass[bi].0 * (vel[a].0 - v_b).dot(grad);
+                        // Fluid-fluid pairs only, as DualSPHysics: a wall particle's density is
+                        // its own (dynamic boundaries) or imposed (ghosts).
+                        if diffusion > 0.0 && fluid[a] && fluid[bi] {
                             let hydro = hydro_scale * f.gravity.dot(x_ab);
                             let psi = (rho[a].0 - rho[bi].0) - hydro;
                             diff += mass[bi].0 / rho[bi].0 * psi * r2 * fr / (r2 + eta2);

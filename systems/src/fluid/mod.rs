@@ -2,6 +2,7 @@
 //! integrators, time-step control and divergence checks, each a system of its own.
 
 pub mod continuity;
+pub mod cspm;
 pub mod divergence;
 pub mod eos;
 pub mod integrate;

@@ -70,6 +70,7 @@ impl System for Momentum {
         let two_nu = 2.0 * f.nu;
         let av = f.alpha * f.c0;
         let difference = f.gradient == PressureGradient::Difference;
+        let cspm = f.gradient == PressureGradient::Cspm;
         self.out.clear();
         self.out.resize(frame.len(), Acceleration(DVec2::ZERO));
         self.mu.clear();
@@ -90,14 +91,31 @@ impl System for Momentum {
                     let mut acc_p = DVec2::ZERO;
                     let mut acc_v = DVec2::ZERO;
                     let mut mu_max: f64 = 0.0;
-                    for (bi, fr) in ns.pairs(a) {
-                        let b = &nb[bi];
-                        let x_ab = ns.delta(a, bi);
+                    // CSPM: g = sum V_b (P_b - P_a) x_ab F and the moment matrix
+                    // L = -sum V_b F x_ab (x) x_ab (symmetric: xx, xy, yy).
+                    let mut g = DVec2::ZERO;
+                    let mut l = [0.0f64; 3];
+                    // Real neighbours, then wall images (mirrored velocity, same p and rho).
+                    let real = ns
+                        .pairs(a)
+                        .map(|(bi, fr)| (&nb[bi], ns.delta(a, bi), fr, nb[bi].v));
+                    let images = ns.images.of(a).iter().map(|im| {
+                        let b = &nb[im.b as usize];
+                        (b, im.delta, im.f, im.velocity(b.v))
+                    });
+                    for (b, x_ab, fr, v_b) in real.chain(images) {
                         let r2 = x_ab.length_squared();
                         let grad = x_ab * fr;
-                        let v_ab = na.v - b.v;
+                        let v_ab = na.v - v_b;
                         let mut scalar = if difference {
                             -b.vol * (b.p - na.p) * inv_rho_a
+                        } else if cspm {
+                            g += grad * (b.vol * (b.p - na.p));
+                            let w = -b.vol * fr;
+                            l[0] += w * x_ab.x * x_ab.x;
+                            l[1] += w * x_ab.x * x_ab.y;
+                            l[2] += w * x_ab.y * x_ab.y;
+                            0.0
                         } else {
                             -b.m * (na.p_rho2 + b.p_rho2)
                         };
@@ -114,6 +132,9 @@ impl System for Momentum {
                         // Laminar viscosity: x_ab . grad W = r^2 F.
                         acc_v += v_ab * (two_nu * b.vol * r2 * fr * inv_d);
                     }
+                    if cspm {
+                        acc_p -= cspm_gradient(g, l) * inv_rho_a;
+                    }
                     *o = Acceleration(acc_p + acc_v);
                     *m_o = mu_max;
                 }
@@ -122,6 +143,20 @@ impl System for Momentum {
         frame.scatter(world, &self.out);
         res.insert(MaxViscousRate(mu_max));
         Ok(())
+    }
+}
+
+/// L^-1 g for the CSPM pressure gradient; where L is nearly singular (a particle with few
+/// neighbours, all on one side or in a line: a splash) the uncorrected difference g is used.
+#[inline]
+pub(crate) fn cspm_gradient(g: DVec2, l: [f64; 3]) -> DVec2 {
+    let det = l[0] * l[2] - l[1] * l[1];
+    let half_trace = 0.5 * (l[0] + l[2]);
+    // det / (tr/2)^2 is 1 for an isotropic support and 0 for a degenerate one.
+    if det > 0.25 * half_trace * half_trace {
+        DVec2::new(l[2] * g.x - l[1] * g.y, l[0] * g.y - l[1] * g.x) / det
+    } else {
+        g
     }
 }
 

@@ -26,6 +26,11 @@ pub enum PressureGradient {
     /// -(1/rho_a) sum_b V_b (P_b - P_a) grad W: blind to a uniform pressure, exact for a linear
     /// one on a full stencil; does not conserve momentum exactly.
     Difference,
+    /// CSPM (Chen et al. 1999): the difference form normalised by the kernel's first moment,
+    /// grad P_a = L_a^-1 sum_b V_b (P_b - P_a) grad W with L_a = sum_b V_b (x_b - x_a) (x) grad W,
+    /// exact for a linear pressure even where the support is cut by a wall or the free surface
+    /// (the paper's choice with geometric walls, which leave the support cut at every wall).
+    Cspm,
 }
 
 /// Properties of a weakly-compressible fluid (Tait equation of state).

@@ -1,6 +1,7 @@
 //! The fluid plugin: adds the fluid systems a scene needs, and spawns fluid particles.
 
 use super::continuity::Continuity;
+use super::cspm::CspmDensity;
 use super::divergence::DivergenceCheck;
 use super::eos::EquationOfState;
 use super::integrate::{Euler, StepStart, Symplectic};
@@ -33,6 +34,8 @@ pub struct FluidPlugin {
     pub stepping: TimeStepping,
     /// The domain for the divergence check.
     pub domain: (DVec2, DVec2),
+    /// CSPM density correction every this many steps (0: none); see [`CspmDensity`].
+    pub cspm_density_every: u64,
 }
 
 impl FluidPlugin {
@@ -88,6 +91,11 @@ impl Plugin for FluidPlugin {
             ));
         }
         sim.resources.insert(self.params);
+        if self.cspm_density_every > 0 {
+            // Before continuity: the rates then use the corrected density.
+            sim.resources.insert(crate::neighbours::WantKernelValues);
+            sim.add_system(Stage::Density, CspmDensity::new(self.cspm_density_every));
+        }
         sim.add_system(Stage::Density, Continuity::default());
         sim.add_system(Stage::State, EquationOfState);
         sim.add_system(Stage::Forces, Momentum::default());

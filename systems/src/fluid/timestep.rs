@@ -106,14 +106,28 @@ impl System for TimeStepControl {
         if self.adaptive {
             res.expect_mut::<Clock>().dt = allowed.min(self.dt_max);
         } else if clock.dt > allowed {
+            let ns = res.expect::<NeighbourState>();
+            let at = |v: Vec<DVec2>| v.get(who).copied().unwrap_or(DVec2::NAN);
+            let x = at(ns.frame.positions.clone());
+            let a = at(ns
+                .frame
+                .gather(world, Acceleration(DVec2::NAN))
+                .into_iter()
+                .map(|a| a.0)
+                .collect());
             return Err(SimError::Diverged {
                 step: clock.step,
                 time: clock.time,
                 particle: who,
                 reason: format!(
                     "the fixed time step {:.3e} s is above the CFL bound {allowed:.3e} s \
-                     (CFL {} x min(sqrt(h/|a|), h/(c0 + max mu), 0.125 h^2/nu)); lower dt or use adaptive stepping",
-                    clock.dt, self.cfl
+                     (CFL {} x min(sqrt(h/|a|), h/(c0 + max mu), 0.125 h^2/nu); the particle at \
+                     x = ({:.4}, {:.4}) m has |a| = {:.3e} m/s^2); lower dt or use adaptive stepping",
+                    clock.dt,
+                    self.cfl,
+                    x.x,
+                    x.y,
+                    a.length()
                 ),
             });
         }

@@ -1,0 +1,587 @@
+//! Case 5 of the paper (section 4.5): the collapse of a water column in a tank (SPHysics'
+//! Case1): a 4 m x 4 m tank, a column `column_width` wide and `column_height` high against the
+//! left wall, released at t = 0. Two wall treatments:
+//! - geometric: the paper's own code. Walls are reflection planes (no wall particles), so the
+//!   support is cut at every wall; CSPM corrects the density and the pressure gradient there,
+//!   and the free surface is marked and held at P = 0. Fixed dt, explicit Euler.
+//! - dynamic: the paper's SPHysics run. Two staggered layers of dynamic boundary particles;
+//!   variable dt, symplectic stepping, delta-SPH.
+//!
+//! The reference is Martin & Moyce (1952): the surge front Z = x/a against T = t sqrt(2 g / a)
+//! for a column of width a and height 2a.
+
+use serde::{Deserialize, Serialize};
+use sph_engine::prelude::*;
+use sph_systems::dynamic_boundary::DynamicBoundaryPlugin;
+use sph_systems::fluid::{
+    FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel, TimeStepping,
+};
+use sph_systems::free_surface::{FreeSurfacePlugin, SurfacePressure};
+use sph_systems::geometric_reflection::GeometricReflectionPlugin;
+use sph_systems::walls::Segment;
+use sph_systems::{NeighbourPlugin, NeighbourState};
+
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Boundary {
+    Geometric,
+    Dynamic,
+}
+
+/// How stiff the weakly-compressible fluid is.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(rename_all = "snake_case")]
+pub enum Stiffness {
+    /// The Tait constant B in Pa (the paper: 0.85e5), c0 = sqrt(7 B / rho0).
+    TaitB(f64),
+    /// The speed of sound in m/s.
+    SoundSpeed(f64),
+    /// The usual rule: c0 = 10 sqrt(2 g H), ten times the speed of a fall from the column top.
+    TenTimesMaxSpeed,
+}
+
+/// Where the fluid particles of the column sit.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Lattice {
+    /// At ((i + 1/2) dx, (j + 1/2) dx): the particles' volumes fill the column exactly.
+    Centred,
+    /// At (i dx, j dx) from wall to wall inclusive, as the paper's code: 36 x 71 = 2556
+    /// particles at dx = 2.86 cm (their volumes cover 1.03 m x 2.03 m).
+    Paper,
+}
+
+/// The settings of the geometric-reflection treatment (the paper's own code).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GeometricSettings {
+    pub dx: f64,
+    pub lattice: Lattice,
+    /// Coefficient of restitution CR of the reflections (1: elastic).
+    pub restitution: f64,
+    /// Mirror images of the fluid across the walls complete the kernel support there (not in
+    /// the paper: without them the support is cut at every wall and only CSPM corrects for it).
+    pub wall_images: bool,
+    /// CSPM on density (every step) and on the pressure gradient (the paper's), instead of
+    /// continuity and the symmetric pressure gradient.
+    pub cspm: bool,
+    /// The pressure of the marked free-surface particles: zero (the paper's), no_tension
+    /// (P >= 0) or keep.
+    pub surface_pressure: SurfacePressure,
+    pub integrator: Integrator,
+    /// The fixed step (the scene's dt) must stay below cfl x the stability bound.
+    pub cfl: f64,
+}
+
+/// The settings of the dynamic-boundary treatment (the paper's SPHysics run).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DynamicSettings {
+    pub dx: f64,
+    /// Rows of boundary particles (2: the staggered layout of SPHysics).
+    pub layers: usize,
+    pub integrator: Integrator,
+    /// The step is cfl x the stability bound, at most dt_max (s).
+    pub cfl: f64,
+    pub dt_max: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DamBreakParams {
+    pub tank_width: f64,
+    pub tank_height: f64,
+    pub column_width: f64,
+    pub column_height: f64,
+    pub boundary: Boundary,
+    pub geometric: GeometricSettings,
+    pub dynamic: DynamicSettings,
+    pub kernel: KernelKind,
+    /// Kernel support in particle spacings (k h; cubic spline h = 1.3 dx gives 2.6).
+    pub support_dx: f64,
+    pub rho0: f64,
+    pub stiffness: Stiffness,
+    pub gravity: f64,
+    pub nu: f64,
+    /// Monaghan's artificial viscosity alpha (0: none).
+    pub artificial_viscosity: f64,
+    /// delta-SPH density diffusion (0.1 is usual; 0: none; with CSPM density it is not used).
+    pub density_diffusion: f64,
+    /// Free-surface marking: div r below this (2 inside a full support).
+    pub free_surface_threshold: f64,
+    /// Times at which to keep snapshots of the particles (the paper's Fig. 14: 0.4 and 0.8 s).
+    pub snapshot_times: Vec<f64>,
+}
+
+fn positive(field: &'static str, v: f64) -> Result<(), (&'static str, String)> {
+    if v > 0.0 && v.is_finite() {
+        Ok(())
+    } else {
+        Err((field, format!("must be positive, got {v}")))
+    }
+}
+
+impl DamBreakParams {
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        for (f, v) in [
+            ("tank_width", self.tank_width),
+            ("tank_height", self.tank_height),
+            ("column_width", self.column_width),
+            ("column_height", self.column_height),
+            ("rho0", self.rho0),
+            ("gravity", self.gravity),
+            ("geometric.dx", self.geometric.dx),
+            ("dynamic.dx", self.dynamic.dx),
+            ("dynamic.dt_max", self.dynamic.dt_max),
+        ] {
+            positive(f, v)?;
+        }
+        if self.column_width > self.tank_width || self.column_height > self.tank_height {
+            return Err((
+                "column_width",
+                format!(
+                    "the column ({} m x {} m) must fit in the tank ({} m x {} m)",
+                    self.column_width, self.column_height, self.tank_width, self.tank_height
+                ),
+            ));
+        }
+        let n = (self.column_width / self.dx()).round() * (self.column_height / self.dx()).round();
+        if !(1.0..=4e6).contains(&n) {
+            return Err((
+                "dx",
+                format!("gives {n} fluid particles; a column needs at least one and at most 4e6"),
+            ));
+        }
+        if !(self.support_dx >= 1.0 && self.support_dx <= 6.0) {
+            return Err((
+                "support_dx",
+                format!("must be between 1 and 6 spacings, got {}", self.support_dx),
+            ));
+        }
+        match self.stiffness {
+            Stiffness::TaitB(b) => positive("stiffness", b)?,
+            Stiffness::SoundSpeed(c) => positive("stiffness", c)?,
+            Stiffness::TenTimesMaxSpeed => {}
+        }
+        for (f, v) in [
+            ("nu", self.nu),
+            ("artificial_viscosity", self.artificial_viscosity),
+            ("density_diffusion", self.density_diffusion),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err((f, format!("must be zero or positive, got {v}")));
+            }
+        }
+        if !(0.0..=1.0).contains(&self.geometric.restitution) {
+            return Err((
+                "restitution",
+                format!(
+                    "must be in [0, 1] (1: elastic), got {}",
+                    self.geometric.restitution
+                ),
+            ));
+        }
+        if self.dynamic.layers == 0 || self.dynamic.layers > 8 {
+            return Err((
+                "layers",
+                format!("must be 1 to 8, got {}", self.dynamic.layers),
+            ));
+        }
+        for (f, c) in [
+            ("geometric.cfl", self.geometric.cfl),
+            ("dynamic.cfl", self.dynamic.cfl),
+        ] {
+            if !(c > 0.0 && c <= 1.0) {
+                return Err((f, format!("must be in (0, 1], got {c}")));
+            }
+        }
+        if !(self.free_surface_threshold > 0.0 && self.free_surface_threshold < 3.0) {
+            return Err((
+                "free_surface_threshold",
+                format!(
+                    "must lie between 0 and 3 (2 is a full 2D support), got {}",
+                    self.free_surface_threshold
+                ),
+            ));
+        }
+        if let Some(t) = self.snapshot_times.iter().find(|t| !(**t >= 0.0)) {
+            return Err((
+                "snapshot_times",
+                format!("times must be zero or positive, got {t}"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The particle spacing of the chosen treatment.
+    pub fn dx(&self) -> f64 {
+        match self.boundary {
+            Boundary::Geometric => self.geometric.dx,
+            Boundary::Dynamic => self.dynamic.dx,
+        }
+    }
+
+    pub fn sound_speed(&self) -> f64 {
+        match self.stiffness {
+            Stiffness::TaitB(b) => (7.0 * b / self.rho0).sqrt(),
+            Stiffness::SoundSpeed(c) => c,
+            Stiffness::TenTimesMaxSpeed => 10.0 * (2.0 * self.gravity * self.column_height).sqrt(),
+        }
+    }
+
+    pub fn fluid(&self) -> FluidParams {
+        let geometric = self.boundary == Boundary::Geometric;
+        FluidParams {
+            rho0: self.rho0,
+            c0: self.sound_speed(),
+            gamma: 7,
+            nu: self.nu,
+            alpha: self.artificial_viscosity,
+            delta: if geometric && self.geometric.cspm {
+                0.0
+            } else {
+                self.density_diffusion
+            },
+            gravity: DVec2::new(0.0, -self.gravity),
+            pressure: PressureModel::Absolute,
+            gradient: if geometric && self.geometric.cspm {
+                PressureGradient::Cspm
+            } else {
+                PressureGradient::Symmetric
+            },
+            surface: self.column_height,
+        }
+    }
+
+    /// The tank's corners, counter-clockwise from the bottom left.
+    fn corners(&self) -> [DVec2; 4] {
+        [
+            DVec2::ZERO,
+            DVec2::new(self.tank_width, 0.0),
+            DVec2::new(self.tank_width, self.tank_height),
+            DVec2::new(0.0, self.tank_height),
+        ]
+    }
+
+    /// The closed tank as reflection planes (counter-clockwise: normals point inside).
+    pub fn closed_tank(&self) -> Vec<Segment> {
+        let c = self.corners();
+        (0..4).map(|i| Segment::new(c[i], c[(i + 1) % 4])).collect()
+    }
+
+    /// The open-topped tank as boundary-particle walls: left (down), bottom, right (up).
+    pub fn open_tank(&self) -> Vec<Segment> {
+        let c = self.corners();
+        vec![
+            Segment::new(c[3], c[0]),
+            Segment::new(c[0], c[1]),
+            Segment::new(c[1], c[2]),
+        ]
+    }
+
+    /// The fluid particles' positions.
+    pub fn column(&self) -> Vec<DVec2> {
+        let dx = self.dx();
+        let paper =
+            self.boundary == Boundary::Geometric && self.geometric.lattice == Lattice::Paper;
+        let nx = (self.column_width / dx).round() as usize;
+        let ny = (self.column_height / dx).round() as usize;
+        let (nx, ny, shift) = if paper {
+            (nx + 1, ny + 1, 0.0)
+        } else {
+            (nx, ny, 0.5)
+        };
+        let mut out = Vec::with_capacity(nx * ny);
+        for j in 0..ny {
+            for i in 0..nx {
+                out.push(DVec2::new((i as f64 + shift) * dx, (j as f64 + shift) * dx));
+            }
+        }
+        out
+    }
+}
+
+/// Build the dam break. `dt` is the fixed step (geometric); the dynamic treatment steps by the
+/// CFL bound up to `dynamic.dt_max`.
+pub fn build(p: &DamBreakParams, dt: f64, stats_every: u64) -> SimResult<Simulation> {
+    p.validate().map_err(|(f, m)| SimError::config(f, m))?;
+    let mut sim = Simulation::new();
+    let fluid = p.fluid();
+    let dx = p.dx();
+    let kernel = Kernel::with_support(p.kernel, p.support_dx * dx);
+    let geometric = p.boundary == Boundary::Geometric;
+    let (integrator, adaptive, cfl) = if geometric {
+        (p.geometric.integrator, false, p.geometric.cfl)
+    } else {
+        (p.dynamic.integrator, true, p.dynamic.cfl)
+    };
+    sim.clock_mut().dt = if adaptive { p.dynamic.dt_max } else { dt };
+    let plugin = FluidPlugin {
+        params: fluid,
+        integrator,
+        stepping: TimeStepping { cfl, adaptive },
+        domain: (DVec2::ZERO, DVec2::new(p.tank_width, p.tank_height)),
+        cspm_density_every: if geometric && p.geometric.cspm { 1 } else { 0 },
+    };
+    // Hydrostatic start: the EOS pressure is rho0 g (H - y) at t = 0 (the paper's absolute
+    // pressure has its hydrostatic part). The masses rho dx^2 keep every volume dx^2, so that a
+    // density summation (CSPM) gives back the same stratified density.
+    let top = p.column().iter().fold(0.0f64, |m, x| m.max(x.y));
+    let surface = top
+        + if geometric && p.geometric.lattice == Lattice::Paper {
+            0.0
+        } else {
+            0.5 * dx
+        };
+    let hydro = FluidParams { surface, ..fluid };
+    let with_surface = geometric && p.geometric.surface_pressure != SurfacePressure::Keep;
+    for x in p.column() {
+        let rho = hydro.hydrostatic_density(x.y);
+        let e = plugin.spawn(&mut sim.world, x, DVec2::ZERO, rho, rho * dx * dx);
+        sim.world.insert_one(e, Origin(x)).expect("just spawned");
+        if with_surface {
+            sim.world
+                .insert_one(e, FreeSurfacePlugin::component())
+                .expect("just spawned");
+        }
+    }
+    if geometric {
+        sim.add_plugin(&GeometricReflectionPlugin {
+            walls: p.closed_tank(),
+            restitution: p.geometric.restitution,
+            images: p.geometric.wall_images,
+        })?;
+    } else {
+        sim.add_plugin(&DynamicBoundaryPlugin {
+            walls: p.open_tank(),
+            dx,
+            layers: p.dynamic.layers,
+            rho0: p.rho0,
+        })?;
+    }
+    sim.add_plugin(&NeighbourPlugin {
+        kernel,
+        static_particles: false,
+        skin: 0.2,
+    })?;
+    sim.add_plugin(&plugin)?;
+    if with_surface {
+        sim.add_plugin(&FreeSurfacePlugin {
+            threshold: p.free_surface_threshold,
+            pressure: p.geometric.surface_pressure,
+        })?;
+    }
+    sim.add_system(
+        Stage::Diagnostics,
+        DamBreakStats {
+            params: p.clone(),
+            every: stats_every.max(1),
+            outside_max: 0,
+            taken: 0,
+        },
+    );
+    Ok(sim)
+}
+
+/// What the stats channel carries each logged step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DamBreakFigures {
+    /// Surge front: the largest x of a fluid particle with at least [`MIN_NEIGHBOURS`]
+    /// neighbours (a lone droplet ahead of the front does not count), m.
+    pub front: f64,
+    /// Height at the right wall: the largest y of such a particle within [`WALL_BAND`] m of
+    /// the right wall (0 before the water arrives), m.
+    pub runup: f64,
+    /// Fluid particles outside the tank now.
+    pub outside: usize,
+    pub mass: f64,
+    /// Kinetic and potential energy per unit depth (potential from y = 0), J/m.
+    pub kinetic: f64,
+    pub potential: f64,
+    pub max_speed: f64,
+}
+
+/// A particle with fewer neighbours within the support is not counted as the front.
+pub const MIN_NEIGHBOURS: usize = 4;
+/// Width of the band along the right wall in which the run-up height is measured, m.
+pub const WALL_BAND: f64 = 0.1;
+
+pub fn figures(p: &DamBreakParams, world: &World, ns: Option<&NeighbourState>) -> DamBreakFigures {
+    let mut f = DamBreakFigures::default();
+    let neighbours: Vec<usize> = match ns {
+        Some(ns) => (0..ns.frame.len())
+            .map(|a| ns.pairs(a).filter(|(_, fr)| *fr != 0.0).count())
+            .collect(),
+        None => Vec::new(),
+    };
+    let fluid = ns.map(|ns| ns.frame.mask::<Fluid>(world));
+    let x = ns.map(|ns| ns.frame.gather(world, Position(DVec2::ZERO)));
+    for (xp, v, m, _) in world
+        .query::<(&Position, &Velocity, &Mass, &Fluid)>()
+        .iter()
+    {
+        let (x, s) = (xp.0, v.0.length());
+        f.mass += m.0;
+        f.kinetic += 0.5 * m.0 * s * s;
+        f.potential += m.0 * p.gravity * x.y;
+        f.max_speed = f.max_speed.max(s);
+        if x.x < 0.0 || x.x > p.tank_width || x.y < 0.0 || x.y > p.tank_height || !x.is_finite() {
+            f.outside += 1;
+        }
+    }
+    if let (Some(fluid), Some(x)) = (fluid, x) {
+        for (i, xi) in x.iter().enumerate() {
+            if !fluid[i] || neighbours[i] < MIN_NEIGHBOURS {
+                continue;
+            }
+            f.front = f.front.max(xi.0.x);
+            if xi.0.x > p.tank_width - WALL_BAND {
+                f.runup = f.runup.max(xi.0.y);
+            }
+        }
+    }
+    f
+}
+
+/// Particle positions and pressures at one time, for the snapshots figure.
+#[derive(Clone, Debug, Default)]
+pub struct Snapshot {
+    pub time: f64,
+    pub points: Vec<(DVec2, f64)>,
+}
+
+/// The snapshots taken so far (a resource).
+#[derive(Clone, Debug, Default)]
+pub struct Snapshots(pub Vec<Snapshot>);
+
+/// Logs the figures every `every` steps, counts particles outside the tank every step, and keeps
+/// the snapshots.
+pub struct DamBreakStats {
+    params: DamBreakParams,
+    every: u64,
+    /// Most fluid particles outside the tank at any step so far.
+    outside_max: usize,
+    /// Snapshots taken.
+    taken: usize,
+}
+
+impl DamBreakStats {
+    fn update(&mut self, world: &World, res: &mut Resources, all: bool) {
+        let clock = *res.expect::<Clock>();
+        let want_snapshot = self
+            .params
+            .snapshot_times
+            .get(self.taken)
+            .is_some_and(|&t| clock.time >= t - 0.5 * clock.dt);
+        if !(all || want_snapshot || clock.step.is_multiple_of(self.every)) {
+            // Every step: the leak count, cheaply.
+            let out = world
+                .query::<(&Position, &Fluid)>()
+                .iter()
+                .filter(|(x, _)| {
+                    let x = x.0;
+                    !(x.x >= 0.0
+                        && x.x <= self.params.tank_width
+                        && x.y >= 0.0
+                        && x.y <= self.params.tank_height)
+                })
+                .count();
+            self.outside_max = self.outside_max.max(out);
+            res.expect_mut::<Stats>()
+                .set("outside_max", self.outside_max as f64);
+            return;
+        }
+        let f = figures(&self.params, world, res.get::<NeighbourState>());
+        self.outside_max = self.outside_max.max(f.outside);
+        if want_snapshot {
+            let points = world
+                .query::<(&Position, &Pressure, &Fluid)>()
+                .iter()
+                .map(|(x, p, _)| (x.0, p.0))
+                .collect();
+            res.get_or_default::<Snapshots>().0.push(Snapshot {
+                time: clock.time,
+                points,
+            });
+            self.taken += 1;
+        }
+        let s = res.expect_mut::<Stats>();
+        s.set("front", f.front);
+        s.set("runup", f.runup);
+        s.set("outside", f.outside as f64);
+        s.set("outside_max", self.outside_max as f64);
+        s.set("mass", f.mass);
+        s.set("kinetic_energy", f.kinetic);
+        s.set("potential_energy", f.potential);
+        s.set("max_speed", f.max_speed);
+    }
+}
+
+impl System for DamBreakStats {
+    fn name(&self) -> &str {
+        "dam_break_figures"
+    }
+    fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        // A resumed run has passed the snapshot times before its start.
+        let t = res.expect::<Clock>().time;
+        self.taken = self
+            .params
+            .snapshot_times
+            .iter()
+            .filter(|&&s| s < t)
+            .count();
+        self.update(world, res, true);
+        Ok(())
+    }
+    fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        self.update(world, res, false);
+        Ok(())
+    }
+    fn finish(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        self.update(world, res, true);
+        Ok(())
+    }
+}
+
+/// Martin & Moyce's variables for the front of this column: T = t sqrt(2 g / a) as their
+/// n^2 = 2 series use (n t sqrt(g / a) in general), Z = x / a.
+pub fn martin_moyce_variables(p: &DamBreakParams, t: f64, x: f64) -> (f64, f64) {
+    let a = p.column_width;
+    let n = (p.column_height / a).sqrt();
+    (n * t * (p.gravity / a).sqrt(), x / a)
+}
+
+/// Linear interpolation of a time series (t ascending) at `t`; None outside its range.
+pub fn interpolate(series: &[(f64, f64)], t: f64) -> Option<f64> {
+    series.windows(2).find_map(|w| {
+        let ((t0, y0), (t1, y1)) = (w[0], w[1]);
+        (t >= t0 && t <= t1 && t1 > t0).then(|| y0 + (y1 - y0) * (t - t0) / (t1 - t0))
+    })
+}
+
+/// The simulated front against each Martin & Moyce (n^2 = 2) point with T in [t_lo, t_hi]:
+/// (T, Z measured, Z simulated, relative difference). `front` is (t, x_front).
+pub fn front_against_martin_moyce(
+    p: &DamBreakParams,
+    front: &[(f64, f64)],
+    t_lo: f64,
+    t_hi: f64,
+) -> Vec<(f64, f64, f64, f64)> {
+    let in_mm: Vec<(f64, f64)> = front
+        .iter()
+        .map(|&(t, x)| martin_moyce_variables(p, t, x))
+        .collect();
+    crate::reference::martin_moyce_front(2.0)
+        .into_iter()
+        .filter(|m| m.t >= t_lo && m.t <= t_hi)
+        .filter_map(|m| {
+            let z = interpolate(&in_mm, m.t)?;
+            Some((m.t, m.z, z, (z - m.z) / m.z))
+        })
+        .collect()
+}
+
+/// The shallow-water (Ritter 1892) front, an upper bound: x = a + 2 sqrt(g H) t.
+pub fn ritter_front(p: &DamBreakParams, t: f64) -> f64 {
+    p.column_width + 2.0 * (p.gravity * p.column_height).sqrt() * t
+}

@@ -1,0 +1,135 @@
+//! Free-surface detection (State stage, after the equation of state): a fluid particle is on
+//! the free surface when the divergence of position,
+//!
+//!   div r_a = -sum_b V_b r_ab^2 F_ab   (= sum_b V_b (x_b - x_a) . grad_a W_ab),
+//!
+//! falls below a threshold (about 2 inside a full 2D support, about 1 on a flat surface;
+//! Lee et al. 2008 use 1.5). Walls as planes cut the support too but are no free surface: the
+//! sum runs over the wall images where there are some ([`crate::wall_images`]); without them a
+//! particle at a plane wall is marked. Where the scene asks, P = 0 (the paper's dam break) or
+//! P >= 0 is imposed on the marked particles.
+
+use crate::neighbours::NeighbourState;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use sph_engine::neighbours::CHUNK;
+use sph_engine::prelude::*;
+
+/// What the marking does to the pressure of a marked particle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SurfacePressure {
+    /// Mark only.
+    Keep,
+    /// P = 0 (the paper's dam break). Marked particles then push each other by viscosity
+    /// only, so a thin sheet (the toe of a surge, a few particles thick, all marked) can
+    /// clump: see the dam-break study.
+    Zero,
+    /// P = max(P, 0): no tension at the surface, but a compressed surface particle still
+    /// pushes back.
+    NoTension,
+}
+
+pub struct FreeSurfacePlugin {
+    /// Marked when div r is below this (1.5 is usual in 2D).
+    pub threshold: f64,
+    pub pressure: SurfacePressure,
+}
+
+impl FreeSurfacePlugin {
+    /// The component a fluid particle needs to take part.
+    pub fn component() -> FreeSurface {
+        FreeSurface::default()
+    }
+}
+
+impl Plugin for FreeSurfacePlugin {
+    fn name(&self) -> &str {
+        "free_surface"
+    }
+    fn build(&self, sim: &mut Simulation) -> SimResult<()> {
+        if !(self.threshold > 0.0 && self.threshold < 3.0) {
+            return Err(SimError::config(
+                "free_surface_threshold",
+                format!(
+                    "must lie between 0 and 3 (2 is a full 2D support), got {}",
+                    self.threshold
+                ),
+            ));
+        }
+        sim.add_system(
+            Stage::State,
+            FreeSurfaceDetection {
+                threshold: self.threshold,
+                pressure: self.pressure,
+                state: Vec::new(),
+            },
+        );
+        Ok(())
+    }
+}
+
+struct FreeSurfaceDetection {
+    threshold: f64,
+    pressure: SurfacePressure,
+    state: Vec<FreeSurface>,
+}
+
+impl System for FreeSurfaceDetection {
+    fn name(&self) -> &str {
+        "free_surface"
+    }
+    fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        // Pressures at the start already obey the surface condition.
+        if res.contains::<NeighbourState>() {
+            self.run(world, res)?;
+        }
+        Ok(())
+    }
+    fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        let ns = res.expect::<NeighbourState>();
+        let frame = &ns.frame;
+        let rows = frame.mask::<FreeSurface>(world);
+        let rho = frame.gather(world, Density(1.0));
+        let mass = frame.gather(world, Mass(0.0));
+        let vol: Vec<f64> = rho.iter().zip(&mass).map(|(r, m)| m.0 / r.0).collect();
+        let threshold = self.threshold;
+        self.state.clear();
+        self.state.resize(frame.len(), FreeSurface::default());
+        self.state
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, out)| {
+                for (k, o) in out.iter_mut().enumerate() {
+                    let a = c * CHUNK + k;
+                    if !rows[a] {
+                        continue;
+                    }
+                    let mut div = 0.0;
+                    for (b, fr) in ns.pairs(a) {
+                        div -= vol[b] * ns.delta(a, b).length_squared() * fr;
+                    }
+                    for im in ns.images.of(a) {
+                        div -= vol[im.b as usize] * im.delta.length_squared() * im.f;
+                    }
+                    *o = FreeSurface {
+                        divergence: div,
+                        on_surface: div < threshold,
+                    };
+                }
+            });
+        frame.scatter(world, &self.state);
+        let marked = self.state.iter().filter(|s| s.on_surface).count();
+        if self.pressure != SurfacePressure::Keep {
+            let floor_only = self.pressure == SurfacePressure::NoTension;
+            for (p, s) in world.query_mut::<(&mut Pressure, &FreeSurface)>() {
+                if s.on_surface && !(floor_only && p.0 > 0.0) {
+                    p.0 = 0.0;
+                }
+            }
+        }
+        res.expect_mut::<Stats>()
+            .set("free_surface_particles", marked as f64);
+        Ok(())
+    }
+}

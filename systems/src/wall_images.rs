@@ -1,0 +1,238 @@
+//! Mirror images across wall planes (Takeda et al. 1994; Cummins & Rudman 1999): a fluid
+//! particle near a wall sees, beside its real neighbours, the mirror images of its neighbours
+//! and of itself across each wall within reach (and across both walls of a right-angled
+//! corner), with the same mass, density and pressure and the velocity reflected (free slip).
+//! The wall then acts as a plane of symmetry: the kernel support is complete, and the pressure
+//! of the fluid itself holds the fluid off the wall. Geometric reflection keeps the particles
+//! inside; the images make the sums at the wall right.
+//!
+//! Built each step (BoundaryPre) into [`NeighbourState::images`]; every pair loop adds the
+//! image terms of its row after the real ones (no image: nothing to add).
+
+use crate::neighbours::NeighbourState;
+use crate::walls::{NearWalls, Walls};
+use rayon::prelude::*;
+use sph_engine::neighbours::CHUNK;
+use sph_engine::prelude::*;
+
+/// One image neighbour of a particle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Image {
+    /// The particle imaged (frame index).
+    pub b: u32,
+    /// x_a - x_b' (from the image to the particle).
+    pub delta: DVec2,
+    /// F = (dW/dr)/r and W at |delta|.
+    pub f: f64,
+    pub w: f64,
+    /// The reflection (row-major 2x2) that maps b's velocity to its image's.
+    pub reflect: [f64; 4],
+}
+
+impl Image {
+    /// The image's velocity for b's velocity `v`.
+    #[inline]
+    pub fn velocity(&self, v: DVec2) -> DVec2 {
+        let r = &self.reflect;
+        DVec2::new(r[0] * v.x + r[1] * v.y, r[2] * v.x + r[3] * v.y)
+    }
+}
+
+/// Image neighbours per particle, in frame order (CSR). Empty when no walls make images.
+#[derive(Clone, Debug, Default)]
+pub struct ImagePairs {
+    pub offsets: Vec<u32>,
+    pub items: Vec<Image>,
+}
+
+impl ImagePairs {
+    /// The images seen by particle `a` (none if the table is empty).
+    #[inline]
+    pub fn of(&self, a: usize) -> &[Image] {
+        if a + 1 < self.offsets.len() {
+            &self.items[self.offsets[a] as usize..self.offsets[a + 1] as usize]
+        } else {
+            &[]
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.items.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty()
+    }
+}
+
+/// The reflection matrix I - 2 n n^T.
+fn reflection(n: DVec2) -> [f64; 4] {
+    [
+        1.0 - 2.0 * n.x * n.x,
+        -2.0 * n.x * n.y,
+        -2.0 * n.x * n.y,
+        1.0 - 2.0 * n.y * n.y,
+    ]
+}
+
+fn compose(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    [
+        a[0] * b[0] + a[1] * b[2],
+        a[0] * b[1] + a[1] * b[3],
+        a[2] * b[0] + a[3] * b[2],
+        a[2] * b[1] + a[3] * b[3],
+    ]
+}
+
+/// Builds the image table each step for the fluid particles.
+pub struct WallImageBuilder {
+    index: Option<NearWalls>,
+}
+
+impl WallImageBuilder {
+    pub fn new() -> Self {
+        WallImageBuilder { index: None }
+    }
+}
+
+impl Default for WallImageBuilder {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// Two walls whose normals are this close to perpendicular make corner images.
+const RIGHT_ANGLE: f64 = 1e-3;
+
+fn images_of(
+    a: usize,
+    ns: &NeighbourState,
+    kernel: &Kernel,
+    (walls, index): (&Walls, &NearWalls),
+    near: &mut Vec<usize>,
+    out: &mut Vec<Image>,
+) {
+    let xa = ns.frame.positions[a];
+    index.within(walls, xa, near);
+    if near.is_empty() {
+        return;
+    }
+    let r2max = kernel.support() * kernel.support();
+    let mut push = |b: usize, image: DVec2, reflect: [f64; 4]| {
+        let delta = xa - image;
+        let r2 = delta.length_squared();
+        if r2 < r2max {
+            let r = r2.sqrt();
+            out.push(Image {
+                b: b as u32,
+                delta,
+                f: kernel.f_over_r(r),
+                w: kernel.w(r),
+                reflect,
+            });
+        }
+    };
+    // Every image within reach of a comes from a neighbour of a (or a): a point and its image
+    // lie on opposite sides, so |x_a - x_b'| >= |x_a - x_b| for b on a's side of the wall.
+    let sources = std::iter::once(a).chain(ns.pairs(a).map(|(b, _)| b));
+    for b in sources {
+        let xb = ns.frame.positions[b];
+        for (i, &k) in near.iter().enumerate() {
+            let wk = &walls.segments[k];
+            if wk.side(xb) < 0.0 {
+                continue;
+            }
+            let once = wk.mirror(xb);
+            let rk = reflection(wk.normal());
+            push(b, once, rk);
+            for &m in &near[i + 1..] {
+                let wm = &walls.segments[m];
+                if wm.normal().dot(wk.normal()).abs() < RIGHT_ANGLE && wm.side(xb) >= 0.0 {
+                    push(b, wm.mirror(once), compose(reflection(wm.normal()), rk));
+                }
+            }
+        }
+    }
+}
+
+impl System for WallImageBuilder {
+    fn name(&self) -> &str {
+        "wall_images"
+    }
+    fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        // The start-of-run passes (equation of state, free surface) see the images too.
+        self.run(world, res)
+    }
+    fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        let kernel = *res.expect::<Kernel>();
+        let Some(walls) = res.remove::<Walls>() else {
+            return Ok(());
+        };
+        if self.index.is_none() {
+            self.index = Some(NearWalls::new(&walls, kernel.support()));
+        }
+        let index = self.index.as_ref().expect("built above");
+        let Some(ns) = res.get::<NeighbourState>() else {
+            res.insert(walls);
+            return Ok(());
+        };
+        let fluid = ns.frame.mask::<Fluid>(world);
+        let n = ns.frame.len();
+        let parts: Vec<(Vec<u32>, Vec<Image>)> = (0..n)
+            .into_par_iter()
+            .step_by(CHUNK)
+            .map(|start| {
+                let (mut counts, mut items, mut near) = (Vec::new(), Vec::new(), Vec::new());
+                let end = (start + CHUNK).min(n);
+                for (a, &is_fluid) in fluid.iter().enumerate().take(end).skip(start) {
+                    let before = items.len();
+                    if is_fluid {
+                        images_of(a, ns, &kernel, (&walls, index), &mut near, &mut items);
+                    }
+                    counts.push((items.len() - before) as u32);
+                }
+                (counts, items)
+            })
+            .collect();
+        let mut table = ImagePairs::default();
+        table.offsets.push(0);
+        for (counts, items) in parts {
+            for c in counts {
+                let last = *table.offsets.last().expect("starts with 0");
+                table.offsets.push(last + c);
+            }
+            table.items.extend(items);
+        }
+        let count = table.len();
+        res.expect_mut::<NeighbourState>().images = table;
+        res.expect_mut::<Stats>().set("wall_images", count as f64);
+        res.insert(walls);
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reflections_mirror_velocities() {
+        let r = reflection(DVec2::new(0.0, 1.0));
+        let img = Image {
+            b: 0,
+            delta: DVec2::ZERO,
+            f: 0.0,
+            w: 0.0,
+            reflect: r,
+        };
+        assert_eq!(img.velocity(DVec2::new(1.0, -2.0)), DVec2::new(1.0, 2.0));
+        let corner = Image {
+            reflect: compose(reflection(DVec2::new(1.0, 0.0)), r),
+            ..img
+        };
+        assert_eq!(
+            corner.velocity(DVec2::new(1.0, -2.0)),
+            DVec2::new(-1.0, 2.0)
+        );
+    }
+}

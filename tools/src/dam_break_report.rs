@@ -1,0 +1,465 @@
+//! Dam-break outputs: the figures, front.csv/front.png (the surge front against Martin & Moyce),
+//! runup.png (the height at the right wall), snapshots.png (particles coloured by pressure at the
+//! snapshot times, as the paper's Fig. 14), dam-break.csv; and the study of both wall
+//! treatments and of where they fail (`--sweep`).
+
+use crate::plot::{self, Axes, FieldPlot, Series, SeriesStyle};
+use crate::run::{build, execute, RunOutcome};
+use crate::Failure;
+use sph_cases::dam_break::{
+    front_against_martin_moyce, interpolate, martin_moyce_variables, ritter_front, Boundary,
+    DamBreakParams, Lattice, Snapshots,
+};
+use sph_cases::{Case, Scene};
+use sph_engine::components::count_kinds;
+use sph_engine::log::{LogReader, Recorder, RecorderOptions};
+use sph_engine::prelude::*;
+use sph_systems::free_surface::SurfacePressure;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// The window of the front comparison, in T (before the front reaches the right wall).
+const T_WINDOW: (f64, f64) = (0.5, 2.5);
+
+/// The stats a report reads back from a log, one row per logged step.
+#[derive(Clone, Copy, Debug, Default)]
+struct Row {
+    t: f64,
+    front: f64,
+    runup: f64,
+    kinetic: f64,
+    potential: f64,
+    mass: f64,
+}
+
+struct Finished {
+    label: String,
+    params: DamBreakParams,
+    outcome: RunOutcome,
+    history: Vec<Row>,
+}
+
+fn history(log: &Path) -> Result<Vec<Row>, Failure> {
+    let r = LogReader::open(log)?;
+    Ok(r.stats()
+        .iter()
+        .filter_map(|s| {
+            Some(Row {
+                t: s["time"].as_f64()?,
+                front: s["front"].as_f64()?,
+                runup: s["runup"].as_f64()?,
+                kinetic: s["kinetic_energy"].as_f64()?,
+                potential: s["potential_energy"].as_f64()?,
+                mass: s["mass"].as_f64()?,
+            })
+        })
+        .collect())
+}
+
+/// The figures of one run.
+struct Figures {
+    front_04: Option<f64>,
+    runup_08: Option<f64>,
+    /// Largest |Z_sim - Z_mm| / Z_mm over the Martin & Moyce points in the window.
+    mm_max_rel: Option<f64>,
+    mm_points: usize,
+    mass_rel_change: f64,
+    outside_max: f64,
+    energy_loss: f64,
+}
+
+fn figures(f: &Finished) -> Figures {
+    let h = &f.history;
+    let front: Vec<(f64, f64)> = h.iter().map(|r| (r.t, r.front)).collect();
+    let runup: Vec<(f64, f64)> = h.iter().map(|r| (r.t, r.runup)).collect();
+    let cmp = front_against_martin_moyce(&f.params, &front, T_WINDOW.0, T_WINDOW.1);
+    let e0 = h.first().map_or(0.0, |r| r.kinetic + r.potential);
+    let e1 = h.last().map_or(0.0, |r| r.kinetic + r.potential);
+    let (m0, m1) = (
+        h.first().map_or(0.0, |r| r.mass),
+        h.last().map_or(0.0, |r| r.mass),
+    );
+    Figures {
+        front_04: interpolate(&front, 0.4),
+        runup_08: interpolate(&runup, 0.8),
+        mm_max_rel: cmp
+            .iter()
+            .map(|c| c.3.abs())
+            .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x)))),
+        mm_points: cmp.len(),
+        mass_rel_change: (m1 - m0) / m0,
+        outside_max: f.outcome.sim.stats().get("outside_max").unwrap_or(f64::NAN),
+        energy_loss: (e0 - e1) / (e0 - potential_floor(&f.params)),
+    }
+}
+
+/// The potential energy of the column spread flat over the tank floor (the lowest it can
+/// reach): the energy available to the flow is E0 minus this.
+fn potential_floor(p: &DamBreakParams) -> f64 {
+    let area = p.column_width * p.column_height;
+    let depth = area / p.tank_width;
+    p.rho0 * area * p.gravity * 0.5 * depth
+}
+
+fn print_figures(f: &Finished) {
+    let fig = figures(f);
+    let opt = |v: Option<f64>, unit: &str| v.map_or("n/a".into(), |v| format!("{v:.3} {unit}"));
+    println!(
+        "  [{}] front at 0.4 s {} (advance {}); height at the right wall at 0.8 s {}",
+        f.label,
+        opt(fig.front_04, "m"),
+        opt(fig.front_04.map(|x| x - f.params.column_width), "m"),
+        opt(fig.runup_08, "m")
+    );
+    println!(
+        "  [{}] front vs Martin & Moyce over {} <= T <= {}: max |dZ|/Z = {} at {} points; mass change {:.1e}; particles outside the tank (most at once) {}; energy lost {:.1} % of the available",
+        f.label,
+        T_WINDOW.0,
+        T_WINDOW.1,
+        fig.mm_max_rel.map_or("n/a".into(), |v| format!("{:.2} %", 100.0 * v)),
+        fig.mm_points,
+        fig.mass_rel_change,
+        fig.outside_max,
+        100.0 * fig.energy_loss
+    );
+}
+
+const CSV_HEADER: &str = "label,boundary,diverged,fluid,boundary_particles,steps,t_end_s,wall_s,particle_steps_per_s,front_at_0.4_m,runup_at_0.8_m,mm_max_rel_diff,mm_points,mass_rel_change,outside_max,energy_lost_fraction";
+
+fn csv_row(f: &Finished) -> String {
+    let fig = figures(f);
+    let kinds = count_kinds(&f.outcome.sim.world);
+    let o = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.5}"));
+    format!(
+        "{},{:?},{},{},{},{},{:.4},{:.3},{:.4e},{},{},{},{},{:.3e},{},{:.4}",
+        f.label,
+        f.params.boundary,
+        f.outcome
+            .error
+            .as_ref()
+            .map_or(String::new(), |e| format!("\"{e}\"").replace(',', ";")),
+        kinds[1],
+        kinds[4],
+        f.outcome.steps,
+        f.outcome.sim.clock().time,
+        f.outcome.wall_s,
+        f.outcome.particle_steps_per_s(),
+        o(fig.front_04),
+        o(fig.runup_08),
+        o(fig.mm_max_rel),
+        fig.mm_points,
+        fig.mass_rel_change,
+        fig.outside_max,
+        fig.energy_loss
+    )
+    .to_lowercase()
+}
+
+fn write_text(path: &Path, text: &str) -> Result<(), Failure> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, text)
+        .and_then(|_| std::fs::rename(&tmp, path))
+        .map_err(|e| Failure::other(format!("{}: {e}", path.display())))
+}
+
+fn front_csv(runs: &[Finished]) -> String {
+    let mut s = String::from("label,t_s,T,x_front_m,Z,Z_martin_moyce,runup_m\n");
+    for r in runs {
+        let mm: Vec<(f64, f64)> = {
+            let mut v: Vec<(f64, f64)> = sph_cases::reference::martin_moyce_front(2.0)
+                .iter()
+                .map(|m| (m.t, m.z))
+                .collect();
+            v.sort_by(|a, b| a.0.total_cmp(&b.0));
+            v
+        };
+        for row in &r.history {
+            let (tt, z) = martin_moyce_variables(&r.params, row.t, row.front);
+            let zm = interpolate(&mm, tt).map_or(String::new(), |z| format!("{z:.4}"));
+            let _ = writeln!(
+                s,
+                "{},{:.5},{:.4},{:.5},{:.4},{},{:.5}",
+                r.label, row.t, tt, row.front, z, zm, row.runup
+            );
+        }
+    }
+    s
+}
+
+fn plots(runs: &[Finished], out: &Path) -> Result<(), Failure> {
+    let p0 = &runs[0].params;
+    let mut series = Vec::new();
+    for r in runs {
+        series.push(Series {
+            name: r.label.clone(),
+            points: r
+                .history
+                .iter()
+                .map(|row| martin_moyce_variables(&r.params, row.t, row.front))
+                .collect(),
+            style: SeriesStyle::Line,
+        });
+    }
+    for m in ["n2=2_a1.125in", "n2=2_a2.25in"] {
+        series.push(Series {
+            name: format!("Martin & Moyce 1952, {m}"),
+            points: sph_cases::reference::martin_moyce_front(2.0)
+                .iter()
+                .filter(|x| x.series == m)
+                .map(|x| (x.t, x.z))
+                .collect(),
+            style: SeriesStyle::Markers,
+        });
+    }
+    let t_max = runs
+        .iter()
+        .map(|r| r.outcome.sim.clock().time)
+        .fold(0.0, f64::max);
+    let ritter: Vec<(f64, f64)> = [0.0, t_max]
+        .iter()
+        .map(|&t| martin_moyce_variables(p0, t, ritter_front(p0, t).min(p0.tank_width)))
+        .collect();
+    series.push(Series {
+        name: "shallow water (Ritter): Z = 1 + 2T".into(),
+        points: ritter,
+        style: SeriesStyle::Dashed,
+    });
+    plot::line_chart(
+        &out.join("front.png"),
+        &Axes {
+            title: "Dam break: surge front, Z = x/a against T = t sqrt(2g/a)".into(),
+            x_label: "T".into(),
+            y_label: "Z".into(),
+            log_x: false,
+            log_y: false,
+        },
+        &series,
+    )?;
+    let runup: Vec<Series> = runs
+        .iter()
+        .map(|r| Series {
+            name: r.label.clone(),
+            points: r.history.iter().map(|row| (row.t, row.runup)).collect(),
+            style: SeriesStyle::Line,
+        })
+        .collect();
+    plot::line_chart(
+        &out.join("runup.png"),
+        &Axes {
+            title: format!(
+                "Dam break: height at the right wall (highest fluid particle within {} m of it)",
+                sph_cases::dam_break::WALL_BAND
+            ),
+            x_label: "t (s)".into(),
+            y_label: "height (m)".into(),
+            log_x: false,
+            log_y: false,
+        },
+        &runup,
+    )?;
+    snapshots(runs, out)
+}
+
+/// snapshots.png: one panel per snapshot time and run (a row per run), coloured by pressure.
+fn snapshots(runs: &[Finished], out: &Path) -> Result<(), Failure> {
+    // (panel title, (x, y, pressure) per particle)
+    type Panel = (String, Vec<(f64, f64, f64)>);
+    let mut data: Vec<Panel> = Vec::new();
+    for r in runs {
+        let Some(s) = r.outcome.sim.resources.get::<Snapshots>() else {
+            continue;
+        };
+        for snap in &s.0 {
+            data.push((
+                format!("{}: t = {:.2} s", r.label, snap.time),
+                snap.points.iter().map(|(x, p)| (x.x, x.y, *p)).collect(),
+            ));
+        }
+    }
+    if data.is_empty() {
+        return Ok(());
+    }
+    let p = &runs[0].params;
+    let (w, h) = (p.tank_width, p.tank_height);
+    let walls = [
+        ((0.0, h), (0.0, 0.0)),
+        ((0.0, 0.0), (w, 0.0)),
+        ((w, 0.0), (w, h)),
+    ];
+    let marker = 0.5 * p.dx();
+    let panels: Vec<FieldPlot> = data
+        .iter()
+        .map(|(title, pts)| FieldPlot {
+            title: title.clone(),
+            points: pts,
+            range: Some((0.0, p.rho0 * p.gravity * p.column_height)),
+            marker_size: marker,
+            diverging: false,
+            colorbar_label: "pressure (Pa)".into(),
+            lines: &walls,
+        })
+        .collect();
+    plot::field_panels_png(&out.join("snapshots.png"), &panels)?;
+    Ok(())
+}
+
+/// After `sph run dam-break`: figures, front.csv, front.png, runup.png, snapshots.png,
+/// dam-break.csv.
+pub fn report_run(
+    p: &DamBreakParams,
+    outcome: RunOutcome,
+    out: &Path,
+    log: &Path,
+) -> Result<(), Failure> {
+    let f = Finished {
+        label: label_of(p),
+        params: p.clone(),
+        outcome,
+        history: history(log)?,
+    };
+    print_figures(&f);
+    let runs = std::slice::from_ref(&f);
+    write_text(&out.join("front.csv"), &front_csv(runs))?;
+    write_text(
+        &out.join("dam-break.csv"),
+        &format!("{CSV_HEADER}\n{}\n", csv_row(&f)),
+    )?;
+    plots(runs, out)?;
+    println!(
+        "  outputs        {}/front.png, front.csv, runup.png, snapshots.png, dam-break.csv",
+        out.display()
+    );
+    Ok(())
+}
+
+/// The runs of `--sweep`: both treatments as the scene gives them, then where they fail.
+fn study(base: &DamBreakParams, scene: &Scene) -> Vec<(String, DamBreakParams, Scene)> {
+    let geometric = DamBreakParams {
+        boundary: Boundary::Geometric,
+        ..base.clone()
+    };
+    let dynamic = DamBreakParams {
+        boundary: Boundary::Dynamic,
+        ..base.clone()
+    };
+    let mut v = vec![
+        ("geometric".to_string(), geometric.clone(), scene.clone()),
+        ("dynamic".to_string(), dynamic.clone(), scene.clone()),
+    ];
+    let mut cr = geometric.clone();
+    cr.geometric.restitution = 0.5;
+    v.push(("geometric CR=0.5".into(), cr, scene.clone()));
+    // The paper's own recipe: CSPM density and pressure gradient, P = 0 on the free surface,
+    // the support cut at every wall.
+    let mut paper = geometric.clone();
+    paper.geometric.cspm = true;
+    paper.geometric.surface_pressure = SurfacePressure::Zero;
+    paper.geometric.wall_images = false;
+    paper.geometric.lattice = Lattice::Paper;
+    v.push(("paper recipe".into(), paper.clone(), scene.clone()));
+    let mut paper_images = paper;
+    paper_images.geometric.wall_images = true;
+    paper_images.geometric.lattice = Lattice::Centred;
+    v.push(("paper recipe + images".into(), paper_images, scene.clone()));
+    // dt = 5e-4 s is above cfl x bound for the default CFL number; CFL 1 lets it run.
+    let mut big = geometric.clone();
+    big.geometric.cfl = 1.0;
+    v.push((
+        "geometric dt=5e-4".into(),
+        big,
+        Scene {
+            dt: 5e-4,
+            frame_every: scene.frame_every / 5,
+            stats_every: (scene.stats_every / 5).max(1),
+            ..scene.clone()
+        },
+    ));
+    let mut one = dynamic.clone();
+    one.dynamic.layers = 1;
+    v.push(("dynamic 1 layer".into(), one, scene.clone()));
+    let mut no_av = geometric.clone();
+    no_av.artificial_viscosity = 0.0;
+    v.push(("geometric no AV".into(), no_av, scene.clone()));
+    let mut no_av = dynamic;
+    no_av.artificial_viscosity = 0.0;
+    v.push(("dynamic no AV".into(), no_av, scene.clone()));
+    v
+}
+
+/// `sph run dam-break --sweep`.
+pub fn sweep(
+    scene: &Scene,
+    base: &DamBreakParams,
+    out: &Path,
+    progress: bool,
+) -> Result<(), Failure> {
+    std::fs::create_dir_all(out).map_err(|e| Failure::other(format!("{}: {e}", out.display())))?;
+    let mut runs = Vec::new();
+    for (i, (label, p, sc)) in study(base, scene).into_iter().enumerate() {
+        let sc = Scene {
+            case: Case::DamBreak(p.clone()),
+            ..sc
+        };
+        let mut sim = build(&sc)?;
+        if let Err(e) = sim.start() {
+            println!("  [{label}] refused: {e}");
+            continue;
+        }
+        let log = out.join(format!("run-{i}.mcap"));
+        let mut rec = Recorder::create(RecorderOptions {
+            path: log.clone(),
+            frame_every: sc.frame_every.max(1),
+            stats_every: sc.stats_every,
+            scene_name: "dam-break".into(),
+            scene_ron: sc.to_ron(),
+            point_cloud: Some(sc.case.cloud_field()),
+        })?;
+        rec.start(&mut sim.world, &mut sim.resources)?;
+        sim.add_system(Stage::Record, rec);
+        let outcome = execute(sim, &sc, progress)?;
+        if let Some(e) = &outcome.error {
+            println!("  [{label}] {e}");
+        }
+        println!(
+            "  [{label}] {} steps, wall {:.2} s, log {}",
+            outcome.steps,
+            outcome.wall_s,
+            log.display()
+        );
+        let f = Finished {
+            label,
+            params: p,
+            outcome,
+            history: history(&log)?,
+        };
+        print_figures(&f);
+        runs.push(f);
+    }
+    if runs.is_empty() {
+        return Err(Failure::other(
+            "no run of the study could start".to_string(),
+        ));
+    }
+    let mut csv = format!("{CSV_HEADER}\n");
+    for r in &runs {
+        csv.push_str(&csv_row(r));
+        csv.push('\n');
+    }
+    write_text(&out.join("dam-break.csv"), &csv)?;
+    write_text(&out.join("front.csv"), &front_csv(&runs))?;
+    // The figures compare the two treatments; the failure runs are in the CSV and the logs.
+    let main: Vec<Finished> = runs.into_iter().take(2).collect();
+    plots(&main, out)?;
+    println!(
+        "wrote {}/dam-break.csv, front.csv, front.png, runup.png, snapshots.png, run-N.mcap",
+        out.display()
+    );
+    Ok(())
+}
+
+fn label_of(p: &DamBreakParams) -> String {
+    match p.boundary {
+        Boundary::Geometric => format!("geometric CR={}", p.geometric.restitution),
+        Boundary::Dynamic => format!("dynamic {} layers", p.dynamic.layers),
+    }
+}
