@@ -72,3 +72,58 @@ fn a_run_resumed_from_a_frame_continues_bit_for_bit() {
         .any(|(x, o)| x.0 != o.0);
     assert!(moved);
 }
+
+/// The same on the dam break with geometric walls (reflections, wall images, free-surface
+/// marking, Verlet lists rebuilt as the surge moves) and with dynamic boundary particles
+/// (their density evolves; symplectic steps; variable dt).
+#[test]
+fn a_dam_break_resumed_from_a_frame_continues_bit_for_bit() {
+    use sph_cases::dam_break::{build, Boundary};
+    let (scene, _) = sph_cases::load_scene("dam-break", &[]).unwrap();
+    let sph_cases::Case::DamBreak(base) = scene.case else {
+        unreachable!()
+    };
+    for boundary in [Boundary::Geometric, Boundary::Dynamic] {
+        let mut p = base.clone();
+        p.boundary = boundary;
+        p.geometric.dx = 0.08;
+        p.dynamic.dx = 0.08;
+        let dir = temp_dir(&format!("resume-dam-{boundary:?}"));
+        let path = dir.join("run.mcap");
+        let mut full = build(&p, 2e-4, 50).unwrap();
+        full.add_system(
+            Stage::Record,
+            Recorder::create(RecorderOptions {
+                path: path.clone(),
+                frame_every: 50,
+                stats_every: 50,
+                scene_name: "dam-break".into(),
+                scene_ron: String::new(),
+                point_cloud: None,
+            })
+            .unwrap(),
+        );
+        full.start().unwrap();
+        for _ in 0..1500 {
+            full.step().unwrap();
+        }
+        full.finish().unwrap();
+        let end = full.registry().snapshot(&full.world);
+
+        let log = LogReader::open(&path).unwrap();
+        let k = log.frames().iter().position(|f| f.step == 500).unwrap();
+        let mut resumed = build(&p, 2e-4, 50).unwrap();
+        let (world, clock) = log.load_world(resumed.registry(), k).unwrap();
+        resumed.restore(world, clock);
+        resumed.start().unwrap();
+        for _ in 0..1000 {
+            resumed.step().unwrap();
+        }
+        assert_eq!(resumed.clock(), full.clock(), "{boundary:?}");
+        let again = resumed.registry().snapshot(&resumed.world);
+        assert!(
+            again.bit_equal(&end),
+            "{boundary:?}: the resumed run differs from the uninterrupted one"
+        );
+    }
+}

@@ -334,7 +334,14 @@ pub fn build(p: &DamBreakParams, dt: f64, stats_every: u64) -> SimResult<Simulat
             0.5 * dx
         };
     let hydro = FluidParams { surface, ..fluid };
-    let with_surface = geometric && p.geometric.surface_pressure != SurfacePressure::Keep;
+    // The free surface is marked in every run (it is in the log); the geometric treatment may
+    // also impose a pressure on it.
+    let with_surface = true;
+    let surface_pressure = if geometric {
+        p.geometric.surface_pressure
+    } else {
+        SurfacePressure::Keep
+    };
     for x in p.column() {
         let rho = hydro.hydrostatic_density(x.y);
         let e = plugin.spawn(&mut sim.world, x, DVec2::ZERO, rho, rho * dx * dx);
@@ -368,7 +375,7 @@ pub fn build(p: &DamBreakParams, dt: f64, stats_every: u64) -> SimResult<Simulat
     if with_surface {
         sim.add_plugin(&FreeSurfacePlugin {
             threshold: p.free_surface_threshold,
-            pressure: p.geometric.surface_pressure,
+            pressure: surface_pressure,
         })?;
     }
     sim.add_system(

@@ -68,7 +68,11 @@ impl System for TimeStepControl {
         let (b, _) = self.bound(world, res);
         let allowed = self.cfl * b;
         if self.adaptive {
-            res.expect_mut::<Clock>().dt = allowed.min(self.dt_max);
+            // A run restored from a log keeps the logged step: it was set from the rates of the
+            // last force pass, which the log does not hold (the viscous rate).
+            if res.expect::<Clock>().step == 0 {
+                res.expect_mut::<Clock>().dt = allowed.min(self.dt_max);
+            }
         } else if res.expect::<Clock>().dt > allowed {
             // Refused before the first step (and before anything is written), like a bad value.
             return Err(SimError::config(

@@ -1,0 +1,191 @@
+//! The dam break at reduced resolution: the surge front against Martin & Moyce and the
+//! shallow-water bound, no particle outside the tank, exact mass, a still column that stays
+//! still, free-surface marking, and logs that do not depend on the thread count.
+
+mod common;
+use common::temp_dir;
+use sph_cases::dam_break::{build, figures, Boundary, DamBreakParams, Lattice};
+use sph_cases::reference::martin_moyce_z;
+use sph_engine::log::{Recorder, RecorderOptions};
+use sph_engine::prelude::*;
+use sph_systems::NeighbourState;
+
+/// The built-in scene's parameters with the spacing of both treatments set to `dx`.
+fn params(boundary: Boundary, dx: f64) -> DamBreakParams {
+    let (scene, _) = sph_cases::load_scene("dam-break", &[]).unwrap();
+    let sph_cases::Case::DamBreak(mut p) = scene.case else {
+        unreachable!()
+    };
+    p.boundary = boundary;
+    p.geometric.dx = dx;
+    p.dynamic.dx = dx;
+    p.snapshot_times.clear();
+    p
+}
+
+/// Run to `t_end` at `dt`, checking after every step that no fluid particle is outside the
+/// tank; returns the simulation (finished) and the most particles outside at any step.
+fn run(p: &DamBreakParams, dt: f64, t_end: f64) -> (Simulation, usize) {
+    let mut sim = build(p, dt, 10).unwrap();
+    sim.start().unwrap();
+    let mut outside = 0usize;
+    while sim.clock().time < t_end - 0.5 * sim.clock().dt {
+        sim.step().unwrap();
+        let f = figures(p, &sim.world, None);
+        outside = outside.max(f.outside);
+    }
+    sim.finish().unwrap();
+    (sim, outside)
+}
+
+fn front(p: &DamBreakParams, sim: &Simulation) -> f64 {
+    figures(p, &sim.world, sim.resources.get::<NeighbourState>()).front
+}
+
+/// At 0.2 s (T = 0.89) the front must have moved at least as far as Martin & Moyce measured,
+/// less 10 % (the experiment's front lags that of an ideal fluid: the gate, friction; peers at
+/// dx = 3 cm lead it by about 10 % at 0.4 s), and no farther than the shallow-water (Ritter)
+/// front x = a + 2 sqrt(g H) t, which no real collapse outruns.
+fn assert_front_in_bounds(p: &DamBreakParams, x: f64, t: f64) {
+    let (tt, _) = sph_cases::dam_break::martin_moyce_variables(p, t, 0.0);
+    let z_mm = martin_moyce_z(tt).expect("T inside the data");
+    let lo = 0.9 * z_mm * p.column_width;
+    let hi = sph_cases::dam_break::ritter_front(p, t);
+    assert!(
+        x >= lo && x <= hi,
+        "{:?}: front at t = {t} s is {x:.3} m, outside [{lo:.3}, {hi:.3}]",
+        p.boundary
+    );
+}
+
+#[test]
+fn the_front_at_0_2_s_lies_between_martin_moyce_and_the_shallow_water_bound() {
+    for boundary in [Boundary::Geometric, Boundary::Dynamic] {
+        // dx = 5 cm: 20 x 40 particles, a tenth of a second of wall time per treatment.
+        let p = params(boundary, 0.05);
+        let (sim, outside) = run(&p, 1e-4, 0.2);
+        assert_front_in_bounds(&p, front(&p, &sim), sim.clock().time);
+        assert_eq!(outside, 0, "{boundary:?}: particles left the tank");
+    }
+}
+
+#[test]
+fn through_the_impact_no_particle_leaves_the_tank_and_mass_is_exact() {
+    for boundary in [Boundary::Geometric, Boundary::Dynamic] {
+        // dx = 8 cm (12 x 25), to t = 1 s: the surge hits the right wall at about 0.6 s.
+        let p = params(boundary, 0.08);
+        let mut sim = build(&p, 2e-4, 10).unwrap();
+        let mass0: f64 = sim
+            .world
+            .query::<(&Mass, &Fluid)>()
+            .iter()
+            .map(|(m, _)| m.0)
+            .sum();
+        let n0 = sim.world.query::<&Fluid>().iter().len();
+        sim.start().unwrap();
+        let mut highest: f64 = 0.0;
+        while sim.clock().time < 1.0 {
+            sim.step().unwrap();
+            let f = figures(&p, &sim.world, sim.resources.get::<NeighbourState>());
+            assert_eq!(
+                f.outside,
+                0,
+                "{boundary:?}: a particle left the tank at t = {}",
+                sim.clock().time
+            );
+            highest = highest.max(f.runup);
+        }
+        sim.finish().unwrap();
+        let mass1: f64 = sim
+            .world
+            .query::<(&Mass, &Fluid)>()
+            .iter()
+            .map(|(m, _)| m.0)
+            .sum();
+        assert_eq!(sim.world.query::<&Fluid>().iter().len(), n0);
+        assert_eq!(
+            mass0.to_bits(),
+            mass1.to_bits(),
+            "{boundary:?}: mass changed"
+        );
+        // The surge did reach and climb the right wall (the test would pass on a frozen tank).
+        assert!(highest > 0.5, "{boundary:?}: run-up only {highest} m");
+    }
+}
+
+#[test]
+fn a_still_column_between_geometric_walls_stays_still() {
+    // The column fills the tank's width: hydrostatic, nothing should move. Without the wall
+    // images (the paper's recipe) this column collapses into its corners within 0.2 s.
+    let mut p = params(Boundary::Geometric, 0.05);
+    p.tank_width = p.column_width;
+    p.geometric.lattice = Lattice::Centred;
+    let (sim, _) = run(&p, 1e-4, 0.3);
+    let f = figures(&p, &sim.world, None);
+    let scale = (p.gravity * p.column_height).sqrt();
+    // 2 % of sqrt(g H) (0.09 m/s): the acoustic noise of the start (the first row's half
+    // spacing to the wall, Euler's growth) stays below it; a column that collapses or leaks
+    // reaches several m/s.
+    assert!(
+        f.max_speed < 0.02 * scale,
+        "max speed {} m/s after 0.3 s",
+        f.max_speed
+    );
+}
+
+#[test]
+fn the_free_surface_is_the_top_row_of_a_still_column() {
+    let mut p = params(Boundary::Geometric, 0.05);
+    p.tank_width = p.column_width;
+    p.geometric.lattice = Lattice::Centred;
+    let mut sim = build(&p, 1e-4, 10).unwrap();
+    sim.start().unwrap();
+    let top = p.column_height - 0.5 * p.geometric.dx;
+    for (x, s, _) in sim
+        .world
+        .query::<(&Position, &FreeSurface, &Fluid)>()
+        .iter()
+    {
+        let on_top = (x.0.y - top).abs() < 1e-9;
+        assert_eq!(
+            s.on_surface, on_top,
+            "particle at {:?} (div r = {:.3}): marked {} (walls and floor are no free surface)",
+            x.0, s.divergence, s.on_surface
+        );
+    }
+}
+
+#[test]
+fn logs_are_identical_at_one_and_two_threads() {
+    let dir = temp_dir("dam-threads");
+    for boundary in [Boundary::Geometric, Boundary::Dynamic] {
+        let p = params(boundary, 0.08);
+        let mut files = Vec::new();
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let path = dir.join(format!("{boundary:?}-{threads}.mcap"));
+            pool.install(|| {
+                let mut sim = build(&p, 2e-4, 10).unwrap();
+                let rec = Recorder::create(RecorderOptions {
+                    path: path.clone(),
+                    frame_every: 100,
+                    stats_every: 10,
+                    scene_name: "dam-break".into(),
+                    scene_ron: String::new(),
+                    point_cloud: None,
+                })
+                .unwrap();
+                sim.add_system(Stage::Record, rec);
+                common::run_steps(&mut sim, 1500);
+            });
+            files.push(std::fs::read(&path).unwrap());
+        }
+        assert!(
+            files[0] == files[1],
+            "{boundary:?}: the MCAP files differ between 1 and 2 threads"
+        );
+    }
+}
