@@ -189,3 +189,16 @@ fn logs_are_identical_at_one_and_two_threads() {
         );
     }
 }
+
+#[test]
+fn continuity_fused_into_the_momentum_pass_changes_nothing() {
+    // Dynamic boundaries: rates of boundary rows too, delta-SPH, two passes per step.
+    let p = params(Boundary::Dynamic, 0.08);
+    let mut states = Vec::new();
+    for fused in [false, true] {
+        let mut sim = sph_cases::dam_break::build_with(&p, 2e-4, 10, fused).unwrap();
+        common::run_steps(&mut sim, 1000);
+        states.push(sim.registry().snapshot(&sim.world));
+    }
+    assert!(states[0].bit_equal(&states[1]));
+}

@@ -304,6 +304,17 @@ impl DamBreakParams {
 /// Build the dam break. `dt` is the fixed step (geometric); the dynamic treatment steps by the
 /// CFL bound up to `dynamic.dt_max`.
 pub fn build(p: &DamBreakParams, dt: f64, stats_every: u64) -> SimResult<Simulation> {
+    build_with(p, dt, stats_every, true)
+}
+
+/// [`build`] with the continuity rates computed by their own system (`fused = false`) or in the
+/// momentum pass (`true`, what `build` does); the two must agree bit for bit.
+pub fn build_with(
+    p: &DamBreakParams,
+    dt: f64,
+    stats_every: u64,
+    fused: bool,
+) -> SimResult<Simulation> {
     p.validate().map_err(|(f, m)| SimError::config(f, m))?;
     let mut sim = Simulation::new();
     let fluid = p.fluid();
@@ -322,6 +333,7 @@ pub fn build(p: &DamBreakParams, dt: f64, stats_every: u64) -> SimResult<Simulat
         stepping: TimeStepping { cfl, adaptive },
         domain: (DVec2::ZERO, DVec2::new(p.tank_width, p.tank_height)),
         cspm_density_every: if geometric && p.geometric.cspm { 1 } else { 0 },
+        fused_continuity: fused,
     };
     // Hydrostatic start: the EOS pressure is rho0 g (H - y) at t = 0 (the paper's absolute
     // pressure has its hydrostatic part). The masses rho dx^2 keep every volume dx^2, so that a

@@ -181,6 +181,7 @@ pub fn build(p: &StillWaterParams, dt: f64, stats_every: u64) -> SimResult<Simul
         },
         domain: (lo, hi),
         cspm_density_every: 0,
+        fused_continuity: true,
     };
     for j in 0..p.ny {
         for i in 0..p.nx {

@@ -12,6 +12,61 @@ use rayon::prelude::*;
 use sph_engine::neighbours::CHUNK;
 use sph_engine::prelude::*;
 
+/// The continuity terms of one pair, shared by this system and the momentum loop (which can
+/// compute the rates in its own pass over the pairs, see `Momentum::with_continuity`).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct RateTerms {
+    /// delta h c0 2 (0: no diffusion).
+    diffusion: f64,
+    /// rho0 / c0^2 and g, for the hydrostatic part of the density difference.
+    hydro_scale: f64,
+    gravity: DVec2,
+    eta2: f64,
+}
+
+impl RateTerms {
+    pub(crate) fn new(f: &FluidParams, kernel: &Kernel) -> Self {
+        RateTerms {
+            diffusion: f.delta * kernel.h * f.c0 * 2.0,
+            // Hydrostatic density difference rho0 ((1 + rho0 g . x_ab / B)^(1/gamma) - 1), to
+            // first order: rho0 g . x_ab / c0^2 (the next term is ~1e-3 of it for water at
+            // kh = 5 cm; a power per pair would cost more than the rest of the loop).
+            hydro_scale: f.rho0 / (f.c0 * f.c0),
+            gravity: f.gravity,
+            eta2: FluidParams::eta2(kernel.h),
+        }
+    }
+
+    /// (m_b v_ab . grad W, the diffusion sum's term) of a pair with (m_b, V_b), (rho_a, rho_b).
+    /// Diffusion acts between fluid particles only, as DualSPHysics: a wall particle's density
+    /// is its own (dynamic boundaries) or imposed (ghosts).
+    #[inline]
+    pub(crate) fn pair(
+        &self,
+        (m_b, vol_b): (f64, f64),
+        (rho_a, rho_b): (f64, f64),
+        v_ab: DVec2,
+        x_ab: DVec2,
+        fr: f64,
+        both_fluid: bool,
+    ) -> (f64, f64) {
+        let d = m_b * v_ab.dot(x_ab * fr);
+        if self.diffusion > 0.0 && both_fluid {
+            let r2 = x_ab.length_squared();
+            let hydro = self.hydro_scale * self.gravity.dot(x_ab);
+            let psi = (rho_a - rho_b) - hydro;
+            (d, vol_b * psi * r2 * fr / (r2 + self.eta2))
+        } else {
+            (d, 0.0)
+        }
+    }
+
+    #[inline]
+    pub(crate) fn rate(&self, d: f64, diff: f64) -> f64 {
+        d + self.diffusion * diff
+    }
+}
+
 #[derive(Default)]
 pub struct Continuity {
     vel: Vec<Velocity>,
@@ -35,12 +90,7 @@ impl System for Continuity {
         let rows = frame.mask::<DensityRate>(world);
         let fluid = frame.mask::<Fluid>(world);
         let (vel, rho, mass) = (&self.vel, &self.rho, &self.mass);
-        let eta2 = FluidParams::eta2(kernel.h);
-        let diffusion = f.delta * kernel.h * f.c0 * 2.0;
-        // Hydrostatic density difference rho0 ((1 + rho0 g . x_ab / B)^(1/gamma) - 1), to first
-        // order: rho0 g . x_ab / c0^2 (the next term is ~1e-3 of it for water at kh = 5 cm;
-        // a power per pair would cost more than the rest of the loop).
-        let hydro_scale = f.rho0 / (f.c0 * f.c0);
+        let terms = RateTerms::new(&f, &kernel);
         self.out.clear();
         self.out.resize(frame.len(), DensityRate(0.0));
         self.out
@@ -63,18 +113,18 @@ impl System for Continuity {
                         (bi, im.delta, im.f, im.velocity(vel[bi].0))
                     });
                     for (bi, x_ab, fr, v_b) in real.chain(images) {
-                        let r2 = x_ab.length_squared();
-                        let grad = x_ab * fr;
-                        d += mass[bi].0 * (vel[a].0 - v_b).dot(grad);
-                        // Fluid-fluid pairs only, as DualSPHysics: a wall particle's density is
-                        // its own (dynamic boundaries) or imposed (ghosts).
-                        if diffusion > 0.0 && fluid[a] && fluid[bi] {
-                            let hydro = hydro_scale * f.gravity.dot(x_ab);
-                            let psi = (rho[a].0 - rho[bi].0) - hydro;
-                            diff += mass[bi].0 / rho[bi].0 * psi * r2 * fr / (r2 + eta2);
-                        }
+                        let (dd, df) = terms.pair(
+                            (mass[bi].0, mass[bi].0 / rho[bi].0),
+                            (rho[a].0, rho[bi].0),
+                            vel[a].0 - v_b,
+                            x_ab,
+                            fr,
+                            fluid[a] && fluid[bi],
+                        );
+                        d += dd;
+                        diff += df;
                     }
-                    *o = DensityRate(d + diffusion * diff);
+                    *o = DensityRate(terms.rate(d, diff));
                 }
             });
         frame.scatter(world, &self.out);

@@ -4,6 +4,7 @@
 //!           + 2 nu sum_b V_b v_ab (x_ab . grad_a W_ab) / (r^2 + eta^2)
 //!           - sum_b m_b Pi_ab grad_a W_ab          (Monaghan's artificial viscosity, if alpha > 0)
 
+use super::continuity::RateTerms;
 use super::params::{FluidParams, PressureGradient};
 use crate::neighbours::NeighbourState;
 use rayon::prelude::*;
@@ -16,6 +17,12 @@ pub struct MaxViscousRate(pub f64);
 
 #[derive(Default)]
 pub struct Momentum {
+    /// Also compute the continuity rates (DensityRate) in the same pass over the pairs, for
+    /// every particle that has a DensityRate: the same sums in the same order as the
+    /// [`Continuity`](super::continuity::Continuity) system, so the results are bit-identical,
+    /// one pass over the pairs cheaper. The rates are then written in the Forces stage.
+    pub with_continuity: bool,
+    rate_out: Vec<DensityRate>,
     vel: Vec<Velocity>,
     rho: Vec<Density>,
     p: Vec<Pressure>,
@@ -23,6 +30,15 @@ pub struct Momentum {
     out: Vec<Acceleration>,
     mu: Vec<f64>,
     nb: Vec<NeighbourData>,
+}
+
+impl Momentum {
+    pub fn new(with_continuity: bool) -> Self {
+        Momentum {
+            with_continuity,
+            ..Default::default()
+        }
+    }
 }
 
 /// A particle's data as the momentum loop reads it from a neighbour.
@@ -34,6 +50,7 @@ struct NeighbourData {
     p: f64,
     p_rho2: f64,
     rho: f64,
+    fluid: bool,
 }
 
 impl System for Momentum {
@@ -50,6 +67,13 @@ impl System for Momentum {
         frame.gather_into(world, &mut self.p, Pressure(0.0));
         frame.gather_into(world, &mut self.mass, Mass(0.0));
         let rows = frame.mask::<Acceleration>(world);
+        let fluid = frame.mask::<Fluid>(world);
+        let rate_rows = if self.with_continuity {
+            frame.mask::<DensityRate>(world)
+        } else {
+            vec![false; frame.len()]
+        };
+        let terms = RateTerms::new(&f, &kernel);
         // What a particle contributes as a neighbour, in one record: one cache line per pair
         // instead of one per column, and the per-particle divisions done once per step.
         self.nb.clear();
@@ -62,6 +86,7 @@ impl System for Momentum {
                 p: self.p[i].0,
                 p_rho2: self.p[i].0 / (r * r),
                 rho: r,
+                fluid: fluid[i],
             }
         }));
         let nb = &self.nb;
@@ -75,14 +100,22 @@ impl System for Momentum {
         self.out.resize(frame.len(), Acceleration(DVec2::ZERO));
         self.mu.clear();
         self.mu.resize(frame.len(), 0.0);
+        self.rate_out.clear();
+        self.rate_out.resize(frame.len(), DensityRate(0.0));
         self.out
             .par_chunks_mut(CHUNK)
             .zip(self.mu.par_chunks_mut(CHUNK))
+            .zip(self.rate_out.par_chunks_mut(CHUNK))
             .enumerate()
-            .for_each(|(c, (out, mu_out))| {
-                for (k, (o, m_o)) in out.iter_mut().zip(mu_out.iter_mut()).enumerate() {
+            .for_each(|(c, ((out, mu_out), rate_out))| {
+                let outs = out
+                    .iter_mut()
+                    .zip(mu_out.iter_mut())
+                    .zip(rate_out.iter_mut());
+                for (k, ((o, m_o), r_o)) in outs.enumerate() {
                     let a = c * CHUNK + k;
-                    if !rows[a] {
+                    let (want_acc, want_rate) = (rows[a], rate_rows[a]);
+                    if !(want_acc || want_rate) {
                         continue;
                     }
                     let na = nb[a];
@@ -95,6 +128,7 @@ impl System for Momentum {
                     // L = -sum V_b F x_ab (x) x_ab (symmetric: xx, xy, yy).
                     let mut g = DVec2::ZERO;
                     let mut l = [0.0f64; 3];
+                    let (mut d, mut diff) = (0.0, 0.0);
                     // Real neighbours, then wall images (mirrored velocity, same p and rho).
                     let real = ns
                         .pairs(a)
@@ -104,9 +138,24 @@ impl System for Momentum {
                         (b, im.delta, im.f, im.velocity(b.v))
                     });
                     for (b, x_ab, fr, v_b) in real.chain(images) {
+                        let v_ab = na.v - v_b;
+                        if want_rate {
+                            let (dd, df) = terms.pair(
+                                (b.m, b.vol),
+                                (na.rho, b.rho),
+                                v_ab,
+                                x_ab,
+                                fr,
+                                na.fluid && b.fluid,
+                            );
+                            d += dd;
+                            diff += df;
+                        }
+                        if !want_acc {
+                            continue;
+                        }
                         let r2 = x_ab.length_squared();
                         let grad = x_ab * fr;
-                        let v_ab = na.v - v_b;
                         let mut scalar = if difference {
                             -b.vol * (b.p - na.p) * inv_rho_a
                         } else if cspm {
@@ -137,10 +186,14 @@ impl System for Momentum {
                     }
                     *o = Acceleration(acc_p + acc_v);
                     *m_o = mu_max;
+                    *r_o = DensityRate(terms.rate(d, diff));
                 }
             });
         let mu_max = self.mu.iter().fold(0.0f64, |m, &x| m.max(x));
         frame.scatter(world, &self.out);
+        if self.with_continuity {
+            frame.scatter(world, &self.rate_out);
+        }
         res.insert(MaxViscousRate(mu_max));
         Ok(())
     }

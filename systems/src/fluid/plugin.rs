@@ -36,6 +36,10 @@ pub struct FluidPlugin {
     pub domain: (DVec2, DVec2),
     /// CSPM density correction every this many steps (0: none); see [`CspmDensity`].
     pub cspm_density_every: u64,
+    /// Compute the continuity rates in the momentum pass (bit-identical, one pass over the
+    /// pairs cheaper) rather than in a Continuity system of the Density stage. Unfused, the
+    /// rates are there before the forces, for a plugin of the State stage that reads them.
+    pub fused_continuity: bool,
 }
 
 impl FluidPlugin {
@@ -96,9 +100,11 @@ impl Plugin for FluidPlugin {
             sim.resources.insert(crate::neighbours::WantKernelValues);
             sim.add_system(Stage::Density, CspmDensity::new(self.cspm_density_every));
         }
-        sim.add_system(Stage::Density, Continuity::default());
+        if !self.fused_continuity {
+            sim.add_system(Stage::Density, Continuity::default());
+        }
         sim.add_system(Stage::State, EquationOfState);
-        sim.add_system(Stage::Forces, Momentum::default());
+        sim.add_system(Stage::Forces, Momentum::new(self.fused_continuity));
         // The modified pressure carries gravity in P_mod; a scene without gravity runs no gravity system.
         if f.pressure == PressureModel::Absolute && f.gravity != DVec2::ZERO {
             sim.add_system(Stage::Forces, Gravity);
