@@ -200,24 +200,24 @@ fn plots(runs: &[Finished], out: &Path) -> Result<(), Failure> {
             style: SeriesStyle::Line,
         });
     }
+    // The experiments ran on a longer floor: their points beyond this tank's right wall are
+    // left out, and the shallow-water front is drawn until it reaches the wall.
+    let z_wall = p0.tank_width / p0.column_width;
     for m in ["n2=2_a1.125in", "n2=2_a2.25in"] {
         series.push(Series {
             name: format!("Martin & Moyce 1952, {m}"),
             points: sph_cases::reference::martin_moyce_front(2.0)
                 .iter()
-                .filter(|x| x.series == m)
+                .filter(|x| x.series == m && x.z <= z_wall)
                 .map(|x| (x.t, x.z))
                 .collect(),
             style: SeriesStyle::Markers,
         });
     }
-    let t_max = runs
+    let t_wall = (p0.tank_width - p0.column_width) / (2.0 * (p0.gravity * p0.column_height).sqrt());
+    let ritter: Vec<(f64, f64)> = [0.0, t_wall]
         .iter()
-        .map(|r| r.outcome.sim.clock().time)
-        .fold(0.0, f64::max);
-    let ritter: Vec<(f64, f64)> = [0.0, t_max]
-        .iter()
-        .map(|&t| martin_moyce_variables(p0, t, ritter_front(p0, t).min(p0.tank_width)))
+        .map(|&t| martin_moyce_variables(p0, t, ritter_front(p0, t)))
         .collect();
     series.push(Series {
         name: "shallow water (Ritter): Z = 1 + 2T".into(),
