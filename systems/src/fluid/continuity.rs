@@ -21,7 +21,6 @@ pub(crate) struct RateTerms {
     /// rho0 / c0^2 and g, for the hydrostatic part of the density difference.
     hydro_scale: f64,
     gravity: DVec2,
-    eta2: f64,
 }
 
 impl RateTerms {
@@ -33,11 +32,11 @@ impl RateTerms {
             // kh = 5 cm; a power per pair would cost more than the rest of the loop).
             hydro_scale: f.rho0 / (f.c0 * f.c0),
             gravity: f.gravity,
-            eta2: FluidParams::eta2(kernel.h),
         }
     }
 
-    /// (m_b v_ab . grad W, the diffusion sum's term) of a pair with (m_b, V_b), (rho_a, rho_b).
+    /// (m_b v_ab . grad W, the diffusion sum's term) of a pair with (m_b, V_b), (rho_a, rho_b),
+    /// (F, r^2, 1 / (r^2 + eta^2)).
     /// Diffusion acts between fluid particles only, as DualSPHysics: a wall particle's density
     /// is its own (dynamic boundaries) or imposed (ghosts).
     #[inline]
@@ -47,15 +46,14 @@ impl RateTerms {
         (rho_a, rho_b): (f64, f64),
         v_ab: DVec2,
         x_ab: DVec2,
-        fr: f64,
+        (fr, r2, inv_d): (f64, f64, f64),
         both_fluid: bool,
     ) -> (f64, f64) {
         let d = m_b * v_ab.dot(x_ab * fr);
         if self.diffusion > 0.0 && both_fluid {
-            let r2 = x_ab.length_squared();
             let hydro = self.hydro_scale * self.gravity.dot(x_ab);
             let psi = (rho_a - rho_b) - hydro;
-            (d, vol_b * psi * r2 * fr / (r2 + self.eta2))
+            (d, vol_b * psi * r2 * fr * inv_d)
         } else {
             (d, 0.0)
         }
@@ -91,6 +89,7 @@ impl System for Continuity {
         let fluid = frame.mask::<Fluid>(world);
         let (vel, rho, mass) = (&self.vel, &self.rho, &self.mass);
         let terms = RateTerms::new(&f, &kernel);
+        let eta2 = FluidParams::eta2(kernel.h);
         self.out.clear();
         self.out.resize(frame.len(), DensityRate(0.0));
         self.out
@@ -113,12 +112,13 @@ impl System for Continuity {
                         (bi, im.delta, im.f, im.velocity(vel[bi].0))
                     });
                     for (bi, x_ab, fr, v_b) in real.chain(images) {
+                        let r2 = x_ab.length_squared();
                         let (dd, df) = terms.pair(
                             (mass[bi].0, mass[bi].0 / rho[bi].0),
                             (rho[a].0, rho[bi].0),
                             vel[a].0 - v_b,
                             x_ab,
-                            fr,
+                            (fr, r2, 1.0 / (r2 + eta2)),
                             fluid[a] && fluid[bi],
                         );
                         d += dd;

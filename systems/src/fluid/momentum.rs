@@ -120,67 +120,44 @@ impl System for Momentum {
                     }
                     let na = nb[a];
                     let inv_rho_a = 1.0 / na.rho;
-                    // Pressure and viscous sums kept apart: two independent addition chains.
-                    let mut acc_p = DVec2::ZERO;
-                    let mut acc_v = DVec2::ZERO;
-                    let mut mu_max: f64 = 0.0;
-                    // CSPM: g = sum V_b (P_b - P_a) x_ab F and the moment matrix
-                    // L = -sum V_b F x_ab (x) x_ab (symmetric: xx, xy, yy).
-                    let mut g = DVec2::ZERO;
-                    let mut l = [0.0f64; 3];
-                    let (mut d, mut diff) = (0.0, 0.0);
-                    // Real neighbours, then wall images (mirrored velocity, same p and rho).
-                    let real = ns
-                        .pairs(a)
-                        .map(|(bi, fr)| (&nb[bi], ns.delta(a, bi), fr, nb[bi].v));
-                    let images = ns.images.of(a).iter().map(|im| {
-                        let b = &nb[im.b as usize];
-                        (b, im.delta, im.f, im.velocity(b.v))
-                    });
-                    for (b, x_ab, fr, v_b) in real.chain(images) {
-                        let v_ab = na.v - v_b;
-                        if want_rate {
-                            let (dd, df) = terms.pair(
-                                (b.m, b.vol),
-                                (na.rho, b.rho),
-                                v_ab,
-                                x_ab,
-                                fr,
-                                na.fluid && b.fluid,
-                            );
-                            d += dd;
-                            diff += df;
-                        }
-                        if !want_acc {
-                            continue;
-                        }
-                        let r2 = x_ab.length_squared();
-                        let grad = x_ab * fr;
-                        let mut scalar = if difference {
-                            -b.vol * (b.p - na.p) * inv_rho_a
+                    // Real neighbours, then wall images (mirrored velocity, same p and rho):
+                    // two plain loops over one inlined pair function (a chained iterator
+                    // would test which half it is in at every pair).
+                    let ctx = PairContext {
+                        na: &na,
+                        inv_rho_a,
+                        want_rate,
+                        want_acc,
+                        terms: &terms,
+                        form: if difference {
+                            Form::Difference
                         } else if cspm {
-                            g += grad * (b.vol * (b.p - na.p));
-                            let w = -b.vol * fr;
-                            l[0] += w * x_ab.x * x_ab.x;
-                            l[1] += w * x_ab.x * x_ab.y;
-                            l[2] += w * x_ab.y * x_ab.y;
-                            0.0
+                            Form::Cspm
                         } else {
-                            -b.m * (na.p_rho2 + b.p_rho2)
-                        };
-                        let inv_d = 1.0 / (r2 + eta2);
-                        let mu = h * v_ab.dot(x_ab) * inv_d;
-                        // Pairs beyond the support (Verlet skin) take no part, in the bound too.
-                        let in_support = if fr != 0.0 { 1.0 } else { 0.0 };
-                        mu_max = mu_max.max(mu.abs() * in_support);
-                        if av > 0.0 {
-                            // Monaghan's viscosity acts on approaching pairs only (mu < 0).
-                            scalar += b.m * av * mu.min(0.0) * 2.0 / (na.rho + b.rho);
-                        }
-                        acc_p += grad * scalar;
-                        // Laminar viscosity: x_ab . grad W = r^2 F.
-                        acc_v += v_ab * (two_nu * b.vol * r2 * fr * inv_d);
+                            Form::Symmetric
+                        },
+                        eta2,
+                        h,
+                        av,
+                        two_nu,
+                    };
+                    let mut acc = Sums::default();
+                    for (bi, fr) in ns.pairs(a) {
+                        acc.pair(&ctx, &nb[bi], ns.delta(a, bi), fr, nb[bi].v);
                     }
+                    for im in ns.images.of(a) {
+                        let b = &nb[im.b as usize];
+                        acc.pair(&ctx, b, im.delta, im.f, im.velocity(b.v));
+                    }
+                    let Sums {
+                        mut acc_p,
+                        acc_v,
+                        mu_max,
+                        g,
+                        l,
+                        d,
+                        diff,
+                    } = acc;
                     if cspm {
                         acc_p -= cspm_gradient(g, l) * inv_rho_a;
                     }
@@ -196,6 +173,93 @@ impl System for Momentum {
         }
         res.insert(MaxViscousRate(mu_max));
         Ok(())
+    }
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Form {
+    Symmetric,
+    Difference,
+    Cspm,
+}
+
+/// What the pair function needs of particle a and the run.
+struct PairContext<'a> {
+    na: &'a NeighbourData,
+    inv_rho_a: f64,
+    want_rate: bool,
+    want_acc: bool,
+    terms: &'a RateTerms,
+    form: Form,
+    eta2: f64,
+    h: f64,
+    av: f64,
+    two_nu: f64,
+}
+
+/// The sums of one particle's row.
+#[derive(Default)]
+struct Sums {
+    /// Pressure and viscous sums kept apart: two independent addition chains.
+    acc_p: DVec2,
+    acc_v: DVec2,
+    mu_max: f64,
+    /// CSPM: g = sum V_b (P_b - P_a) x_ab F and the moment matrix
+    /// L = -sum V_b F x_ab (x) x_ab (symmetric: xx, xy, yy).
+    g: DVec2,
+    l: [f64; 3],
+    /// Continuity: sum m_b v_ab . grad W and the diffusion sum.
+    d: f64,
+    diff: f64,
+}
+
+impl Sums {
+    #[inline(always)]
+    fn pair(&mut self, c: &PairContext, b: &NeighbourData, x_ab: DVec2, fr: f64, v_b: DVec2) {
+        let na = c.na;
+        let v_ab = na.v - v_b;
+        let r2 = x_ab.length_squared();
+        let inv_d = 1.0 / (r2 + c.eta2);
+        if c.want_rate {
+            let (dd, df) = c.terms.pair(
+                (b.m, b.vol),
+                (na.rho, b.rho),
+                v_ab,
+                x_ab,
+                (fr, r2, inv_d),
+                na.fluid && b.fluid,
+            );
+            self.d += dd;
+            self.diff += df;
+        }
+        if !c.want_acc {
+            return;
+        }
+        let grad = x_ab * fr;
+        let mut scalar = match c.form {
+            Form::Difference => -b.vol * (b.p - na.p) * c.inv_rho_a,
+            Form::Cspm => {
+                self.g += grad * (b.vol * (b.p - na.p));
+                let w = -b.vol * fr;
+                self.l[0] += w * x_ab.x * x_ab.x;
+                self.l[1] += w * x_ab.x * x_ab.y;
+                self.l[2] += w * x_ab.y * x_ab.y;
+                0.0
+            }
+            Form::Symmetric => -b.m * (na.p_rho2 + b.p_rho2),
+        };
+        let mu = c.h * v_ab.dot(x_ab) * inv_d;
+        // Pairs beyond the support (Verlet skin) take no part, in the bound too.
+        if fr != 0.0 {
+            self.mu_max = self.mu_max.max(mu.abs());
+        }
+        // Monaghan's viscosity acts on approaching pairs only (mu < 0).
+        if c.av > 0.0 && mu < 0.0 {
+            scalar += b.m * c.av * mu * 2.0 / (na.rho + b.rho);
+        }
+        self.acc_p += grad * scalar;
+        // Laminar viscosity: x_ab . grad W = r^2 F.
+        self.acc_v += v_ab * (c.two_nu * b.vol * r2 * fr * inv_d);
     }
 }
 
