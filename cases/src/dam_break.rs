@@ -388,6 +388,7 @@ pub fn build_with(
         sim.add_plugin(&FreeSurfacePlugin {
             threshold: p.free_surface_threshold,
             pressure: surface_pressure,
+            every: stats_every,
         })?;
     }
     sim.add_system(

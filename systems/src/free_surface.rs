@@ -34,6 +34,9 @@ pub struct FreeSurfacePlugin {
     /// Marked when div r is below this (1.5 is usual in 2D).
     pub threshold: f64,
     pub pressure: SurfacePressure,
+    /// Steps between markings when the pressure is kept (the marks are then for the log and
+    /// the viewer only: mark on the logged steps); a pressure condition marks every step.
+    pub every: u64,
 }
 
 impl FreeSurfacePlugin {
@@ -62,6 +65,11 @@ impl Plugin for FreeSurfacePlugin {
             FreeSurfaceDetection {
                 threshold: self.threshold,
                 pressure: self.pressure,
+                every: if self.pressure == SurfacePressure::Keep {
+                    self.every.max(1)
+                } else {
+                    1
+                },
                 state: Vec::new(),
             },
         );
@@ -72,6 +80,7 @@ impl Plugin for FreeSurfacePlugin {
 struct FreeSurfaceDetection {
     threshold: f64,
     pressure: SurfacePressure,
+    every: u64,
     state: Vec<FreeSurface>,
 }
 
@@ -82,11 +91,22 @@ impl System for FreeSurfaceDetection {
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         // Pressures at the start already obey the surface condition.
         if res.contains::<NeighbourState>() {
-            self.run(world, res)?;
+            self.mark(world, res);
         }
         Ok(())
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        // The clock has not advanced yet: mark on the steps whose end state is logged.
+        if (res.expect::<Clock>().step + 1).is_multiple_of(self.every) {
+            self.mark(world, res);
+        }
+        Ok(())
+    }
+}
+
+impl FreeSurfaceDetection {
+    /// Mark the particles (from the positions of the step's start) and apply the pressure rule.
+    fn mark(&mut self, world: &mut World, res: &mut Resources) {
         let ns = res.expect::<NeighbourState>();
         let frame = &ns.frame;
         let rows = frame.mask::<FreeSurface>(world);
@@ -130,6 +150,5 @@ impl System for FreeSurfaceDetection {
         }
         res.expect_mut::<Stats>()
             .set("free_surface_particles", marked as f64);
-        Ok(())
     }
 }
