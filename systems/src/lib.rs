@@ -5,13 +5,19 @@
 
 pub mod fluid;
 pub mod heat;
+pub mod lennard_jones;
 pub mod mirrored_thermal;
 pub mod neighbours;
+pub mod no_slip_walls;
 pub mod periodic;
+pub mod shepard;
 pub mod virtual_type_i;
 pub mod virtual_type_ii;
 
 pub use heat::HeatPlugin;
+pub use lennard_jones::{LennardJones, LennardJonesPlugin};
 pub use mirrored_thermal::MirroredThermalLayers;
 pub use neighbours::{NeighbourPlugin, NeighbourState};
+pub use no_slip_walls::NoSlipWallPlugin;
+pub use shepard::ShepardFilter;
 pub use virtual_type_i::{ContourSegment, VirtualTypeIPlugin};

@@ -1,0 +1,174 @@
+//! No-slip walls of fixed ghost particles with extrapolated values (Adami, Hu & Adams 2012,
+//! "A generalized wall boundary condition for smoothed particle hydrodynamics", JCP 231).
+//!
+//! Layers of virtual type II particles on the lattice outside a rectangle, each belonging to one
+//! wall with a prescribed wall velocity `v_w` (a moving lid, or zero). Each pass:
+//! - BoundaryPre (before continuity): the fluid velocity around the ghost is Shepard-averaged,
+//!   v~ = sum_f v_f W_gf / sum_f W_gf, and the ghost takes v_g = 2 v_w - v~, so that the velocity
+//!   interpolated half way between ghost and fluid is the wall's: the viscous term sees no slip
+//!   against a wall moving at v_w.
+//! - State: the ghost pressure is the Shepard average of the fluid pressures, P_g = sum_f P_f
+//!   W_gf / sum_f W_gf (no body force in the scenes that use it; Adami's rho_f g . x_gf term is
+//!   zero), and its density follows from the equation of state, so that the fluid sees a wall
+//!   with its own pressure (zero normal pressure gradient), which keeps it out without a
+//!   repulsive force.
+//!
+//! A ghost with no fluid neighbour keeps v_w, zero pressure and rho0.
+
+use crate::fluid::FluidParams;
+use crate::neighbours::NeighbourState;
+use sph_engine::prelude::*;
+
+/// The prescribed velocity of the wall a ghost belongs to, m/s.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct WallVelocity(pub DVec2);
+sph_engine::logged_vec2!(WallVelocity, "wall_velocity");
+
+pub struct NoSlipWallPlugin {
+    pub lo: DVec2,
+    pub hi: DVec2,
+    /// Lattice spacing of the ghosts (the fluid's), m.
+    pub dx: f64,
+    /// Layers per side: they must cover the kernel support.
+    pub layers: usize,
+    /// Wall velocities: bottom, right, top, left. Corner ghosts belong to the top or bottom wall
+    /// (so a moving lid spans the corners above the side walls).
+    pub velocity: [DVec2; 4],
+    pub fluid: FluidParams,
+}
+
+impl NoSlipWallPlugin {
+    /// (position, wall velocity) of every ghost.
+    pub fn ghosts(&self) -> Vec<(DVec2, DVec2)> {
+        let nx = ((self.hi.x - self.lo.x) / self.dx).round() as i64;
+        let ny = ((self.hi.y - self.lo.y) / self.dx).round() as i64;
+        let l = self.layers as i64;
+        let [bottom, right, top, left] = self.velocity;
+        let mut out = Vec::new();
+        for j in -l..ny + l {
+            for i in -l..nx + l {
+                if (0..nx).contains(&i) && (0..ny).contains(&j) {
+                    continue;
+                }
+                let p =
+                    self.lo + DVec2::new((i as f64 + 0.5) * self.dx, (j as f64 + 0.5) * self.dx);
+                let v = if j >= ny {
+                    top
+                } else if j < 0 {
+                    bottom
+                } else if i < 0 {
+                    left
+                } else {
+                    right
+                };
+                out.push((p, v));
+            }
+        }
+        out
+    }
+}
+
+impl Plugin for NoSlipWallPlugin {
+    fn name(&self) -> &str {
+        "no_slip_walls"
+    }
+    fn build(&self, sim: &mut Simulation) -> SimResult<()> {
+        if self.layers == 0 || !(self.dx > 0.0) {
+            return Err(SimError::config(
+                "layers",
+                "no-slip walls need layers >= 1 and dx > 0",
+            ));
+        }
+        sim.registry_mut().register::<WallVelocity>();
+        let rho0 = self.fluid.rho0;
+        for (p, v) in self.ghosts() {
+            sim.world.spawn((
+                VirtualTypeII,
+                Position(p),
+                Velocity(v),
+                WallVelocity(v),
+                Mass(rho0 * self.dx * self.dx),
+                Density(rho0),
+                Pressure(0.0),
+            ));
+        }
+        sim.add_system(
+            Stage::BoundaryPre,
+            GhostValues {
+                pressure_pass: false,
+            },
+        );
+        sim.add_system(
+            Stage::State,
+            GhostValues {
+                pressure_pass: true,
+            },
+        );
+        Ok(())
+    }
+}
+
+/// Sets ghost velocities (BoundaryPre) or pressures and densities (State).
+pub struct GhostValues {
+    pressure_pass: bool,
+}
+
+impl System for GhostValues {
+    fn name(&self) -> &str {
+        if self.pressure_pass {
+            "no_slip_wall_pressures"
+        } else {
+            "no_slip_wall_velocities"
+        }
+    }
+    fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        self.run(world, res)
+    }
+    fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        let ns = res.expect::<NeighbourState>();
+        let kernel = *res.expect::<Kernel>();
+        let f = *res.expect::<FluidParams>();
+        let frame = &ns.frame;
+        let fluid = frame.mask::<Fluid>(world);
+        let wall_v = frame.gather(world, WallVelocity(DVec2::NAN));
+        let is_ghost = frame.mask::<WallVelocity>(world);
+        // Sequential in frame order: the ghosts are few, and the sums' order is fixed.
+        if !self.pressure_pass {
+            let mut v = frame.gather(world, Velocity(DVec2::ZERO));
+            for g in (0..frame.len()).filter(|&g| is_ghost[g]) {
+                let (mut sv, mut sw) = (DVec2::ZERO, 0.0);
+                for (b, _) in ns.pairs(g) {
+                    if fluid[b] {
+                        let w = kernel.w(ns.delta(g, b).length());
+                        sv += v[b].0 * w;
+                        sw += w;
+                    }
+                }
+                let vw = wall_v[g].0;
+                v[g] = Velocity(if sw > 0.0 { 2.0 * vw - sv / sw } else { vw });
+            }
+            frame.scatter(world, &v);
+        } else {
+            // Fluid pressures from their densities, as the equation of state gives them, so that
+            // the result does not depend on whether that system has run yet in this pass.
+            let mut rho = frame.gather(world, Density(f.rho0));
+            let mut p = frame.gather(world, Pressure(0.0));
+            for g in (0..frame.len()).filter(|&g| is_ghost[g]) {
+                let (mut sp, mut sw) = (0.0, 0.0);
+                for (b, _) in ns.pairs(g) {
+                    if fluid[b] {
+                        let w = kernel.w(ns.delta(g, b).length());
+                        sp += f.pressure_of(rho[b].0, frame.positions[b].y) * w;
+                        sw += w;
+                    }
+                }
+                let pg = if sw > 0.0 { sp / sw } else { 0.0 };
+                p[g] = Pressure(pg);
+                rho[g] = Density(f.density_for(pg));
+            }
+            frame.scatter(world, &p);
+            frame.scatter(world, &rho);
+        }
+        Ok(())
+    }
+}
