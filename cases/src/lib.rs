@@ -3,6 +3,7 @@
 //! The validation cases of the paper as scene types, builders, reference solutions and error
 //! metrics. Scene files (`*.ron` beside this crate) are embedded as the built-in cases.
 
+pub mod cavity;
 pub mod heat_plate;
 pub mod scene;
 pub mod still_water;

@@ -24,6 +24,7 @@ pub struct Scene {
 pub enum Case {
     HeatPlate(crate::heat_plate::HeatPlateParams),
     StillWater(crate::still_water::StillWaterParams),
+    Cavity(crate::cavity::CavityParams),
 }
 
 impl Case {
@@ -32,6 +33,7 @@ impl Case {
         match self {
             Case::HeatPlate(_) => sph_engine::log::CloudField::Temperature,
             Case::StillWater(_) => sph_engine::log::CloudField::Pressure,
+            Case::Cavity(_) => sph_engine::log::CloudField::Speed,
         }
     }
 
@@ -39,6 +41,7 @@ impl Case {
         match self {
             Case::HeatPlate(_) => "heat-plate",
             Case::StillWater(_) => "still-water",
+            Case::Cavity(_) => "cavity",
         }
     }
 }
@@ -72,6 +75,7 @@ impl Scene {
         match &self.case {
             Case::HeatPlate(p) => p.validate().map_err(|(f, m)| bad(f, m)),
             Case::StillWater(p) => p.validate().map_err(|(f, m)| bad(f, m)),
+            Case::Cavity(p) => p.validate().map_err(|(f, m)| bad(f, m)),
         }
     }
 
@@ -100,6 +104,11 @@ const BUILTINS: &[(&str, &str, &str)] = &[
         "still-water",
         include_str!("../still-water.ron"),
         "still water in an open tank, virtual type II walls (paper 4.2); vs hydrostatics",
+    ),
+    (
+        "cavity",
+        include_str!("../cavity.ron"),
+        "shear-driven cavity, Lennard-Jones or no-slip ghost walls (paper 4.3); vs Ghia et al. 1982",
     ),
 ];
 

@@ -3,6 +3,7 @@
 //! The physics systems and boundary plugins of the SPH engine. Each module holds one concept:
 //! a system (something that runs in a stage each step) and the plugin that sets it up.
 
+pub mod background_pressure;
 pub mod fluid;
 pub mod heat;
 pub mod lennard_jones;
@@ -11,6 +12,7 @@ pub mod neighbours;
 pub mod no_slip_walls;
 pub mod periodic;
 pub mod shepard;
+pub mod summation_density;
 pub mod virtual_type_i;
 pub mod virtual_type_ii;
 

@@ -3,18 +3,23 @@
 //!
 //! Layers of virtual type II particles on the lattice outside a rectangle, each belonging to one
 //! wall with a prescribed wall velocity `v_w` (a moving lid, or zero). Each pass:
-//! - BoundaryPre (before continuity): the fluid velocity around the ghost is Shepard-averaged,
-//!   v~ = sum_f v_f W_gf / sum_f W_gf, and the ghost takes v_g = 2 v_w - v~, so that the velocity
-//!   interpolated half way between ghost and fluid is the wall's: the viscous term sees no slip
-//!   against a wall moving at v_w.
-//! - State: the ghost pressure is the Shepard average of the fluid pressures, P_g = sum_f P_f
-//!   W_gf / sum_f W_gf (no body force in the scenes that use it; Adami's rho_f g . x_gf term is
-//!   zero), and its density follows from the equation of state, so that the fluid sees a wall
-//!   with its own pressure (zero normal pressure gradient), which keeps it out without a
-//!   repulsive force.
+//! - BoundaryPre (before continuity): the ghost's `Velocity` is the wall's, v_w: the continuity
+//!   equation sees the wall move as it does (with the extrapolated velocity below it would see
+//!   a velocity jump of about 2 U at the lid's corners, and the fluid there would be torn apart).
+//! - State (after continuity, before the forces): the fluid velocity around the ghost is
+//!   Shepard-averaged, v~ = sum_f v_f W_gf / sum_f W_gf, and the ghost takes v_g = 2 v_w - v~, so
+//!   that the velocity interpolated half way between ghost and fluid is the wall's: the viscous
+//!   term sees no slip against a wall moving at v_w. The ghost pressure is the Shepard average of
+//!   the fluid pressures, P_g = sum_f P_f W_gf / sum_f W_gf (no body force in the scenes that use
+//!   it; Adami's rho_f g . x_gf term is zero), and its density follows from the equation of
+//!   state: the fluid sees a wall with its own pressure (zero normal pressure gradient), which
+//!   keeps it out without a repulsive force.
 //!
-//! A ghost with no fluid neighbour keeps v_w, zero pressure and rho0.
+//! A ghost with no fluid neighbour keeps v_w, zero pressure and rho0. With a
+//! [`BackgroundPressure`] resource, the ghosts' pressure carries it too (their density is that
+//! of the Tait part).
 
+use crate::background_pressure::BackgroundPressure;
 use crate::fluid::FluidParams;
 use crate::neighbours::NeighbourState;
 use sph_engine::prelude::*;
@@ -31,8 +36,8 @@ pub struct NoSlipWallPlugin {
     pub dx: f64,
     /// Layers per side: they must cover the kernel support.
     pub layers: usize,
-    /// Wall velocities: bottom, right, top, left. Corner ghosts belong to the top or bottom wall
-    /// (so a moving lid spans the corners above the side walls).
+    /// Wall velocities: bottom, right, top, left. Corner ghosts belong to the side walls: a lid
+    /// that reached over them would drag the fluid in its corner into the side wall.
     pub velocity: [DVec2; 4],
     pub fluid: FluidParams,
 }
@@ -52,14 +57,14 @@ impl NoSlipWallPlugin {
                 }
                 let p =
                     self.lo + DVec2::new((i as f64 + 0.5) * self.dx, (j as f64 + 0.5) * self.dx);
-                let v = if j >= ny {
-                    top
-                } else if j < 0 {
-                    bottom
-                } else if i < 0 {
+                let v = if i < 0 {
                     left
-                } else {
+                } else if i >= nx {
                     right
+                } else if j >= ny {
+                    top
+                } else {
+                    bottom
                 };
                 out.push((p, v));
             }
@@ -92,34 +97,36 @@ impl Plugin for NoSlipWallPlugin {
                 Pressure(0.0),
             ));
         }
-        sim.add_system(
-            Stage::BoundaryPre,
-            GhostValues {
-                pressure_pass: false,
-            },
-        );
-        sim.add_system(
-            Stage::State,
-            GhostValues {
-                pressure_pass: true,
-            },
-        );
+        sim.add_system(Stage::BoundaryPre, PrescribedWallVelocity);
+        sim.add_system(Stage::State, GhostValues);
         Ok(())
     }
 }
 
-/// Sets ghost velocities (BoundaryPre) or pressures and densities (State).
-pub struct GhostValues {
-    pressure_pass: bool,
+/// Sets every ghost's velocity to its wall's (BoundaryPre, for the continuity equation).
+pub struct PrescribedWallVelocity;
+
+impl System for PrescribedWallVelocity {
+    fn name(&self) -> &str {
+        "no_slip_wall_velocities"
+    }
+    fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        self.run(world, res)
+    }
+    fn run(&mut self, world: &mut World, _res: &mut Resources) -> SimResult<()> {
+        for (v, w) in world.query_mut::<(&mut Velocity, &WallVelocity)>() {
+            v.0 = w.0;
+        }
+        Ok(())
+    }
 }
+
+/// Sets the ghosts' extrapolated velocities, pressures and densities (State).
+pub struct GhostValues;
 
 impl System for GhostValues {
     fn name(&self) -> &str {
-        if self.pressure_pass {
-            "no_slip_wall_pressures"
-        } else {
-            "no_slip_wall_velocities"
-        }
+        "no_slip_wall_values"
     }
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         self.run(world, res)
@@ -128,47 +135,40 @@ impl System for GhostValues {
         let ns = res.expect::<NeighbourState>();
         let kernel = *res.expect::<Kernel>();
         let f = *res.expect::<FluidParams>();
+        let pb = res.get::<BackgroundPressure>().map_or(0.0, |b| b.0);
         let frame = &ns.frame;
         let fluid = frame.mask::<Fluid>(world);
         let wall_v = frame.gather(world, WallVelocity(DVec2::NAN));
         let is_ghost = frame.mask::<WallVelocity>(world);
-        // Sequential in frame order: the ghosts are few, and the sums' order is fixed.
-        if !self.pressure_pass {
-            let mut v = frame.gather(world, Velocity(DVec2::ZERO));
-            for g in (0..frame.len()).filter(|&g| is_ghost[g]) {
-                let (mut sv, mut sw) = (DVec2::ZERO, 0.0);
-                for (b, _) in ns.pairs(g) {
-                    if fluid[b] {
-                        let w = kernel.w(ns.delta(g, b).length());
-                        sv += v[b].0 * w;
-                        sw += w;
-                    }
+        let mut v = frame.gather(world, Velocity(DVec2::ZERO));
+        let mut rho = frame.gather(world, Density(f.rho0));
+        let mut p = frame.gather(world, Pressure(0.0));
+        // Sequential in frame order: the ghosts are few, and the sums' order is fixed. Fluid
+        // pressures come from their densities, as the equation of state gives them, so that the
+        // result does not depend on whether that system has run yet in this pass.
+        for g in (0..frame.len()).filter(|&g| is_ghost[g]) {
+            let (mut sv, mut sp, mut sw) = (DVec2::ZERO, 0.0, 0.0);
+            for (b, _) in ns.pairs(g) {
+                if fluid[b] {
+                    let w = kernel.w(ns.delta(g, b).length());
+                    sv += v[b].0 * w;
+                    sp += f.pressure_of(rho[b].0, frame.positions[b].y) * w;
+                    sw += w;
                 }
-                let vw = wall_v[g].0;
-                v[g] = Velocity(if sw > 0.0 { 2.0 * vw - sv / sw } else { vw });
             }
-            frame.scatter(world, &v);
-        } else {
-            // Fluid pressures from their densities, as the equation of state gives them, so that
-            // the result does not depend on whether that system has run yet in this pass.
-            let mut rho = frame.gather(world, Density(f.rho0));
-            let mut p = frame.gather(world, Pressure(0.0));
-            for g in (0..frame.len()).filter(|&g| is_ghost[g]) {
-                let (mut sp, mut sw) = (0.0, 0.0);
-                for (b, _) in ns.pairs(g) {
-                    if fluid[b] {
-                        let w = kernel.w(ns.delta(g, b).length());
-                        sp += f.pressure_of(rho[b].0, frame.positions[b].y) * w;
-                        sw += w;
-                    }
-                }
-                let pg = if sw > 0.0 { sp / sw } else { 0.0 };
-                p[g] = Pressure(pg);
-                rho[g] = Density(f.density_for(pg));
-            }
-            frame.scatter(world, &p);
-            frame.scatter(world, &rho);
+            let vw = wall_v[g].0;
+            let (vg, pg) = if sw > 0.0 {
+                (2.0 * vw - sv / sw, sp / sw)
+            } else {
+                (vw, 0.0)
+            };
+            v[g] = Velocity(vg);
+            p[g] = Pressure(pg + pb);
+            rho[g] = Density(f.density_for(pg));
         }
+        frame.scatter(world, &v);
+        frame.scatter(world, &p);
+        frame.scatter(world, &rho);
         Ok(())
     }
 }

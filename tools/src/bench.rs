@@ -68,6 +68,25 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
                 print_row(&o);
             }
         }
+        Case::Cavity(p) => {
+            // The scene's cavity at n and 2n particles a side, about `steps` steps each (the
+            // adaptive step is taken from the start; steady-state stop off).
+            for refine in [1usize, 2] {
+                let mut p = p.clone();
+                p.n *= refine;
+                p.steady_tolerance = 1e-300;
+                let mut sc = scene.clone();
+                sc.case = Case::Cavity(p);
+                let mut sim = build(&sc)?;
+                sim.start()?;
+                sc.t_end = sim.clock().dt * args.steps as f64;
+                let o = execute(sim, &sc, false)?;
+                if let Some(e) = &o.error {
+                    return Err(Failure::other(format!("the benchmark run diverged: {e}")));
+                }
+                print_row(&o);
+            }
+        }
         Case::HeatPlate(p) => {
             for n_p in [25, 50, 100, 200] {
                 let mut p = p.clone();

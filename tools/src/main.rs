@@ -4,6 +4,7 @@
 //! 130 interrupted (Ctrl-C or SIGTERM; the log is closed properly first).
 
 mod bench;
+mod cavity_report;
 mod heat_report;
 mod inspect;
 mod plot;

@@ -1,6 +1,6 @@
 //! `sph run`: load a scene, run it with a progress bar, write the log and the case's outputs.
 
-use crate::{default_out, heat_report, still_water_report, Failure};
+use crate::{cavity_report, default_out, heat_report, still_water_report, Failure};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use sph_cases::{load_scene, Case, Scene};
@@ -77,6 +77,7 @@ pub fn build(scene: &Scene) -> Result<Simulation, Failure> {
     let sim = match &scene.case {
         Case::HeatPlate(p) => sph_cases::heat_plate::build(p, scene.dt, scene.stats_every)?,
         Case::StillWater(p) => sph_cases::still_water::build(p, scene.dt, scene.stats_every)?,
+        Case::Cavity(p) => sph_cases::cavity::build(p, scene.dt, scene.stats_every)?,
     };
     Ok(sim)
 }
@@ -147,6 +148,7 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
         return match &scene.case {
             Case::HeatPlate(p) => heat_report::sweep(&scene, p, &out, !args.quiet),
             Case::StillWater(p) => still_water_report::study(&scene, p, &out, !args.quiet),
+            Case::Cavity(p) => cavity_report::sweep(&scene, p, &out, !args.quiet),
         };
     }
     refuse_to_overwrite(&out.join("run.mcap"), args.force)?;
@@ -228,6 +230,7 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
     match &scene.case {
         Case::HeatPlate(p) => heat_report::report_run(&scene, p, &outcome, &out)?,
         Case::StillWater(p) => still_water_report::report_run(p, outcome, &out, &log_path)?,
+        Case::Cavity(p) => cavity_report::report_run(p, &outcome, &out)?,
     }
     println!("  log            {}", log_path.display());
     Ok(())

@@ -1,0 +1,815 @@
+//! Case 3 of the paper (section 4.3): the shear-driven (lid-driven) cavity.
+//!
+//! A square cavity of side L filled with n x n fluid particles on the lattice ((i + 1/2) dx,
+//! (j + 1/2) dx), dx = L / n, at rest at t = 0; the lid (y = L) moves at U = Re nu / L in +x.
+//! Two wall treatments (`boundary`):
+//! - `lennard_jones` (the paper's): virtual type I particles on the contour, `wall_spacing_dx`
+//!   dx apart (0.5: the paper's 80 per wall at n = 40), the lid's carrying U; they repel fluid
+//!   particles closer than r0 with the Lennard-Jones force (n1 = 12, n2 = 4, strength D) and enter
+//!   the viscous term with their velocity (no slip). Each stands for a strip of the wall of
+//!   length `wall_spacing_dx` dx and thickness dx.
+//! - `no_slip_ghosts`: layers of fixed ghost particles on the lattice outside the walls with
+//!   Adami et al.'s (2012) extrapolated values: v_g = 2 v_wall - (Shepard average of the fluid
+//!   velocity around the ghost), and the fluid's Shepard-averaged pressure. The kernel is then
+//!   complete up to the wall, and the wall pressure keeps the fluid in.
+//!
+//! "Radius of the domain of influence 1.25 dx" (the paper): read as the smoothing length,
+//! h = 1.25 dx (`h_dx`). Read as the support radius of the Gaussian truncated at 3h, it would
+//! give h = 0.42 dx and only the 4 nearest lattice neighbours inside the support, too few for
+//! any SPH sum (the density of a lattice particle would be 70 % of rho0); h = 1.25 dx is also the
+//! usual choice in the SPH literature (h/dx of 1.2 to 1.33), and the Gaussian then reaches 3h =
+//! 3.75 dx.
+//!
+//! The reference is Ghia, Ghia & Shin (1982) at Re = 100 (centreline profiles and the primary
+//! vortex centre) and, for Re <= 1, the Stokes-flow vortex centre (0.500, 0.765) L of Burggraf
+//! (1966), as quoted in `reference/NOTES.md` of the project.
+
+use serde::{Deserialize, Serialize};
+use sph_engine::neighbours::CellGrid;
+use sph_engine::prelude::*;
+use sph_systems::background_pressure::AddBackgroundPressure;
+use sph_systems::fluid::{
+    FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel, TimeStepping,
+};
+use sph_systems::lennard_jones::{LennardJones, LennardJonesPlugin};
+use sph_systems::summation_density::SummationDensity;
+use sph_systems::{
+    ContourSegment, NeighbourPlugin, NoSlipWallPlugin, ShepardFilter, VirtualTypeIPlugin,
+};
+
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Hash)]
+#[serde(rename_all = "snake_case")]
+pub enum CavityBoundary {
+    /// Virtual type I particles on the contour with Lennard-Jones repulsion (the paper's).
+    LennardJones,
+    /// Ghost layers outside the walls with extrapolated no-slip velocities (Adami et al. 2012).
+    NoSlipGhosts,
+}
+
+impl CavityBoundary {
+    pub const ALL: [CavityBoundary; 2] =
+        [CavityBoundary::LennardJones, CavityBoundary::NoSlipGhosts];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            CavityBoundary::LennardJones => "lennard_jones",
+            CavityBoundary::NoSlipGhosts => "no_slip_ghosts",
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum DensityModel {
+    Continuity,
+    Summation,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CavityParams {
+    /// Fluid particles per side.
+    pub n: usize,
+    /// Side L, m.
+    pub side: f64,
+    /// Reynolds number U L / nu; sets the lid speed U.
+    pub re: f64,
+    pub kernel: KernelKind,
+    /// Smoothing length h / dx (the paper's 1.25, see the module notes).
+    pub h_dx: f64,
+    pub boundary: CavityBoundary,
+    /// Spacing of the virtual type I particles / dx (lennard_jones; 0.5: 80 per wall at n = 40).
+    pub wall_spacing_dx: f64,
+    /// Lennard-Jones cut-off r0 / dx (0.5: the paper's 1.25e-5 m at n = 40).
+    pub lj_r0_dx: f64,
+    /// Lennard-Jones strength D, m^2/s^2 (the paper's 1e-2).
+    pub lj_strength: f64,
+    /// Density, kg/m^3.
+    pub rho0: f64,
+    /// Kinematic viscosity, m^2/s.
+    pub nu: f64,
+    /// Mach number of the lid, U / c0 at Re >= 1; below Re = 1 the sound speed is raised to
+    /// sqrt(nu U / L) / mach so that the viscous stresses also compress the fluid by about
+    /// mach^2 only (Morris et al. 1997).
+    pub mach: f64,
+    /// Background pressure / (rho0 c0^2), added to the Tait pressure (0: none, the paper's).
+    /// Keeps the pressure positive so that the fluid does not go into tension (see
+    /// `sph_systems::background_pressure`).
+    pub background_pressure: f64,
+    /// How the fluid density evolves: `continuity` (the paper's, with Shepard renormalisation
+    /// every `shepard_every` steps) or `summation` (rho = sum_b m_b W_ab each pass; needs the
+    /// complete support of `no_slip_ghosts`).
+    pub density: DensityModel,
+    /// Steps between Shepard density renormalisations (0: none).
+    pub shepard_every: u64,
+    /// delta-SPH density diffusion coefficient (0: none).
+    pub density_diffusion: f64,
+    pub integrator: Integrator,
+    /// A fixed dt must stay below cfl x the stability bound; an adaptive one is cfl x bound.
+    pub cfl: f64,
+    pub adaptive_dt: bool,
+    /// Steady state: the kinetic energy changes by less than this fraction per reference time
+    /// T = min(L / U, L^2 / nu), over two consecutive windows.
+    pub steady_tolerance: f64,
+    /// Length of a steady-state window, in units of T.
+    pub steady_window: f64,
+    /// `--sweep`: the Reynolds numbers run with both treatments at `n`.
+    #[serde(default = "default_sweep_re")]
+    pub sweep_re: Vec<f64>,
+    /// `--sweep`: the resolutions of the study at Re = 100 (both treatments).
+    #[serde(default = "default_sweep_n")]
+    pub sweep_n: Vec<usize>,
+}
+
+fn default_sweep_re() -> Vec<f64> {
+    vec![0.01, 0.1, 1.0, 10.0, 25.0, 50.0, 100.0]
+}
+
+fn default_sweep_n() -> Vec<usize> {
+    vec![40, 80, 160]
+}
+
+impl CavityParams {
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        if !(4..=1000).contains(&self.n) {
+            return Err(("n", format!("must be between 4 and 1000, got {}", self.n)));
+        }
+        for (f, v) in [
+            ("side", self.side),
+            ("re", self.re),
+            ("rho0", self.rho0),
+            ("nu", self.nu),
+            ("lj_strength", self.lj_strength),
+            ("steady_tolerance", self.steady_tolerance),
+            ("steady_window", self.steady_window),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err((f, format!("must be positive, got {v}")));
+            }
+        }
+        if !(self.h_dx >= 0.5 && self.h_dx <= 3.0) {
+            return Err((
+                "h_dx",
+                format!("must be between 0.5 and 3, got {}", self.h_dx),
+            ));
+        }
+        let support_dx = self.h_dx * self.kernel.support_factor();
+        if !(self.wall_spacing_dx > 0.05 && self.wall_spacing_dx <= 1.0) {
+            return Err((
+                "wall_spacing_dx",
+                format!("must be in (0.05, 1], got {}", self.wall_spacing_dx),
+            ));
+        }
+        if !(self.lj_r0_dx > 0.0 && self.lj_r0_dx <= support_dx) {
+            return Err((
+                "lj_r0_dx",
+                format!(
+                    "must be positive and within the kernel support ({support_dx} dx), got {}",
+                    self.lj_r0_dx
+                ),
+            ));
+        }
+        if !(self.mach > 0.0 && self.mach <= 0.5) {
+            return Err((
+                "mach",
+                format!(
+                    "must be in (0, 0.5] for a weakly compressible fluid, got {}",
+                    self.mach
+                ),
+            ));
+        }
+        if self.density == DensityModel::Summation && self.boundary == CavityBoundary::LennardJones
+        {
+            return Err((
+                "density",
+                "summation density needs a complete kernel support at the walls (boundary: no_slip_ghosts); \
+                 with a single line of wall particles it would be too low there"
+                    .into(),
+            ));
+        }
+        if !(self.background_pressure >= 0.0 && self.background_pressure <= 10.0) {
+            return Err((
+                "background_pressure",
+                format!(
+                    "must be between 0 and 10 (in units of rho0 c0^2), got {}",
+                    self.background_pressure
+                ),
+            ));
+        }
+        if !(self.density_diffusion >= 0.0 && self.density_diffusion.is_finite()) {
+            return Err((
+                "density_diffusion",
+                format!("must be zero or positive, got {}", self.density_diffusion),
+            ));
+        }
+        if !(self.cfl > 0.0 && self.cfl <= 1.0) {
+            return Err(("cfl", format!("must be in (0, 1], got {}", self.cfl)));
+        }
+        if let Some(re) = self.sweep_re.iter().find(|r| !(**r > 0.0 && r.is_finite())) {
+            return Err(("sweep_re", format!("every Re must be positive, got {re}")));
+        }
+        if let Some(n) = self.sweep_n.iter().find(|n| !(4..=1000).contains(*n)) {
+            return Err((
+                "sweep_n",
+                format!("every n must be between 4 and 1000, got {n}"),
+            ));
+        }
+        Ok(())
+    }
+
+    pub fn dx(&self) -> f64 {
+        self.side / self.n as f64
+    }
+
+    /// Lid speed U = Re nu / L, m/s.
+    pub fn lid_speed(&self) -> f64 {
+        self.re * self.nu / self.side
+    }
+
+    /// Speed of sound: U / mach, raised below Re = 1 (see `mach`).
+    pub fn sound_speed(&self) -> f64 {
+        self.lid_speed() / (self.mach * self.re.sqrt().min(1.0))
+    }
+
+    /// Reference time T = min(L / U, L^2 / nu), s.
+    pub fn reference_time(&self) -> f64 {
+        (self.side / self.lid_speed()).min(self.side * self.side / self.nu)
+    }
+
+    pub fn kernel(&self) -> Kernel {
+        Kernel::new(self.kernel, self.h_dx * self.dx())
+    }
+
+    /// Ghost layers for `no_slip_ghosts`: enough to cover the support of a fluid particle.
+    pub fn layers(&self) -> usize {
+        (self.h_dx * self.kernel.support_factor()).ceil() as usize
+    }
+
+    pub fn fluid(&self) -> FluidParams {
+        FluidParams {
+            rho0: self.rho0,
+            c0: self.sound_speed(),
+            gamma: 7,
+            nu: self.nu,
+            alpha: 0.0,
+            delta: self.density_diffusion,
+            gravity: DVec2::ZERO,
+            pressure: PressureModel::Absolute,
+            gradient: PressureGradient::Symmetric,
+            surface: 0.0,
+        }
+    }
+
+    pub fn lennard_jones(&self) -> LennardJones {
+        LennardJones::paper(self.lj_r0_dx * self.dx(), self.lj_strength)
+    }
+}
+
+/// When the run reached steady state (simulated time, s).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SteadyAt(pub f64);
+
+/// The largest number of fluid particles seen outside the cavity at once.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Leaks {
+    pub now: usize,
+    pub max: usize,
+}
+
+/// Build the cavity; stats every `stats_every` steps. `dt` is the fixed step, or the largest
+/// adaptive one.
+pub fn build(p: &CavityParams, dt: f64, stats_every: u64) -> SimResult<Simulation> {
+    p.validate().map_err(|(f, m)| SimError::config(f, m))?;
+    let mut sim = Simulation::new();
+    sim.clock_mut().dt = dt;
+    let fluid = p.fluid();
+    let (l, dx, u) = (p.side, p.dx(), p.lid_speed());
+    let (lo, hi) = (DVec2::ZERO, DVec2::splat(l));
+    let plugin = FluidPlugin {
+        params: fluid,
+        integrator: p.integrator,
+        stepping: TimeStepping {
+            cfl: p.cfl,
+            adaptive: p.adaptive_dt,
+        },
+        domain: (lo, hi),
+    };
+    for j in 0..p.n {
+        for i in 0..p.n {
+            let x = DVec2::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx);
+            let e = plugin.spawn(&mut sim.world, x, DVec2::ZERO, p.rho0, p.rho0 * dx * dx);
+            sim.world.insert_one(e, Origin(x)).expect("just spawned");
+        }
+    }
+    let lid = DVec2::new(u, 0.0);
+    match p.boundary {
+        CavityBoundary::LennardJones => {
+            let seg = |a: DVec2, b: DVec2, v: DVec2| ContourSegment {
+                a,
+                b,
+                temperature: None,
+                velocity: Some(v),
+            };
+            let (c00, c10, c11, c01) = (lo, DVec2::new(l, 0.0), hi, DVec2::new(0.0, l));
+            // The side walls first: the corners (spawned once) take their zero velocity, as the
+            // ghosts' corners do; a moving corner would drag the fluid into the side wall.
+            sim.add_plugin(&VirtualTypeIPlugin {
+                segments: vec![
+                    seg(c00, c01, DVec2::ZERO),
+                    seg(c10, c11, DVec2::ZERO),
+                    seg(c00, c10, DVec2::ZERO),
+                    seg(c01, c11, lid),
+                ],
+                spacing: p.wall_spacing_dx * dx,
+                volume: p.wall_spacing_dx * dx * dx,
+                density: p.rho0,
+            })?;
+            sim.add_plugin(&LennardJonesPlugin {
+                law: p.lennard_jones(),
+            })?;
+        }
+        CavityBoundary::NoSlipGhosts => {
+            sim.add_plugin(&NoSlipWallPlugin {
+                lo,
+                hi,
+                dx,
+                layers: p.layers(),
+                velocity: [DVec2::ZERO, DVec2::ZERO, lid, DVec2::ZERO],
+                fluid,
+            })?;
+        }
+    }
+    sim.add_plugin(&NeighbourPlugin {
+        kernel: p.kernel(),
+        static_particles: false,
+        skin: 0.2,
+    })?;
+    sim.add_plugin(&plugin)?;
+    if p.background_pressure > 0.0 {
+        // After the fluid plugin: it follows the equation of state in the State stage.
+        sim.add_system(
+            Stage::State,
+            AddBackgroundPressure {
+                pressure: p.background_pressure * p.rho0 * p.sound_speed().powi(2),
+            },
+        );
+    }
+    if p.density == DensityModel::Summation {
+        // After the fluid plugin: replaces the continuity equation's result in the stage.
+        sim.add_system(Stage::Density, SummationDensity::default());
+    }
+    if p.shepard_every > 0 {
+        sim.add_system(Stage::Density, ShepardFilter::new(p.shepard_every));
+    }
+    sim.add_system(
+        Stage::Diagnostics,
+        CavityStats {
+            params: p.clone(),
+            every: stats_every.max(1),
+            window_start: None,
+            calm_windows: 0,
+        },
+    );
+    Ok(sim)
+}
+
+/// Fluid particles outside the closed cavity [0, L]^2.
+pub fn count_outside(p: &CavityParams, world: &World) -> usize {
+    world
+        .query::<(&Position, &Fluid)>()
+        .iter()
+        .filter(|(x, _)| {
+            let x = x.0;
+            !(x.x >= 0.0 && x.x <= p.side && x.y >= 0.0 && x.y <= p.side)
+        })
+        .count()
+}
+
+/// Kinetic energy per unit depth (J/m) and the largest speed (m/s) of the fluid.
+pub fn kinetic_energy(world: &World) -> (f64, f64) {
+    let mut e = 0.0;
+    let mut vmax = 0.0f64;
+    for (v, m, _) in world.query::<(&Velocity, &Mass, &Fluid)>().iter() {
+        let s2 = v.0.length_squared();
+        e += 0.5 * m.0 * s2;
+        vmax = vmax.max(s2.sqrt());
+    }
+    (e, vmax)
+}
+
+/// Diagnostics: the leak counter every step; kinetic energy and max speed on logged steps;
+/// the steady-state stop.
+pub struct CavityStats {
+    params: CavityParams,
+    every: u64,
+    /// (time, kinetic energy) at the start of the current steady-state window.
+    window_start: Option<(f64, f64)>,
+    calm_windows: u32,
+}
+
+impl CavityStats {
+    fn leaks(&self, world: &World, res: &mut Resources) {
+        let now = count_outside(&self.params, world);
+        let l = res.get_or_default::<Leaks>();
+        l.now = now;
+        l.max = l.max.max(now);
+        let max = l.max;
+        let s = res.expect_mut::<Stats>();
+        s.set("leaked", now as f64);
+        s.set("leaked_max", max as f64);
+    }
+
+    fn figures(&self, world: &World, res: &mut Resources) {
+        let (e, vmax) = kinetic_energy(world);
+        let f = figures(&self.params, world);
+        let s = res.expect_mut::<Stats>();
+        s.set("kinetic_energy", e);
+        s.set("max_speed_over_u", vmax / self.params.lid_speed());
+        s.set("vortex_x", f.vortex.x);
+        s.set("vortex_y", f.vortex.y);
+        s.set("psi_min", f.psi_min);
+        // Against Ghia's Re = 100 points (meaningful at Re = 100 only).
+        s.set("ghia_u_max_dev", f.errors.u_max);
+        s.set("ghia_v_max_dev", f.errors.v_max);
+    }
+}
+
+impl System for CavityStats {
+    fn name(&self) -> &str {
+        "cavity_figures"
+    }
+    fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        self.leaks(world, res);
+        self.figures(world, res);
+        Ok(())
+    }
+    fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        self.leaks(world, res);
+        let clock = *res.expect::<Clock>();
+        if clock.step.is_multiple_of(self.every) {
+            self.figures(world, res);
+        }
+        if res.contains::<SteadyAt>() {
+            return Ok(());
+        }
+        let t_ref = self.params.reference_time();
+        let window = self.params.steady_window * t_ref;
+        match self.window_start {
+            None => {
+                let (e, _) = kinetic_energy(world);
+                self.window_start = Some((clock.time, e));
+            }
+            Some((t0, e0)) if clock.time >= t0 + window => {
+                let (e, _) = kinetic_energy(world);
+                // Relative change per reference time over this window.
+                let rate = if e > 0.0 {
+                    (e - e0).abs() / e * t_ref / (clock.time - t0)
+                } else {
+                    f64::INFINITY
+                };
+                res.expect_mut::<Stats>().set("energy_change_per_t", rate);
+                self.calm_windows = if rate < self.params.steady_tolerance {
+                    self.calm_windows + 1
+                } else {
+                    0
+                };
+                self.window_start = Some((clock.time, e));
+                if self.calm_windows >= 2 {
+                    res.insert(SteadyAt(clock.time));
+                    res.expect_mut::<Control>().stop = Some(format!(
+                        "steady state at t = {:.4} s ({:.2} T): kinetic energy changed by less than {} per T = {:.3e} s over two windows of {} T",
+                        clock.time,
+                        clock.time / t_ref,
+                        self.params.steady_tolerance,
+                        t_ref,
+                        self.params.steady_window
+                    ));
+                }
+            }
+            Some(_) => {}
+        }
+        Ok(())
+    }
+    fn finish(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        self.leaks(world, res);
+        self.figures(world, res);
+        Ok(())
+    }
+}
+
+// ---- Post-processing: the velocity field on a grid, stream function, profiles ----
+
+/// The fluid's velocity, interpolated at any point by first-order moving least squares (exact
+/// for a linear field, also where the support is cut by a wall), from the fluid particles only,
+/// so that both wall treatments are measured the same way.
+pub struct VelocityField {
+    x: Vec<DVec2>,
+    v: Vec<DVec2>,
+    vol: Vec<f64>,
+    grid: CellGrid,
+    kernel: Kernel,
+}
+
+impl VelocityField {
+    pub fn new(p: &CavityParams, world: &World) -> Self {
+        let (mut x, mut v, mut vol) = (Vec::new(), Vec::new(), Vec::new());
+        for (xp, vp, m, r, _) in world
+            .query::<(&Position, &Velocity, &Mass, &Density, &Fluid)>()
+            .iter()
+        {
+            x.push(xp.0);
+            v.push(vp.0);
+            vol.push(m.0 / r.0);
+        }
+        let kernel = p.kernel();
+        let grid = CellGrid::build(&x, kernel.support());
+        VelocityField {
+            x,
+            v,
+            vol,
+            grid,
+            kernel,
+        }
+    }
+
+    /// The velocity at `at` (m/s); zero where no particle is within the support.
+    pub fn at(&self, at: DVec2) -> DVec2 {
+        let r2max = self.kernel.support() * self.kernel.support();
+        let mut m = [[0.0f64; 3]; 3];
+        let mut rhs = [DVec2::ZERO; 3];
+        let mut terms: Vec<(u32, f64, DVec2)> = Vec::with_capacity(64);
+        self.grid.for_each_candidate(at, |j| {
+            let d = self.x[j as usize] - at;
+            let r2 = d.length_squared();
+            if r2 < r2max {
+                terms.push((j, self.kernel.w(r2.sqrt()) * self.vol[j as usize], d));
+            }
+        });
+        // Sum in index order: the result must not depend on the grid's cell order.
+        terms.sort_unstable_by_key(|t| t.0);
+        let mut sw = 0.0;
+        let mut sv = DVec2::ZERO;
+        for &(j, w, d) in &terms {
+            let e = [1.0, d.x, d.y];
+            for r in 0..3 {
+                for c in 0..3 {
+                    m[r][c] += w * e[r] * e[c];
+                }
+                rhs[r] += self.v[j as usize] * (w * e[r]);
+            }
+            sw += w;
+            sv += self.v[j as usize] * w;
+        }
+        match solve3(&m, &rhs) {
+            Some(v) => v,
+            None if sw > 0.0 => sv / sw,
+            None => DVec2::ZERO,
+        }
+    }
+}
+
+/// The first component of M^-1 rhs (the value of the linear fit at the point), or None if M is
+/// (nearly) singular.
+fn solve3(m: &[[f64; 3]; 3], rhs: &[DVec2; 3]) -> Option<DVec2> {
+    let c00 = m[1][1] * m[2][2] - m[1][2] * m[2][1];
+    let c01 = m[1][2] * m[2][0] - m[1][0] * m[2][2];
+    let c02 = m[1][0] * m[2][1] - m[1][1] * m[2][0];
+    let det = m[0][0] * c00 + m[0][1] * c01 + m[0][2] * c02;
+    let scale = (m[0][0] * m[1][1] * m[2][2]).abs();
+    if !(det.abs() > 1e-8 * scale) {
+        return None;
+    }
+    // M is symmetric: the first row of the inverse is the first column of the cofactors / det.
+    Some((rhs[0] * c00 + rhs[1] * c01 + rhs[2] * c02) / det)
+}
+
+/// The stream function on an m x m grid of nodes over [0, L]^2 (spacing L / (m - 1)), from the
+/// interpolated velocity: psi = 0 on the bottom wall and psi(x, y) = integral of u dy from 0
+/// (trapezoids), with u = 0 on the bottom and U on the lid. Normalised: psi / (U L).
+#[derive(Clone, Debug)]
+pub struct StreamFunction {
+    pub m: usize,
+    /// psi[j][i] at (i, j) / (m - 1) in units of L.
+    pub psi: Vec<Vec<f64>>,
+    /// Velocity / U at the nodes, [j][i].
+    pub vel: Vec<Vec<DVec2>>,
+}
+
+impl StreamFunction {
+    pub fn new(p: &CavityParams, field: &VelocityField, m: usize) -> Self {
+        let (l, u) = (p.side, p.lid_speed());
+        let h = 1.0 / (m - 1) as f64;
+        let mut vel = vec![vec![DVec2::ZERO; m]; m];
+        for (j, row) in vel.iter_mut().enumerate() {
+            for (i, v) in row.iter_mut().enumerate() {
+                *v = if j == 0 || i == 0 || i == m - 1 {
+                    DVec2::ZERO
+                } else if j == m - 1 {
+                    DVec2::X
+                } else {
+                    field.at(DVec2::new(i as f64 * h * l, j as f64 * h * l)) / u
+                };
+            }
+        }
+        let mut psi = vec![vec![0.0; m]; m];
+        for j in 1..m {
+            for i in 0..m {
+                psi[j][i] = psi[j - 1][i] + 0.5 * h * (vel[j - 1][i].x + vel[j][i].x);
+            }
+        }
+        StreamFunction { m, psi, vel }
+    }
+
+    /// The primary vortex: the minimum of psi over the interior nodes, refined by a parabola
+    /// through the node and its two neighbours along each axis. ((x, y) / L, psi / (U L)).
+    pub fn vortex_centre(&self) -> (DVec2, f64) {
+        let m = self.m;
+        let (mut bi, mut bj, mut best) = (1, 1, f64::INFINITY);
+        for j in 1..m - 1 {
+            for i in 1..m - 1 {
+                if self.psi[j][i] < best {
+                    best = self.psi[j][i];
+                    bi = i;
+                    bj = j;
+                }
+            }
+        }
+        let h = 1.0 / (m - 1) as f64;
+        let vertex = |a: f64, b: f64, c: f64| {
+            let den = a - 2.0 * b + c;
+            if den > 0.0 {
+                (0.5 * (a - c) / den).clamp(-0.5, 0.5)
+            } else {
+                0.0
+            }
+        };
+        let psi = &self.psi;
+        let dx = vertex(psi[bj][bi - 1], psi[bj][bi], psi[bj][bi + 1]);
+        let dy = vertex(psi[bj - 1][bi], psi[bj][bi], psi[bj + 1][bi]);
+        (DVec2::new((bi as f64 + dx) * h, (bj as f64 + dy) * h), best)
+    }
+}
+
+/// Reference data of Ghia, Ghia & Shin (1982) at Re = 100, read from the CSV files beside this
+/// crate (`reference/`, with their sources): (coordinate, velocity / U) rows.
+pub fn ghia_u() -> Vec<(f64, f64)> {
+    parse_two_columns(include_str!("../reference/ghia_re100_u.csv"))
+}
+
+pub fn ghia_v() -> Vec<(f64, f64)> {
+    parse_two_columns(include_str!("../reference/ghia_re100_v.csv"))
+}
+
+/// Ghia's primary vortex centre at Re = 100, (x, y) / L.
+pub fn ghia_vortex() -> DVec2 {
+    let text = include_str!("../reference/ghia_vortex_centres.csv");
+    let row = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .nth(1)
+        .expect("a data row");
+    let v: Vec<f64> = row.split(',').map(|s| s.trim().parse().unwrap()).collect();
+    DVec2::new(v[1], v[2])
+}
+
+/// The Stokes-flow (Re -> 0) primary vortex centre, (x, y) / L: Burggraf (1966), as quoted in
+/// the project's reference notes ("at about (0.500, 0.765)").
+pub const STOKES_VORTEX: DVec2 = DVec2::new(0.500, 0.765);
+
+fn parse_two_columns(text: &str) -> Vec<(f64, f64)> {
+    text.lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            let mut it = l.split(',').map(|s| s.trim().parse::<f64>().unwrap());
+            (it.next().unwrap(), it.next().unwrap())
+        })
+        .collect()
+}
+
+/// Deviation of the SPH centreline profiles from Ghia's interior points (the walls' two points
+/// are boundary values, left out), in units of U.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ProfileErrors {
+    pub u_max: f64,
+    pub u_rms: f64,
+    pub v_max: f64,
+    pub v_rms: f64,
+}
+
+/// Everything one finished cavity run is judged by.
+#[derive(Clone, Debug)]
+pub struct CavityFigures {
+    /// Primary vortex centre / L.
+    pub vortex: DVec2,
+    /// psi at the vortex centre / (U L).
+    pub psi_min: f64,
+    /// u / U at Ghia's y points on x = L/2, v / U at Ghia's x points on y = L/2.
+    pub u_at_ghia: Vec<(f64, f64)>,
+    pub v_at_ghia: Vec<(f64, f64)>,
+    pub errors: ProfileErrors,
+    /// Dense profiles for plots: (y / L, u / U) and (x / L, v / U).
+    pub u_profile: Vec<(f64, f64)>,
+    pub v_profile: Vec<(f64, f64)>,
+    pub stream: StreamFunction,
+}
+
+/// Nodes of the stream-function grid per side (spacing L / 100: the vortex centre is then
+/// resolved well below Ghia's own 1/128 grid once refined by the parabola fit).
+pub const STREAM_NODES: usize = 101;
+
+pub fn figures(p: &CavityParams, world: &World) -> CavityFigures {
+    let field = VelocityField::new(p, world);
+    let (l, u) = (p.side, p.lid_speed());
+    let at = |x: f64, y: f64| field.at(DVec2::new(x * l, y * l)) / u;
+    let u_at_ghia: Vec<(f64, f64)> = ghia_u().iter().map(|&(y, _)| (y, at(0.5, y).x)).collect();
+    let v_at_ghia: Vec<(f64, f64)> = ghia_v().iter().map(|&(x, _)| (x, at(x, 0.5).y)).collect();
+    let dev = |sph: &[(f64, f64)], refr: &[(f64, f64)]| {
+        let d: Vec<f64> = sph
+            .iter()
+            .zip(refr)
+            .filter(|(_, r)| r.0 > 0.0 && r.0 < 1.0)
+            .map(|(s, r)| (s.1 - r.1).abs())
+            .collect();
+        let max = d.iter().fold(0.0f64, |a, &b| a.max(b));
+        let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt();
+        (max, rms)
+    };
+    let (u_max, u_rms) = dev(&u_at_ghia, &ghia_u());
+    let (v_max, v_rms) = dev(&v_at_ghia, &ghia_v());
+    let dense = 101;
+    let s = |k: usize| k as f64 / (dense - 1) as f64;
+    let u_profile = (0..dense)
+        .map(|k| {
+            let y = s(k);
+            let v = if k == 0 {
+                0.0
+            } else if k == dense - 1 {
+                1.0
+            } else {
+                at(0.5, y).x
+            };
+            (y, v)
+        })
+        .collect();
+    let v_profile = (0..dense)
+        .map(|k| {
+            let x = s(k);
+            let v = if k == 0 || k == dense - 1 {
+                0.0
+            } else {
+                at(x, 0.5).y
+            };
+            (x, v)
+        })
+        .collect();
+    let stream = StreamFunction::new(p, &field, STREAM_NODES);
+    let (vortex, psi_min) = stream.vortex_centre();
+    CavityFigures {
+        vortex,
+        psi_min,
+        u_at_ghia,
+        v_at_ghia,
+        errors: ProfileErrors {
+            u_max,
+            u_rms,
+            v_max,
+            v_rms,
+        },
+        u_profile,
+        v_profile,
+        stream,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reference_data_reads() {
+        assert_eq!(ghia_u().len(), 17);
+        assert_eq!(ghia_v().len(), 17);
+        assert_eq!(ghia_u()[16], (1.0, 1.0));
+        assert_eq!(ghia_vortex(), DVec2::new(0.6172, 0.7344));
+    }
+
+    #[test]
+    fn sound_speed_and_reference_time_follow_re() {
+        let (scene, _) = crate::load_scene("cavity", &[]).unwrap();
+        let crate::Case::Cavity(mut p) = scene.case else {
+            panic!("cavity")
+        };
+        p.re = 100.0;
+        assert!((p.lid_speed() - 0.1).abs() < 1e-15);
+        assert!((p.sound_speed() - 0.1 / p.mach).abs() < 1e-12);
+        assert!((p.reference_time() - 0.01).abs() < 1e-15);
+        p.re = 0.01;
+        // c0^2 = nu U / (L mach^2): the viscous stress compresses by mach^2.
+        let c0 = p.sound_speed();
+        let expect = (p.nu * p.lid_speed() / p.side).sqrt() / p.mach;
+        assert!((c0 - expect).abs() < 1e-12 * expect);
+        assert!((p.reference_time() - 1.0).abs() < 1e-12);
+    }
+}
