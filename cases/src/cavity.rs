@@ -82,6 +82,9 @@ pub struct CavityParams {
     pub wall_spacing_dx: f64,
     /// Lennard-Jones cut-off r0 / dx (0.5: the paper's 1.25e-5 m at n = 40).
     pub lj_r0_dx: f64,
+    /// no_slip_ghosts: cut-off / dx of the same repulsion from the first ghost layer, a guard
+    /// against penetration (1: it acts within half a spacing of the wall line; 0: none).
+    pub ghost_lj_r0_dx: f64,
     /// Lennard-Jones strength D, m^2/s^2 (the paper's 1e-2).
     pub lj_strength: f64,
     /// Density, kg/m^3.
@@ -100,7 +103,8 @@ pub struct CavityParams {
     /// every `shepard_every` steps) or `summation` (rho = sum_b m_b W_ab each pass; needs the
     /// complete support of `no_slip_ghosts`).
     pub density: DensityModel,
-    /// Steps between Shepard density renormalisations (0: none).
+    /// Steps between Shepard density renormalisations of the continuity density (0: none;
+    /// not used with `summation`).
     pub shepard_every: u64,
     /// delta-SPH density diffusion coefficient (0: none).
     pub density_diffusion: f64,
@@ -109,7 +113,7 @@ pub struct CavityParams {
     pub cfl: f64,
     pub adaptive_dt: bool,
     /// Steady state: the kinetic energy changes by less than this fraction per reference time
-    /// T = min(L / U, L^2 / nu), over two consecutive windows.
+    /// T = min(L / U, 0.1 L^2 / nu), over two consecutive windows.
     pub steady_tolerance: f64,
     /// Length of a steady-state window, in units of T.
     pub steady_window: f64,
@@ -166,6 +170,15 @@ impl CavityParams {
                 format!(
                     "must be positive and within the kernel support ({support_dx} dx), got {}",
                     self.lj_r0_dx
+                ),
+            ));
+        }
+        if !(self.ghost_lj_r0_dx >= 0.0 && self.ghost_lj_r0_dx <= support_dx) {
+            return Err((
+                "ghost_lj_r0_dx",
+                format!(
+                    "must be zero or positive and within the kernel support ({support_dx} dx), got {}",
+                    self.ghost_lj_r0_dx
                 ),
             ));
         }
@@ -231,9 +244,11 @@ impl CavityParams {
         self.lid_speed() / (self.mach * self.re.sqrt().min(1.0))
     }
 
-    /// Reference time T = min(L / U, L^2 / nu), s.
+    /// Reference time T = min(L / U, 0.1 L^2 / nu), s: the convective time, or at low Re a
+    /// tenth of the viscous time L^2 / nu (the slowest viscous mode of the cavity decays in a
+    /// few hundredths of L^2 / nu, so the flow is steady after some tenths of it).
     pub fn reference_time(&self) -> f64 {
-        (self.side / self.lid_speed()).min(self.side * self.side / self.nu)
+        (self.side / self.lid_speed()).min(0.1 * self.side * self.side / self.nu)
     }
 
     pub fn kernel(&self) -> Kernel {
@@ -336,6 +351,8 @@ pub fn build(p: &CavityParams, dt: f64, stats_every: u64) -> SimResult<Simulatio
                 layers: p.layers(),
                 velocity: [DVec2::ZERO, DVec2::ZERO, lid, DVec2::ZERO],
                 fluid,
+                repulsion: (p.ghost_lj_r0_dx > 0.0)
+                    .then(|| LennardJones::paper(p.ghost_lj_r0_dx * dx, p.lj_strength)),
             })?;
         }
     }
@@ -358,7 +375,8 @@ pub fn build(p: &CavityParams, dt: f64, stats_every: u64) -> SimResult<Simulatio
         // After the fluid plugin: replaces the continuity equation's result in the stage.
         sim.add_system(Stage::Density, SummationDensity::default());
     }
-    if p.shepard_every > 0 {
+    // Renormalising a summation density would only smooth it: the filter goes with continuity.
+    if p.shepard_every > 0 && p.density == DensityModel::Continuity {
         sim.add_system(Stage::Density, ShepardFilter::new(p.shepard_every));
     }
     sim.add_system(
@@ -368,6 +386,7 @@ pub fn build(p: &CavityParams, dt: f64, stats_every: u64) -> SimResult<Simulatio
             every: stats_every.max(1),
             window_start: None,
             calm_windows: 0,
+            samples: Vec::new(),
         },
     );
     Ok(sim)
@@ -405,6 +424,8 @@ pub struct CavityStats {
     /// (time, kinetic energy) at the start of the current steady-state window.
     window_start: Option<(f64, f64)>,
     calm_windows: u32,
+    /// Figures of the logged steps of the current window.
+    samples: Vec<CavityFigures>,
 }
 
 impl CavityStats {
@@ -419,9 +440,10 @@ impl CavityStats {
         s.set("leaked_max", max as f64);
     }
 
-    fn figures(&self, world: &World, res: &mut Resources) {
+    fn figures(&mut self, world: &World, res: &mut Resources) {
         let (e, vmax) = kinetic_energy(world);
         let f = figures(&self.params, world);
+        self.samples.push(f.clone());
         let s = res.expect_mut::<Stats>();
         s.set("kinetic_energy", e);
         s.set("max_speed_over_u", vmax / self.params.lid_speed());
@@ -458,6 +480,7 @@ impl System for CavityStats {
             None => {
                 let (e, _) = kinetic_energy(world);
                 self.window_start = Some((clock.time, e));
+                self.samples.clear();
             }
             Some((t0, e0)) if clock.time >= t0 + window => {
                 let (e, _) = kinetic_energy(world);
@@ -474,6 +497,15 @@ impl System for CavityStats {
                     0
                 };
                 self.window_start = Some((clock.time, e));
+                if let Some(mean) = CavityFigures::mean(&self.samples) {
+                    res.insert(WindowMean {
+                        figures: mean,
+                        samples: self.samples.len(),
+                        from: t0,
+                        to: clock.time,
+                    });
+                }
+                self.samples.clear();
                 if self.calm_windows >= 2 {
                     res.insert(SteadyAt(clock.time));
                     res.expect_mut::<Control>().stop = Some(format!(
@@ -725,19 +757,6 @@ pub fn figures(p: &CavityParams, world: &World) -> CavityFigures {
     let at = |x: f64, y: f64| field.at(DVec2::new(x * l, y * l)) / u;
     let u_at_ghia: Vec<(f64, f64)> = ghia_u().iter().map(|&(y, _)| (y, at(0.5, y).x)).collect();
     let v_at_ghia: Vec<(f64, f64)> = ghia_v().iter().map(|&(x, _)| (x, at(x, 0.5).y)).collect();
-    let dev = |sph: &[(f64, f64)], refr: &[(f64, f64)]| {
-        let d: Vec<f64> = sph
-            .iter()
-            .zip(refr)
-            .filter(|(_, r)| r.0 > 0.0 && r.0 < 1.0)
-            .map(|(s, r)| (s.1 - r.1).abs())
-            .collect();
-        let max = d.iter().fold(0.0f64, |a, &b| a.max(b));
-        let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt();
-        (max, rms)
-    };
-    let (u_max, u_rms) = dev(&u_at_ghia, &ghia_u());
-    let (v_max, v_rms) = dev(&v_at_ghia, &ghia_v());
     let dense = 101;
     let s = |k: usize| k as f64 / (dense - 1) as f64;
     let u_profile = (0..dense)
@@ -765,22 +784,93 @@ pub fn figures(p: &CavityParams, world: &World) -> CavityFigures {
         })
         .collect();
     let stream = StreamFunction::new(p, &field, STREAM_NODES);
-    let (vortex, psi_min) = stream.vortex_centre();
-    CavityFigures {
-        vortex,
-        psi_min,
-        u_at_ghia,
-        v_at_ghia,
-        errors: ProfileErrors {
-            u_max,
-            u_rms,
-            v_max,
-            v_rms,
-        },
-        u_profile,
-        v_profile,
-        stream,
+    CavityFigures::from_fields(u_at_ghia, v_at_ghia, u_profile, v_profile, stream)
+}
+
+impl CavityFigures {
+    /// The vortex centre and the deviations from Ghia's points, from the fields.
+    fn from_fields(
+        u_at_ghia: Vec<(f64, f64)>,
+        v_at_ghia: Vec<(f64, f64)>,
+        u_profile: Vec<(f64, f64)>,
+        v_profile: Vec<(f64, f64)>,
+        stream: StreamFunction,
+    ) -> Self {
+        let dev = |sph: &[(f64, f64)], refr: &[(f64, f64)]| {
+            let d: Vec<f64> = sph
+                .iter()
+                .zip(refr)
+                .filter(|(_, r)| r.0 > 0.0 && r.0 < 1.0)
+                .map(|(s, r)| (s.1 - r.1).abs())
+                .collect();
+            let max = d.iter().fold(0.0f64, |a, &b| a.max(b));
+            let rms = (d.iter().map(|x| x * x).sum::<f64>() / d.len().max(1) as f64).sqrt();
+            (max, rms)
+        };
+        let (u_max, u_rms) = dev(&u_at_ghia, &ghia_u());
+        let (v_max, v_rms) = dev(&v_at_ghia, &ghia_v());
+        let (vortex, psi_min) = stream.vortex_centre();
+        CavityFigures {
+            vortex,
+            psi_min,
+            u_at_ghia,
+            v_at_ghia,
+            errors: ProfileErrors {
+                u_max,
+                u_rms,
+                v_max,
+                v_rms,
+            },
+            u_profile,
+            v_profile,
+            stream,
+        }
     }
+
+    /// The figures of the time-averaged fields of `all` (velocities, profiles and stream
+    /// function averaged node by node; the vortex centre and deviations recomputed from them).
+    pub fn mean(all: &[CavityFigures]) -> Option<CavityFigures> {
+        let first = all.first()?;
+        let k = 1.0 / all.len() as f64;
+        let avg = |get: fn(&CavityFigures) -> &Vec<(f64, f64)>| -> Vec<(f64, f64)> {
+            (0..get(first).len())
+                .map(|i| {
+                    (
+                        get(first)[i].0,
+                        k * all.iter().map(|f| get(f)[i].1).sum::<f64>(),
+                    )
+                })
+                .collect()
+        };
+        let m = first.stream.m;
+        let mut stream = first.stream.clone();
+        for j in 0..m {
+            for i in 0..m {
+                stream.psi[j][i] = k * all.iter().map(|f| f.stream.psi[j][i]).sum::<f64>();
+                stream.vel[j][i] = k * all.iter().map(|f| f.stream.vel[j][i]).sum::<DVec2>();
+            }
+        }
+        Some(CavityFigures::from_fields(
+            avg(|f| &f.u_at_ghia),
+            avg(|f| &f.v_at_ghia),
+            avg(|f| &f.u_profile),
+            avg(|f| &f.v_profile),
+            stream,
+        ))
+    }
+}
+
+/// The figures averaged over the last complete steady-state window (the fields of the logged
+/// steps in it): WCSPH velocities carry acoustic and particle noise of a few per cent of U, and
+/// the instantaneous vortex centre wanders by about 0.01 L with it.
+#[derive(Clone, Debug)]
+pub struct WindowMean {
+    pub figures: CavityFigures,
+    /// Logged steps averaged.
+    pub samples: usize,
+    /// The window, s.
+    pub from: f64,
+    pub to: f64,
 }
 
 #[cfg(test)]
@@ -810,6 +900,6 @@ mod tests {
         let c0 = p.sound_speed();
         let expect = (p.nu * p.lid_speed() / p.side).sqrt() / p.mach;
         assert!((c0 - expect).abs() < 1e-12 * expect);
-        assert!((p.reference_time() - 1.0).abs() < 1e-12);
+        assert!((p.reference_time() - 0.1).abs() < 1e-12);
     }
 }

@@ -18,6 +18,12 @@ use rayon::prelude::*;
 use sph_engine::neighbours::CHUNK;
 use sph_engine::prelude::*;
 
+/// Marks a particle other than a virtual type I particle as a source of the repulsion (e.g.
+/// the first ghost layer of a no-slip wall, as a guard against penetration).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Repulsive;
+sph_engine::logged_marker!(Repulsive, "repulsive");
+
 /// The force law's parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LennardJones {
@@ -85,8 +91,8 @@ impl LennardJones {
     }
 }
 
-/// The BoundaryForces system: adds the repulsion of every virtual type I neighbour closer than
-/// r0 to the acceleration of each fluid particle. Runs over the neighbour lists, so r0 must not
+/// The BoundaryForces system: adds the repulsion of every virtual type I (or [`Repulsive`])
+/// neighbour closer than r0 to the acceleration of each fluid particle. Runs over the neighbour lists, so r0 must not
 /// exceed the kernel support (checked at the start).
 pub struct LennardJonesForce {
     pub law: LennardJones,
@@ -127,7 +133,10 @@ impl System for LennardJonesForce {
         let ns = res.expect::<NeighbourState>();
         let frame = &ns.frame;
         let rows = frame.mask::<Fluid>(world);
-        let wall = frame.mask::<VirtualTypeI>(world);
+        let mut wall = frame.mask::<VirtualTypeI>(world);
+        for (w, r) in wall.iter_mut().zip(frame.mask::<Repulsive>(world)) {
+            *w |= r;
+        }
         frame.gather_into(world, &mut self.acc, Acceleration(DVec2::ZERO));
         let law = self.law;
         let acc = &self.acc;
@@ -167,6 +176,7 @@ impl Plugin for LennardJonesPlugin {
     }
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
         self.law.check()?;
+        sim.registry_mut().register::<Repulsive>();
         sim.add_system(Stage::BoundaryForces, LennardJonesForce::new(self.law));
         Ok(())
     }

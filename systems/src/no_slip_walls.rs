@@ -21,6 +21,7 @@
 
 use crate::background_pressure::BackgroundPressure;
 use crate::fluid::FluidParams;
+use crate::lennard_jones::{LennardJones, LennardJonesPlugin, Repulsive};
 use crate::neighbours::NeighbourState;
 use sph_engine::prelude::*;
 
@@ -40,6 +41,11 @@ pub struct NoSlipWallPlugin {
     /// that reached over them would drag the fluid in its corner into the side wall.
     pub velocity: [DVec2; 4],
     pub fluid: FluidParams,
+    /// A guard against penetration: the first ghost layer (half a spacing outside the walls)
+    /// also repels fluid particles with this Lennard-Jones law. With r0 = dx it acts only on a
+    /// particle closer than half a spacing to the wall line, i.e. nearer than the lattice puts
+    /// the first fluid row. None: pressure alone keeps the fluid in.
+    pub repulsion: Option<LennardJones>,
 }
 
 impl NoSlipWallPlugin {
@@ -86,8 +92,12 @@ impl Plugin for NoSlipWallPlugin {
         }
         sim.registry_mut().register::<WallVelocity>();
         let rho0 = self.fluid.rho0;
+        let first_layer = |p: DVec2| {
+            let out = (self.lo - p).max(p - self.hi).max(DVec2::ZERO);
+            out.max_element() < self.dx
+        };
         for (p, v) in self.ghosts() {
-            sim.world.spawn((
+            let e = sim.world.spawn((
                 VirtualTypeII,
                 Position(p),
                 Velocity(v),
@@ -96,6 +106,12 @@ impl Plugin for NoSlipWallPlugin {
                 Density(rho0),
                 Pressure(0.0),
             ));
+            if self.repulsion.is_some() && first_layer(p) {
+                sim.world.insert_one(e, Repulsive).expect("just spawned");
+            }
+        }
+        if let Some(law) = self.repulsion {
+            sim.add_plugin(&LennardJonesPlugin { law })?;
         }
         sim.add_system(Stage::BoundaryPre, PrescribedWallVelocity);
         sim.add_system(Stage::State, GhostValues);

@@ -7,7 +7,7 @@ use crate::run::{build, execute, RunOutcome};
 use crate::Failure;
 use sph_cases::cavity::{
     figures, ghia_u, ghia_v, ghia_vortex, CavityBoundary, CavityFigures, CavityParams, Leaks,
-    SteadyAt, StreamFunction, STOKES_VORTEX,
+    SteadyAt, StreamFunction, WindowMean, STOKES_VORTEX,
 };
 use sph_cases::{Case, Scene};
 use sph_engine::prelude::*;
@@ -55,7 +55,23 @@ pub fn csv_row(p: &CavityParams, o: &RunOutcome, f: &CavityFigures) -> String {
     )
 }
 
-pub fn print_figures(p: &CavityParams, o: &RunOutcome, f: &CavityFigures) {
+/// The figures a run is judged by: those of the fields averaged over the last steady-state
+/// window when there is one (see `WindowMean`), else those of the final state; and which.
+pub fn final_figures(p: &CavityParams, o: &RunOutcome) -> (CavityFigures, String) {
+    match o.sim.resources.get::<WindowMean>() {
+        Some(w) => (
+            w.figures.clone(),
+            format!(
+                "mean of {} logged steps over t = {:.4}..{:.4} s",
+                w.samples, w.from, w.to
+            ),
+        ),
+        None => (figures(p, &o.sim.world), "final state".into()),
+    }
+}
+
+pub fn print_figures(p: &CavityParams, o: &RunOutcome, f: &CavityFigures, what: &str) {
+    println!("  figures of     {what}");
     let leaks = o.sim.resources.get::<Leaks>().copied().unwrap_or_default();
     match o.sim.resources.get::<SteadyAt>() {
         Some(s) => println!(
@@ -249,8 +265,8 @@ fn profiles_png(path: &Path, runs: &[(&CavityParams, &CavityFigures)]) -> Result
 
 /// After `sph run cavity`: figures, cavity.csv, profiles.png, streamlines.png.
 pub fn report_run(p: &CavityParams, o: &RunOutcome, out: &Path) -> Result<(), Failure> {
-    let f = figures(p, &o.sim.world);
-    print_figures(p, o, &f);
+    let (f, what) = final_figures(p, o);
+    print_figures(p, o, &f, &what);
     write_text(
         &out.join("cavity.csv"),
         &format!("{CSV_HEADER}\n{}\n", csv_row(p, o, &f)),
@@ -286,7 +302,7 @@ fn run_one(
     let mut sim = build(&sc)?;
     sim.start()?;
     let o = execute(sim, &sc, false)?;
-    let f = figures(p, &o.sim.world);
+    let (f, _) = final_figures(p, &o);
     let row = csv_row(p, &o, &f);
     if progress {
         println!("{row}");

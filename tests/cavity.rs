@@ -1,0 +1,186 @@
+//! The shear-driven cavity at reduced size: a steady primary vortex in the right place, no
+//! leaks, leaks where the repulsion is too weak, bit-identical logs at 1 and 2 threads, and
+//! refused settings that name their field.
+
+mod common;
+use common::temp_dir;
+use sph_cases::cavity::{
+    build, figures, CavityBoundary, CavityParams, Leaks, SteadyAt, WindowMean,
+};
+use sph_cases::{Case, Scene};
+use sph_engine::log::{Recorder, RecorderOptions};
+use sph_engine::prelude::*;
+
+/// The built-in scene's cavity (the paper's), resized and at another Re.
+fn cavity(n: usize, re: f64, boundary: CavityBoundary) -> CavityParams {
+    let (scene, _) = sph_cases::load_scene("cavity", &[]).unwrap();
+    let Case::Cavity(mut p) = scene.case else {
+        panic!("cavity is a cavity scene")
+    };
+    p.n = n;
+    p.re = re;
+    p.boundary = boundary;
+    p
+}
+
+#[test]
+fn the_paper_cavity_has_1600_fluid_and_320_wall_particles() {
+    let sim = build(&cavity(40, 100.0, CavityBoundary::LennardJones), 5e-5, 1).unwrap();
+    let n = sph_engine::components::count_kinds(&sim.world);
+    assert_eq!(n[1], 1600, "fluid");
+    assert_eq!(n[2], 320, "virtual type I: 80 per wall");
+}
+
+/// The better treatment (no-slip ghost layers, summation density) at 20 x 20 and Re = 10: the
+/// run reaches the steady-state stop, the primary vortex (the stream function's minimum, from
+/// the fields averaged over the last 5 T window) lies in the upper half, right of centre, and no
+/// particle leaves the cavity. Bounds: the Stokes centre is (0.5, 0.765) and inertia moves it
+/// downstream (+x) as Re grows, so x > 0.5 and y > 0.5 are what any correct solution at Re = 10
+/// gives. -psi_min / (U L) within 20 % of the Stokes value 0.100 (Burggraf 1966; at Re = 10 it
+/// has hardly changed): a weak or doubled vortex fails it, the 20 x 20 resolution (measured
+/// about 7 % low) does not.
+#[test]
+fn re10_20x20_reaches_a_steady_vortex_in_the_upper_right_without_leaks() {
+    let mut p = cavity(20, 10.0, CavityBoundary::NoSlipGhosts);
+    p.density = sph_cases::cavity::DensityModel::Summation;
+    // Windows of 3 T (the scene's 5 T would double the run): the first (from rest) fails, the
+    // next two pass, so the run stops at 0.9 s.
+    p.steady_window = 3.0;
+    let mut sim = build(&p, 2e-4, 200).unwrap();
+    let end = sim.run_until(2.0, |_| {}).unwrap();
+    sim.finish().unwrap();
+    assert!(
+        matches!(end, RunEnd::Stopped(ref why) if why.contains("steady")),
+        "{end:?}"
+    );
+    let steady = sim.resources.get::<SteadyAt>().unwrap().0;
+    assert!(steady < 2.0);
+    let mean = sim.resources.get::<WindowMean>().expect("a window mean");
+    let c = mean.figures.vortex;
+    assert!(c.x > 0.5 && c.x < 0.6, "vortex centre {c:?}");
+    assert!(c.y > 0.5 && c.y < 0.85, "vortex centre {c:?}");
+    let psi = -mean.figures.psi_min;
+    assert!(psi > 0.08 && psi < 0.12, "psi_min {psi}");
+    assert_eq!(sim.resources.get::<Leaks>().unwrap().max, 0);
+    assert_eq!(sim.stats().get("leaked_max"), Some(0.0));
+}
+
+/// The paper's repulsion with D a million times too weak (1e-8 m^2/s^2 against U^2 = 1e-2 at
+/// Re = 100) lets particles through the walls, and the counter in the stats says so, before
+/// the divergence check stops the run.
+#[test]
+fn too_weak_a_repulsion_lets_particles_leak_and_the_counter_says_so() {
+    let mut p = cavity(20, 100.0, CavityBoundary::LennardJones);
+    p.lj_strength = 1e-8;
+    let mut sim = build(&p, 5e-5, 50).unwrap();
+    let r = sim.run_until(0.01, |_| {});
+    sim.finish().unwrap();
+    let leaks = *sim.resources.get::<Leaks>().unwrap();
+    assert!(leaks.max > 0, "{leaks:?} ({r:?})");
+    assert_eq!(sim.stats().get("leaked_max"), Some(leaks.max as f64));
+    // The paper's D = 1e-2 keeps them in over the same time.
+    let p = cavity(20, 100.0, CavityBoundary::LennardJones);
+    let mut sim = build(&p, 5e-5, 50).unwrap();
+    assert_eq!(sim.run_until(0.01, |_| {}).unwrap(), RunEnd::EndTime);
+    sim.finish().unwrap();
+    assert_eq!(sim.resources.get::<Leaks>().unwrap().max, 0);
+}
+
+/// Logs of both treatments are bit-identical at 1 and 2 threads.
+#[test]
+fn logs_are_identical_at_one_and_two_threads() {
+    let dir = temp_dir("cavity-threads");
+    for boundary in CavityBoundary::ALL {
+        let mut p = cavity(16, 100.0, boundary);
+        if boundary == CavityBoundary::NoSlipGhosts {
+            p.density = sph_cases::cavity::DensityModel::Summation;
+        }
+        let scene = Scene {
+            case: Case::Cavity(p.clone()),
+            dt: 5e-5,
+            t_end: 1.0,
+            frame_every: 100,
+            stats_every: 50,
+        };
+        let mut bytes = Vec::new();
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let path = dir.join(format!("{}-{threads}.mcap", boundary.name()));
+            pool.install(|| {
+                let mut sim = build(&p, scene.dt, scene.stats_every).unwrap();
+                sim.add_system(
+                    Stage::Record,
+                    Recorder::create(RecorderOptions {
+                        path: path.clone(),
+                        frame_every: scene.frame_every,
+                        stats_every: scene.stats_every,
+                        scene_name: "cavity".into(),
+                        scene_ron: scene.to_ron(),
+                        point_cloud: None,
+                    })
+                    .unwrap(),
+                );
+                common::run_steps(&mut sim, 300);
+            });
+            bytes.push(std::fs::read(&path).unwrap());
+        }
+        assert!(
+            bytes[0] == bytes[1],
+            "{}: the MCAP files differ between 1 and 2 threads",
+            boundary.name()
+        );
+    }
+}
+
+/// Settings that cannot work are refused, naming the field.
+#[test]
+fn bad_settings_name_their_field() {
+    for (key, value) in [
+        ("h_dx", "0.1"),
+        ("re", "-1"),
+        ("lj_r0_dx", "9"),
+        ("mach", "0.9"),
+        ("n", "2"),
+        ("density", "summation"), // with the paper's single line of wall particles
+    ] {
+        let e = sph_cases::load_scene("cavity", &[(key.into(), value.into())]).unwrap_err();
+        assert!(e.to_string().contains(key), "{key}={value}: {e}");
+    }
+}
+
+/// The vortex finder on a prescribed field: psi = -sin(pi x^a) sin(pi y^b) (in units of L and
+/// U L) vanishes on the walls and has its minimum where x^a = y^b = 1/2; a and b put it at
+/// (0.6, 0.7). Set the particle velocities to u = dpsi/dy, v = -dpsi/dx and find it again. The
+/// bound, 0.01 L, is the stream-function grid's spacing (the parabola fit refines further; the
+/// MLS interpolation of this curved field errs by O(h^2)).
+#[test]
+fn the_vortex_finder_locates_a_prescribed_vortex() {
+    use std::f64::consts::PI;
+    let p = cavity(40, 100.0, CavityBoundary::LennardJones);
+    let mut sim = build(&p, 5e-5, 1).unwrap();
+    let (l, u) = (p.side, p.lid_speed());
+    let a = 0.5f64.ln() / 0.6f64.ln();
+    let b = 0.5f64.ln() / 0.7f64.ln();
+    for (x, v, _) in sim.world.query_mut::<(&Position, &mut Velocity, &Fluid)>() {
+        let (xs, ys) = (x.0.x / l, x.0.y / l);
+        let (f, df) = (
+            (PI * xs.powf(a)).sin(),
+            PI * a * xs.powf(a - 1.0) * (PI * xs.powf(a)).cos(),
+        );
+        let (g, dg) = (
+            (PI * ys.powf(b)).sin(),
+            PI * b * ys.powf(b - 1.0) * (PI * ys.powf(b)).cos(),
+        );
+        v.0 = DVec2::new(-f * dg, df * g) * u;
+    }
+    let f = figures(&p, &sim.world);
+    assert!(
+        (f.vortex - DVec2::new(0.6, 0.7)).abs().max_element() < 0.01,
+        "{:?}",
+        f.vortex
+    );
+    assert!((f.psi_min + 1.0).abs() < 0.02, "{}", f.psi_min);
+}
