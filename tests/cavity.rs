@@ -5,13 +5,13 @@
 mod common;
 use common::temp_dir;
 use sph_cases::cavity::{
-    build, figures, CavityBoundary, CavityParams, Leaks, SteadyAt, WindowMean,
+    build, figures, with_treatment, CavityBoundary, CavityParams, Leaks, SteadyAt, WindowMean,
 };
 use sph_cases::{Case, Scene};
 use sph_engine::log::{Recorder, RecorderOptions};
 use sph_engine::prelude::*;
 
-/// The built-in scene's cavity (the paper's), resized and at another Re.
+/// The built-in scene's cavity, resized, at another Re, with one of the two treatments.
 fn cavity(n: usize, re: f64, boundary: CavityBoundary) -> CavityParams {
     let (scene, _) = sph_cases::load_scene("cavity", &[]).unwrap();
     let Case::Cavity(mut p) = scene.case else {
@@ -19,8 +19,7 @@ fn cavity(n: usize, re: f64, boundary: CavityBoundary) -> CavityParams {
     };
     p.n = n;
     p.re = re;
-    p.boundary = boundary;
-    p
+    with_treatment(&p, boundary)
 }
 
 #[test]
@@ -42,7 +41,6 @@ fn the_paper_cavity_has_1600_fluid_and_320_wall_particles() {
 #[test]
 fn re10_20x20_reaches_a_steady_vortex_in_the_upper_right_without_leaks() {
     let mut p = cavity(20, 10.0, CavityBoundary::NoSlipGhosts);
-    p.density = sph_cases::cavity::DensityModel::Summation;
     // Windows of 3 T (the scene's 5 T would double the run): the first (from rest) fails, the
     // next two pass, so the run stops at 0.9 s.
     p.steady_window = 3.0;
@@ -91,10 +89,7 @@ fn too_weak_a_repulsion_lets_particles_leak_and_the_counter_says_so() {
 fn logs_are_identical_at_one_and_two_threads() {
     let dir = temp_dir("cavity-threads");
     for boundary in CavityBoundary::ALL {
-        let mut p = cavity(16, 100.0, boundary);
-        if boundary == CavityBoundary::NoSlipGhosts {
-            p.density = sph_cases::cavity::DensityModel::Summation;
-        }
+        let p = cavity(16, 100.0, boundary);
         let scene = Scene {
             case: Case::Cavity(p.clone()),
             dt: 5e-5,

@@ -280,6 +280,19 @@ impl CavityParams {
     }
 }
 
+/// The scene `base` with one of the two wall treatments as the sweep and the tests run them:
+/// `lennard_jones` with continuity density (the paper's), `no_slip_ghosts` with summation density.
+pub fn with_treatment(base: &CavityParams, boundary: CavityBoundary) -> CavityParams {
+    CavityParams {
+        boundary,
+        density: match boundary {
+            CavityBoundary::LennardJones => DensityModel::Continuity,
+            CavityBoundary::NoSlipGhosts => DensityModel::Summation,
+        },
+        ..base.clone()
+    }
+}
+
 /// When the run reached steady state (simulated time, s).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SteadyAt(pub f64);

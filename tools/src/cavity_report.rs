@@ -6,8 +6,8 @@ use crate::plot::{self, Axes, FieldPlot, Segment, Series, SeriesStyle};
 use crate::run::{build, execute, RunOutcome};
 use crate::Failure;
 use sph_cases::cavity::{
-    figures, ghia_u, ghia_v, ghia_vortex, CavityBoundary, CavityFigures, CavityParams, Leaks,
-    SteadyAt, StreamFunction, WindowMean, STOKES_VORTEX,
+    figures, ghia_u, ghia_v, ghia_vortex, with_treatment, CavityBoundary, CavityFigures,
+    CavityParams, Leaks, SteadyAt, StreamFunction, WindowMean, STOKES_VORTEX,
 };
 use sph_cases::{Case, Scene};
 use sph_engine::prelude::*;
@@ -208,7 +208,7 @@ fn streamlines_png(
         path,
         &FieldPlot {
             title: format!(
-                "{}: |v|/U and stream lines (psi = 0.01..0.97 psi_min); centre ({:.3}, {:.3}) L",
+                "{}: |v|/U, stream lines; centre ({:.3}, {:.3}) L",
                 label(p),
                 f.vortex.x,
                 f.vortex.y
@@ -287,6 +287,7 @@ struct Done {
     wall_s: f64,
     steady: bool,
     leaked: usize,
+    diverged: Option<String>,
 }
 
 fn run_one(
@@ -314,6 +315,7 @@ fn run_one(
     Ok(Done {
         steady: o.sim.resources.get::<SteadyAt>().is_some(),
         leaked: o.sim.resources.get::<Leaks>().map_or(0, |l| l.max),
+        diverged: o.error.as_ref().map(|e| e.to_string()),
         params: p.clone(),
         figures: f,
         wall_s: o.wall_s,
@@ -337,8 +339,7 @@ pub fn sweep(
         for &re in &base.sweep_re {
             let p = CavityParams {
                 re,
-                boundary,
-                ..base.clone()
+                ..with_treatment(base, boundary)
             };
             by_re.push(run_one(scene, &p, &mut csv, progress)?);
             write_text(&out.join("cavity.csv"), &csv)?;
@@ -350,8 +351,7 @@ pub fn sweep(
             let p = CavityParams {
                 re: 100.0,
                 n,
-                boundary,
-                ..base.clone()
+                ..with_treatment(base, boundary)
             };
             // The Re = 100 run at the scene's resolution is already done.
             if let Some(d) = by_re.iter().find(|d| d.params == p) {
@@ -361,6 +361,7 @@ pub fn sweep(
                     wall_s: d.wall_s,
                     steady: d.steady,
                     leaked: d.leaked,
+                    diverged: d.diverged.clone(),
                 });
                 continue;
             }
@@ -446,21 +447,17 @@ pub fn sweep(
         &pareto,
     )?;
     for d in by_re.iter().chain(&by_n) {
-        if !d.steady || d.leaked > 0 {
-            println!(
-                "  note: {}: {}{}",
-                label(&d.params),
-                if d.steady {
-                    ""
-                } else {
-                    "steady state not reached; "
-                },
-                if d.leaked > 0 {
-                    format!("{} particles leaked", d.leaked)
-                } else {
-                    String::new()
-                }
-            );
+        let mut why = Vec::new();
+        if let Some(e) = &d.diverged {
+            why.push(e.clone());
+        } else if !d.steady {
+            why.push("steady state not reached".to_string());
+        }
+        if d.leaked > 0 {
+            why.push(format!("{} particles leaked", d.leaked));
+        }
+        if !why.is_empty() {
+            println!("  note: {}: {}", label(&d.params), why.join("; "));
         }
     }
     println!(
