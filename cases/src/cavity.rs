@@ -82,10 +82,11 @@ pub struct CavityParams {
     pub wall_spacing_dx: f64,
     /// Lennard-Jones cut-off r0 / dx (0.5: the paper's 1.25e-5 m at n = 40).
     pub lj_r0_dx: f64,
-    /// no_slip_ghosts: cut-off / dx of the same repulsion from the first ghost layer, a guard
-    /// against penetration (1: it acts within half a spacing of the wall line; 0: none).
+    /// no_slip_ghosts: cut-off / dx of the Lennard-Jones repulsion from the first ghost layer, a
+    /// guard against penetration (1: it acts within half a spacing of the wall line; 0: none);
+    /// its strength is D = U^2.
     pub ghost_lj_r0_dx: f64,
-    /// Lennard-Jones strength D, m^2/s^2 (the paper's 1e-2).
+    /// Lennard-Jones strength D of the `lennard_jones` walls, m^2/s^2 (the paper's 1e-2).
     pub lj_strength: f64,
     /// Density, kg/m^3.
     pub rho0: f64,
@@ -364,8 +365,11 @@ pub fn build(p: &CavityParams, dt: f64, stats_every: u64) -> SimResult<Simulatio
                 layers: p.layers(),
                 velocity: [DVec2::ZERO, DVec2::ZERO, lid, DVec2::ZERO],
                 fluid,
+                // The guard's strength follows the flow, D = U^2: enough to stop a particle
+                // approaching at U (the potential inside r0/2 is about 340 D), without the
+                // kicks that the paper's fixed D = 1e-2 m^2/s^2 (10^4 U^2 at Re = 1) would give.
                 repulsion: (p.ghost_lj_r0_dx > 0.0)
-                    .then(|| LennardJones::paper(p.ghost_lj_r0_dx * dx, p.lj_strength)),
+                    .then(|| LennardJones::paper(p.ghost_lj_r0_dx * dx, u * u)),
             })?;
         }
     }
