@@ -92,9 +92,8 @@ pub struct CavityParams {
     pub rho0: f64,
     /// Kinematic viscosity, m^2/s.
     pub nu: f64,
-    /// Mach number of the lid, U / c0 at Re >= 1; below Re = 1 the sound speed is raised to
-    /// sqrt(nu U / L) / mach so that the viscous stresses also compress the fluid by about
-    /// mach^2 only (Morris et al. 1997).
+    /// Mach number of the lid, U / c0 at Re >= 1 / mach; below, the sound speed is raised (see
+    /// `sound_speed`).
     pub mach: f64,
     /// Background pressure / (rho0 c0^2), added to the Tait pressure (0: none, the paper's).
     /// Keeps the pressure positive so that the fluid does not go into tension (see
@@ -240,9 +239,16 @@ impl CavityParams {
         self.re * self.nu / self.side
     }
 
-    /// Speed of sound: U / mach, raised below Re = 1 (see `mach`).
+    /// Speed of sound, the largest of: U / mach (density variations of mach^2 from the flow);
+    /// sqrt(nu U / L) / mach (the same from the viscous stresses, Morris et al. 1997); and
+    /// nu / (L mach^2), which keeps the acoustic crossing time L / c0 below mach^2 of the viscous
+    /// time L^2 / nu. The last one rules below Re = 1 / mach: without it, at Re = 1 (c0 = 10 nu / L)
+    /// the measured vortex centre sat at x = 0.59 L instead of the Stokes 0.50 L (20 x 20).
     pub fn sound_speed(&self) -> f64 {
-        self.lid_speed() / (self.mach * self.re.sqrt().min(1.0))
+        let (u, m) = (self.lid_speed(), self.mach);
+        let viscous = (self.nu * u / self.side).sqrt() / m;
+        let acoustic_time = self.nu / (self.side * m * m);
+        (u / m).max(viscous).max(acoustic_time)
     }
 
     /// Reference time T = min(L / U, 0.1 L^2 / nu), s: the convective time, or at low Re a
@@ -913,10 +919,11 @@ mod tests {
         assert!((p.sound_speed() - 0.1 / p.mach).abs() < 1e-12);
         assert!((p.reference_time() - 0.01).abs() < 1e-15);
         p.re = 0.01;
-        // c0^2 = nu U / (L mach^2): the viscous stress compresses by mach^2.
+        // c0 = nu / (L mach^2): L / c0 is mach^2 of the viscous time.
         let c0 = p.sound_speed();
-        let expect = (p.nu * p.lid_speed() / p.side).sqrt() / p.mach;
+        let expect = p.nu / (p.side * p.mach * p.mach);
         assert!((c0 - expect).abs() < 1e-12 * expect);
+        assert!(c0 > (p.nu * p.lid_speed() / p.side).sqrt() / p.mach);
         assert!((p.reference_time() - 0.1).abs() < 1e-12);
     }
 }
