@@ -25,6 +25,7 @@ pub enum Case {
     HeatPlate(crate::heat_plate::HeatPlateParams),
     StillWater(crate::still_water::StillWaterParams),
     DamBreak(crate::dam_break::DamBreakParams),
+    Cavity(crate::cavity::CavityParams),
 }
 
 impl Case {
@@ -34,6 +35,7 @@ impl Case {
             Case::HeatPlate(_) => sph_engine::log::CloudField::Temperature,
             Case::StillWater(_) => sph_engine::log::CloudField::Pressure,
             Case::DamBreak(_) => sph_engine::log::CloudField::Pressure,
+            Case::Cavity(_) => sph_engine::log::CloudField::Speed,
         }
     }
 
@@ -42,6 +44,7 @@ impl Case {
             Case::HeatPlate(_) => "heat-plate",
             Case::StillWater(_) => "still-water",
             Case::DamBreak(_) => "dam-break",
+            Case::Cavity(_) => "cavity",
         }
     }
 }
@@ -76,6 +79,7 @@ impl Scene {
             Case::HeatPlate(p) => p.validate().map_err(|(f, m)| bad(f, m)),
             Case::StillWater(p) => p.validate().map_err(|(f, m)| bad(f, m)),
             Case::DamBreak(p) => p.validate().map_err(|(f, m)| bad(f, m)),
+            Case::Cavity(p) => p.validate().map_err(|(f, m)| bad(f, m)),
         }
     }
 
@@ -109,6 +113,11 @@ const BUILTINS: &[(&str, &str, &str)] = &[
         "still-water",
         include_str!("../still-water.ron"),
         "still water in an open tank, virtual type II walls (paper 4.2); vs hydrostatics",
+    ),
+    (
+        "cavity",
+        include_str!("../cavity.ron"),
+        "shear-driven cavity, Lennard-Jones or no-slip ghost walls (paper 4.3); vs Ghia et al. 1982",
     ),
 ];
 

@@ -1,6 +1,8 @@
 //! `sph run`: load a scene, run it with a progress bar, write the log and the case's outputs.
 
-use crate::{dam_break_report, default_out, heat_report, still_water_report, Failure};
+use crate::{
+    cavity_report, dam_break_report, default_out, heat_report, still_water_report, Failure,
+};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use sph_cases::{load_scene, Case, Scene};
@@ -78,6 +80,7 @@ pub fn build(scene: &Scene) -> Result<Simulation, Failure> {
         Case::HeatPlate(p) => sph_cases::heat_plate::build(p, scene.dt, scene.stats_every)?,
         Case::StillWater(p) => sph_cases::still_water::build(p, scene.dt, scene.stats_every)?,
         Case::DamBreak(p) => sph_cases::dam_break::build(p, scene.dt, scene.stats_every)?,
+        Case::Cavity(p) => sph_cases::cavity::build(p, scene.dt, scene.stats_every)?,
     };
     Ok(sim)
 }
@@ -149,6 +152,7 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
             Case::HeatPlate(p) => heat_report::sweep(&scene, p, &out, !args.quiet),
             Case::StillWater(p) => still_water_report::study(&scene, p, &out, !args.quiet),
             Case::DamBreak(p) => dam_break_report::sweep(&scene, p, &out, !args.quiet),
+            Case::Cavity(p) => cavity_report::sweep(&scene, p, &out, !args.quiet),
         };
     }
     refuse_to_overwrite(&out.join("run.mcap"), args.force)?;
@@ -231,6 +235,7 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
         Case::HeatPlate(p) => heat_report::report_run(&scene, p, &outcome, &out)?,
         Case::StillWater(p) => still_water_report::report_run(p, outcome, &out, &log_path)?,
         Case::DamBreak(p) => dam_break_report::report_run(p, outcome, &out, &log_path)?,
+        Case::Cavity(p) => cavity_report::report_run(p, &outcome, &out)?,
     }
     println!("  log            {}", log_path.display());
     Ok(())
