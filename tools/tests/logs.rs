@@ -95,6 +95,68 @@ fn resumed_still_water_is_bit_identical() {
 }
 
 #[test]
+fn resumed_dam_breaks_are_bit_identical() {
+    // Geometric walls (reflections, wall images, free-surface marks) and dynamic boundary
+    // particles (variable dt, symplectic), at 8 cm.
+    // (The dynamic treatment steps by about 1e-3 s at this spacing, the geometric by 1e-4 s.)
+    for (boundary, every) in [("geometric", 200), ("dynamic", 20)] {
+        let b = format!("boundary={boundary}");
+        let e = format!("frame_every={every}");
+        resume_matches(
+            "dam-break",
+            &["geometric.dx=0.08", "dynamic.dx=0.08", &b, "t_end=0.3", &e],
+            3,
+        );
+    }
+}
+
+#[test]
+fn inspect_and_replay_read_a_dam_break_log() {
+    let dir = temp_dir("inspect-dam");
+    let out = dir.join("out");
+    run_ok(&[
+        "run",
+        "dam-break",
+        "-q",
+        "--set",
+        "geometric.dx=0.08",
+        "--set",
+        "t_end=0.1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let log = out.join("run.mcap");
+    let text = run_ok(&["inspect", log.to_str().unwrap()]);
+    // 1 m / 8 cm = 12.5 -> 13 columns (rounded half away from zero); 2 m / 8 cm = 25 rows.
+    for want in [
+        "complete",
+        "/particles",
+        "325 fluid",
+        "front",
+        "outside_max",
+    ] {
+        assert!(text.contains(want), "inspect lacks {want}: {text}");
+    }
+    for field in ["pressure", "speed", "density"] {
+        let png = dir.join(format!("{field}.png"));
+        run_ok(&[
+            "replay",
+            log.to_str().unwrap(),
+            "--time",
+            "0.1",
+            "--field",
+            field,
+            "--out",
+            png.to_str().unwrap(),
+        ]);
+        assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+    }
+    for f in ["front.png", "front.csv", "runup.png", "dam-break.csv"] {
+        assert!(out.join(f).exists(), "{f} not written");
+    }
+}
+
+#[test]
 fn inspect_and_replay_read_a_log() {
     let dir = temp_dir("inspect");
     let out = dir.join("out");
