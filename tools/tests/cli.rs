@@ -114,6 +114,32 @@ fn unstable_time_step_is_refused_before_anything_is_written() {
 }
 
 #[test]
+fn a_fluid_block_outside_its_tank_and_bad_wall_settings_are_refused() {
+    let dir = temp_dir("block");
+    let out_dir = dir.join("out");
+    for (set, field) in [
+        ("column_width=5", "column_width"),
+        ("restitution=1.5", "restitution"),
+        ("layers=0", "layers"),
+        ("geometric.dx=-0.01", "geometric.dx"),
+        ("free_surface_threshold=4", "free_surface_threshold"),
+    ] {
+        let out = sph()
+            .args(["run", "dam-break", "-q", "--set", set, "--out"])
+            .arg(&out_dir)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{set}: {err}");
+        assert!(
+            err.contains(field),
+            "{set}: the message does not name {field}: {err}"
+        );
+        assert!(!out_dir.exists(), "{set}: something was written");
+    }
+}
+
+#[test]
 fn a_small_run_writes_its_outputs() {
     let dir = temp_dir("small");
     let out_dir = dir.join("out");
