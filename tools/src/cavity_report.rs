@@ -4,7 +4,7 @@
 
 use crate::plot::{self, Axes, FieldPlot, Segment, Series, SeriesStyle};
 use crate::run::{build, execute, RunOutcome};
-use crate::Failure;
+use crate::{write_text, Failure};
 use sph_cases::cavity::{
     figures, ghia_u, ghia_v, ghia_vortex, with_treatment, CavityBoundary, CavityFigures,
     CavityParams, Leaks, SteadyAt, StreamFunction, WindowMean, STOKES_VORTEX,
@@ -121,13 +121,6 @@ pub fn print_figures(p: &CavityParams, o: &RunOutcome, f: &CavityFigures, what: 
         "  leaks          {} fluid particles outside the cavity now, {} at most",
         leaks.now, leaks.max
     );
-}
-
-fn write_text(path: &Path, text: &str) -> Result<(), Failure> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text)
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|e| Failure::other(format!("{}: {e}", path.display())))
 }
 
 /// Contour segments of the stream function at `level` (marching squares on the node grid), in

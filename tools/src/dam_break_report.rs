@@ -4,16 +4,15 @@
 //! treatments and of where they fail (`--sweep`).
 
 use crate::plot::{self, Axes, FieldPlot, Series, SeriesStyle};
-use crate::run::{build, execute, RunOutcome};
-use crate::Failure;
+use crate::run::{run_recorded, RunOutcome};
+use crate::{write_text, Failure};
 use sph_cases::dam_break::{
     front_against_martin_moyce, interpolate, martin_moyce_variables, ritter_front, Boundary,
     DamBreakParams, Lattice, Snapshots,
 };
 use sph_cases::{Case, Scene};
 use sph_engine::components::count_kinds;
-use sph_engine::log::{LogReader, Recorder, RecorderOptions};
-use sph_engine::prelude::*;
+use sph_engine::log::LogReader;
 use sph_systems::free_surface::SurfacePressure;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -153,13 +152,6 @@ fn csv_row(f: &Finished) -> String {
         fig.energy_loss
     )
     .to_lowercase()
-}
-
-fn write_text(path: &Path, text: &str) -> Result<(), Failure> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text)
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|e| Failure::other(format!("{}: {e}", path.display())))
 }
 
 fn front_csv(runs: &[Finished]) -> String {
@@ -400,23 +392,16 @@ pub fn sweep(
             case: Case::DamBreak(p.clone()),
             ..sc
         };
-        let mut sim = build(&sc)?;
-        if let Err(e) = sim.start() {
-            println!("  [{label}] refused: {e}");
-            continue;
-        }
         let log = out.join(format!("run-{i}.mcap"));
-        let mut rec = Recorder::create(RecorderOptions {
-            path: log.clone(),
-            frame_every: sc.frame_every.max(1),
-            stats_every: sc.stats_every,
-            scene_name: "dam-break".into(),
-            scene_ron: sc.to_ron(),
-            point_cloud: Some(sc.case.cloud_field()),
-        })?;
-        rec.start(&mut sim.world, &mut sim.resources)?;
-        sim.add_system(Stage::Record, rec);
-        let outcome = execute(sim, &sc, progress)?;
+        let outcome = match run_recorded(&sc, &log, true, progress) {
+            Ok(o) => o,
+            Err(e) if e.code == 2 => {
+                // Refused at the start (a setting that cannot work): reported, the study goes on.
+                println!("  [{label}] refused: {}", e.message);
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
         if let Some(e) = &outcome.error {
             println!("  [{label}] {e}");
         }

@@ -98,6 +98,15 @@ pub fn default_out(case: &str) -> PathBuf {
     PathBuf::from("out").join(case)
 }
 
+/// Write a text output (CSV) under a temporary name and rename it into place, so that a
+/// failure never leaves a half-written file; errors name the path.
+pub fn write_text(path: &std::path::Path, text: &str) -> Result<(), Failure> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, text)
+        .and_then(|_| std::fs::rename(&tmp, path))
+        .map_err(|e| Failure::other(format!("{}: {e}", path.display())))
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     // Ctrl-C or SIGTERM: finish the step, close the log, exit 130. A second one kills at once.

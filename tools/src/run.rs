@@ -85,6 +85,30 @@ pub fn build(scene: &Scene) -> Result<Simulation, Failure> {
     Ok(sim)
 }
 
+/// Build and start the scene, record it to `log` (the frames, the stats and, if asked, the
+/// Foxglove point cloud) and run it: what every study does for each of its runs. A scene refused
+/// at the start (a time step above the bound, say) is an error before anything is written.
+pub fn run_recorded(
+    scene: &Scene,
+    log: &std::path::Path,
+    point_cloud: bool,
+    progress: bool,
+) -> Result<RunOutcome, Failure> {
+    let mut sim = build(scene)?;
+    sim.start()?;
+    let mut rec = Recorder::create(RecorderOptions {
+        path: log.to_path_buf(),
+        frame_every: scene.frame_every.max(1),
+        stats_every: scene.stats_every,
+        scene_name: scene.case.name().to_string(),
+        scene_ron: scene.to_ron(),
+        point_cloud: point_cloud.then(|| scene.case.cloud_field()),
+    })?;
+    rec.start(&mut sim.world, &mut sim.resources)?;
+    sim.add_system(Stage::Record, rec);
+    execute(sim, scene, progress)
+}
+
 /// Step `sim` to the scene's end time with an optional progress bar; `finish` is always called,
 /// so the log is complete even when the run diverges. A divergence is returned in the outcome
 /// (`error`), so that studies can report it; other failures are errors.

@@ -2,13 +2,12 @@
 //! pressure.png (the profile against rho g (H - y)), still-water.csv; and the three-way study.
 
 use crate::plot::{self, Axes, Series, SeriesStyle};
-use crate::run::{build, execute, RunOutcome};
-use crate::Failure;
+use crate::run::{run_recorded, RunOutcome};
+use crate::{write_text, Failure};
 use sph_cases::still_water::{figures, pressure_profile, InitialDensity, StillWaterParams};
 use sph_cases::{Case, Scene};
 use sph_engine::components::count_kinds;
-use sph_engine::log::{LogReader, Recorder, RecorderOptions};
-use sph_engine::prelude::*;
+use sph_engine::log::LogReader;
 use sph_systems::fluid::timestep::StepBound;
 use sph_systems::fluid::{Integrator, PressureModel};
 use sph_systems::virtual_type_ii::GhostValues;
@@ -96,13 +95,6 @@ fn print_figures(f: &Finished) {
             b.min_bound
         );
     }
-}
-
-fn write_text(path: &Path, text: &str) -> Result<(), Failure> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text)
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|e| Failure::other(format!("{}: {e}", path.display())))
 }
 
 fn plots(runs: &[Finished], out: &Path) -> Result<(), Failure> {
@@ -217,20 +209,8 @@ pub fn study(
             case: Case::StillWater(p.clone()),
             ..scene.clone()
         };
-        let mut sim = build(&sc)?;
-        sim.start()?;
         let log = out.join(format!("run-{tag}.mcap"));
-        let mut rec = Recorder::create(RecorderOptions {
-            path: log.clone(),
-            frame_every: sc.frame_every,
-            stats_every: sc.stats_every,
-            scene_name: "still-water".into(),
-            scene_ron: sc.to_ron(),
-            point_cloud: None,
-        })?;
-        rec.start(&mut sim.world, &mut sim.resources)?;
-        sim.add_system(Stage::Record, rec);
-        let outcome = execute(sim, &sc, progress)?;
+        let outcome = run_recorded(&sc, &log, false, progress)?;
         if let Some(e) = &outcome.error {
             println!("  [{tag}] {e}");
         }
