@@ -39,19 +39,22 @@ impl NeighbourState {
     /// The neighbours of `a` with their kernel values W (needs [`WantKernelValues`]).
     #[inline]
     pub fn pairs_w(&self, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
-        let (s, e) = (
-            self.list.offsets[a] as usize,
-            self.list.offsets[a + 1] as usize,
-        );
-        self.list.indices[s..e]
-            .iter()
-            .map(|&b| b as usize)
-            .zip(self.pair_w[s..e].iter().copied())
+        self.row_with(a, &self.pair_w)
     }
 
     /// The neighbours of `a` with their kernel gradient factors F.
     #[inline]
     pub fn pairs(&self, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.row_with(a, &self.pair_f)
+    }
+
+    /// The neighbours of `a` zipped with a per-pair column in list order.
+    #[inline]
+    fn row_with<'a>(
+        &'a self,
+        a: usize,
+        column: &'a [f64],
+    ) -> impl Iterator<Item = (usize, f64)> + 'a {
         let (s, e) = (
             self.list.offsets[a] as usize,
             self.list.offsets[a + 1] as usize,
@@ -59,7 +62,7 @@ impl NeighbourState {
         self.list.indices[s..e]
             .iter()
             .map(|&b| b as usize)
-            .zip(self.pair_f[s..e].iter().copied())
+            .zip(column[s..e].iter().copied())
     }
 
     /// Call `f(j, x - x_j)` for every particle j within the search radius of the point `x`.
