@@ -430,7 +430,7 @@ pub fn figures(p: &DamBreakParams, world: &World, ns: Option<&NeighbourState>) -
     let mut f = DamBreakFigures::default();
     let neighbours: Vec<usize> = match ns {
         Some(ns) => (0..ns.frame.len())
-            .map(|a| ns.pairs(a).filter(|(_, fr)| *fr != 0.0).count())
+            .map(|a| ns.neighbours(a).count())
             .collect(),
         None => Vec::new(),
     };

@@ -15,7 +15,7 @@ use glam::DVec2;
 use rayon::prelude::*;
 
 /// Particles per parallel task: fixed, so that the work split never depends on the thread count.
-pub const CHUNK: usize = 512;
+pub const CHUNK: usize = 128;
 
 /// Neighbours of every particle in compressed rows; a particle is not its own neighbour.
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -150,7 +150,7 @@ impl System for LennardJonesForce {
                     let a = c * CHUNK + k;
                     let mut f = acc[a].0;
                     if rows[a] {
-                        for (b, _) in ns.pairs(a) {
+                        for b in ns.neighbours(a) {
                             if wall[b] {
                                 f += law.acceleration(ns.delta(a, b));
                             }

@@ -2,30 +2,39 @@
 
 use rayon::prelude::*;
 use sph_engine::frame::ParticleFrame;
-use sph_engine::neighbours::{CellGrid, NeighbourList, Periodicity, CHUNK};
+use sph_engine::neighbours::{CellGrid, NeighbourList, Periodicity};
 use sph_engine::prelude::*;
 
 /// The frame and neighbour lists of the current step, shared by every pair loop.
 pub struct NeighbourState {
     pub frame: ParticleFrame,
+    /// Candidate lists: every pair closer than the support plus the Verlet skin at the last
+    /// rebuild, each row sorted by index. Pair loops go through [`NeighbourState::pairs`], which
+    /// keeps the pairs within the support.
     pub list: NeighbourList,
     /// The cell grid the lists came from, for queries at arbitrary points (probes, ghost images).
     pub grid: CellGrid,
-    /// Kernel gradient factor F = (dW/dr)/r of each pair, in list order: grad_a W_ab = x_ab F.
-    /// Computed once per rebuild and shared by every pair loop of the step.
-    pub pair_f: Vec<f64>,
-    /// Kernel value W of each pair, in list order; filled only when a system asked for it by
-    /// inserting the [`WantKernelValues`] resource (empty otherwise).
-    pub pair_w: Vec<f64>,
+    /// The kernel the pair factors are evaluated with.
+    pub kernel: Kernel,
     /// Mirror images across wall planes, per particle (empty without such walls); rebuilt
     /// each step by [`crate::wall_images::WallImageBuilder`].
     pub images: crate::wall_images::ImagePairs,
     /// Periodic directions (none for most scenes): pair differences use the minimum image.
     pub periodicity: Periodicity,
-    /// The kernel support (lists may hold pairs somewhat beyond it, with F = 0).
+    /// The kernel support (the lists may hold pairs beyond it: the skin).
     pub radius: f64,
     /// Incremented at each rebuild, so that systems caching per-pair data know when to redo it.
     pub version: u64,
+}
+
+/// One pair (a, b) within the kernel support: b, x_ab = x_a - x_b, and the kernel gradient
+/// factor F = (dW/dr)/r, so that grad_a W_ab = x_ab F.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Pair {
+    pub b: usize,
+    pub x_ab: DVec2,
+    pub r: f64,
+    pub f: f64,
 }
 
 impl NeighbourState {
@@ -36,33 +45,92 @@ impl NeighbourState {
             .delta(self.frame.positions[a], self.frame.positions[b])
     }
 
-    /// The neighbours of `a` with their kernel values W (needs [`WantKernelValues`]).
+    /// The pairs of `a` within the support (0 < r < support), in index order of b. The
+    /// factors are evaluated here, in the loop that uses them: storing them per step cost more
+    /// than the square roots (a pass writing every pair, and a second one dropping the skin).
     #[inline]
-    pub fn pairs_w(&self, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
-        self.row_with(a, &self.pair_w)
+    pub fn pair_rows(&self, a: usize) -> impl Iterator<Item = Pair> + '_ {
+        let r2_max = self.radius * self.radius;
+        let xa = self.frame.positions[a];
+        self.list.of(a).iter().filter_map(move |&b| {
+            let b = b as usize;
+            let x_ab = self.periodicity.delta(xa, self.frame.positions[b]);
+            let r2 = x_ab.length_squared();
+            (r2 > 0.0 && r2 < r2_max).then(|| {
+                let r = r2.sqrt();
+                Pair {
+                    b,
+                    x_ab,
+                    r,
+                    f: self.kernel.f_over_r(r),
+                }
+            })
+        })
+    }
+
+    /// The neighbours b of `a` within the support (those of [`NeighbourState::pair_rows`]),
+    /// without their kernel factors.
+    #[inline]
+    pub fn neighbours(&self, a: usize) -> impl Iterator<Item = usize> + '_ {
+        let r2_max = self.radius * self.radius;
+        let xa = self.frame.positions[a];
+        self.list
+            .of(a)
+            .iter()
+            .map(|&b| b as usize)
+            .filter(move |&b| {
+                let r2 = self
+                    .periodicity
+                    .delta(xa, self.frame.positions[b])
+                    .length_squared();
+                r2 > 0.0 && r2 < r2_max
+            })
+    }
+
+    /// The pairs of [`NeighbourState::pair_rows`], written into `buf` (reused from row to
+    /// row; the slice returned holds this row). For the hot pair loops: the candidates are
+    /// filtered without a branch (a skin pair would otherwise cost a misprediction) and the
+    /// square roots and kernel factors are then taken in one tight loop.
+    #[inline]
+    pub fn pairs_into<'b>(&self, a: usize, buf: &'b mut Vec<Pair>) -> &'b [Pair] {
+        let row = self.list.of(a);
+        if buf.len() < row.len() {
+            buf.resize(row.len(), Pair::default());
+        }
+        let r2_max = self.radius * self.radius;
+        let xa = self.frame.positions[a];
+        let mut k = 0;
+        for &b in row {
+            let b = b as usize;
+            let x_ab = self.periodicity.delta(xa, self.frame.positions[b]);
+            let r2 = x_ab.length_squared();
+            // r is kept as r^2 until the second loop.
+            buf[k] = Pair {
+                b,
+                x_ab,
+                r: r2,
+                f: 0.0,
+            };
+            k += usize::from(r2 > 0.0 && r2 < r2_max);
+        }
+        let pairs = &mut buf[..k];
+        for p in pairs.iter_mut() {
+            p.r = p.r.sqrt();
+            p.f = self.kernel.f_over_r(p.r);
+        }
+        pairs
     }
 
     /// The neighbours of `a` with their kernel gradient factors F.
     #[inline]
     pub fn pairs(&self, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
-        self.row_with(a, &self.pair_f)
+        self.pair_rows(a).map(|p| (p.b, p.f))
     }
 
-    /// The neighbours of `a` zipped with a per-pair column in list order.
+    /// The neighbours of `a` (the pairs of [`NeighbourState::pairs`]) with their kernel values W.
     #[inline]
-    fn row_with<'a>(
-        &'a self,
-        a: usize,
-        column: &'a [f64],
-    ) -> impl Iterator<Item = (usize, f64)> + 'a {
-        let (s, e) = (
-            self.list.offsets[a] as usize,
-            self.list.offsets[a + 1] as usize,
-        );
-        self.list.indices[s..e]
-            .iter()
-            .map(|&b| b as usize)
-            .zip(column[s..e].iter().copied())
+    pub fn pairs_w(&self, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.pair_rows(a).map(|p| (p.b, self.kernel.w(p.r)))
     }
 
     /// Call `f(j, x - x_j)` for every particle j within the search radius of the point `x`.
@@ -78,17 +146,12 @@ impl NeighbourState {
     }
 }
 
-/// Insert this resource (at build) to have [`NeighbourState::pair_w`] filled each step: the
-/// kernel values then cost one polynomial per pair in the pass that already computes r.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct WantKernelValues;
-
 /// Builds [`NeighbourState`]: once when particles never move; otherwise as a Verlet list. The
 /// lists hold every pair closer than support + skin and are rebuilt only when some particle has
 /// moved more than skin/2 since the last build (so no pair can have come within the support
-/// unseen); in between, only the kernel factors are recomputed. Each particle's list is sorted by
-/// index and pairs beyond the support get F = 0, which adds exact zeros: sums do not depend on
-/// when the list was built, so a run restored from a log continues bit for bit.
+/// unseen). Each particle's list is sorted by index and the pairs beyond the support are
+/// skipped: sums do not depend on when the list was built, so a run restored from a log
+/// continues bit for bit.
 pub struct NeighbourSearch {
     pub kernel: Kernel,
     /// Particles never move: build once (and again only if particles are added or removed).
@@ -97,16 +160,8 @@ pub struct NeighbourSearch {
     pub skin: f64,
     /// Positions at the last build.
     anchor: Vec<DVec2>,
-    /// Index of the reverse of each pair (see `mirror_pairs`).
-    mirror: Vec<u32>,
     /// Full rebuilds after the first (logged as the `neighbour_rebuilds` stat).
     rebuilds: u64,
-    /// Scratch for `kernel_factors`: F and W of the pairs with a < b.
-    half: Vec<f64>,
-    half_w: Vec<f64>,
-    /// The Verlet lists (support + skin) and their factors; `NeighbourState::list` holds the
-    /// pairs within the support only, so that pair loops do no work on the skin.
-    verlet: NeighbourList,
 }
 
 impl NeighbourSearch {
@@ -116,11 +171,7 @@ impl NeighbourSearch {
             static_particles,
             skin,
             anchor: Vec::new(),
-            mirror: Vec::new(),
             rebuilds: 0,
-            half: Vec::new(),
-            half_w: Vec::new(),
-            verlet: NeighbourList::default(),
         }
     }
 
@@ -135,48 +186,26 @@ impl NeighbourSearch {
             CellGrid::build_periodic(&frame.positions, list_radius, periodicity)
                 .map_err(|m| SimError::config("periodicity", m))?
         };
-        let mut verlet = grid.neighbour_list(&frame.positions, list_radius);
-        sort_rows(&mut verlet);
-        self.mirror = mirror_pairs(&verlet);
-        self.verlet = verlet;
+        let mut list = grid.neighbour_list(&frame.positions, list_radius);
+        sort_rows(&mut list);
         let version = res.get::<NeighbourState>().map_or(0, |s| s.version + 1);
-        let mut ns = NeighbourState {
+        self.anchor.clone_from(&frame.positions);
+        res.insert(NeighbourState {
             frame,
-            list: NeighbourList::default(),
+            list,
             grid,
-            pair_f: Vec::new(),
-            pair_w: Vec::new(),
+            kernel: self.kernel,
             images: Default::default(),
             periodicity,
             radius,
             version,
-        };
-        self.update_pairs(&mut ns, res.contains::<WantKernelValues>());
-        self.anchor.clone_from(&ns.frame.positions);
-        res.insert(ns);
+        });
         Ok(())
     }
 
-    /// Kernel factors of the Verlet pairs at the frame's positions, and the lists of the pairs
-    /// within the support.
-    fn update_pairs(&mut self, ns: &mut NeighbourState, want_w: bool) {
-        let (positions, periodicity) = (&ns.frame.positions, ns.periodicity);
-        let delta = |a: usize, b: usize| periodicity.delta(positions[a], positions[b]);
-        kernel_factors(
-            &self.verlet,
-            delta,
-            &self.kernel,
-            &self.mirror,
-            (&mut self.half, want_w.then_some(&mut self.half_w)),
-            &mut ns.list,
-            (&mut ns.pair_f, want_w.then_some(&mut ns.pair_w)),
-        );
-    }
-
-    /// Move the frame to the current positions and recompute the kernel factors; false if a
-    /// particle moved too far for the lists to stay complete.
+    /// Move the frame to the current positions; false if a particle moved too far for the
+    /// lists to stay complete.
     fn refresh(&mut self, world: &World, res: &mut Resources) -> bool {
-        let want_w = res.contains::<WantKernelValues>();
         let Some(ns) = res.get_mut::<NeighbourState>() else {
             return false;
         };
@@ -194,7 +223,6 @@ impl NeighbourSearch {
         if moved_far {
             return false;
         }
-        self.update_pairs(ns, want_w);
         ns.version += 1;
         true
     }
@@ -214,137 +242,6 @@ fn sort_rows(list: &mut NeighbourList) {
     rows.par_iter_mut()
         .with_min_len(256)
         .for_each(|r| r.sort_unstable());
-}
-
-/// For each pair (a, b), the index of (b, a) in the lists (they are symmetric and sorted).
-fn mirror_pairs(list: &NeighbourList) -> Vec<u32> {
-    let n = list.len();
-    let parts: Vec<Vec<u32>> = (0..n)
-        .into_par_iter()
-        .step_by(CHUNK)
-        .map(|start| {
-            let end = (start + CHUNK).min(n);
-            let mut out = Vec::new();
-            for a in start..end {
-                for &b in list.of(a) {
-                    let row = list.of(b as usize);
-                    let k = row
-                        .binary_search(&(a as u32))
-                        .expect("neighbour lists are symmetric");
-                    out.push(list.offsets[b as usize] + k as u32);
-                }
-            }
-            out
-        })
-        .collect();
-    parts.concat()
-}
-
-/// The pairs of `list` within the support (into `out`) with their factors F = (dW/dr)/r at
-/// the frame's positions (into `values`), in list order. F is symmetric, so it is evaluated for pairs with a < b only (into `half`) and copied
-/// to (b, a): half the square roots and divisions of this pass, the costliest of the stage.
-/// Both buffers are reused from step to step: fresh ones would be mapped and zeroed each time.
-fn kernel_factors(
-    list: &NeighbourList,
-    delta: impl Fn(usize, usize) -> DVec2 + Sync,
-    kernel: &Kernel,
-    mirror: &[u32],
-    (half, half_w): (&mut Vec<f64>, Option<&mut Vec<f64>>),
-    out: &mut NeighbourList,
-    (values, values_w): (&mut Vec<f64>, Option<&mut Vec<f64>>),
-) {
-    let n = list.len();
-    let pairs = list.pair_count();
-    half.resize(pairs, 0.0);
-    let want_w = half_w.is_some();
-    let mut no_w = Vec::new();
-    let half_w = half_w.unwrap_or(&mut no_w);
-    half_w.resize(if want_w { pairs } else { 0 }, 0.0);
-    // Split `half` at the row-chunk boundaries so that chunks fill their own slices in parallel.
-    let mut slices: Vec<(usize, &mut [f64], &mut [f64])> = Vec::with_capacity(n / CHUNK + 1);
-    let mut rest: &mut [f64] = half;
-    let mut rest_w: &mut [f64] = half_w;
-    for start in (0..n).step_by(CHUNK) {
-        let end = (start + CHUNK).min(n);
-        let len = (list.offsets[end] - list.offsets[start]) as usize;
-        let (head, tail) = rest.split_at_mut(len);
-        let (head_w, tail_w) = rest_w.split_at_mut(if want_w { len } else { 0 });
-        slices.push((start, head, head_w));
-        rest = tail;
-        rest_w = tail_w;
-    }
-    slices.par_iter_mut().for_each(|(start, slot, slot_w)| {
-        let end = (*start + CHUNK).min(n);
-        let mut k = 0;
-        for a in *start..end {
-            for &b in list.of(a) {
-                let b = b as usize;
-                if b > a {
-                    let r = delta(a, b).length();
-                    slot[k] = kernel.f_over_r(r);
-                    if want_w {
-                        slot_w[k] = kernel.w(r);
-                    }
-                } else {
-                    slot[k] = 0.0;
-                }
-                k += 1;
-            }
-        }
-    });
-    // The pairs within the support, with their factors: mirrored where a > b, in list order.
-    let half = &*half;
-    let half_w = &*half_w;
-    // Per chunk: row counts, neighbour indices, F and W.
-    type Part = (Vec<u32>, Vec<u32>, Vec<f64>, Vec<f64>);
-    let parts: Vec<Part> = (0..n)
-        .into_par_iter()
-        .step_by(CHUNK)
-        .map(|start| {
-            let end = (start + CHUNK).min(n);
-            let cap = (list.offsets[end] - list.offsets[start]) as usize;
-            let (mut counts, mut idx, mut vals, mut vals_w) = (
-                Vec::with_capacity(end - start),
-                Vec::with_capacity(cap),
-                Vec::with_capacity(cap),
-                Vec::with_capacity(if want_w { cap } else { 0 }),
-            );
-            for a in start..end {
-                let before = idx.len();
-                let (s, e) = (list.offsets[a] as usize, list.offsets[a + 1] as usize);
-                for (p, &b) in (s..e).zip(&list.indices[s..e]) {
-                    let m = mirror[p] as usize;
-                    let q = if m < p { m } else { p };
-                    let f = half[q];
-                    if f != 0.0 {
-                        idx.push(b);
-                        vals.push(f);
-                        if want_w {
-                            vals_w.push(half_w[q]);
-                        }
-                    }
-                }
-                counts.push((idx.len() - before) as u32);
-            }
-            (counts, idx, vals, vals_w)
-        })
-        .collect();
-    out.offsets.clear();
-    out.offsets.push(0u32);
-    out.indices.clear();
-    values.clear();
-    let mut no_w = Vec::new();
-    let values_w = values_w.unwrap_or(&mut no_w);
-    values_w.clear();
-    for (counts, idx, vals, vals_w) in parts {
-        for c in counts {
-            let last = *out.offsets.last().expect("starts with 0");
-            out.offsets.push(last + c);
-        }
-        out.indices.extend_from_slice(&idx);
-        values.extend_from_slice(&vals);
-        values_w.extend_from_slice(&vals_w);
-    }
 }
 
 impl System for NeighbourSearch {

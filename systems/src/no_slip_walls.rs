@@ -164,7 +164,7 @@ impl System for GhostValues {
         // result does not depend on whether that system has run yet in this pass.
         for g in (0..frame.len()).filter(|&g| is_ghost[g]) {
             let (mut sv, mut sp, mut sw) = (DVec2::ZERO, 0.0, 0.0);
-            for (b, _) in ns.pairs(g) {
+            for b in ns.neighbours(g) {
                 if fluid[b] {
                     let w = kernel.w(ns.delta(g, b).length());
                     sv += v[b].0 * w;

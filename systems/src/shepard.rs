@@ -67,7 +67,7 @@ impl System for ShepardFilter {
                     }
                     let mut num = mass[a].0 * w0;
                     let mut den = mass[a].0 / rho[a].0 * w0;
-                    for (b, _) in ns.pairs(a) {
+                    for b in ns.neighbours(a) {
                         if has_rho[b] && rho[b].0 > 0.0 {
                             let w = kernel.w(ns.delta(a, b).length());
                             num += mass[b].0 * w;

@@ -49,7 +49,7 @@ impl System for SummationDensity {
                         continue;
                     }
                     let mut sum = mass[a].0 * w0;
-                    for (b, _) in ns.pairs(a) {
+                    for b in ns.neighbours(a) {
                         sum += mass[b].0 * kernel.w(ns.delta(a, b).length());
                     }
                     *o = Density(sum);

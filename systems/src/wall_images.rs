@@ -134,7 +134,7 @@ fn images_of(
     };
     // Every image within reach of a comes from a neighbour of a (or a): a point and its image
     // lie on opposite sides, so |x_a - x_b'| >= |x_a - x_b| for b on a's side of the wall.
-    let sources = std::iter::once(a).chain(ns.pairs(a).map(|(b, _)| b));
+    let sources = std::iter::once(a).chain(ns.neighbours(a));
     for b in sources {
         let xb = ns.frame.positions[b];
         for (i, &k) in near.iter().enumerate() {

@@ -96,6 +96,7 @@ impl System for Continuity {
             .par_chunks_mut(CHUNK)
             .enumerate()
             .for_each(|(c, out)| {
+                let mut buf = Vec::new();
                 for (k, o) in out.iter_mut().enumerate() {
                     let a = c * CHUNK + k;
                     if !rows[a] {
@@ -105,8 +106,9 @@ impl System for Continuity {
                     let mut diff = 0.0;
                     // Real neighbours, then wall images (mirrored velocity).
                     let real = ns
-                        .pairs(a)
-                        .map(|(bi, fr)| (bi, ns.delta(a, bi), fr, vel[bi].0));
+                        .pairs_into(a, &mut buf)
+                        .iter()
+                        .map(|p| (p.b, p.x_ab, p.f, vel[p.b].0));
                     let images = ns.images.of(a).iter().map(|im| {
                         let bi = im.b as usize;
                         (bi, im.delta, im.f, im.velocity(vel[bi].0))

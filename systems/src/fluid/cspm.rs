@@ -75,9 +75,8 @@ impl System for CspmDensity {
                     let mut g = DVec2::ZERO;
                     let mut l = [0.0f64; 3];
                     let real = ns
-                        .pairs_w(a)
-                        .zip(ns.pairs(a))
-                        .map(|((b, w), (_, fr))| (b, ns.delta(a, b), w, fr));
+                        .pair_rows(a)
+                        .map(|p| (p.b, p.x_ab, ns.kernel.w(p.r), p.f));
                     let images = ns
                         .images
                         .of(a)

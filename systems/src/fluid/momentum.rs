@@ -94,7 +94,6 @@ impl System for Momentum {
         let eta2 = FluidParams::eta2(h);
         let two_nu = 2.0 * f.nu;
         let av = f.alpha * f.c0;
-        let difference = f.gradient == PressureGradient::Difference;
         let cspm = f.gradient == PressureGradient::Cspm;
         self.out.clear();
         self.out.resize(frame.len(), Acceleration(DVec2::ZERO));
@@ -108,6 +107,8 @@ impl System for Momentum {
             .zip(self.rate_out.par_chunks_mut(CHUNK))
             .enumerate()
             .for_each(|(c, ((out, mu_out), rate_out))| {
+                // This task's pair scratch (see NeighbourState::pairs_into).
+                let mut buf = Vec::new();
                 let outs = out
                     .iter_mut()
                     .zip(mu_out.iter_mut())
@@ -120,35 +121,26 @@ impl System for Momentum {
                     }
                     let na = nb[a];
                     let inv_rho_a = 1.0 / na.rho;
-                    // Real neighbours, then wall images (mirrored velocity, same p and rho):
-                    // two plain loops over one inlined pair function (a chained iterator
-                    // would test which half it is in at every pair).
                     let ctx = PairContext {
                         na: &na,
                         inv_rho_a,
                         want_rate,
                         want_acc,
                         terms: &terms,
-                        form: if difference {
-                            Form::Difference
-                        } else if cspm {
-                            Form::Cspm
-                        } else {
-                            Form::Symmetric
-                        },
                         eta2,
                         h,
                         av,
                         two_nu,
                     };
-                    let mut acc = Sums::default();
-                    for (bi, fr) in ns.pairs(a) {
-                        acc.pair(&ctx, &nb[bi], ns.delta(a, bi), fr, nb[bi].v);
-                    }
-                    for im in ns.images.of(a) {
-                        let b = &nb[im.b as usize];
-                        acc.pair(&ctx, b, im.delta, im.f, im.velocity(b.v));
-                    }
+                    let acc = match f.gradient {
+                        PressureGradient::Symmetric => {
+                            row_sums::<SYMMETRIC>(&ctx, ns, a, nb, &mut buf)
+                        }
+                        PressureGradient::Difference => {
+                            row_sums::<DIFFERENCE>(&ctx, ns, a, nb, &mut buf)
+                        }
+                        PressureGradient::Cspm => row_sums::<CSPM>(&ctx, ns, a, nb, &mut buf),
+                    };
                     let Sums {
                         mut acc_p,
                         acc_v,
@@ -176,11 +168,33 @@ impl System for Momentum {
     }
 }
 
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Form {
-    Symmetric,
-    Difference,
-    Cspm,
+/// The pressure-gradient forms as const parameters: each gets its own copy of the pair loop,
+/// without a test of the form at every pair.
+const SYMMETRIC: u8 = 0;
+const DIFFERENCE: u8 = 1;
+const CSPM: u8 = 2;
+
+/// The sums of particle a's row: real neighbours, then wall images (mirrored velocity, same
+/// p and rho), as two plain loops over one inlined pair function (a chained iterator would
+/// test which half it is in at every pair).
+#[inline(always)]
+fn row_sums<const FORM: u8>(
+    ctx: &PairContext,
+    ns: &NeighbourState,
+    a: usize,
+    nb: &[NeighbourData],
+    buf: &mut Vec<crate::neighbours::Pair>,
+) -> Sums {
+    let mut acc = Sums::default();
+    for p in ns.pairs_into(a, buf) {
+        let b = &nb[p.b];
+        acc.pair::<FORM>(ctx, b, p.x_ab, p.f, b.v);
+    }
+    for im in ns.images.of(a) {
+        let b = &nb[im.b as usize];
+        acc.pair::<FORM>(ctx, b, im.delta, im.f, im.velocity(b.v));
+    }
+    acc
 }
 
 /// What the pair function needs of particle a and the run.
@@ -190,7 +204,6 @@ struct PairContext<'a> {
     want_rate: bool,
     want_acc: bool,
     terms: &'a RateTerms,
-    form: Form,
     eta2: f64,
     h: f64,
     av: f64,
@@ -215,7 +228,14 @@ struct Sums {
 
 impl Sums {
     #[inline(always)]
-    fn pair(&mut self, c: &PairContext, b: &NeighbourData, x_ab: DVec2, fr: f64, v_b: DVec2) {
+    fn pair<const FORM: u8>(
+        &mut self,
+        c: &PairContext,
+        b: &NeighbourData,
+        x_ab: DVec2,
+        fr: f64,
+        v_b: DVec2,
+    ) {
         let na = c.na;
         let v_ab = na.v - v_b;
         let r2 = x_ab.length_squared();
@@ -236,9 +256,9 @@ impl Sums {
             return;
         }
         let grad = x_ab * fr;
-        let mut scalar = match c.form {
-            Form::Difference => -b.vol * (b.p - na.p) * c.inv_rho_a,
-            Form::Cspm => {
+        let mut scalar = match FORM {
+            DIFFERENCE => -b.vol * (b.p - na.p) * c.inv_rho_a,
+            CSPM => {
                 self.g += grad * (b.vol * (b.p - na.p));
                 let w = -b.vol * fr;
                 self.l[0] += w * x_ab.x * x_ab.x;
@@ -246,7 +266,7 @@ impl Sums {
                 self.l[2] += w * x_ab.y * x_ab.y;
                 0.0
             }
-            Form::Symmetric => -b.m * (na.p_rho2 + b.p_rho2),
+            _ => -b.m * (na.p_rho2 + b.p_rho2),
         };
         let mu = c.h * v_ab.dot(x_ab) * inv_d;
         // Pairs beyond the support (Verlet skin) take no part, in the bound too.

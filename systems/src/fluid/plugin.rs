@@ -97,7 +97,6 @@ impl Plugin for FluidPlugin {
         sim.resources.insert(self.params);
         if self.cspm_density_every > 0 {
             // Before continuity: the rates then use the corrected density.
-            sim.resources.insert(crate::neighbours::WantKernelValues);
             sim.add_system(Stage::Density, CspmDensity::new(self.cspm_density_every));
         }
         if !self.fused_continuity {
