@@ -10,7 +10,7 @@
 //! image terms of its row after the real ones (no image: nothing to add).
 
 use crate::neighbours::NeighbourState;
-use crate::walls::{NearWalls, Walls};
+use crate::walls::{NearWalls, Segment, Walls};
 use rayon::prelude::*;
 use sph_engine::neighbours::CHUNK;
 use sph_engine::prelude::*;
@@ -134,12 +134,16 @@ fn images_of(
     };
     // Every image within reach of a comes from a neighbour of a (or a): a point and its image
     // lie on opposite sides, so |x_a - x_b'| >= |x_a - x_b| for b on a's side of the wall.
+    // A point is mirrored across a wall only when it lies beside it (projects onto the
+    // segment): past the end of a wall piece, at a convex corner (the top of a block on the
+    // floor), its mirror image would land in the fluid.
+    let beside = |w: &Segment, x: DVec2| w.side(x) >= 0.0 && (0.0..=1.0).contains(&w.along(x));
     let sources = std::iter::once(a).chain(ns.neighbours(a));
     for b in sources {
         let xb = ns.frame.positions[b];
         for (i, &k) in near.iter().enumerate() {
             let wk = &walls.segments[k];
-            if wk.side(xb) < 0.0 {
+            if !beside(wk, xb) {
                 continue;
             }
             let once = wk.mirror(xb);
@@ -147,7 +151,7 @@ fn images_of(
             push(b, once, rk);
             for &m in &near[i + 1..] {
                 let wm = &walls.segments[m];
-                if wm.normal().dot(wk.normal()).abs() < RIGHT_ANGLE && wm.side(xb) >= 0.0 {
+                if wm.normal().dot(wk.normal()).abs() < RIGHT_ANGLE && beside(wm, xb) {
                     push(b, wm.mirror(once), compose(reflection(wm.normal()), rk));
                 }
             }

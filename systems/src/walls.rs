@@ -39,6 +39,13 @@ impl Segment {
         x - 2.0 * self.side(x) * self.normal()
     }
 
+    /// Where `x` projects onto the segment's line, as the fraction of the way from a to b
+    /// (in [0, 1] when beside the segment).
+    pub fn along(&self, x: DVec2) -> f64 {
+        let d = self.b - self.a;
+        (x - self.a).dot(d) / d.length_squared()
+    }
+
     /// Distance from `x` to the segment (not its line).
     pub fn distance(&self, x: DVec2) -> f64 {
         let d = self.b - self.a;
