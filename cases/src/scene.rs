@@ -1,7 +1,7 @@
 //! The scene file format: which case, its parameters, and the run settings.
 
 use serde::{Deserialize, Serialize};
-use sph_engine::scene::{apply_overrides, parse_ron, SceneError};
+use sph_engine::scene::{apply_overrides, field_line, parse_ron, SceneError};
 
 /// A scene: one case and how long and how often to log.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -26,6 +26,8 @@ pub enum Case {
     StillWater(crate::still_water::StillWaterParams),
     DamBreak(crate::dam_break::DamBreakParams),
     Cavity(crate::cavity::CavityParams),
+    /// A free-form scene: fluid blocks and walls of any shape.
+    Fluid(crate::fluid_scene::FluidSceneParams),
 }
 
 impl Case {
@@ -36,6 +38,7 @@ impl Case {
             Case::StillWater(_) => sph_engine::log::CloudField::Pressure,
             Case::DamBreak(_) => sph_engine::log::CloudField::Pressure,
             Case::Cavity(_) => sph_engine::log::CloudField::Speed,
+            Case::Fluid(_) => sph_engine::log::CloudField::Pressure,
         }
     }
 
@@ -45,6 +48,7 @@ impl Case {
             Case::StillWater(_) => "still-water",
             Case::DamBreak(_) => "dam-break",
             Case::Cavity(_) => "cavity",
+            Case::Fluid(_) => "fluid",
         }
     }
 }
@@ -54,6 +58,7 @@ impl Scene {
     pub fn validate(&self, file: &str) -> Result<(), SceneError> {
         let bad = |field: &str, message: String| SceneError::Invalid {
             file: file.to_string(),
+            line: None,
             field: field.to_string(),
             message,
         };
@@ -80,6 +85,7 @@ impl Scene {
             Case::StillWater(p) => p.validate().map_err(|(f, m)| bad(f, m)),
             Case::DamBreak(p) => p.validate().map_err(|(f, m)| bad(f, m)),
             Case::Cavity(p) => p.validate().map_err(|(f, m)| bad(f, m)),
+            Case::Fluid(p) => p.validate().map_err(|(f, m)| bad(&f, m)),
         }
     }
 
@@ -93,8 +99,26 @@ impl Scene {
     /// Parse RON text; `file` names it in errors.
     pub fn from_ron(file: &str, text: &str) -> Result<Scene, SceneError> {
         let scene: Scene = parse_ron(file, text)?;
-        scene.validate(file)?;
+        scene.validate(file).map_err(|e| with_line(e, text))?;
         Ok(scene)
+    }
+}
+
+/// A validation error with the line where its field is written in `text`.
+fn with_line(e: SceneError, text: &str) -> SceneError {
+    match e {
+        SceneError::Invalid {
+            file,
+            line: None,
+            field,
+            message,
+        } => SceneError::Invalid {
+            line: field_line(text, &field),
+            file,
+            field,
+            message,
+        },
+        e => e,
     }
 }
 
@@ -156,7 +180,7 @@ pub fn load_scene(
     } else {
         apply_overrides(&label, &scene, sets)?
     };
-    scene.validate(&label)?;
+    scene.validate(&label).map_err(|e| with_line(e, &text))?;
     Ok((scene, label))
 }
 

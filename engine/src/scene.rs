@@ -27,9 +27,11 @@ pub enum SceneError {
         key: String,
         message: String,
     },
-    #[error("{file}: field `{field}`: {message}")]
+    #[error("{file}:{}: field `{field}`: {message}", line.map_or("?".to_string(), |l| l.to_string()))]
     Invalid {
         file: String,
+        /// Where the field is written (None: not in the file, e.g. a default value).
+        line: Option<usize>,
         field: String,
         message: String,
     },
@@ -56,6 +58,52 @@ pub fn parse_ron<T: DeserializeOwned>(file: &str, text: &str) -> Result<T, Scene
                 message: e.code.to_string(),
             }
         })
+}
+
+/// The line (from 1) where a field, given as a dotted path with optional list indices
+/// (`geometric.dx`, `blocks[1].max`), is written in `text`: each name is looked for after the
+/// previous one, and `name[i]` skips to the (i+1)-th occurrence of the name that follows it.
+/// None if the path cannot be followed (a field left at its default, a value set by `--set`
+/// on a key the file does not write).
+pub fn field_line(text: &str, field: &str) -> Option<usize> {
+    // Comments blanked out (same length), so that a word in one is not taken for a field.
+    let cleaned: String = text
+        .lines()
+        .map(|l| match l.find("//") {
+            Some(i) => format!("{}{}", &l[..i], " ".repeat(l.len() - i)),
+            None => l.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let find_name = |from: usize, name: &str| -> Option<usize> {
+        let bytes = cleaned.as_bytes();
+        let mut start = from;
+        while let Some(k) = cleaned[start..].find(name) {
+            let i = start + k;
+            let before_ok =
+                i == 0 || !(bytes[i - 1].is_ascii_alphanumeric() || bytes[i - 1] == b'_');
+            let rest = cleaned[i + name.len()..].trim_start_matches([' ', '\t']);
+            if before_ok && rest.starts_with(':') {
+                return Some(i);
+            }
+            start = i + name.len();
+        }
+        None
+    };
+    let parts: Vec<&str> = field.split('.').collect();
+    let mut pos = 0;
+    let mut skip = 0usize;
+    for part in parts {
+        let (name, index) = match part.split_once('[') {
+            Some((n, i)) => (n, i.trim_end_matches(']').parse::<usize>().ok()),
+            None => (part, None),
+        };
+        for _ in 0..=skip {
+            pos = find_name(pos, name)? + name.len();
+        }
+        skip = index.unwrap_or(0);
+    }
+    Some(cleaned[..pos].matches('\n').count() + 1)
 }
 
 /// The last `name:` written before (line, col), i.e. the field whose value failed to parse.
@@ -228,6 +276,20 @@ mod tests {
         name: String,
         inner: Inner,
         dt: f64,
+    }
+
+    #[test]
+    fn field_line_follows_dotted_paths_and_list_indices() {
+        let text = "Scene(\n    // dx: in a comment\n    a: (\n        dx: 1.0,\n    ),\n    blocks: [\n        (min: (0, 0), max: (1, 1)),\n        (min: (2, 2),\n         max: (3, 3)),\n    ],\n    dx: 2.0,\n)";
+        assert_eq!(field_line(text, "a.dx"), Some(4));
+        assert_eq!(field_line(text, "blocks[0].min"), Some(7));
+        assert_eq!(field_line(text, "blocks[1].min"), Some(8));
+        assert_eq!(field_line(text, "blocks[1].max"), Some(9));
+        assert_eq!(field_line(text, "blocks"), Some(6));
+        // The first `dx:` outside a comment.
+        assert_eq!(field_line(text, "dx"), Some(4));
+        assert_eq!(field_line(text, "blocks[2].min"), None);
+        assert_eq!(field_line(text, "nowhere"), None);
     }
 
     #[test]
