@@ -65,10 +65,17 @@ fn mutated_scene_files_never_panic() {
     let (cases, secs) = budget();
     let t0 = std::time::Instant::now();
     let mut done = 0usize;
-    let builtins = sph_cases::builtins();
-    let share = builtins.len().max(1) as u32;
-    for (k, (name, _)) in builtins.iter().enumerate() {
-        let base = sph_cases::builtin(name).unwrap().as_bytes().to_vec();
+    // The built-in scenes and the free-form examples.
+    let mut bases: Vec<Vec<u8>> = sph_cases::builtins()
+        .iter()
+        .map(|(name, _)| sph_cases::builtin(name).unwrap().as_bytes().to_vec())
+        .collect();
+    for example in ["dam-break.ron", "dam-break-obstacle.ron"] {
+        let path = format!("{}/../cases/examples/{example}", env!("CARGO_MANIFEST_DIR"));
+        bases.push(std::fs::read(path).unwrap());
+    }
+    let share = bases.len().max(1) as u32;
+    for (k, base) in bases.iter().enumerate() {
         for _ in 0..cases / share as usize {
             // Each built-in scene gets its share of the time budget.
             if secs.is_some_and(|s| t0.elapsed() > s * (k as u32 + 1) / share) {

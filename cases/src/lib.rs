@@ -5,6 +5,7 @@
 
 pub mod cavity;
 pub mod dam_break;
+pub mod fluid_scene;
 pub mod heat_plate;
 pub mod reference;
 pub mod scene;

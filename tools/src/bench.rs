@@ -109,6 +109,25 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
                 print_row(&o);
             }
         }
+        Case::Fluid(p) => {
+            // The scene at dx, dx/2, dx/4 (1x, 4x, 16x the particles), dt scaled with dx,
+            // `steps` steps each from the start.
+            for refine in [1usize, 2, 4] {
+                let mut p = p.clone();
+                p.dx /= refine as f64;
+                let mut sc = scene.clone();
+                sc.dt = scene.dt / refine as f64;
+                sc.case = Case::Fluid(p);
+                sc.t_end = sc.dt * args.steps as f64;
+                let mut sim = build(&sc)?;
+                sim.start()?;
+                let o = execute(sim, &sc, false)?;
+                if let Some(e) = &o.error {
+                    return Err(Failure::other(format!("the benchmark run diverged: {e}")));
+                }
+                print_row(&o);
+            }
+        }
         Case::HeatPlate(p) => {
             for n_p in [25, 50, 100, 200] {
                 let mut p = p.clone();

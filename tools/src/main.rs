@@ -12,6 +12,7 @@ mod plot;
 mod replay;
 mod resume;
 mod run;
+mod scene_report;
 mod still_water_report;
 
 use clap::{Parser, Subcommand};

@@ -1,7 +1,8 @@
 //! `sph run`: load a scene, run it with a progress bar, write the log and the case's outputs.
 
 use crate::{
-    cavity_report, dam_break_report, default_out, heat_report, still_water_report, Failure,
+    cavity_report, dam_break_report, default_out, heat_report, scene_report, still_water_report,
+    Failure,
 };
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -81,6 +82,7 @@ pub fn build(scene: &Scene) -> Result<Simulation, Failure> {
         Case::StillWater(p) => sph_cases::still_water::build(p, scene.dt, scene.stats_every)?,
         Case::DamBreak(p) => sph_cases::dam_break::build(p, scene.dt, scene.stats_every)?,
         Case::Cavity(p) => sph_cases::cavity::build(p, scene.dt, scene.stats_every)?,
+        Case::Fluid(p) => sph_cases::fluid_scene::build(p, scene.dt, scene.stats_every)?,
     };
     Ok(sim)
 }
@@ -177,6 +179,9 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
             Case::StillWater(p) => still_water_report::study(&scene, p, &out, !args.quiet),
             Case::DamBreak(p) => dam_break_report::sweep(&scene, p, &out, !args.quiet),
             Case::Cavity(p) => cavity_report::sweep(&scene, p, &out, !args.quiet),
+            Case::Fluid(_) => Err(Failure::input(
+                "a free-form fluid scene has no built-in sweep: vary it with --set",
+            )),
         };
     }
     refuse_to_overwrite(&out.join("run.mcap"), args.force)?;
@@ -260,6 +265,7 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
         Case::StillWater(p) => still_water_report::report_run(p, outcome, &out, &log_path)?,
         Case::DamBreak(p) => dam_break_report::report_run(p, outcome, &out, &log_path)?,
         Case::Cavity(p) => cavity_report::report_run(p, &outcome, &out)?,
+        Case::Fluid(p) => scene_report::report_run(p, &outcome, &out, &log_path)?,
     }
     println!("  log            {}", log_path.display());
     Ok(())

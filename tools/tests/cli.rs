@@ -265,3 +265,51 @@ fn an_unwritable_output_directory_is_named() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// A free-form scene whose fluid overlaps a wall, or lies outside its domain, is refused with
+/// exit code 2; the message names the file, the line where the block is written and the
+/// field, and nothing is written.
+#[test]
+fn a_free_form_scene_with_fluid_in_a_wall_or_outside_its_domain_is_refused() {
+    let dir = temp_dir("freeform");
+    let good = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../cases/examples/dam-break-obstacle.ron"
+    ))
+    .unwrap();
+    let block = "            (min: (0.0, 0.0), max: (0.146, 0.292)),";
+    assert!(good.contains(block), "the example changed");
+    let line = good.lines().position(|l| l == block).unwrap() + 1;
+    for (name, extra, says) in [
+        // Over the obstacle on the floor.
+        (
+            "overlap",
+            "            (min: (0.28, 0.0), max: (0.33, 0.02)),",
+            "far side of walls[0]",
+        ),
+        // Past the right wall and out of the domain.
+        (
+            "outside",
+            "            (min: (0.5, 0.1), max: (0.7, 0.2)),",
+            "not inside the domain",
+        ),
+    ] {
+        let scene = dir.join(format!("{name}.ron"));
+        std::fs::write(&scene, good.replace(block, &format!("{block}\n{extra}"))).unwrap();
+        let out_dir = dir.join("out");
+        let out = sph()
+            .args(["run", scene.to_str().unwrap(), "-q", "--out"])
+            .arg(&out_dir)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        // The second block's `min:` is on the line after the first block's.
+        assert!(
+            err.contains(&format!("{name}.ron:{}: field `blocks[1].min`", line + 1)),
+            "{name}: {err}"
+        );
+        assert!(err.contains(says), "{name}: {err}");
+        assert!(!out_dir.exists(), "{name}: something was written");
+    }
+}

@@ -1,0 +1,529 @@
+//! A free-form fluid scene: fluid blocks and walls of any shape, written in the scene file
+//! rather than in Rust. The built-in cases fix their geometry; this one takes it from the user:
+//! rectangles filled with particles on a lattice, polylines as walls (the fluid on their left,
+//! i.e. counter-clockwise around a tank), one wall treatment for all of them.
+//!
+//! The systems are those of the dam break: geometric reflection planes (optionally with mirror
+//! images completing the support) or dynamic boundary particles, a weakly-compressible fluid
+//! with artificial viscosity and delta-SPH, free-surface marking.
+
+use crate::dam_break::{Boundary, Stiffness};
+use serde::{Deserialize, Serialize};
+use sph_engine::prelude::*;
+use sph_systems::dynamic_boundary::DynamicBoundaryPlugin;
+use sph_systems::fluid::{
+    FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel, TimeStepping,
+};
+use sph_systems::free_surface::{FreeSurfacePlugin, SurfacePressure};
+use sph_systems::geometric_reflection::GeometricReflectionPlugin;
+use sph_systems::walls::Segment;
+use sph_systems::NeighbourPlugin;
+
+/// A rectangle of fluid, filled at ((i + 1/2) dx, (j + 1/2) dx) from `min`, so that the
+/// particles' volumes tile it exactly (its sides should be whole multiples of dx).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Block {
+    pub min: (f64, f64),
+    pub max: (f64, f64),
+    /// Initial velocity, m/s.
+    #[serde(default)]
+    pub velocity: (f64, f64),
+}
+
+/// A wall: a polyline with the fluid on its left (going round a tank counter-clockwise).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Wall {
+    pub points: Vec<(f64, f64)>,
+    /// Join the last point to the first.
+    #[serde(default)]
+    pub closed: bool,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FluidSceneParams {
+    /// Particle spacing, m.
+    pub dx: f64,
+    pub blocks: Vec<Block>,
+    pub walls: Vec<Wall>,
+    /// geometric: reflection planes (paper eq. 10), no wall particles; dynamic: rows of
+    /// dynamic boundary particles outside the wall lines.
+    pub boundary: Boundary,
+    /// Geometric walls: the coefficient of restitution CR (1: elastic).
+    pub restitution: f64,
+    /// Geometric walls: mirror the fluid across the walls to complete the kernel support.
+    pub wall_images: bool,
+    /// Dynamic walls: rows of boundary particles (2: staggered, as SPHysics).
+    pub layers: usize,
+    /// The region particles must stay in, ((x_min, y_min), (x_max, y_max)); a particle leaving
+    /// it is counted (`outside`) and one far outside stops the run. Default: the bounding box
+    /// of the walls and blocks.
+    #[serde(default)]
+    pub domain: Option<((f64, f64), (f64, f64))>,
+    pub kernel: KernelKind,
+    /// Kernel support in particle spacings (k h).
+    pub support_dx: f64,
+    pub rho0: f64,
+    /// `ten_times_max_speed` takes the height of the fluid above its lowest point.
+    pub stiffness: Stiffness,
+    /// m/s^2, a vector: tilt it for a tilted tank.
+    pub gravity: (f64, f64),
+    pub nu: f64,
+    pub artificial_viscosity: f64,
+    pub density_diffusion: f64,
+    pub integrator: Integrator,
+    /// false: the scene's dt, checked against cfl x the stability bound at every step;
+    /// true: cfl x the bound, at most the scene's dt.
+    pub adaptive: bool,
+    pub cfl: f64,
+    /// Free-surface marking (div r below this; 2 inside a full support) and the pressure rule
+    /// on the marked particles.
+    pub free_surface_threshold: f64,
+    pub surface_pressure: SurfacePressure,
+    /// Start from hydrostatic density (p = rho0 |g| depth below the top of each block, along
+    /// g) rather than rho0 everywhere.
+    #[serde(default = "yes")]
+    pub hydrostatic: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn v2(p: (f64, f64)) -> DVec2 {
+    DVec2::new(p.0, p.1)
+}
+
+/// A rule broken by the scene: the field (as a dotted path, with list indices) and why.
+type Invalid = (String, String);
+
+fn positive(field: &str, v: f64) -> Result<(), Invalid> {
+    if v > 0.0 && v.is_finite() {
+        Ok(())
+    } else {
+        Err((field.into(), format!("must be positive, got {v}")))
+    }
+}
+
+impl FluidSceneParams {
+    /// Check the scene; errors name the field (`blocks[1].max`, `walls[0].points[2]`).
+    pub fn validate(&self) -> Result<(), Invalid> {
+        positive("dx", self.dx)?;
+        positive("rho0", self.rho0)?;
+        if self.blocks.is_empty() {
+            return Err((
+                "blocks".into(),
+                "a scene needs at least one fluid block".into(),
+            ));
+        }
+        let mut count = 0.0;
+        for (i, b) in self.blocks.iter().enumerate() {
+            let (lo, hi) = (v2(b.min), v2(b.max));
+            if !(lo.is_finite() && hi.is_finite() && v2(b.velocity).is_finite()) {
+                return Err((format!("blocks[{i}]"), "coordinates must be finite".into()));
+            }
+            if !(hi.x > lo.x && hi.y > lo.y) {
+                return Err((
+                    format!("blocks[{i}].max"),
+                    format!(
+                        "must lie above and right of min {:?}, got {:?}",
+                        b.min, b.max
+                    ),
+                ));
+            }
+            count += ((hi - lo) / self.dx)
+                .round()
+                .max(DVec2::ZERO)
+                .element_product();
+        }
+        if !(1.0..=4e6).contains(&count) {
+            return Err((
+                "dx".into(),
+                format!(
+                    "gives {count} fluid particles; a scene needs at least one and at most 4e6"
+                ),
+            ));
+        }
+        if self.walls.is_empty() {
+            return Err(("walls".into(), "a scene needs at least one wall".into()));
+        }
+        for (i, w) in self.walls.iter().enumerate() {
+            if w.points.len() < 2 {
+                return Err((
+                    format!("walls[{i}].points"),
+                    format!("a wall needs at least two points, got {}", w.points.len()),
+                ));
+            }
+            for (k, p) in w.points.iter().enumerate() {
+                if !v2(*p).is_finite() {
+                    return Err((format!("walls[{i}].points[{k}]"), "must be finite".into()));
+                }
+            }
+            for (k, pair) in w.points.windows(2).enumerate() {
+                if pair[0] == pair[1] {
+                    return Err((
+                        format!("walls[{i}].points[{}]", k + 1),
+                        format!(
+                            "repeats the point before it, {:?}: a wall piece needs a length",
+                            pair[0]
+                        ),
+                    ));
+                }
+            }
+        }
+        if let Some((lo, hi)) = self.domain {
+            let (lo, hi) = (v2(lo), v2(hi));
+            if !(lo.is_finite() && hi.is_finite() && hi.x > lo.x && hi.y > lo.y) {
+                return Err((
+                    "domain".into(),
+                    format!(
+                        "must be ((x_min, y_min), (x_max, y_max)) with max > min, got {:?}",
+                        self.domain
+                    ),
+                ));
+            }
+            for (i, b) in self.blocks.iter().enumerate() {
+                let inside = |p: DVec2| p.x >= lo.x && p.y >= lo.y && p.x <= hi.x && p.y <= hi.y;
+                if !(inside(v2(b.min)) && inside(v2(b.max))) {
+                    return Err((
+                        format!("blocks[{i}].min"),
+                        format!(
+                            "the block {:?}..{:?} is not inside the domain {:?}..{:?}",
+                            b.min,
+                            b.max,
+                            (lo.x, lo.y),
+                            (hi.x, hi.y)
+                        ),
+                    ));
+                }
+            }
+        }
+        if !(self.support_dx >= 1.0 && self.support_dx <= 6.0) {
+            return Err((
+                "support_dx".into(),
+                format!("must be between 1 and 6 spacings, got {}", self.support_dx),
+            ));
+        }
+        match self.stiffness {
+            Stiffness::TaitB(b) => positive("stiffness", b)?,
+            Stiffness::SoundSpeed(c) => positive("stiffness", c)?,
+            Stiffness::TenTimesMaxSpeed => {}
+        }
+        if !v2(self.gravity).is_finite() {
+            return Err(("gravity".into(), "must be finite".into()));
+        }
+        for (f, v) in [
+            ("nu", self.nu),
+            ("artificial_viscosity", self.artificial_viscosity),
+            ("density_diffusion", self.density_diffusion),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err((f.into(), format!("must be zero or positive, got {v}")));
+            }
+        }
+        if !(0.0..=1.0).contains(&self.restitution) {
+            return Err((
+                "restitution".into(),
+                format!("must be in [0, 1] (1: elastic), got {}", self.restitution),
+            ));
+        }
+        if self.layers == 0 || self.layers > 8 {
+            return Err((
+                "layers".into(),
+                format!("must be 1 to 8, got {}", self.layers),
+            ));
+        }
+        let cfl = self.cfl;
+        if !(cfl > 0.0 && cfl <= 1.0) {
+            return Err(("cfl".into(), format!("must be in (0, 1], got {cfl}")));
+        }
+        if !(self.free_surface_threshold > 0.0 && self.free_surface_threshold < 3.0) {
+            return Err((
+                "free_surface_threshold".into(),
+                format!(
+                    "must lie between 0 and 3 (2 is a full 2D support), got {}",
+                    self.free_surface_threshold
+                ),
+            ));
+        }
+        self.check_overlaps()
+    }
+
+    /// No fluid particle may sit on the far side of a wall or closer than dx/2 to it: there
+    /// it would overlap the wall's particles (dynamic walls, spawned from dx/2 outside) or
+    /// start beyond the reflection plane (geometric walls).
+    fn check_overlaps(&self) -> Result<(), Invalid> {
+        let segments = self.segments();
+        let tol = 1e-9 * self.dx;
+        for (i, x) in self.particles() {
+            let (mut best, mut d_best) = (Vec::new(), f64::INFINITY);
+            for (k, (w, s)) in segments.iter().enumerate() {
+                let d = s.distance(x);
+                if d < d_best - tol {
+                    (best, d_best) = (vec![(k, *w)], d);
+                } else if d <= d_best + tol {
+                    best.push((k, *w));
+                }
+            }
+            let wrong_side = best.iter().find(|(k, _)| segments[*k].1.side(x) < 0.0);
+            let (reason, wall) = if let Some((_, w)) = wrong_side {
+                ("lies on the far side of", *w)
+            } else if d_best < 0.5 * self.dx - tol {
+                (
+                    "is closer than dx/2 to (it would overlap the wall)",
+                    best[0].1,
+                )
+            } else {
+                continue;
+            };
+            return Err((
+                format!("blocks[{i}].min"),
+                format!(
+                    "a fluid particle at ({:.6}, {:.6}) {reason} walls[{wall}] (walls keep the fluid on their left: go round a tank counter-clockwise)",
+                    x.x, x.y
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The wall segments, each with the index of its wall.
+    pub fn segments(&self) -> Vec<(usize, Segment)> {
+        let mut out = Vec::new();
+        for (i, w) in self.walls.iter().enumerate() {
+            let mut pts: Vec<DVec2> = w.points.iter().map(|&p| v2(p)).collect();
+            if w.closed && pts.first() != pts.last() {
+                pts.push(pts[0]);
+            }
+            out.extend(pts.windows(2).map(|p| (i, Segment::new(p[0], p[1]))));
+        }
+        out
+    }
+
+    /// The rectangle block i's particle volumes fill: from min, a whole number of spacings
+    /// (the nearest to the block's size) each way.
+    pub fn filled(&self, i: usize) -> (DVec2, DVec2) {
+        let (lo, hi) = (v2(self.blocks[i].min), v2(self.blocks[i].max));
+        (lo, lo + ((hi - lo) / self.dx).round() * self.dx)
+    }
+
+    /// The fluid particles' positions, each with the index of its block.
+    pub fn particles(&self) -> Vec<(usize, DVec2)> {
+        let mut out = Vec::new();
+        for (i, b) in self.blocks.iter().enumerate() {
+            let (lo, hi) = (v2(b.min), v2(b.max));
+            let n = ((hi - lo) / self.dx).round();
+            for j in 0..n.y as usize {
+                for k in 0..n.x as usize {
+                    let x = lo + DVec2::new(k as f64 + 0.5, j as f64 + 0.5) * self.dx;
+                    out.push((i, x));
+                }
+            }
+        }
+        out
+    }
+
+    /// The domain: as given, or the bounding box of the walls and blocks.
+    pub fn domain(&self) -> (DVec2, DVec2) {
+        if let Some((lo, hi)) = self.domain {
+            return (v2(lo), v2(hi));
+        }
+        let mut lo = DVec2::splat(f64::INFINITY);
+        let mut hi = DVec2::splat(f64::NEG_INFINITY);
+        let points = self.walls.iter().flat_map(|w| w.points.iter().copied());
+        let corners = self.blocks.iter().flat_map(|b| [b.min, b.max]);
+        for p in points.chain(corners) {
+            lo = lo.min(v2(p));
+            hi = hi.max(v2(p));
+        }
+        (lo, hi)
+    }
+
+    /// Height of the fluid along -g from its lowest to its highest particle (for the sound
+    /// speed rule), m.
+    fn fluid_height(&self) -> f64 {
+        let up = -v2(self.gravity).normalize_or_zero();
+        let heights = self.particles().into_iter().map(|(_, x)| x.dot(up));
+        let (lo, hi) = heights.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), y| {
+            (l.min(y), h.max(y))
+        });
+        (hi - lo + self.dx).max(self.dx)
+    }
+
+    pub fn sound_speed(&self) -> f64 {
+        match self.stiffness {
+            Stiffness::TaitB(b) => (7.0 * b / self.rho0).sqrt(),
+            Stiffness::SoundSpeed(c) => c,
+            Stiffness::TenTimesMaxSpeed => {
+                10.0 * (2.0 * v2(self.gravity).length() * self.fluid_height()).sqrt()
+            }
+        }
+    }
+
+    pub fn fluid(&self) -> FluidParams {
+        FluidParams {
+            rho0: self.rho0,
+            c0: self.sound_speed(),
+            gamma: 7,
+            nu: self.nu,
+            alpha: self.artificial_viscosity,
+            delta: self.density_diffusion,
+            gravity: v2(self.gravity),
+            pressure: PressureModel::Absolute,
+            gradient: PressureGradient::Symmetric,
+            surface: 0.0,
+        }
+    }
+}
+
+/// Build the scene. `dt` is the fixed step, or the largest one when adaptive.
+pub fn build(p: &FluidSceneParams, dt: f64, stats_every: u64) -> SimResult<Simulation> {
+    p.validate().map_err(|(f, m)| SimError::config(&f, m))?;
+    let mut sim = Simulation::new();
+    let fluid = p.fluid();
+    let dx = p.dx;
+    let kernel = Kernel::with_support(p.kernel, p.support_dx * dx);
+    let (adaptive, cfl) = (p.adaptive, p.cfl);
+    sim.clock_mut().dt = dt;
+    let domain = p.domain();
+    let plugin = FluidPlugin {
+        params: fluid,
+        integrator: p.integrator,
+        stepping: TimeStepping { cfl, adaptive },
+        domain,
+        cspm_density_every: 0,
+        fused_continuity: true,
+    };
+    let up = -fluid.gravity.normalize_or_zero();
+    for (i, x) in p.particles() {
+        let b = &p.blocks[i];
+        let rho = if p.hydrostatic {
+            // Depth along g below the highest corner of the block's particle volumes.
+            let (lo, hi) = p.filled(i);
+            let top = [lo, hi, DVec2::new(lo.x, hi.y), DVec2::new(hi.x, lo.y)]
+                .into_iter()
+                .map(|c| c.dot(up))
+                .fold(f64::NEG_INFINITY, f64::max);
+            let depth = (top - x.dot(up)).max(0.0);
+            fluid.density_for(fluid.rho0 * fluid.gravity.length() * depth)
+        } else {
+            fluid.rho0
+        };
+        let e = plugin.spawn(&mut sim.world, x, v2(b.velocity), rho, rho * dx * dx);
+        sim.world
+            .insert_one(e, (Origin(x), FreeSurfacePlugin::component()))
+            .expect("just spawned");
+    }
+    let walls: Vec<Segment> = p.segments().into_iter().map(|(_, s)| s).collect();
+    match p.boundary {
+        Boundary::Geometric => sim.add_plugin(&GeometricReflectionPlugin {
+            walls,
+            restitution: p.restitution,
+            images: p.wall_images,
+        })?,
+        Boundary::Dynamic => sim.add_plugin(&DynamicBoundaryPlugin {
+            walls,
+            dx,
+            layers: p.layers,
+            rho0: p.rho0,
+        })?,
+    }
+    sim.add_plugin(&NeighbourPlugin {
+        kernel,
+        static_particles: false,
+        skin: 0.2,
+    })?;
+    sim.add_plugin(&plugin)?;
+    sim.add_plugin(&FreeSurfacePlugin {
+        threshold: p.free_surface_threshold,
+        pressure: p.surface_pressure,
+        every: stats_every,
+    })?;
+    sim.add_system(
+        Stage::Diagnostics,
+        SceneStats {
+            domain,
+            gravity: fluid.gravity,
+            every: stats_every.max(1),
+            outside_max: 0,
+        },
+    );
+    Ok(sim)
+}
+
+/// What the stats channel carries: energies, the fastest particle, the fluid outside the
+/// domain (now and the most at once, counted every step).
+pub struct SceneStats {
+    domain: (DVec2, DVec2),
+    gravity: DVec2,
+    every: u64,
+    outside_max: usize,
+}
+
+/// The figures of one step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SceneFigures {
+    pub mass: f64,
+    /// Kinetic and potential energy per unit depth (potential -m g . x), J/m.
+    pub kinetic: f64,
+    pub potential: f64,
+    pub max_speed: f64,
+    pub outside: usize,
+}
+
+pub fn figures(world: &World, domain: (DVec2, DVec2), gravity: DVec2) -> SceneFigures {
+    let (lo, hi) = domain;
+    let mut f = SceneFigures::default();
+    for (x, v, m, _) in world
+        .query::<(&Position, &Velocity, &Mass, &Fluid)>()
+        .iter()
+    {
+        let s = v.0.length();
+        f.mass += m.0;
+        f.kinetic += 0.5 * m.0 * s * s;
+        f.potential -= m.0 * gravity.dot(x.0);
+        f.max_speed = f.max_speed.max(s);
+        let x = x.0;
+        if !(x.x >= lo.x && x.y >= lo.y && x.x <= hi.x && x.y <= hi.y) {
+            f.outside += 1;
+        }
+    }
+    f
+}
+
+impl SceneStats {
+    fn update(&mut self, world: &World, res: &mut Resources, all: bool) {
+        let step = res.expect::<Clock>().step;
+        let f = figures(world, self.domain, self.gravity);
+        self.outside_max = self.outside_max.max(f.outside);
+        let s = res.expect_mut::<Stats>();
+        s.set("outside_max", self.outside_max as f64);
+        if all || step.is_multiple_of(self.every) {
+            s.set("outside", f.outside as f64);
+            s.set("mass", f.mass);
+            s.set("kinetic_energy", f.kinetic);
+            s.set("potential_energy", f.potential);
+            s.set("max_speed", f.max_speed);
+        }
+    }
+}
+
+impl System for SceneStats {
+    fn name(&self) -> &str {
+        "scene_figures"
+    }
+    fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        self.update(world, res, true);
+        Ok(())
+    }
+    fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        self.update(world, res, false);
+        Ok(())
+    }
+    fn finish(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        self.update(world, res, true);
+        Ok(())
+    }
+}

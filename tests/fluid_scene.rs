@@ -1,0 +1,167 @@
+//! Free-form fluid scenes (`case: fluid(...)`): the example that restates the built-in dam break
+//! gives the same states bit for bit (both wall treatments), the scene checks refuse blocks
+//! outside the domain or inside a wall, and the obstacle example runs without leaks.
+
+use sph_cases::dam_break::{self, Boundary};
+use sph_cases::fluid_scene::{self, FluidSceneParams};
+use sph_cases::{Case, Scene};
+use sph_engine::prelude::*;
+
+const EXAMPLES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../cases/examples");
+
+fn example(name: &str, sets: &[(&str, &str)]) -> (Scene, FluidSceneParams) {
+    let sets: Vec<(String, String)> = sets
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+    let (scene, _) = sph_cases::load_scene(&format!("{EXAMPLES}/{name}"), &sets).unwrap();
+    let Case::Fluid(p) = scene.case.clone() else {
+        panic!("{name} is not a fluid scene")
+    };
+    (scene, p)
+}
+
+/// Position, velocity and density of every particle, in world order.
+fn state(sim: &Simulation) -> Vec<(DVec2, DVec2, f64)> {
+    sim.world
+        .query::<(&Position, &Velocity, &Density)>()
+        .iter()
+        .map(|(x, v, r)| (x.0, v.0, r.0))
+        .collect()
+}
+
+fn run_steps(mut sim: Simulation, steps: usize) -> Simulation {
+    sim.start().unwrap();
+    for _ in 0..steps {
+        sim.step().unwrap();
+    }
+    sim.finish().unwrap();
+    sim
+}
+
+/// The free-form restatement of the dam break is the same simulation: a user's scene goes
+/// through the same systems as the showcase, so what is validated there holds here. Compared
+/// after 300 steps through the collapse at dx = 8 cm: any difference in particles, walls,
+/// masses, initial density or settings shows as a difference in the state's bits.
+#[test]
+fn the_example_dam_break_is_the_built_in_one_bit_for_bit() {
+    let (builtin, _) = sph_cases::load_scene("dam-break", &[]).unwrap();
+    let Case::DamBreak(mut db) = builtin.case else {
+        unreachable!()
+    };
+    db.snapshot_times.clear();
+    for boundary in [Boundary::Geometric, Boundary::Dynamic] {
+        db.boundary = boundary;
+        db.geometric.dx = 0.08;
+        db.dynamic.dx = 0.08;
+        let (scene, mut p) = example("dam-break.ron", &[("dx", "0.08")]);
+        p.boundary = boundary;
+        let dt = if boundary == Boundary::Dynamic {
+            // The built-in dynamic treatment: open tank, symplectic, adaptive up to dt_max.
+            p.walls = vec![fluid_scene::Wall {
+                points: vec![(0.0, 4.0), (0.0, 0.0), (4.0, 0.0), (4.0, 4.0)],
+                closed: false,
+            }];
+            p.layers = db.dynamic.layers;
+            p.integrator = db.dynamic.integrator;
+            p.adaptive = true;
+            p.cfl = db.dynamic.cfl;
+            db.dynamic.dt_max
+        } else {
+            scene.dt
+        };
+        let a = run_steps(dam_break::build(&db, dt, 10).unwrap(), 300);
+        let b = run_steps(fluid_scene::build(&p, dt, 10).unwrap(), 300);
+        let (sa, sb) = (state(&a), state(&b));
+        assert_eq!(sa.len(), sb.len(), "{boundary:?}: particle counts");
+        assert!(a.clock().time > 0.02, "{boundary:?}: the runs moved");
+        for (i, (x, y)) in sa.iter().zip(&sb).enumerate() {
+            assert!(
+                x.0.to_array().map(f64::to_bits) == y.0.to_array().map(f64::to_bits)
+                    && x.1.to_array().map(f64::to_bits) == y.1.to_array().map(f64::to_bits)
+                    && x.2.to_bits() == y.2.to_bits(),
+                "{boundary:?}: particle {i} differs: {x:?} vs {y:?}"
+            );
+        }
+        assert_eq!(a.clock().time.to_bits(), b.clock().time.to_bits());
+    }
+}
+
+fn refused(p: &FluidSceneParams) -> (String, String) {
+    p.validate().expect_err("the scene must be refused")
+}
+
+#[test]
+fn blocks_outside_the_domain_or_in_a_wall_are_refused() {
+    let (_, base) = example("dam-break-obstacle.ron", &[]);
+    // A block reaching past the domain's right edge.
+    let mut p = base.clone();
+    p.blocks.push(fluid_scene::Block {
+        min: (0.5, 0.1),
+        max: (0.7, 0.2),
+        velocity: (0.0, 0.0),
+    });
+    let (field, msg) = refused(&p);
+    assert_eq!(field, "blocks[1].min");
+    assert!(msg.contains("not inside the domain"), "{msg}");
+    // A block over the obstacle on the floor: its particles sit inside the obstacle.
+    let mut p = base.clone();
+    p.blocks.push(fluid_scene::Block {
+        min: (0.28, 0.0),
+        max: (0.33, 0.02),
+        velocity: (0.0, 0.0),
+    });
+    let (field, msg) = refused(&p);
+    assert_eq!(field, "blocks[1].min");
+    assert!(msg.contains("far side of walls[0]"), "{msg}");
+    // A block whose first column would sit closer than dx/2 to the obstacle's right side.
+    let mut p = base.clone();
+    p.blocks.push(fluid_scene::Block {
+        min: (0.315, 0.0),
+        max: (0.4, 0.04),
+        velocity: (0.0, 0.0),
+    });
+    let (field, msg) = refused(&p);
+    assert_eq!(field, "blocks[1].min");
+    assert!(msg.contains("closer than dx/2"), "{msg}");
+    // The same block moved right by dx/4 fits (the check is not simply refusing everything).
+    p.blocks[1].min.0 = 0.316;
+    assert!(p.validate().is_ok(), "{:?}", p.validate());
+    // A wall drawn clockwise round the tank puts the fluid on its far side.
+    let mut p = base.clone();
+    p.walls[0].points.reverse();
+    let (_, msg) = refused(&p);
+    assert!(msg.contains("far side"), "{msg}");
+    // A wall piece of zero length.
+    let mut p = base;
+    p.walls[0].points.insert(1, (0.0, 0.6));
+    let (field, _) = refused(&p);
+    assert_eq!(field, "walls[0].points[1]");
+}
+
+/// The obstacle example through the impact on the block (0.25 s, dx = 8 mm to keep it short):
+/// the fluid stays inside the tank (dynamic walls hold it at every step), mass is exact.
+#[test]
+fn the_obstacle_example_holds_its_water() {
+    let (scene, p) = example("dam-break-obstacle.ron", &[("dx", "0.008")]);
+    let mut sim = fluid_scene::build(&p, scene.dt, scene.stats_every).unwrap();
+    sim.start().unwrap();
+    let m0 = fluid_scene::figures(&sim.world, p.domain(), DVec2::new(0.0, -9.81)).mass;
+    let mut outside = 0;
+    while sim.clock().time < 0.25 {
+        sim.step().unwrap();
+        outside = outside.max(fluid_scene::figures(&sim.world, p.domain(), DVec2::ZERO).outside);
+    }
+    sim.finish().unwrap();
+    let f = fluid_scene::figures(&sim.world, p.domain(), DVec2::ZERO);
+    assert_eq!(outside, 0, "fluid left the tank");
+    assert_eq!(f.mass, m0);
+    // By 0.25 s the surge has passed the block (x > 0.316 m).
+    let front = sim
+        .world
+        .query::<(&Position, &Fluid)>()
+        .iter()
+        .map(|(x, _)| x.0.x)
+        .fold(0.0f64, f64::max);
+    assert!(front > 0.316, "front at {front} m");
+}

@@ -1,0 +1,84 @@
+//! Outputs of a free-form fluid scene (`case: fluid(...)`): the figures, energy.csv (the logged
+//! energies, fastest particle and fluid outside the domain against time) and final.png (the
+//! particles at the end, coloured by pressure, with the walls).
+
+use crate::plot::{self, FieldPlot};
+use crate::run::RunOutcome;
+use crate::{write_text, Failure};
+use sph_cases::fluid_scene::{figures, FluidSceneParams};
+use sph_engine::log::LogReader;
+use sph_engine::prelude::*;
+use std::fmt::Write as _;
+use std::path::Path;
+
+pub fn report_run(
+    p: &FluidSceneParams,
+    outcome: &RunOutcome,
+    out: &Path,
+    log: &Path,
+) -> Result<(), Failure> {
+    let reader = LogReader::open(log)?;
+    let stats = reader.stats();
+    let get = |s: &serde_json::Value, k: &str| s[k].as_f64().unwrap_or(f64::NAN);
+    let mut csv =
+        String::from("time,kinetic_energy,potential_energy,total_energy,max_speed,outside\n");
+    for s in stats.iter() {
+        let (k, u) = (get(s, "kinetic_energy"), get(s, "potential_energy"));
+        writeln!(
+            csv,
+            "{},{k},{u},{},{},{}",
+            get(s, "time"),
+            k + u,
+            get(s, "max_speed"),
+            get(s, "outside")
+        )
+        .expect("writing to a String");
+    }
+    write_text(&out.join("energy.csv"), &csv)?;
+    let fluid = p.fluid();
+    let end = figures(&outcome.sim.world, p.domain(), fluid.gravity);
+    let start_energy = stats
+        .first()
+        .map(|s| get(s, "kinetic_energy") + get(s, "potential_energy"))
+        .unwrap_or(f64::NAN);
+    let start_mass = stats.first().map(|s| get(s, "mass")).unwrap_or(f64::NAN);
+    let outside_max = stats
+        .iter()
+        .map(|s| get(s, "outside_max"))
+        .fold(0.0f64, f64::max);
+    println!(
+        "  figures        mass change {:.1e} (relative); energy {:.4e} -> {:.4e} J/m; max speed {:.3} m/s; fluid outside the domain now {}, most at once {}",
+        (end.mass - start_mass) / start_mass,
+        start_energy,
+        end.kinetic + end.potential,
+        end.max_speed,
+        end.outside,
+        outside_max
+    );
+    let points: Vec<(f64, f64, f64)> = outcome
+        .sim
+        .world
+        .query::<(&Position, &Pressure, &Fluid)>()
+        .iter()
+        .map(|(x, pr, _)| (x.0.x, x.0.y, pr.0))
+        .collect();
+    let walls: Vec<plot::Segment> = p
+        .segments()
+        .iter()
+        .map(|(_, s)| ((s.a.x, s.a.y), (s.b.x, s.b.y)))
+        .collect();
+    plot::field_png(
+        &out.join("final.png"),
+        &FieldPlot {
+            title: format!("t = {:.3} s", outcome.sim.clock().time),
+            points: &points,
+            range: None,
+            marker_size: 0.5 * p.dx,
+            diverging: false,
+            colorbar_label: "pressure (Pa)".into(),
+            lines: &walls,
+        },
+    )?;
+    println!("  outputs        {}/energy.csv, final.png", out.display());
+    Ok(())
+}
