@@ -37,7 +37,7 @@ fn channel(velocity: DVec2) -> Simulation {
         },
         domain: (DVec2::ZERO, DVec2::new(w, h)),
         cspm_density_every: 0,
-        fused_continuity: true,
+        density_rates: sph_systems::fluid::DensityRates::Fused,
     };
     for j in 0..NY {
         for i in 0..NX {

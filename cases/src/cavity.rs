@@ -29,7 +29,8 @@ use sph_engine::neighbours::CellGrid;
 use sph_engine::prelude::*;
 use sph_systems::background_pressure::AddBackgroundPressure;
 use sph_systems::fluid::{
-    FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel, TimeStepping,
+    DensityRates, FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel,
+    TimeStepping,
 };
 use sph_systems::lennard_jones::{LennardJones, LennardJonesPlugin};
 use sph_systems::summation_density::SummationDensity;
@@ -330,8 +331,11 @@ pub fn build(p: &CavityParams, dt: f64, stats_every: u64) -> SimResult<Simulatio
         domain: (lo, hi),
         cspm_density_every: 0,
         // Continuity in its own Density-stage system, as the cavity was validated with (its
-        // density systems run in that stage too).
-        fused_continuity: false,
+        // density systems run in that stage too); none where summation sets the density.
+        density_rates: match p.density {
+            DensityModel::Continuity => DensityRates::Separate,
+            DensityModel::Summation => DensityRates::None,
+        },
     };
     for j in 0..p.n {
         for i in 0..p.n {

@@ -14,7 +14,8 @@ use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
 use sph_systems::dynamic_boundary::DynamicBoundaryPlugin;
 use sph_systems::fluid::{
-    FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel, TimeStepping,
+    DensityRates, FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel,
+    TimeStepping,
 };
 use sph_systems::free_surface::{FreeSurfacePlugin, SurfacePressure};
 use sph_systems::geometric_reflection::GeometricReflectionPlugin;
@@ -333,7 +334,11 @@ pub fn build_with(
         stepping: TimeStepping { cfl, adaptive },
         domain: (DVec2::ZERO, DVec2::new(p.tank_width, p.tank_height)),
         cspm_density_every: if geometric && p.geometric.cspm { 1 } else { 0 },
-        fused_continuity: fused,
+        density_rates: if fused {
+            DensityRates::Fused
+        } else {
+            DensityRates::Separate
+        },
     };
     // Hydrostatic start: the EOS pressure is rho0 g (H - y) at t = 0 (the paper's absolute
     // pressure has its hydrostatic part). The masses rho dx^2 keep every volume dx^2, so that a

@@ -12,7 +12,8 @@ use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
 use sph_systems::dynamic_boundary::DynamicBoundaryPlugin;
 use sph_systems::fluid::{
-    FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel, TimeStepping,
+    DensityRates, FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel,
+    TimeStepping,
 };
 use sph_systems::free_surface::{FreeSurfacePlugin, SurfacePressure};
 use sph_systems::geometric_reflection::GeometricReflectionPlugin;
@@ -394,7 +395,7 @@ pub fn build(p: &FluidSceneParams, dt: f64, stats_every: u64) -> SimResult<Simul
         stepping: TimeStepping { cfl, adaptive },
         domain,
         cspm_density_every: 0,
-        fused_continuity: true,
+        density_rates: DensityRates::Fused,
     };
     let up = -fluid.gravity.normalize_or_zero();
     for (i, x) in p.particles() {

@@ -7,7 +7,8 @@
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
 use sph_systems::fluid::{
-    FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel, TimeStepping,
+    DensityRates, FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel,
+    TimeStepping,
 };
 use sph_systems::virtual_type_ii::{GhostValues, Side, VirtualTypeIIPlugin};
 use sph_systems::NeighbourPlugin;
@@ -181,7 +182,7 @@ pub fn build(p: &StillWaterParams, dt: f64, stats_every: u64) -> SimResult<Simul
         },
         domain: (lo, hi),
         cspm_density_every: 0,
-        fused_continuity: true,
+        density_rates: DensityRates::Fused,
     };
     for j in 0..p.ny {
         for i in 0..p.nx {

@@ -87,6 +87,22 @@ impl NeighbourState {
             })
     }
 
+    /// The neighbours b of `a` within the support with their distances r (for sums of W
+    /// alone: no gradient factor is evaluated).
+    #[inline]
+    pub fn distances(&self, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let r2_max = self.radius * self.radius;
+        let xa = self.frame.positions[a];
+        self.list.of(a).iter().filter_map(move |&b| {
+            let b = b as usize;
+            let r2 = self
+                .periodicity
+                .delta(xa, self.frame.positions[b])
+                .length_squared();
+            (r2 > 0.0 && r2 < r2_max).then(|| (b, r2.sqrt()))
+        })
+    }
+
     /// The pairs of [`NeighbourState::pair_rows`], written into `buf` (reused from row to
     /// row; the slice returned holds this row). For the hot pair loops: the candidates are
     /// filtered without a branch (a skin pair would otherwise cost a misprediction) and the

@@ -49,8 +49,8 @@ impl System for SummationDensity {
                         continue;
                     }
                     let mut sum = mass[a].0 * w0;
-                    for b in ns.neighbours(a) {
-                        sum += mass[b].0 * kernel.w(ns.delta(a, b).length());
+                    for (b, r) in ns.distances(a) {
+                        sum += mass[b].0 * kernel.w(r);
                     }
                     *o = Density(sum);
                 }

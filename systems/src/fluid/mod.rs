@@ -12,4 +12,4 @@ pub mod plugin;
 pub mod timestep;
 
 pub use params::{FluidParams, PressureGradient, PressureModel};
-pub use plugin::{FluidPlugin, Integrator, TimeStepping};
+pub use plugin::{DensityRates, FluidPlugin, Integrator, TimeStepping};

@@ -36,10 +36,21 @@ pub struct FluidPlugin {
     pub domain: (DVec2, DVec2),
     /// CSPM density correction every this many steps (0: none); see [`CspmDensity`].
     pub cspm_density_every: u64,
-    /// Compute the continuity rates in the momentum pass (bit-identical, one pass over the
-    /// pairs cheaper) rather than in a Continuity system of the Density stage. Unfused, the
-    /// rates are there before the forces, for a plugin of the State stage that reads them.
-    pub fused_continuity: bool,
+    /// Where the continuity rates are computed.
+    pub density_rates: DensityRates,
+}
+
+/// Where the continuity equation's rates drho/dt come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DensityRates {
+    /// In the momentum pass: bit-identical to `Separate`, one pass over the pairs cheaper.
+    Fused,
+    /// In a Continuity system of the Density stage: the rates are there before the forces,
+    /// for a plugin of the State stage that reads them.
+    Separate,
+    /// None: another system sets the density each pass (summation density), so continuity
+    /// would be work thrown away.
+    None,
 }
 
 impl FluidPlugin {
@@ -99,11 +110,14 @@ impl Plugin for FluidPlugin {
             // Before continuity: the rates then use the corrected density.
             sim.add_system(Stage::Density, CspmDensity::new(self.cspm_density_every));
         }
-        if !self.fused_continuity {
+        if self.density_rates == DensityRates::Separate {
             sim.add_system(Stage::Density, Continuity::default());
         }
         sim.add_system(Stage::State, EquationOfState);
-        sim.add_system(Stage::Forces, Momentum::new(self.fused_continuity));
+        sim.add_system(
+            Stage::Forces,
+            Momentum::new(self.density_rates == DensityRates::Fused),
+        );
         // The modified pressure carries gravity in P_mod; a scene without gravity runs no gravity system.
         if f.pressure == PressureModel::Absolute && f.gravity != DVec2::ZERO {
             sim.add_system(Stage::Forces, Gravity);
