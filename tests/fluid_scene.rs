@@ -134,7 +134,7 @@ fn blocks_outside_the_domain_or_in_a_wall_are_refused() {
     assert!(msg.contains("far side"), "{msg}");
     // A wall piece of zero length.
     let mut p = base;
-    p.walls[0].points.insert(1, (0.0, 0.6));
+    p.walls[0].points.insert(1, (0.0, 1.0));
     let (field, _) = refused(&p);
     assert_eq!(field, "walls[0].points[1]");
 }
