@@ -134,6 +134,10 @@ fn main() -> ExitCode {
             for (name, about) in sph_cases::builtins() {
                 println!("  {name:<14} {about}");
             }
+            println!(
+                "Your own scene: a .ron file with `case: fluid(...)` (fluid blocks, polyline walls; \
+                 `sph run FILE`); examples in cases/examples/, see the README's \"Your own scene\"."
+            );
             Ok(())
         }
         Command::Run(args) => run::run(args),
