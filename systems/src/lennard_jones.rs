@@ -150,9 +150,18 @@ impl System for LennardJonesForce {
                     let a = c * CHUNK + k;
                     let mut f = acc[a].0;
                     if rows[a] {
-                        for b in ns.neighbours(a) {
-                            if wall[b] {
-                                f += law.acceleration(ns.delta(a, b));
+                        // The wall test first: most neighbours are fluid, and a bool is
+                        // cheaper than a distance (the pairs kept are those of `neighbours`).
+                        let r2_max = ns.radius * ns.radius;
+                        for &b in ns.list.of(a) {
+                            let b = b as usize;
+                            if !wall[b] {
+                                continue;
+                            }
+                            let d = ns.delta(a, b);
+                            let r2 = d.length_squared();
+                            if r2 > 0.0 && r2 < r2_max {
+                                f += law.acceleration(d);
                             }
                         }
                     }
