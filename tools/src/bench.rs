@@ -32,6 +32,19 @@ fn print_row(o: &crate::run::RunOutcome) {
     );
 }
 
+/// Build, start and run one scene of the series and print its row; a diverged run is an error
+/// (its speed would not be that of the scene).
+fn measure(sc: &sph_cases::Scene) -> Result<(), Failure> {
+    let mut sim = build(sc)?;
+    sim.start()?;
+    let o = execute(sim, sc, false)?;
+    if let Some(e) = &o.error {
+        return Err(Failure::other(format!("the benchmark run diverged: {e}")));
+    }
+    print_row(&o);
+    Ok(())
+}
+
 pub fn bench(args: BenchArgs) -> Result<(), Failure> {
     let (scene, _) = load_scene(&args.scene, &args.sets).map_err(Failure::input)?;
     println!(
@@ -59,13 +72,7 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
                 sc.case = Case::StillWater(p);
                 sc.dt = scene.dt / refine as f64;
                 sc.t_end = sc.dt * args.steps as f64;
-                let mut sim = build(&sc)?;
-                sim.start()?;
-                let o = execute(sim, &sc, false)?;
-                if let Some(e) = &o.error {
-                    return Err(Failure::other(format!("the benchmark run diverged: {e}")));
-                }
-                print_row(&o);
+                measure(&sc)?;
             }
         }
         Case::DamBreak(p) => {
@@ -81,13 +88,7 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
                 p.dynamic.dt_max = sc.dt;
                 sc.case = Case::DamBreak(p);
                 sc.t_end = sc.dt * args.steps as f64;
-                let mut sim = build(&sc)?;
-                sim.start()?;
-                let o = execute(sim, &sc, false)?;
-                if let Some(e) = &o.error {
-                    return Err(Failure::other(format!("the benchmark run diverged: {e}")));
-                }
-                print_row(&o);
+                measure(&sc)?;
             }
         }
         Case::Cavity(p) => {
@@ -119,13 +120,7 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
                 sc.dt = scene.dt / refine as f64;
                 sc.case = Case::Fluid(p);
                 sc.t_end = sc.dt * args.steps as f64;
-                let mut sim = build(&sc)?;
-                sim.start()?;
-                let o = execute(sim, &sc, false)?;
-                if let Some(e) = &o.error {
-                    return Err(Failure::other(format!("the benchmark run diverged: {e}")));
-                }
-                print_row(&o);
+                measure(&sc)?;
             }
         }
         Case::HeatPlate(p) => {
@@ -139,10 +134,7 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
                 // The cost of a step does not depend on dt.
                 sc.dt = scene.dt * (50.0 / n_p as f64).powi(2).min(1.0);
                 sc.t_end = args.duration;
-                let mut sim = build(&sc)?;
-                sim.start()?;
-                let o = execute(sim, &sc, false)?;
-                print_row(&o);
+                measure(&sc)?;
             }
         }
     }
