@@ -152,15 +152,13 @@ impl System for LennardJonesForce {
                     if rows[a] {
                         // The wall test first: most neighbours are fluid, and a bool is
                         // cheaper than a distance (the pairs kept are those of `neighbours`).
-                        let r2_max = ns.radius * ns.radius;
                         for &b in ns.list.of(a) {
                             let b = b as usize;
                             if !wall[b] {
                                 continue;
                             }
                             let d = ns.delta(a, b);
-                            let r2 = d.length_squared();
-                            if r2 > 0.0 && r2 < r2_max {
+                            if ns.in_support(d.length_squared()) {
                                 f += law.acceleration(d);
                             }
                         }

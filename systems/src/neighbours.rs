@@ -45,18 +45,24 @@ impl NeighbourState {
             .delta(self.frame.positions[a], self.frame.positions[b])
     }
 
+    /// Whether a pair at squared distance r2 takes part: 0 < r < support. The one definition
+    /// of the pair set, shared by every accessor below.
+    #[inline]
+    pub fn in_support(&self, r2: f64) -> bool {
+        r2 > 0.0 && r2 < self.radius * self.radius
+    }
+
     /// The pairs of `a` within the support (0 < r < support), in index order of b. The
     /// factors are evaluated here, in the loop that uses them: storing them per step cost more
     /// than the square roots (a pass writing every pair, and a second one dropping the skin).
     #[inline]
     pub fn pair_rows(&self, a: usize) -> impl Iterator<Item = Pair> + '_ {
-        let r2_max = self.radius * self.radius;
         let xa = self.frame.positions[a];
         self.list.of(a).iter().filter_map(move |&b| {
             let b = b as usize;
             let x_ab = self.periodicity.delta(xa, self.frame.positions[b]);
             let r2 = x_ab.length_squared();
-            (r2 > 0.0 && r2 < r2_max).then(|| {
+            self.in_support(r2).then(|| {
                 let r = r2.sqrt();
                 Pair {
                     b,
@@ -72,7 +78,6 @@ impl NeighbourState {
     /// without their kernel factors.
     #[inline]
     pub fn neighbours(&self, a: usize) -> impl Iterator<Item = usize> + '_ {
-        let r2_max = self.radius * self.radius;
         let xa = self.frame.positions[a];
         self.list
             .of(a)
@@ -83,7 +88,7 @@ impl NeighbourState {
                     .periodicity
                     .delta(xa, self.frame.positions[b])
                     .length_squared();
-                r2 > 0.0 && r2 < r2_max
+                self.in_support(r2)
             })
     }
 
@@ -91,7 +96,6 @@ impl NeighbourState {
     /// alone: no gradient factor is evaluated).
     #[inline]
     pub fn distances(&self, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
-        let r2_max = self.radius * self.radius;
         let xa = self.frame.positions[a];
         self.list.of(a).iter().filter_map(move |&b| {
             let b = b as usize;
@@ -99,7 +103,7 @@ impl NeighbourState {
                 .periodicity
                 .delta(xa, self.frame.positions[b])
                 .length_squared();
-            (r2 > 0.0 && r2 < r2_max).then(|| (b, r2.sqrt()))
+            self.in_support(r2).then(|| (b, r2.sqrt()))
         })
     }
 
@@ -113,7 +117,6 @@ impl NeighbourState {
         if buf.len() < row.len() {
             buf.resize(row.len(), Pair::default());
         }
-        let r2_max = self.radius * self.radius;
         let xa = self.frame.positions[a];
         let mut k = 0;
         for &b in row {
@@ -127,7 +130,7 @@ impl NeighbourState {
                 r: r2,
                 f: 0.0,
             };
-            k += usize::from(r2 > 0.0 && r2 < r2_max);
+            k += usize::from(self.in_support(r2));
         }
         let pairs = &mut buf[..k];
         for p in pairs.iter_mut() {
