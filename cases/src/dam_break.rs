@@ -41,6 +41,67 @@ pub enum Stiffness {
     TenTimesMaxSpeed,
 }
 
+impl Stiffness {
+    /// The speed of sound for reference density `rho0`; `fall_speed` is sqrt(2 g H) of the
+    /// scene's water (asked for only by `ten_times_max_speed`).
+    pub fn sound_speed(self, rho0: f64, fall_speed: impl FnOnce() -> f64) -> f64 {
+        match self {
+            Stiffness::TaitB(b) => (7.0 * b / rho0).sqrt(),
+            Stiffness::SoundSpeed(c) => c,
+            Stiffness::TenTimesMaxSpeed => 10.0 * fall_speed(),
+        }
+    }
+}
+
+/// The fluid and wall settings the dam break and the free-form scenes check the same way.
+pub(crate) struct CommonSettings {
+    pub stiffness: Stiffness,
+    pub nu: f64,
+    pub artificial_viscosity: f64,
+    pub density_diffusion: f64,
+    pub restitution: f64,
+    pub layers: usize,
+    pub free_surface_threshold: f64,
+}
+
+impl CommonSettings {
+    pub(crate) fn validate(&self) -> Result<(), (&'static str, String)> {
+        match self.stiffness {
+            Stiffness::TaitB(b) => positive("stiffness", b)?,
+            Stiffness::SoundSpeed(c) => positive("stiffness", c)?,
+            Stiffness::TenTimesMaxSpeed => {}
+        }
+        for (f, v) in [
+            ("nu", self.nu),
+            ("artificial_viscosity", self.artificial_viscosity),
+            ("density_diffusion", self.density_diffusion),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err((f, format!("must be zero or positive, got {v}")));
+            }
+        }
+        if !(0.0..=1.0).contains(&self.restitution) {
+            return Err((
+                "restitution",
+                format!("must be in [0, 1] (1: elastic), got {}", self.restitution),
+            ));
+        }
+        if self.layers == 0 || self.layers > 8 {
+            return Err(("layers", format!("must be 1 to 8, got {}", self.layers)));
+        }
+        if !(self.free_surface_threshold > 0.0 && self.free_surface_threshold < 3.0) {
+            return Err((
+                "free_surface_threshold",
+                format!(
+                    "must lie between 0 and 3 (2 is a full 2D support), got {}",
+                    self.free_surface_threshold
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Where the fluid particles of the column sit.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
@@ -114,7 +175,7 @@ pub struct DamBreakParams {
     pub snapshot_times: Vec<f64>,
 }
 
-fn positive(field: &'static str, v: f64) -> Result<(), (&'static str, String)> {
+pub(crate) fn positive(field: &'static str, v: f64) -> Result<(), (&'static str, String)> {
     if v > 0.0 && v.is_finite() {
         Ok(())
     } else {
@@ -159,35 +220,16 @@ impl DamBreakParams {
                 format!("must be between 1 and 6 spacings, got {}", self.support_dx),
             ));
         }
-        match self.stiffness {
-            Stiffness::TaitB(b) => positive("stiffness", b)?,
-            Stiffness::SoundSpeed(c) => positive("stiffness", c)?,
-            Stiffness::TenTimesMaxSpeed => {}
+        CommonSettings {
+            stiffness: self.stiffness,
+            nu: self.nu,
+            artificial_viscosity: self.artificial_viscosity,
+            density_diffusion: self.density_diffusion,
+            restitution: self.geometric.restitution,
+            layers: self.dynamic.layers,
+            free_surface_threshold: self.free_surface_threshold,
         }
-        for (f, v) in [
-            ("nu", self.nu),
-            ("artificial_viscosity", self.artificial_viscosity),
-            ("density_diffusion", self.density_diffusion),
-        ] {
-            if !(v >= 0.0 && v.is_finite()) {
-                return Err((f, format!("must be zero or positive, got {v}")));
-            }
-        }
-        if !(0.0..=1.0).contains(&self.geometric.restitution) {
-            return Err((
-                "restitution",
-                format!(
-                    "must be in [0, 1] (1: elastic), got {}",
-                    self.geometric.restitution
-                ),
-            ));
-        }
-        if self.dynamic.layers == 0 || self.dynamic.layers > 8 {
-            return Err((
-                "layers",
-                format!("must be 1 to 8, got {}", self.dynamic.layers),
-            ));
-        }
+        .validate()?;
         for (f, c) in [
             ("geometric.cfl", self.geometric.cfl),
             ("dynamic.cfl", self.dynamic.cfl),
@@ -195,15 +237,6 @@ impl DamBreakParams {
             if !(c > 0.0 && c <= 1.0) {
                 return Err((f, format!("must be in (0, 1], got {c}")));
             }
-        }
-        if !(self.free_surface_threshold > 0.0 && self.free_surface_threshold < 3.0) {
-            return Err((
-                "free_surface_threshold",
-                format!(
-                    "must lie between 0 and 3 (2 is a full 2D support), got {}",
-                    self.free_surface_threshold
-                ),
-            ));
         }
         if let Some(t) = self.snapshot_times.iter().find(|t| !(**t >= 0.0)) {
             return Err((
@@ -223,11 +256,9 @@ impl DamBreakParams {
     }
 
     pub fn sound_speed(&self) -> f64 {
-        match self.stiffness {
-            Stiffness::TaitB(b) => (7.0 * b / self.rho0).sqrt(),
-            Stiffness::SoundSpeed(c) => c,
-            Stiffness::TenTimesMaxSpeed => 10.0 * (2.0 * self.gravity * self.column_height).sqrt(),
-        }
+        self.stiffness.sound_speed(self.rho0, || {
+            (2.0 * self.gravity * self.column_height).sqrt()
+        })
     }
 
     pub fn fluid(&self) -> FluidParams {

@@ -7,7 +7,7 @@
 //! images completing the support) or dynamic boundary particles, a weakly-compressible fluid
 //! with artificial viscosity and delta-SPH, free-surface marking.
 
-use crate::dam_break::{Boundary, Stiffness};
+use crate::dam_break::{Boundary, CommonSettings, Stiffness};
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
 use sph_systems::dynamic_boundary::DynamicBoundaryPlugin;
@@ -207,47 +207,23 @@ impl FluidSceneParams {
                 format!("must be between 1 and 6 spacings, got {}", self.support_dx),
             ));
         }
-        match self.stiffness {
-            Stiffness::TaitB(b) => positive("stiffness", b)?,
-            Stiffness::SoundSpeed(c) => positive("stiffness", c)?,
-            Stiffness::TenTimesMaxSpeed => {}
-        }
         if !v2(self.gravity).is_finite() {
             return Err(("gravity".into(), "must be finite".into()));
         }
-        for (f, v) in [
-            ("nu", self.nu),
-            ("artificial_viscosity", self.artificial_viscosity),
-            ("density_diffusion", self.density_diffusion),
-        ] {
-            if !(v >= 0.0 && v.is_finite()) {
-                return Err((f.into(), format!("must be zero or positive, got {v}")));
-            }
+        CommonSettings {
+            stiffness: self.stiffness,
+            nu: self.nu,
+            artificial_viscosity: self.artificial_viscosity,
+            density_diffusion: self.density_diffusion,
+            restitution: self.restitution,
+            layers: self.layers,
+            free_surface_threshold: self.free_surface_threshold,
         }
-        if !(0.0..=1.0).contains(&self.restitution) {
-            return Err((
-                "restitution".into(),
-                format!("must be in [0, 1] (1: elastic), got {}", self.restitution),
-            ));
-        }
-        if self.layers == 0 || self.layers > 8 {
-            return Err((
-                "layers".into(),
-                format!("must be 1 to 8, got {}", self.layers),
-            ));
-        }
+        .validate()
+        .map_err(|(f, m)| (f.to_string(), m))?;
         let cfl = self.cfl;
         if !(cfl > 0.0 && cfl <= 1.0) {
             return Err(("cfl".into(), format!("must be in (0, 1], got {cfl}")));
-        }
-        if !(self.free_surface_threshold > 0.0 && self.free_surface_threshold < 3.0) {
-            return Err((
-                "free_surface_threshold".into(),
-                format!(
-                    "must lie between 0 and 3 (2 is a full 2D support), got {}",
-                    self.free_surface_threshold
-                ),
-            ));
         }
         self.check_overlaps()
     }
@@ -354,13 +330,9 @@ impl FluidSceneParams {
     }
 
     pub fn sound_speed(&self) -> f64 {
-        match self.stiffness {
-            Stiffness::TaitB(b) => (7.0 * b / self.rho0).sqrt(),
-            Stiffness::SoundSpeed(c) => c,
-            Stiffness::TenTimesMaxSpeed => {
-                10.0 * (2.0 * v2(self.gravity).length() * self.fluid_height()).sqrt()
-            }
-        }
+        self.stiffness.sound_speed(self.rho0, || {
+            (2.0 * v2(self.gravity).length() * self.fluid_height()).sqrt()
+        })
     }
 
     pub fn fluid(&self) -> FluidParams {
