@@ -87,11 +87,59 @@ fn compose(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
 /// Builds the image table each step for the fluid particles.
 pub struct WallImageBuilder {
     index: Option<NearWalls>,
+    planes: Vec<Plane>,
 }
 
 impl WallImageBuilder {
     pub fn new() -> Self {
-        WallImageBuilder { index: None }
+        WallImageBuilder {
+            index: None,
+            planes: Vec::new(),
+        }
+    }
+}
+
+/// A wall's line with what the image search asks of it at every pair, computed once: the
+/// normal is a square root and a division, and it was taken four times per pair and wall.
+/// The formulas are those of [`Segment`], so the images are bit for bit the same.
+struct Plane {
+    a: DVec2,
+    /// Unit normal to the fluid side.
+    n: DVec2,
+    /// b - a.
+    d: DVec2,
+    reflect: [f64; 4],
+}
+
+impl Plane {
+    fn new(s: &Segment) -> Self {
+        let n = s.normal();
+        Plane {
+            a: s.a,
+            n,
+            d: s.b - s.a,
+            reflect: reflection(n),
+        }
+    }
+
+    /// As [`Segment::side`].
+    #[inline]
+    fn side(&self, x: DVec2) -> f64 {
+        (x - self.a).dot(self.n)
+    }
+
+    /// As [`Segment::mirror`].
+    #[inline]
+    fn mirror(&self, x: DVec2) -> DVec2 {
+        x - 2.0 * self.side(x) * self.n
+    }
+
+    /// Whether `x` lies beside the wall: on its fluid side and projecting onto the segment
+    /// ([`Segment::along`] in [0, 1]).
+    #[inline]
+    fn beside(&self, x: DVec2) -> bool {
+        self.side(x) >= 0.0
+            && (0.0..=1.0).contains(&((x - self.a).dot(self.d) / self.d.length_squared()))
     }
 }
 
@@ -108,7 +156,7 @@ fn images_of(
     a: usize,
     ns: &NeighbourState,
     kernel: &Kernel,
-    (walls, index): (&Walls, &NearWalls),
+    (walls, index, planes): (&Walls, &NearWalls, &[Plane]),
     near: &mut Vec<usize>,
     out: &mut Vec<Image>,
 ) {
@@ -134,25 +182,30 @@ fn images_of(
     };
     // Every image within reach of a comes from a neighbour of a (or a): a point and its image
     // lie on opposite sides, so |x_a - x_b'| >= |x_a - x_b| for b on a's side of the wall.
+    // The Verlet row serves as it is: its pairs beyond the support have images beyond it too.
+    // The normal part of x_a - x_b' is side(a) + side(b) (across a second, perpendicular wall
+    // as well), so a b farther than support - side(a) from the wall has no image within reach.
     // A point is mirrored across a wall only when it lies beside it (projects onto the
     // segment): past the end of a wall piece, at a convex corner (the top of a block on the
     // floor), its mirror image would land in the fluid.
-    let beside = |w: &Segment, x: DVec2| w.side(x) >= 0.0 && (0.0..=1.0).contains(&w.along(x));
-    let sources = std::iter::once(a).chain(ns.neighbours(a));
+    // (With a margin of 1e-9 of the support: the test must never drop an image that the
+    // distance test below, rounded differently, would keep.)
+    let reach = kernel.support() * (1.0 + 1e-9);
+    let sources = std::iter::once(a).chain(ns.list.of(a).iter().map(|&b| b as usize));
     for b in sources {
         let xb = ns.frame.positions[b];
         for (i, &k) in near.iter().enumerate() {
-            let wk = &walls.segments[k];
-            if !beside(wk, xb) {
+            let wk = &planes[k];
+            let side = wk.side(xb);
+            if !(side >= 0.0 && side < reach - wk.side(xa)) || !wk.beside(xb) {
                 continue;
             }
             let once = wk.mirror(xb);
-            let rk = reflection(wk.normal());
-            push(b, once, rk);
+            push(b, once, wk.reflect);
             for &m in &near[i + 1..] {
-                let wm = &walls.segments[m];
-                if wm.normal().dot(wk.normal()).abs() < RIGHT_ANGLE && beside(wm, xb) {
-                    push(b, wm.mirror(once), compose(reflection(wm.normal()), rk));
+                let wm = &planes[m];
+                if wm.n.dot(wk.n).abs() < RIGHT_ANGLE && wm.beside(xb) {
+                    push(b, wm.mirror(once), compose(wm.reflect, wk.reflect));
                 }
             }
         }
@@ -174,7 +227,9 @@ impl System for WallImageBuilder {
         };
         if self.index.is_none() {
             self.index = Some(NearWalls::new(&walls, kernel.support()));
+            self.planes = walls.segments.iter().map(Plane::new).collect();
         }
+        let planes = &self.planes;
         let index = self.index.as_ref().expect("built above");
         let Some(ns) = res.get::<NeighbourState>() else {
             res.insert(walls);
@@ -191,7 +246,14 @@ impl System for WallImageBuilder {
                 for (a, &is_fluid) in fluid.iter().enumerate().take(end).skip(start) {
                     let before = items.len();
                     if is_fluid {
-                        images_of(a, ns, &kernel, (&walls, index), &mut near, &mut items);
+                        images_of(
+                            a,
+                            ns,
+                            &kernel,
+                            (&walls, index, planes),
+                            &mut near,
+                            &mut items,
+                        );
                     }
                     counts.push((items.len() - before) as u32);
                 }
