@@ -416,13 +416,19 @@ pub fn sweep(
     let re100: Vec<(&CavityParams, &CavityFigures)> =
         by_n.iter().map(|d| (&d.params, &d.figures)).collect();
     profiles_png(&out.join("profiles.png"), &re100)?;
+    // Only runs that reached steady state are points: a diverged run's cost and error say
+    // nothing of the method's (the notes below list it).
     let mut pareto = Vec::new();
     for boundary in CavityBoundary::ALL {
+        let runs: Vec<&Done> = by_n
+            .iter()
+            .filter(|d| d.params.boundary == boundary && d.steady && d.diverged.is_none())
+            .collect();
+        let ns: Vec<usize> = runs.iter().map(|d| d.params.n).collect();
         pareto.push(Series {
-            name: format!("{} (points: n = {:?})", boundary.name(), base.sweep_n),
-            points: by_n
+            name: format!("{} (points: n = {ns:?})", boundary.name()),
+            points: runs
                 .iter()
-                .filter(|d| d.params.boundary == boundary)
                 .map(|d| (d.wall_s, d.figures.errors.u_max.max(d.figures.errors.v_max)))
                 .collect(),
             style: SeriesStyle::LineMarkers,
