@@ -197,7 +197,7 @@ fn images_of(
         for (i, &k) in near.iter().enumerate() {
             let wk = &planes[k];
             let side = wk.side(xb);
-            if !(side >= 0.0 && side < reach - wk.side(xa)) || !wk.beside(xb) {
+            if !(side >= 0.0 && side < reach - wk.side(xa) && wk.beside(xb)) {
                 continue;
             }
             let once = wk.mirror(xb);
