@@ -182,7 +182,8 @@ fn images_of(
     };
     // Every image within reach of a comes from a neighbour of a (or a): a point and its image
     // lie on opposite sides, so |x_a - x_b'| >= |x_a - x_b| for b on a's side of the wall.
-    // The Verlet row serves as it is: its pairs beyond the support have images beyond it too.
+    // (Not so for a wall whose line a is behind, at a convex corner: there a source beyond the
+    // support can have an image within it. The sources stay the neighbours within the support.)
     // The normal part of x_a - x_b' is side(a) + side(b) (across a second, perpendicular wall
     // as well), so a b farther than support - side(a) from the wall has no image within reach.
     // A point is mirrored across a wall only when it lies beside it (projects onto the
@@ -191,7 +192,7 @@ fn images_of(
     // (With a margin of 1e-9 of the support: the test must never drop an image that the
     // distance test below, rounded differently, would keep.)
     let reach = kernel.support() * (1.0 + 1e-9);
-    let sources = std::iter::once(a).chain(ns.list.of(a).iter().map(|&b| b as usize));
+    let sources = std::iter::once(a).chain(ns.neighbours(a));
     for b in sources {
         let xb = ns.frame.positions[b];
         for (i, &k) in near.iter().enumerate() {
@@ -280,6 +281,98 @@ impl System for WallImageBuilder {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::neighbours::NeighbourSearch;
+
+    /// The image table against a search over every neighbour within the support and every wall
+    /// with `Segment`'s own formulas and no shortcut: same images, same order, same bits. Fluid fills a tank with a
+    /// block on its floor (right-angled corners, convex ones on the block), jittered so that
+    /// pairs fall at every distance, some at the support's edge.
+    #[test]
+    fn images_are_those_of_a_search_over_everything() {
+        let kernel = Kernel::with_support(KernelKind::Cubic, 0.1);
+        let outline = [
+            (0.0, 0.0),
+            (0.4, 0.0),
+            (0.4, 0.2),
+            (0.6, 0.2),
+            (0.6, 0.0),
+            (1.0, 0.0),
+            (1.0, 1.0),
+            (0.0, 1.0),
+        ];
+        let pts: Vec<DVec2> = outline.iter().map(|&(x, y)| DVec2::new(x, y)).collect();
+        let segments: Vec<Segment> = (0..pts.len())
+            .map(|i| Segment::new(pts[i], pts[(i + 1) % pts.len()]))
+            .collect();
+        let walls = Walls::new(segments.clone()).unwrap();
+        let mut world = World::new();
+        let mut seed = 12345u64;
+        let mut jitter = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.02
+        };
+        for i in 0..25 {
+            for j in 0..12 {
+                let x = DVec2::new(0.02 + 0.04 * i as f64, 0.02 + 0.04 * j as f64)
+                    + DVec2::new(jitter(), jitter());
+                let in_block = x.x > 0.4 && x.x < 0.6 && x.y < 0.2;
+                if !in_block {
+                    world.spawn((Position(x), Fluid));
+                }
+            }
+        }
+        let mut res = Resources::default();
+        res.insert(Stats::default());
+        res.insert(kernel);
+        res.insert(walls);
+        NeighbourSearch::new(kernel, false, 0.2 * kernel.support())
+            .start(&mut world, &mut res)
+            .unwrap();
+        WallImageBuilder::new().start(&mut world, &mut res).unwrap();
+        let ns = res.expect::<NeighbourState>();
+        let x = &ns.frame.positions;
+        let r = kernel.support();
+        let beside = |s: &Segment, p: DVec2| s.side(p) >= 0.0 && (0.0..=1.0).contains(&s.along(p));
+        let mut total = 0;
+        for a in 0..x.len() {
+            let near: Vec<usize> = (0..segments.len())
+                .filter(|&k| segments[k].distance(x[a]) < r)
+                .collect();
+            let mut expected = Vec::new();
+            let mut push = |b: usize, image: DVec2| {
+                let delta = x[a] - image;
+                if delta.length_squared() < r * r {
+                    expected.push((b as u32, delta));
+                }
+            };
+            let sources = std::iter::once(a)
+                .chain((0..x.len()).filter(|&b| b != a && (x[a] - x[b]).length() < r));
+            for b in sources {
+                for (i, &k) in near.iter().enumerate() {
+                    let wk = &segments[k];
+                    if !beside(wk, x[b]) {
+                        continue;
+                    }
+                    let once = wk.mirror(x[b]);
+                    push(b, once);
+                    for &m in &near[i + 1..] {
+                        let wm = &segments[m];
+                        if wm.normal().dot(wk.normal()).abs() < RIGHT_ANGLE && beside(wm, x[b]) {
+                            push(b, wm.mirror(once));
+                        }
+                    }
+                }
+            }
+            let got: Vec<(u32, DVec2)> =
+                ns.images.of(a).iter().map(|im| (im.b, im.delta)).collect();
+            assert_eq!(got, expected, "images of particle {a} at {:?}", x[a]);
+            total += got.len();
+        }
+        // The scene has images at plane walls and at concave and convex corners.
+        assert!(total > 500, "{total} images");
+    }
 
     #[test]
     fn reflections_mirror_velocities() {
