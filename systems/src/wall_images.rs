@@ -134,12 +134,16 @@ impl Plane {
         x - 2.0 * self.side(x) * self.n
     }
 
-    /// Whether `x` lies beside the wall: on its fluid side and projecting onto the segment
-    /// ([`Segment::along`] in [0, 1]).
+    /// Whether `x` projects onto the segment ([`Segment::along`] in [0, 1]).
+    #[inline]
+    fn projects_onto(&self, x: DVec2) -> bool {
+        (0.0..=1.0).contains(&((x - self.a).dot(self.d) / self.d.length_squared()))
+    }
+
+    /// Whether `x` lies beside the wall: on its fluid side and projecting onto the segment.
     #[inline]
     fn beside(&self, x: DVec2) -> bool {
-        self.side(x) >= 0.0
-            && (0.0..=1.0).contains(&((x - self.a).dot(self.d) / self.d.length_squared()))
+        self.side(x) >= 0.0 && self.projects_onto(x)
     }
 }
 
@@ -185,12 +189,12 @@ fn images_of(
     // (Not so for a wall whose line a is behind, at a convex corner: there a source beyond the
     // support can have an image within it. The sources stay the neighbours within the support.)
     // The normal part of x_a - x_b' is side(a) + side(b) (across a second, perpendicular wall
-    // as well), so a b farther than support - side(a) from the wall has no image within reach.
+    // as well), so a b farther than support - side(a) from the wall has no image within reach
+    // (with a margin of 1e-9 of the support, so that this test never drops an image that the
+    // distance test, rounded differently, would keep).
     // A point is mirrored across a wall only when it lies beside it (projects onto the
     // segment): past the end of a wall piece, at a convex corner (the top of a block on the
     // floor), its mirror image would land in the fluid.
-    // (With a margin of 1e-9 of the support: the test must never drop an image that the
-    // distance test below, rounded differently, would keep.)
     let reach = kernel.support() * (1.0 + 1e-9);
     let sources = std::iter::once(a).chain(ns.neighbours(a));
     for b in sources {
@@ -198,7 +202,7 @@ fn images_of(
         for (i, &k) in near.iter().enumerate() {
             let wk = &planes[k];
             let side = wk.side(xb);
-            if !(side >= 0.0 && side < reach - wk.side(xa) && wk.beside(xb)) {
+            if !(side >= 0.0 && side < reach - wk.side(xa) && wk.projects_onto(xb)) {
                 continue;
             }
             let once = wk.mirror(xb);
@@ -283,10 +287,10 @@ mod tests {
     use super::*;
     use crate::neighbours::NeighbourSearch;
 
-    /// The image table against a search over every neighbour within the support and every wall
-    /// with `Segment`'s own formulas and no shortcut: same images, same order, same bits. Fluid fills a tank with a
-    /// block on its floor (right-angled corners, convex ones on the block), jittered so that
-    /// pairs fall at every distance, some at the support's edge.
+    /// The image table against a search over every neighbour within the support and every
+    /// wall with `Segment`'s own formulas and no shortcut: same images, same order, same bits.
+    /// Fluid fills a tank with a block on its floor (right-angled corners, convex ones on the
+    /// block), jittered so that pairs fall at every distance, some at the support's edge.
     #[test]
     fn images_are_those_of_a_search_over_everything() {
         let kernel = Kernel::with_support(KernelKind::Cubic, 0.1);
