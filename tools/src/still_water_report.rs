@@ -9,7 +9,7 @@ use sph_cases::{Case, Scene};
 use sph_engine::components::count_kinds;
 use sph_engine::log::LogReader;
 use sph_systems::fluid::timestep::StepBound;
-use sph_systems::fluid::{Integrator, PressureModel};
+use sph_systems::fluid::PressureModel;
 use sph_systems::virtual_type_ii::GhostValues;
 use std::path::Path;
 
@@ -250,10 +250,7 @@ fn label_of(p: &StillWaterParams) -> String {
         GhostValues::Imposed => "imposed",
         GhostValues::Mirrored => "mirrored",
     };
-    let integrator = match p.integrator {
-        Integrator::Euler => "euler",
-        Integrator::Symplectic => "symplectic",
-    };
+    let integrator = p.integrator.name();
     format!(
         "{pressure}/{init}/{walls}/delta={}/{integrator}",
         p.density_diffusion

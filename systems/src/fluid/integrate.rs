@@ -1,4 +1,5 @@
-//! The Integrate stage: explicit Euler (the paper's) and a second-order symplectic scheme.
+//! The Integrate stage: explicit Euler (the paper's), semi-implicit Euler and a second-order
+//! symplectic scheme.
 
 use sph_engine::prelude::*;
 
@@ -62,6 +63,36 @@ impl System for Euler {
     }
 }
 
+/// Semi-implicit (symplectic) Euler, kick then drift: v += dt a, then x += dt v with the new
+/// velocity, rho += dt drho/dt. One force evaluation per step, as explicit Euler, but
+/// symplectic: it does not amplify the acoustic oscillations, and at a constant step its
+/// positions are those of the leapfrog (second order; the velocity it holds is then the one at
+/// the half step that follows). For runs to a steady state it reaches the same state as the
+/// two-pass scheme below at half the cost.
+pub struct SemiImplicitEuler;
+
+impl System for SemiImplicitEuler {
+    fn name(&self) -> &str {
+        "semi_implicit_euler"
+    }
+    fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        let dt = res.expect::<Clock>().dt;
+        for (x, v, a, rho, d, _) in world.query_mut::<(
+            &mut Position,
+            &mut Velocity,
+            &Acceleration,
+            &mut Density,
+            &DensityRate,
+            &Fluid,
+        )>() {
+            v.0 += dt * a.0;
+            x.0 += dt * v.0;
+            rho.0 += dt * d.0;
+        }
+        Ok(())
+    }
+}
+
 /// Symplectic position Verlet (drift-kick-drift, as DualSPHysics' "Symplectic"): two passes per
 /// step, second order, and, unlike explicit Euler, it does not amplify the acoustic oscillations
 /// of a weakly-compressible fluid (Euler multiplies their amplitude by sqrt(1 + (omega dt)^2)
@@ -107,5 +138,64 @@ impl System for Symplectic {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A particle on a spring, a = -omega^2 x, stepped `steps` times at omega dt = 0.5 by
+    /// `integrator`; the largest |E / E0 - 1| of the energy (v^2 + omega^2 x^2) / 2 seen.
+    fn spring_energy_drift(integrator: impl System + 'static, steps: usize) -> f64 {
+        let omega = 2.0;
+        let mut sim = Simulation::new();
+        sim.clock_mut().dt = 0.25;
+        sim.world.spawn((
+            Fluid,
+            Position(DVec2::new(1.0, 0.0)),
+            Velocity(DVec2::ZERO),
+            Acceleration(DVec2::ZERO),
+            Density(1000.0),
+            DensityRate(0.0),
+        ));
+        sim.add_system(
+            Stage::Forces,
+            system("spring", move |world, _| {
+                for (x, a) in world.query_mut::<(&Position, &mut Acceleration)>() {
+                    a.0 = -omega * omega * x.0;
+                }
+                Ok(())
+            }),
+        );
+        sim.add_system(Stage::Integrate, integrator);
+        let energy = |sim: &Simulation| -> f64 {
+            let mut q = sim.world.query::<(&Position, &Velocity)>();
+            let (x, v) = q.iter().next().unwrap();
+            0.5 * (v.0.length_squared() + omega * omega * x.0.length_squared())
+        };
+        let e0 = energy(&sim);
+        let mut worst = 0.0f64;
+        for _ in 0..steps {
+            sim.step().unwrap();
+            worst = worst.max((energy(&sim) / e0 - 1.0).abs());
+        }
+        worst
+    }
+
+    /// Semi-implicit Euler is symplectic: it conserves the shadow energy
+    /// (v^2 + omega^2 x^2 - omega^2 dt x v) / 2 exactly, so over 1,000 steps at omega dt = 0.5
+    /// the energy stays within E0 / (1 + omega dt / 2) and E0 / (1 - omega dt / 2), a third
+    /// above E0 at most, and does not grow; explicit Euler multiplies it by 1 + (omega dt)^2
+    /// each step (about 1e97 here).
+    #[test]
+    fn semi_implicit_euler_keeps_a_springs_energy_bounded_where_euler_blows_up() {
+        let sie = spring_energy_drift(SemiImplicitEuler, 1000);
+        assert!(
+            sie <= 1.0 / 3.0 + 1e-9,
+            "semi-implicit Euler energy drift {sie}"
+        );
+        let euler = spring_energy_drift(Euler, 1000);
+        assert!(euler > 1e6, "explicit Euler energy drift {euler}");
     }
 }

@@ -4,7 +4,7 @@ use super::continuity::Continuity;
 use super::cspm::CspmDensity;
 use super::divergence::DivergenceCheck;
 use super::eos::EquationOfState;
-use super::integrate::{Euler, StepStart, Symplectic};
+use super::integrate::{Euler, SemiImplicitEuler, StepStart, Symplectic};
 use super::momentum::{Gravity, Momentum};
 use super::params::{FluidParams, PressureModel};
 use super::timestep::TimeStepControl;
@@ -16,8 +16,21 @@ use sph_engine::prelude::*;
 pub enum Integrator {
     /// Explicit Euler, first order (the paper's).
     Euler,
+    /// Semi-implicit (symplectic) Euler: kick then drift, one force evaluation per step.
+    SemiImplicitEuler,
     /// Symplectic position Verlet, second order, two force evaluations per step.
     Symplectic,
+}
+
+impl Integrator {
+    /// The name scene files use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Euler => "euler",
+            Integrator::SemiImplicitEuler => "semi_implicit_euler",
+            Integrator::Symplectic => "symplectic",
+        }
+    }
 }
 
 /// Fixed or CFL-controlled time step.
@@ -124,6 +137,7 @@ impl Plugin for FluidPlugin {
         }
         match self.integrator {
             Integrator::Euler => sim.add_system(Stage::Integrate, Euler),
+            Integrator::SemiImplicitEuler => sim.add_system(Stage::Integrate, SemiImplicitEuler),
             Integrator::Symplectic => {
                 sim.registry_mut().register::<StepStart>();
                 sim.resources.insert(Passes(2));
