@@ -113,6 +113,17 @@ impl NeighbourState {
     /// square roots and kernel factors are then taken in one tight loop.
     #[inline]
     pub fn pairs_into<'b>(&self, a: usize, buf: &'b mut Vec<Pair>) -> &'b [Pair] {
+        let pairs = self.distances_into(a, buf);
+        for p in pairs.iter_mut() {
+            p.f = self.kernel.f_over_r(p.r);
+        }
+        pairs
+    }
+
+    /// The pairs of `a` within the support as [`NeighbourState::pairs_into`] writes them, but
+    /// without their kernel factors (f = 0): for sums of W alone.
+    #[inline]
+    pub fn distances_into<'b>(&self, a: usize, buf: &'b mut Vec<Pair>) -> &'b mut [Pair] {
         let row = self.list.of(a);
         if buf.len() < row.len() {
             buf.resize(row.len(), Pair::default());
@@ -135,7 +146,6 @@ impl NeighbourState {
         let pairs = &mut buf[..k];
         for p in pairs.iter_mut() {
             p.r = p.r.sqrt();
-            p.f = self.kernel.f_over_r(p.r);
         }
         pairs
     }

@@ -23,6 +23,8 @@ use crate::background_pressure::BackgroundPressure;
 use crate::fluid::FluidParams;
 use crate::lennard_jones::{LennardJones, LennardJonesPlugin, Repulsive};
 use crate::neighbours::NeighbourState;
+use rayon::prelude::*;
+use sph_engine::neighbours::CHUNK;
 use sph_engine::prelude::*;
 
 /// The prescribed velocity of the wall a ghost belongs to, m/s.
@@ -159,25 +161,47 @@ impl System for GhostValues {
         let mut v = frame.gather(world, Velocity(DVec2::ZERO));
         let mut rho = frame.gather(world, Density(f.rho0));
         let mut p = frame.gather(world, Pressure(0.0));
-        // Sequential in frame order: the ghosts are few, and the sums' order is fixed. Fluid
-        // pressures come from their densities, as the equation of state gives them, so that the
-        // result does not depend on whether that system has run yet in this pass.
-        for g in (0..frame.len()).filter(|&g| is_ghost[g]) {
-            let (mut sv, mut sp, mut sw) = (DVec2::ZERO, 0.0, 0.0);
-            for b in ns.neighbours(g) {
+        // Fluid pressures come from their densities, as the equation of state gives them, so
+        // that the result does not depend on whether that system has run yet in this pass;
+        // taken once per particle, not once per pair.
+        let p_fluid: Vec<f64> = (0..frame.len())
+            .map(|b| {
                 if fluid[b] {
-                    let w = kernel.w(ns.delta(g, b).length());
-                    sv += v[b].0 * w;
-                    sp += f.pressure_of(rho[b].0, frame.positions[b].y) * w;
-                    sw += w;
+                    f.pressure_of(rho[b].0, frame.positions[b].y)
+                } else {
+                    0.0
                 }
-            }
-            let vw = wall_v[g].0;
-            let (vg, pg) = if sw > 0.0 {
-                (2.0 * vw - sv / sw, sp / sw)
-            } else {
-                (vw, 0.0)
-            };
+            })
+            .collect();
+        let ghosts: Vec<usize> = (0..frame.len()).filter(|&g| is_ghost[g]).collect();
+        // Each ghost's sums are its own, in its row's order: in parallel, deterministic.
+        let values: Vec<(DVec2, f64)> = ghosts
+            .par_chunks(CHUNK)
+            .flat_map_iter(|chunk| {
+                let mut buf = Vec::new();
+                chunk
+                    .iter()
+                    .map(|&g| {
+                        let (mut sv, mut sp, mut sw) = (DVec2::ZERO, 0.0, 0.0);
+                        for q in ns.distances_into(g, &mut buf).iter() {
+                            if fluid[q.b] {
+                                let w = kernel.w(q.r);
+                                sv += v[q.b].0 * w;
+                                sp += p_fluid[q.b] * w;
+                                sw += w;
+                            }
+                        }
+                        let vw = wall_v[g].0;
+                        if sw > 0.0 {
+                            (2.0 * vw - sv / sw, sp / sw)
+                        } else {
+                            (vw, 0.0)
+                        }
+                    })
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        for (&g, &(vg, pg)) in ghosts.iter().zip(&values) {
             v[g] = Velocity(vg);
             p[g] = Pressure(pg + pb);
             rho[g] = Density(f.density_for(pg));

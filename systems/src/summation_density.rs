@@ -43,14 +43,15 @@ impl System for SummationDensity {
             .par_chunks_mut(CHUNK)
             .enumerate()
             .for_each(|(c, out)| {
+                let mut buf = Vec::new();
                 for (k, o) in out.iter_mut().enumerate() {
                     let a = c * CHUNK + k;
                     if !rows[a] {
                         continue;
                     }
                     let mut sum = mass[a].0 * w0;
-                    for (b, r) in ns.distances(a) {
-                        sum += mass[b].0 * kernel.w(r);
+                    for p in ns.distances_into(a, &mut buf).iter() {
+                        sum += mass[p.b].0 * kernel.w(p.r);
                     }
                     *o = Density(sum);
                 }
