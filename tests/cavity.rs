@@ -41,8 +41,9 @@ fn the_paper_cavity_has_1600_fluid_and_320_wall_particles() {
 #[test]
 fn re10_20x20_reaches_a_steady_vortex_in_the_upper_right_without_leaks() {
     let mut p = cavity(20, 10.0, CavityBoundary::NoSlipGhosts);
-    // Windows of 3 T (the scene's 5 T would double the run): the first (from rest) fails, the
-    // next two pass, so the run stops at 0.9 s.
+    // Windows of 3 T (the scene's 5 T would double the run): a window that starts from rest
+    // fails, so the run stops at the first logged step after 6 T (0.6 s) whose two windows
+    // before it pass.
     p.steady_window = 3.0;
     let mut sim = build(&p, 2e-4, 200).unwrap();
     let end = sim.run_until(2.0, |_| {}).unwrap();
@@ -52,7 +53,7 @@ fn re10_20x20_reaches_a_steady_vortex_in_the_upper_right_without_leaks() {
         "{end:?}"
     );
     let steady = sim.resources.get::<SteadyAt>().unwrap().0;
-    assert!(steady < 2.0);
+    assert!(steady > 0.6 && steady < 2.0, "steady at {steady} s");
     let mean = sim.resources.get::<WindowMean>().expect("a window mean");
     let c = mean.figures.vortex;
     assert!(c.x > 0.5 && c.x < 0.6, "vortex centre {c:?}");

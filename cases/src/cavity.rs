@@ -37,6 +37,7 @@ use sph_systems::summation_density::SummationDensity;
 use sph_systems::{
     ContourSegment, NeighbourPlugin, NoSlipWallPlugin, ShepardFilter, VirtualTypeIPlugin,
 };
+use std::collections::VecDeque;
 
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Hash)]
 #[serde(rename_all = "snake_case")]
@@ -64,6 +65,33 @@ impl CavityBoundary {
 pub enum DensityModel {
     Continuity,
     Summation,
+}
+
+/// The time integrator of a cavity run: one of the fluid plugin's, or `auto`, which picks the
+/// cheapest that is stable for the treatment.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum CavityIntegrator {
+    /// `symplectic` for `lennard_jones` (semi-implicit Euler lets the continuity density of the
+    /// particles by the walls drain: at 40 x 40, Re = 100 a particle by the bottom wall fell to
+    /// rho/rho0 = 0.47 at step 702); `semi_implicit_euler` for `no_slip_ghosts` (the same
+    /// steady state as `symplectic` at half the cost: one force evaluation per step).
+    Auto,
+    Euler,
+    SemiImplicitEuler,
+    Symplectic,
+}
+
+impl CavityIntegrator {
+    pub fn resolve(self, boundary: CavityBoundary) -> Integrator {
+        match (self, boundary) {
+            (CavityIntegrator::Auto, CavityBoundary::LennardJones) => Integrator::Symplectic,
+            (CavityIntegrator::Auto, CavityBoundary::NoSlipGhosts) => Integrator::SemiImplicitEuler,
+            (CavityIntegrator::Euler, _) => Integrator::Euler,
+            (CavityIntegrator::SemiImplicitEuler, _) => Integrator::SemiImplicitEuler,
+            (CavityIntegrator::Symplectic, _) => Integrator::Symplectic,
+        }
+    }
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -109,7 +137,7 @@ pub struct CavityParams {
     pub shepard_every: u64,
     /// delta-SPH density diffusion coefficient (0: none).
     pub density_diffusion: f64,
-    pub integrator: Integrator,
+    pub integrator: CavityIntegrator,
     /// A fixed dt must stay below cfl x the stability bound; an adaptive one is cfl x bound.
     pub cfl: f64,
     pub adaptive_dt: bool,
@@ -323,7 +351,7 @@ pub fn build(p: &CavityParams, dt: f64, stats_every: u64) -> SimResult<Simulatio
     let (lo, hi) = (DVec2::ZERO, DVec2::splat(l));
     let plugin = FluidPlugin {
         params: fluid,
-        integrator: p.integrator,
+        integrator: p.integrator.resolve(p.boundary),
         stepping: TimeStepping {
             cfl: p.cfl,
             adaptive: p.adaptive_dt,
@@ -415,9 +443,7 @@ pub fn build(p: &CavityParams, dt: f64, stats_every: u64) -> SimResult<Simulatio
         CavityStats {
             params: p.clone(),
             every: stats_every.max(1),
-            window_start: None,
-            calm_windows: 0,
-            samples: Vec::new(),
+            history: VecDeque::new(),
         },
     );
     Ok(sim)
@@ -447,16 +473,20 @@ pub fn kinetic_energy(world: &World) -> (f64, f64) {
     (e, vmax)
 }
 
-/// Diagnostics: the leak counter every step; kinetic energy and max speed on logged steps;
-/// the steady-state stop.
+/// Diagnostics: the leak counter every step; kinetic energy, max speed and the figures on
+/// logged steps; the steady-state stop.
 pub struct CavityStats {
     params: CavityParams,
     every: u64,
-    /// (time, kinetic energy) at the start of the current steady-state window.
-    window_start: Option<(f64, f64)>,
-    calm_windows: u32,
-    /// Figures of the logged steps of the current window.
-    samples: Vec<CavityFigures>,
+    /// The logged steps of the last two steady-state windows (and the one just before them).
+    history: VecDeque<Sample>,
+}
+
+/// What the steady-state test keeps of a logged step.
+struct Sample {
+    time: f64,
+    kinetic_energy: f64,
+    figures: CavityFigures,
 }
 
 impl CavityStats {
@@ -474,7 +504,6 @@ impl CavityStats {
     fn figures(&mut self, world: &World, res: &mut Resources) {
         let (e, vmax) = kinetic_energy(world);
         let f = figures(&self.params, world);
-        self.samples.push(f.clone());
         let s = res.expect_mut::<Stats>();
         s.set("kinetic_energy", e);
         s.set("max_speed_over_u", vmax / self.params.lid_speed());
@@ -484,6 +513,68 @@ impl CavityStats {
         // Against Ghia's Re = 100 points (meaningful at Re = 100 only).
         s.set("ghia_u_max_dev", f.errors.u_max);
         s.set("ghia_v_max_dev", f.errors.v_max);
+        self.history.push_back(Sample {
+            time: res.expect::<Clock>().time,
+            kinetic_energy: e,
+            figures: f,
+        });
+    }
+
+    /// The steady-state test on the logged step just added, over the two windows that end
+    /// at it (sliding, so that the run stops at the first logged step where both are calm,
+    /// not at the next multiple of the window).
+    fn steady_test(&mut self, res: &mut Resources) {
+        let t_ref = self.params.reference_time();
+        let window = self.params.steady_window * t_ref;
+        let now = self.history.back().expect("just logged").time;
+        // Keep the latest sample at or before now - 2 windows, and all after it.
+        while self.history.len() > 1 && self.history[1].time <= now - 2.0 * window {
+            self.history.pop_front();
+        }
+        // The latest logged step at or before t (each window is then at least `window` long).
+        let at = |t: f64| self.history.iter().rposition(|s| s.time <= t);
+        let (Some(i1), Some(i0)) = (at(now - window), at(now - 2.0 * window)) else {
+            return;
+        };
+        // Relative change of the kinetic energy per reference time over a window.
+        let rate = |a: &Sample, b: &Sample| {
+            if b.kinetic_energy > 0.0 {
+                (b.kinetic_energy - a.kinetic_energy).abs() / b.kinetic_energy * t_ref
+                    / (b.time - a.time)
+            } else {
+                f64::INFINITY
+            }
+        };
+        let last = self.history.back().expect("just logged");
+        let (s0, s1) = (&self.history[i0], &self.history[i1]);
+        let (r0, r1) = (rate(s0, s1), rate(s1, last));
+        let from = s1.time;
+        let in_window: Vec<CavityFigures> = self
+            .history
+            .range(i1..)
+            .map(|s| s.figures.clone())
+            .collect();
+        res.expect_mut::<Stats>().set("energy_change_per_t", r1);
+        if let Some(mean) = CavityFigures::mean(&in_window) {
+            res.insert(WindowMean {
+                figures: mean,
+                samples: in_window.len(),
+                from,
+                to: now,
+            });
+        }
+        let tol = self.params.steady_tolerance;
+        if r0 < tol && r1 < tol {
+            res.insert(SteadyAt(now));
+            res.expect_mut::<Control>().stop = Some(format!(
+                "steady state at t = {:.4} s ({:.2} T): kinetic energy changed by less than {} per T = {:.3e} s over each of the two windows of {} T before it",
+                now,
+                now / t_ref,
+                tol,
+                t_ref,
+                self.params.steady_window
+            ));
+        }
     }
 }
 
@@ -501,55 +592,9 @@ impl System for CavityStats {
         let clock = *res.expect::<Clock>();
         if clock.step.is_multiple_of(self.every) {
             self.figures(world, res);
-        }
-        if res.contains::<SteadyAt>() {
-            return Ok(());
-        }
-        let t_ref = self.params.reference_time();
-        let window = self.params.steady_window * t_ref;
-        match self.window_start {
-            None => {
-                let (e, _) = kinetic_energy(world);
-                self.window_start = Some((clock.time, e));
-                self.samples.clear();
+            if !res.contains::<SteadyAt>() {
+                self.steady_test(res);
             }
-            Some((t0, e0)) if clock.time >= t0 + window => {
-                let (e, _) = kinetic_energy(world);
-                // Relative change per reference time over this window.
-                let rate = if e > 0.0 {
-                    (e - e0).abs() / e * t_ref / (clock.time - t0)
-                } else {
-                    f64::INFINITY
-                };
-                res.expect_mut::<Stats>().set("energy_change_per_t", rate);
-                self.calm_windows = if rate < self.params.steady_tolerance {
-                    self.calm_windows + 1
-                } else {
-                    0
-                };
-                self.window_start = Some((clock.time, e));
-                if let Some(mean) = CavityFigures::mean(&self.samples) {
-                    res.insert(WindowMean {
-                        figures: mean,
-                        samples: self.samples.len(),
-                        from: t0,
-                        to: clock.time,
-                    });
-                }
-                self.samples.clear();
-                if self.calm_windows >= 2 {
-                    res.insert(SteadyAt(clock.time));
-                    res.expect_mut::<Control>().stop = Some(format!(
-                        "steady state at t = {:.4} s ({:.2} T): kinetic energy changed by less than {} per T = {:.3e} s over two windows of {} T",
-                        clock.time,
-                        clock.time / t_ref,
-                        self.params.steady_tolerance,
-                        t_ref,
-                        self.params.steady_window
-                    ));
-                }
-            }
-            Some(_) => {}
         }
         Ok(())
     }

@@ -15,7 +15,7 @@ use sph_systems::fluid::timestep::StepBound;
 use std::fmt::Write as _;
 use std::path::Path;
 
-pub const CSV_HEADER: &str = "n,boundary,re,kernel,h_dx,lj_r0_dx,lj_strength,steady,t_end_s,t_over_t_ref,steps,dt_last_s,dt_bound_min_s,wall_s,particle_steps_per_s,vortex_x,vortex_y,psi_min,u_max_dev,u_rms_dev,v_max_dev,v_rms_dev,leaked_max,diverged";
+pub const CSV_HEADER: &str = "n,boundary,re,kernel,h_dx,integrator,lj_r0_dx,lj_strength,steady,t_end_s,t_over_t_ref,steps,dt_last_s,dt_bound_min_s,wall_s,particle_steps_per_s,vortex_x,vortex_y,psi_min,u_max_dev,u_rms_dev,v_max_dev,v_rms_dev,leaked_max,diverged";
 
 pub fn csv_row(p: &CavityParams, o: &RunOutcome, f: &CavityFigures) -> String {
     let steady = o.sim.resources.get::<SteadyAt>().is_some();
@@ -27,12 +27,13 @@ pub fn csv_row(p: &CavityParams, o: &RunOutcome, f: &CavityFigures) -> String {
         .map_or(f64::NAN, |b| b.min_bound);
     let t = o.sim.clock().time;
     format!(
-        "{},{},{},{},{},{},{},{},{:.5},{:.3},{},{:.4e},{:.4e},{:.3},{:.4e},{:.4},{:.4},{:.5},{:.4},{:.4},{:.4},{:.4},{},{}",
+        "{},{},{},{},{},{},{},{},{},{:.5},{:.3},{},{:.4e},{:.4e},{:.3},{:.4e},{:.4},{:.4},{:.5},{:.4},{:.4},{:.4},{:.4},{},{}",
         p.n,
         p.boundary.name(),
         p.re,
         p.kernel.name(),
         p.h_dx,
+        p.integrator.resolve(p.boundary).name(),
         p.lj_r0_dx,
         p.lj_strength,
         steady,
@@ -89,7 +90,8 @@ pub fn print_figures(p: &CavityParams, o: &RunOutcome, f: &CavityFigures, what: 
     }
     if let Some(b) = o.sim.resources.get::<StepBound>() {
         println!(
-            "  time step      dt = {:.3e} s at the end; smallest bound met {:.3e} s (c0 = {:.4e} m/s, U = {:.4e} m/s)",
+            "  time step      {}, dt = {:.3e} s at the end; smallest bound met {:.3e} s (c0 = {:.4e} m/s, U = {:.4e} m/s)",
+            p.integrator.resolve(p.boundary).name(),
             o.sim.clock().dt,
             b.min_bound,
             p.sound_speed(),
