@@ -38,6 +38,28 @@ impl Logged for StepStart {
     }
 }
 
+/// One first-order step of every fluid particle: x, v and rho advanced by dt; the position with
+/// the velocity at the step start (explicit) or the one just updated (semi-implicit).
+fn first_order_step(world: &mut World, dt: f64, semi_implicit: bool) {
+    for (x, v, a, rho, d, _) in world.query_mut::<(
+        &mut Position,
+        &mut Velocity,
+        &Acceleration,
+        &mut Density,
+        &DensityRate,
+        &Fluid,
+    )>() {
+        if semi_implicit {
+            v.0 += dt * a.0;
+            x.0 += dt * v.0;
+        } else {
+            x.0 += dt * v.0;
+            v.0 += dt * a.0;
+        }
+        rho.0 += dt * d.0;
+    }
+}
+
 /// Explicit Euler: x += dt v, v += dt a, rho += dt drho/dt, all from the state at the step start.
 pub struct Euler;
 
@@ -46,19 +68,7 @@ impl System for Euler {
         "euler"
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
-        let dt = res.expect::<Clock>().dt;
-        for (x, v, a, rho, d, _) in world.query_mut::<(
-            &mut Position,
-            &mut Velocity,
-            &Acceleration,
-            &mut Density,
-            &DensityRate,
-            &Fluid,
-        )>() {
-            x.0 += dt * v.0;
-            v.0 += dt * a.0;
-            rho.0 += dt * d.0;
-        }
+        first_order_step(world, res.expect::<Clock>().dt, false);
         Ok(())
     }
 }
@@ -76,19 +86,7 @@ impl System for SemiImplicitEuler {
         "semi_implicit_euler"
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
-        let dt = res.expect::<Clock>().dt;
-        for (x, v, a, rho, d, _) in world.query_mut::<(
-            &mut Position,
-            &mut Velocity,
-            &Acceleration,
-            &mut Density,
-            &DensityRate,
-            &Fluid,
-        )>() {
-            v.0 += dt * a.0;
-            x.0 += dt * v.0;
-            rho.0 += dt * d.0;
-        }
+        first_order_step(world, res.expect::<Clock>().dt, true);
         Ok(())
     }
 }
