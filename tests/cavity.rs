@@ -10,6 +10,7 @@ use sph_cases::cavity::{
 use sph_cases::{Case, Scene};
 use sph_engine::log::{Recorder, RecorderOptions};
 use sph_engine::prelude::*;
+use sph_systems::no_slip_walls::{WallExtrapolation, WallVelocity};
 
 /// The built-in scene's cavity, resized, at another Re, with one of the two treatments.
 fn cavity(n: usize, re: f64, boundary: CavityBoundary) -> CavityParams {
@@ -129,6 +130,53 @@ fn logs_are_identical_at_one_and_two_threads() {
             boundary.name()
         );
     }
+}
+
+/// The ghost walls' velocities for a fluid in plain shear, u = gamma y, after the first pass:
+/// with the mirror extrapolation every ghost (bottom, lid, side walls and corners, all four
+/// layers) holds 2 v_wall - u(its mirror image), the linear continuation of the flow through its
+/// wall (moving least squares is exact for a linear field; tolerance 1e-9 of the lid speed, for
+/// rounding). Adami's average around the ghost does not continue it: its deepest bottom ghosts,
+/// 3.5 dx below the wall, see no fluid and keep v_wall = 0 instead of 3.5 gamma dx (0.09 U
+/// here), so the test would catch an extrapolation that fell back to it.
+#[test]
+fn mirror_ghosts_continue_a_shear_flow_through_the_walls() {
+    let worst = |extrapolation| {
+        let mut p = cavity(20, 100.0, CavityBoundary::NoSlipGhosts);
+        p.ghost_extrapolation = extrapolation;
+        let (l, u) = (p.side, p.lid_speed());
+        let gamma = 0.5 * u / l;
+        let mut sim = build(&p, 1e-6, 1).unwrap();
+        for (x, v, _) in sim.world.query_mut::<(&Position, &mut Velocity, &Fluid)>() {
+            v.0 = glam::DVec2::new(gamma * x.0.y, 0.0);
+        }
+        sim.start().unwrap();
+        // The image's y (u depends on y alone).
+        let mirror = |y: f64| {
+            if y < 0.0 {
+                -y
+            } else if y > l {
+                2.0 * l - y
+            } else {
+                y
+            }
+        };
+        let mut worst = 0.0f64;
+        for (x, v, w) in sim
+            .world
+            .query::<(&Position, &Velocity, &WallVelocity)>()
+            .iter()
+        {
+            let image_y = mirror(x.0.y);
+            let expected = 2.0 * w.0 - glam::DVec2::new(gamma * image_y, 0.0);
+            worst = worst.max((v.0 - expected).length() / u);
+        }
+        worst
+    };
+    let mirror = worst(WallExtrapolation::Mirror);
+    assert!(mirror < 1e-9, "mirror extrapolation off by {mirror} U");
+    let adami = worst(WallExtrapolation::Adami);
+    assert!(adami > 1e-2, "Adami's extrapolation off by only {adami} U");
 }
 
 /// Settings that cannot work are refused, naming the field.

@@ -33,6 +33,7 @@ use sph_systems::fluid::{
     TimeStepping,
 };
 use sph_systems::lennard_jones::{LennardJones, LennardJonesPlugin};
+use sph_systems::no_slip_walls::WallExtrapolation;
 use sph_systems::summation_density::SummationDensity;
 use sph_systems::{
     ContourSegment, NeighbourPlugin, NoSlipWallPlugin, ShepardFilter, VirtualTypeIPlugin,
@@ -138,6 +139,10 @@ pub struct CavityParams {
     /// delta-SPH density diffusion coefficient (0: none).
     pub density_diffusion: f64,
     pub integrator: CavityIntegrator,
+    /// `no_slip_ghosts`: where the ghosts take the fluid's values (Adami's average around the
+    /// ghost, or the moving least squares value at its mirror image).
+    #[serde(default = "default_extrapolation")]
+    pub ghost_extrapolation: WallExtrapolation,
     /// A fixed dt must stay below cfl x the stability bound; an adaptive one is cfl x bound.
     pub cfl: f64,
     pub adaptive_dt: bool,
@@ -152,6 +157,10 @@ pub struct CavityParams {
     /// `--sweep`: the resolutions of the study at Re = 100 (both treatments).
     #[serde(default = "default_sweep_n")]
     pub sweep_n: Vec<usize>,
+}
+
+fn default_extrapolation() -> WallExtrapolation {
+    WallExtrapolation::Adami
 }
 
 fn default_sweep_re() -> Vec<f64> {
@@ -412,6 +421,7 @@ pub fn build(p: &CavityParams, dt: f64, stats_every: u64) -> SimResult<Simulatio
                 // kicks that the paper's fixed D = 1e-2 m^2/s^2 (10^4 U^2 at Re = 1) would give.
                 repulsion: (p.ghost_lj_r0_dx > 0.0)
                     .then(|| LennardJones::paper(p.ghost_lj_r0_dx * dx, u * u)),
+                extrapolation: p.ghost_extrapolation,
             })?;
         }
     }

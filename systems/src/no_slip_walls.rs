@@ -23,9 +23,27 @@ use crate::background_pressure::BackgroundPressure;
 use crate::fluid::FluidParams;
 use crate::lennard_jones::{LennardJones, LennardJonesPlugin, Repulsive};
 use crate::neighbours::NeighbourState;
+use crate::virtual_type_ii::mls_weights;
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use sph_engine::neighbours::CHUNK;
 use sph_engine::prelude::*;
+
+/// Where a ghost takes the fluid's values from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WallExtrapolation {
+    /// Adami et al.: the Shepard average of the fluid around the ghost itself. A ghost deeper
+    /// than the support minus the first row's distance sees no fluid (it keeps v_w and zero
+    /// pressure), and one that sees the first row only takes that row's velocity: the wall's
+    /// shear is then not continued into the deep layers.
+    Adami,
+    /// Marrone et al. (2011), as the mirrored type II walls: the fluid interpolated by
+    /// first-order moving least squares at the ghost's mirror image across its wall (across
+    /// both, through the corner point, for a corner ghost). v_g = 2 v_w - v(image) continues a
+    /// shear flow linearly through the wall at every depth.
+    Mirror,
+}
 
 /// The prescribed velocity of the wall a ghost belongs to, m/s.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -48,6 +66,7 @@ pub struct NoSlipWallPlugin {
     /// particle closer than half a spacing to the wall line, i.e. nearer than the lattice puts
     /// the first fluid row. None: pressure alone keeps the fluid in.
     pub repulsion: Option<LennardJones>,
+    pub extrapolation: WallExtrapolation,
 }
 
 impl NoSlipWallPlugin {
@@ -116,7 +135,14 @@ impl Plugin for NoSlipWallPlugin {
             sim.add_plugin(&LennardJonesPlugin { law })?;
         }
         sim.add_system(Stage::BoundaryPre, PrescribedWallVelocity);
-        sim.add_system(Stage::State, GhostValues);
+        sim.add_system(
+            Stage::State,
+            GhostValues {
+                lo: self.lo,
+                hi: self.hi,
+                extrapolation: self.extrapolation,
+            },
+        );
         Ok(())
     }
 }
@@ -140,7 +166,30 @@ impl System for PrescribedWallVelocity {
 }
 
 /// Sets the ghosts' extrapolated velocities, pressures and densities (State).
-pub struct GhostValues;
+pub struct GhostValues {
+    lo: DVec2,
+    hi: DVec2,
+    extrapolation: WallExtrapolation,
+}
+
+impl GhostValues {
+    /// A ghost's mirror image inside the rectangle.
+    fn image(&self, x: DVec2) -> DVec2 {
+        let mirror = |x: f64, lo: f64, hi: f64| {
+            if x < lo {
+                2.0 * lo - x
+            } else if x > hi {
+                2.0 * hi - x
+            } else {
+                x
+            }
+        };
+        DVec2::new(
+            mirror(x.x, self.lo.x, self.hi.x),
+            mirror(x.y, self.lo.y, self.hi.y),
+        )
+    }
+}
 
 impl System for GhostValues {
     fn name(&self) -> &str {
@@ -174,14 +223,33 @@ impl System for GhostValues {
             })
             .collect();
         let ghosts: Vec<usize> = (0..frame.len()).filter(|&g| is_ghost[g]).collect();
+        let (mass, vol_rho) = match self.extrapolation {
+            WallExtrapolation::Adami => (Vec::new(), Vec::new()),
+            WallExtrapolation::Mirror => (frame.gather(world, Mass(0.0)), rho.clone()),
+        };
         // Each ghost's sums are its own, in its row's order: in parallel, deterministic.
         let values: Vec<(DVec2, f64)> = ghosts
             .par_chunks(CHUNK)
             .flat_map_iter(|chunk| {
-                let mut buf = Vec::new();
+                let (mut buf, mut terms) = (Vec::new(), Vec::new());
                 chunk
                     .iter()
                     .map(|&g| {
+                        let vw = wall_v[g].0;
+                        if self.extrapolation == WallExtrapolation::Mirror {
+                            terms.clear();
+                            let x = self.image(frame.positions[g]);
+                            mls_weights(ns, &kernel, x, (&fluid, &mass, &vol_rho), &mut terms);
+                            if terms.is_empty() {
+                                return (vw, 0.0);
+                            }
+                            let (sv, sp) = terms
+                                .iter()
+                                .fold((DVec2::ZERO, 0.0), |(sv, sp), &(j, w, _)| {
+                                    (sv + v[j].0 * w, sp + p_fluid[j] * w)
+                                });
+                            return (2.0 * vw - sv, sp);
+                        }
                         let (mut sv, mut sp, mut sw) = (DVec2::ZERO, 0.0, 0.0);
                         for q in ns.distances_into(g, &mut buf).iter() {
                             if fluid[q.b] {
@@ -191,7 +259,6 @@ impl System for GhostValues {
                                 sw += w;
                             }
                         }
-                        let vw = wall_v[g].0;
                         if sw > 0.0 {
                             (2.0 * vw - sv / sw, sp / sw)
                         } else {

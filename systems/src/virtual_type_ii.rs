@@ -227,6 +227,56 @@ fn first_row_of_inverse(m: &[[f64; 3]; 3]) -> Option<[f64; 3]> {
     Some([c00 / det, c01 / det, c02 / det])
 }
 
+/// Appends to `terms` the weights (fluid frame index j, w_j, x_j - x) with which first-order
+/// moving least squares interpolates the fluid at the point `x`: f(x) = sum_j w_j f_j, exact
+/// for linear fields. Where the moment matrix is singular (too few fluid particles, all on a
+/// line) the weights are Shepard's; with no fluid particle near, none are appended.
+pub(crate) fn mls_weights(
+    ns: &NeighbourState,
+    kernel: &Kernel,
+    x: DVec2,
+    (fluid, mass, rho): (&[bool], &[Mass], &[Density]),
+    terms: &mut Vec<(usize, f64, DVec2)>,
+) {
+    let start = terms.len();
+    // f(x) = e1 . M^-1 sum_b V_b W_b f_b (1, d_b), with M = sum_b V_b W_b (1, d_b)(1, d_b)^T and
+    // d_b = x_b - x. It reproduces linear fields exactly (a hydrostatic pressure, a shear
+    // flow), where a Shepard average is biased wherever the support is cut by the free
+    // surface or a wall.
+    ns.for_each_near(x, |j, d| {
+        if fluid[j] {
+            terms.push((j, kernel.w(d.length()) * mass[j].0 / rho[j].0, -d));
+        }
+    });
+    // Sum in index order, not in the grid's cell order: the result must not depend on when
+    // the grid was built (a resumed run builds it at another step).
+    terms[start..].sort_unstable_by_key(|t| t.0);
+    let mut m = [[0.0f64; 3]; 3];
+    let mut sum = 0.0;
+    for &(_, w, d) in &terms[start..] {
+        let e = [1.0, d.x, d.y];
+        for r in 0..3 {
+            for c in 0..3 {
+                m[r][c] += w * e[r] * e[c];
+            }
+        }
+        sum += w;
+    }
+    match first_row_of_inverse(&m) {
+        Some(row) => {
+            for t in &mut terms[start..] {
+                t.1 *= row[0] + row[1] * t.2.x + row[2] * t.2.y;
+            }
+        }
+        None if sum > 0.0 => {
+            for t in &mut terms[start..] {
+                t.1 /= sum;
+            }
+        }
+        None => {}
+    }
+}
+
 fn build_images(world: &World, ns: &NeighbourState, kernel: &Kernel) -> GhostImages {
     let frame = &ns.frame;
     let rules = frame.gather(
@@ -247,42 +297,7 @@ fn build_images(world: &World, ns: &NeighbourState, kernel: &Kernel) -> GhostIma
     for g in (0..frame.len()).filter(|&i| is_ghost[i]) {
         let rule = rules[g];
         let start = terms.len();
-        // Moving least squares of first order: f(x_i) = e1 . M^-1 sum_b V_b W_b f_b (1, d_b),
-        // with M = sum_b V_b W_b (1, d_b)(1, d_b)^T and d_b = x_b - x_i. It reproduces linear
-        // fields exactly (a hydrostatic pressure, a shear flow), where a Shepard average is
-        // biased wherever the image's support is cut by the free surface or a wall.
-        ns.for_each_near(rule.image, |j, d| {
-            if fluid[j] {
-                terms.push((j, kernel.w(d.length()) * mass[j].0 / rho[j].0, -d));
-            }
-        });
-        // Sum in index order, not in the grid's cell order: the result must not depend on when
-        // the grid was built (a resumed run builds it at another step).
-        terms[start..].sort_unstable_by_key(|t| t.0);
-        let mut m = [[0.0f64; 3]; 3];
-        let mut sum = 0.0;
-        for &(_, w, d) in &terms[start..] {
-            let e = [1.0, d.x, d.y];
-            for r in 0..3 {
-                for c in 0..3 {
-                    m[r][c] += w * e[r] * e[c];
-                }
-            }
-            sum += w;
-        }
-        match first_row_of_inverse(&m) {
-            Some(row) => {
-                for t in &mut terms[start..] {
-                    t.1 *= row[0] + row[1] * t.2.x + row[2] * t.2.y;
-                }
-            }
-            None if sum > 0.0 => {
-                for t in &mut terms[start..] {
-                    t.1 /= sum;
-                }
-            }
-            None => {}
-        }
+        mls_weights(ns, kernel, rule.image, (&fluid, &mass, &rho), &mut terms);
         ghosts.push((g, rule, start..terms.len()));
     }
     GhostImages {
