@@ -184,6 +184,7 @@ fn mirror_ghosts_continue_a_shear_flow_through_the_walls() {
 fn bad_settings_name_their_field() {
     for (key, value) in [
         ("h_dx", "0.1"),
+        ("ghost_h_dx", "4"),
         ("re", "-1"),
         ("lj_r0_dx", "9"),
         ("mach", "0.9"),

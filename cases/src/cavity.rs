@@ -107,6 +107,12 @@ pub struct CavityParams {
     pub kernel: KernelKind,
     /// Smoothing length h / dx (the paper's 1.25, see the module notes).
     pub h_dx: f64,
+    /// h / dx of the `no_slip_ghosts` runs. With h / dx fixed, SPH's error does not vanish as
+    /// dx does (the particles' disorder leaves a floor); a wider kernel lowers that floor: at
+    /// Re = 100, 1.5 gives 0.011 / 0.007 U at 80 x 80 where 1.25 gives 0.017 / 0.012 U, at
+    /// about the same cost (fewer, longer steps). See the README.
+    #[serde(default = "default_ghost_h_dx")]
+    pub ghost_h_dx: f64,
     pub boundary: CavityBoundary,
     /// Spacing of the virtual type I particles / dx (lennard_jones; 0.5: 80 per wall at n = 40).
     pub wall_spacing_dx: f64,
@@ -159,6 +165,10 @@ pub struct CavityParams {
     pub sweep_n: Vec<usize>,
 }
 
+fn default_ghost_h_dx() -> f64 {
+    1.5
+}
+
 fn default_extrapolation() -> WallExtrapolation {
     WallExtrapolation::Adami
 }
@@ -189,13 +199,12 @@ impl CavityParams {
                 return Err((f, format!("must be positive, got {v}")));
             }
         }
-        if !(self.h_dx >= 0.5 && self.h_dx <= 3.0) {
-            return Err((
-                "h_dx",
-                format!("must be between 0.5 and 3, got {}", self.h_dx),
-            ));
+        for (f, v) in [("h_dx", self.h_dx), ("ghost_h_dx", self.ghost_h_dx)] {
+            if !(0.5..=3.0).contains(&v) {
+                return Err((f, format!("must be between 0.5 and 3, got {v}")));
+            }
         }
-        let support_dx = self.h_dx * self.kernel.support_factor();
+        let support_dx = self.h_over_dx() * self.kernel.support_factor();
         if !(self.wall_spacing_dx > 0.05 && self.wall_spacing_dx <= 1.0) {
             return Err((
                 "wall_spacing_dx",
@@ -296,13 +305,22 @@ impl CavityParams {
         (self.side / self.lid_speed()).min(0.1 * self.side * self.side / self.nu)
     }
 
+    /// h / dx of this run's treatment: `h_dx` for the Lennard-Jones walls, `ghost_h_dx` for
+    /// the ghost walls.
+    pub fn h_over_dx(&self) -> f64 {
+        match self.boundary {
+            CavityBoundary::LennardJones => self.h_dx,
+            CavityBoundary::NoSlipGhosts => self.ghost_h_dx,
+        }
+    }
+
     pub fn kernel(&self) -> Kernel {
-        Kernel::new(self.kernel, self.h_dx * self.dx())
+        Kernel::new(self.kernel, self.h_over_dx() * self.dx())
     }
 
     /// Ghost layers for `no_slip_ghosts`: enough to cover the support of a fluid particle.
     pub fn layers(&self) -> usize {
-        (self.h_dx * self.kernel.support_factor()).ceil() as usize
+        (self.h_over_dx() * self.kernel.support_factor()).ceil() as usize
     }
 
     pub fn fluid(&self) -> FluidParams {
@@ -639,7 +657,9 @@ impl VelocityField {
             v.push(vp.0);
             vol.push(m.0 / r.0);
         }
-        let kernel = p.kernel();
+        // One interpolation kernel for both treatments, h = h_dx dx (the paper's 1.25 dx), so
+        // that a run's wider kernel (ghost_h_dx) does not also smooth what it is judged by.
+        let kernel = Kernel::new(p.kernel, p.h_dx * p.dx());
         let grid = CellGrid::build(&x, kernel.support());
         VelocityField {
             x,

@@ -32,7 +32,7 @@ pub fn csv_row(p: &CavityParams, o: &RunOutcome, f: &CavityFigures) -> String {
         p.boundary.name(),
         p.re,
         p.kernel.name(),
-        p.h_dx,
+        p.h_over_dx(),
         p.integrator.resolve(p.boundary).name(),
         p.lj_r0_dx,
         p.lj_strength,
