@@ -10,8 +10,10 @@
 //!   length `wall_spacing_dx` dx and thickness dx.
 //! - `no_slip_ghosts`: layers of fixed ghost particles on the lattice outside the walls with
 //!   Adami et al.'s (2012) extrapolated values: v_g = 2 v_wall - (Shepard average of the fluid
-//!   velocity around the ghost), and the fluid's Shepard-averaged pressure. The kernel is then
-//!   complete up to the wall, and the wall pressure keeps the fluid in.
+//!   velocity around the ghost), and the fluid's Shepard-averaged pressure (or, with
+//!   `ghost_extrapolation: mirror`, the fluid's values at the ghost's mirror image). The kernel
+//!   is then complete up to the wall, and the wall pressure keeps the fluid in. These runs use
+//!   their own, wider kernel (`ghost_h_dx`, 1.5) and semi-implicit Euler (`integrator: auto`).
 //!
 //! "Radius of the domain of influence 1.25 dx" (the paper): read as the smoothing length,
 //! h = 1.25 dx (`h_dx`). Read as the support radius of the Gaussian truncated at 3h, it would
