@@ -550,6 +550,27 @@ impl CavityStats {
         });
     }
 
+    /// Inserts the mean of the figures of the logged steps from `first` on (see [`WindowMean`]).
+    fn window_mean(&self, first: usize, res: &mut Resources) {
+        let in_window: Vec<CavityFigures> = self
+            .history
+            .range(first..)
+            .map(|s| s.figures.clone())
+            .collect();
+        if let (Some(mean), Some(a), Some(b)) = (
+            CavityFigures::mean(&in_window),
+            self.history.get(first),
+            self.history.back(),
+        ) {
+            res.insert(WindowMean {
+                figures: mean,
+                samples: in_window.len(),
+                from: a.time,
+                to: b.time,
+            });
+        }
+    }
+
     /// The steady-state test on the logged step just added, over the two windows that end
     /// at it (sliding, so that the run stops at the first logged step where both are calm,
     /// not at the next multiple of the window).
@@ -578,23 +599,10 @@ impl CavityStats {
         let last = self.history.back().expect("just logged");
         let (s0, s1) = (&self.history[i0], &self.history[i1]);
         let (r0, r1) = (rate(s0, s1), rate(s1, last));
-        let from = s1.time;
-        let in_window: Vec<CavityFigures> = self
-            .history
-            .range(i1..)
-            .map(|s| s.figures.clone())
-            .collect();
         res.expect_mut::<Stats>().set("energy_change_per_t", r1);
-        if let Some(mean) = CavityFigures::mean(&in_window) {
-            res.insert(WindowMean {
-                figures: mean,
-                samples: in_window.len(),
-                from,
-                to: now,
-            });
-        }
         let tol = self.params.steady_tolerance;
         if r0 < tol && r1 < tol {
+            self.window_mean(i1, res);
             res.insert(SteadyAt(now));
             res.expect_mut::<Control>().stop = Some(format!(
                 "steady state at t = {:.4} s ({:.2} T): kinetic energy changed by less than {} per T = {:.3e} s over each of the two windows of {} T before it",
@@ -630,6 +638,16 @@ impl System for CavityStats {
     }
     fn finish(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         self.leaks(world, res);
+        // A run that stopped short of steady state is judged by its last complete window too
+        // (the mean is taken here, once, not at every logged step).
+        if !res.contains::<SteadyAt>() {
+            if let Some(now) = self.history.back().map(|s| s.time) {
+                let window = self.params.steady_window * self.params.reference_time();
+                if let Some(first) = self.history.iter().rposition(|s| s.time <= now - window) {
+                    self.window_mean(first, res);
+                }
+            }
+        }
         self.figures(world, res);
         Ok(())
     }
