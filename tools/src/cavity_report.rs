@@ -420,33 +420,18 @@ pub fn sweep(
     profiles_png(&out.join("profiles.png"), &re100)?;
     // Only runs that reached steady state are points: a diverged run's cost and error say
     // nothing of the method's (the notes below list it).
-    let mut pareto = Vec::new();
-    for boundary in CavityBoundary::ALL {
-        let runs: Vec<&Done> = by_n
-            .iter()
-            .filter(|d| d.params.boundary == boundary && d.steady && d.diverged.is_none())
-            .collect();
-        let ns: Vec<usize> = runs.iter().map(|d| d.params.n).collect();
-        pareto.push(Series {
-            name: format!("{} (points: n = {ns:?})", boundary.name()),
-            points: runs
-                .iter()
-                .map(|d| (d.wall_s, d.figures.errors.u_max.max(d.figures.errors.v_max)))
-                .collect(),
-            style: SeriesStyle::LineMarkers,
-        });
-    }
-    plot::line_chart(
-        &out.join("pareto.png"),
-        &Axes {
-            title: "Cavity, Re = 100: centreline error against cost".into(),
-            x_label: "wall time to steady state (s)".into(),
-            y_label: "max |u - u_Ghia|, |v - v_Ghia| over the interior points (/ U)".into(),
-            log_x: true,
-            log_y: true,
-        },
-        &pareto,
-    )?;
+    let points: Vec<ParetoPoint> = by_n
+        .iter()
+        .filter(|d| d.steady && d.diverged.is_none())
+        .map(|d| ParetoPoint {
+            boundary: d.params.boundary.name().to_string(),
+            h_dx: d.params.h_over_dx(),
+            n: d.params.n,
+            wall_s: d.wall_s,
+            error: d.figures.errors.u_max.max(d.figures.errors.v_max),
+        })
+        .collect();
+    pareto_png(&out.join("pareto.png"), &points)?;
     for d in by_re.iter().chain(&by_n) {
         let mut why = Vec::new();
         if let Some(e) = &d.diverged {
@@ -465,5 +450,55 @@ pub fn sweep(
         "wrote {}/cavity.csv, vortex.png, profiles.png, pareto.png",
         out.display()
     );
+    Ok(())
+}
+
+/// One run of the resolution study, as the Pareto chart shows it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParetoPoint {
+    pub boundary: String,
+    /// h / dx of the run's kernel.
+    pub h_dx: f64,
+    pub n: usize,
+    pub wall_s: f64,
+    /// The larger of the u and v max deviations from Ghia's interior points, / U.
+    pub error: f64,
+}
+
+/// pareto.png: centreline error against wall time to steady state, one line per treatment and
+/// h / dx, in the order of the points given.
+pub fn pareto_png(path: &Path, points: &[ParetoPoint]) -> Result<(), Failure> {
+    let mut groups: Vec<(String, f64)> = Vec::new();
+    for p in points {
+        if !groups.iter().any(|(b, h)| *b == p.boundary && *h == p.h_dx) {
+            groups.push((p.boundary.clone(), p.h_dx));
+        }
+    }
+    let series: Vec<Series> = groups
+        .iter()
+        .map(|(b, h)| {
+            let runs: Vec<&ParetoPoint> = points
+                .iter()
+                .filter(|p| p.boundary == *b && p.h_dx == *h)
+                .collect();
+            let ns: Vec<usize> = runs.iter().map(|p| p.n).collect();
+            Series {
+                name: format!("{b}, h = {h} dx (points: n = {ns:?})"),
+                points: runs.iter().map(|p| (p.wall_s, p.error)).collect(),
+                style: SeriesStyle::LineMarkers,
+            }
+        })
+        .collect();
+    plot::line_chart(
+        path,
+        &Axes {
+            title: "Cavity, Re = 100: centreline error against cost".into(),
+            x_label: "wall time to steady state (s)".into(),
+            y_label: "max |u - u_Ghia|, |v - v_Ghia| over the interior points (/ U)".into(),
+            log_x: true,
+            log_y: true,
+        },
+        &series,
+    )?;
     Ok(())
 }

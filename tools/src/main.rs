@@ -5,6 +5,7 @@
 
 mod bench;
 mod cavity_report;
+mod chart;
 mod dam_break_report;
 mod heat_report;
 mod inspect;
@@ -47,6 +48,9 @@ enum Command {
     Replay(replay::ReplayArgs),
     /// Restore the state at a logged frame and continue the run.
     Resume(resume::ResumeArgs),
+    /// Draw a chart from the CSV outputs of several runs (e.g. a resolution study run in
+    /// pieces).
+    Chart(chart::ChartArgs),
 }
 
 /// Set by Ctrl-C (SIGINT) or SIGTERM: runs stop at the end of the step and finish their log.
@@ -145,6 +149,7 @@ fn main() -> ExitCode {
         Command::Inspect(args) => inspect::inspect(args),
         Command::Replay(args) => replay::replay(args),
         Command::Resume(args) => resume::resume(args),
+        Command::Chart(args) => chart::chart(args),
     });
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -313,3 +313,70 @@ fn a_free_form_scene_with_fluid_in_a_wall_or_outside_its_domain_is_refused() {
         assert!(!out_dir.exists(), "{name}: something was written");
     }
 }
+
+/// `sph chart cavity` reads cavity.csv files by column name, keeps the steady Re = 100 runs
+/// that did not diverge, one line per treatment and h / dx, and names the file, line and field
+/// of a bad value (exit 2, nothing written).
+#[test]
+fn cavity_chart_combines_runs_and_names_bad_fields() {
+    let dir = temp_dir("chart");
+    let header = "n,boundary,re,h_dx,steady,wall_s,u_max_dev,v_max_dev,leaked_max,diverged";
+    let a = dir.join("sweep.csv");
+    std::fs::write(
+        &a,
+        format!(
+            "{header}\n\
+             40,no_slip_ghosts,100,1.5,true,36.8,0.013,0.012,0,false\n\
+             40,lennard_jones,100,1.25,true,55.3,0.053,0.032,0,false\n\
+             20,lennard_jones,100,1.25,false,1.3,0.5,0.5,0,true\n\
+             40,no_slip_ghosts,10,1.5,true,30.0,0.2,0.2,0,false\n\
+             30,no_slip_ghosts,100,1.5,false,99.0,0.05,0.05,0,false\n"
+        ),
+    )
+    .unwrap();
+    // Another file, its columns in another order.
+    let b = dir.join("n80.csv");
+    std::fs::write(
+        &b,
+        "boundary,n,h_dx,re,steady,diverged,wall_s,v_max_dev,u_max_dev\n\
+         no_slip_ghosts,80,1.5,100,true,false,224.2,0.0067,0.0115\n",
+    )
+    .unwrap();
+    let out_dir = dir.join("out");
+    let out = sph()
+        .args(["chart", "cavity"])
+        .args([&a, &b])
+        .args(["--out", out_dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out_dir.join("pareto.png").exists());
+    let csv = std::fs::read_to_string(out_dir.join("pareto.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(
+        rows,
+        [
+            "lennard_jones,1.25,40,55.300,0.05300",
+            "no_slip_ghosts,1.5,40,36.800,0.01300",
+            "no_slip_ghosts,1.5,80,224.200,0.01150",
+        ],
+        "{csv}"
+    );
+
+    std::fs::write(&b, "n,boundary,re,h_dx,steady,wall_s,u_max_dev,v_max_dev,diverged\n80,no_slip_ghosts,100,1.5,true,fast,0.01,0.01,false\n").unwrap();
+    let bad_out = dir.join("bad-out");
+    let out = sph()
+        .args(["chart", "cavity"])
+        .args([&a, &b])
+        .args(["--out", bad_out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("n80.csv:2: field `wall_s`"), "{err}");
+    assert!(!bad_out.exists(), "nothing may be written on bad input");
+}
