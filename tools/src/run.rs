@@ -75,6 +75,22 @@ pub fn refuse_to_overwrite(log: &std::path::Path, force: bool) -> Result<(), Fai
     Ok(())
 }
 
+/// `refuse_to_overwrite` for every log (`*.mcap`) already in `dir` (none if it does not exist).
+pub fn refuse_to_overwrite_logs_in(dir: &std::path::Path, force: bool) -> Result<(), Failure> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    let mut logs: Vec<std::path::PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .collect();
+    logs.sort();
+    match logs.first() {
+        Some(first) => refuse_to_overwrite(first, force),
+        None => Ok(()),
+    }
+}
+
 /// Build the scene's simulation (no recorder).
 pub fn build(scene: &Scene) -> Result<Simulation, Failure> {
     let sim = match &scene.case {
@@ -174,6 +190,9 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
         .clone()
         .unwrap_or_else(|| default_out(scene.case.name()));
     if args.sweep {
+        // A sweep writes a log per run under fixed names: refuse to replace those of an
+        // earlier run or sweep in the same directory, as a single run does.
+        refuse_to_overwrite_logs_in(&out, args.force)?;
         return match &scene.case {
             Case::HeatPlate(p) => heat_report::sweep(&scene, p, &out, !args.quiet),
             Case::StillWater(p) => still_water_report::study(&scene, p, &out, !args.quiet),

@@ -90,6 +90,17 @@ fn unknown_field_and_bad_override_are_named() {
         String::from_utf8_lossy(&out.stderr).contains("quintic"),
         "lists the valid kernels"
     );
+
+    let out = sph()
+        .args(["run", "cavity", "-q", "--set", "boundary=sponge"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("boundary") && err.contains("no_slip_ghosts"),
+        "names the field and lists the valid boundaries: {err}"
+    );
 }
 
 #[test]
@@ -238,6 +249,23 @@ fn an_earlier_log_is_not_replaced_without_force() {
     );
     let forced = sph().args(args).arg("--force").output().unwrap();
     assert!(forced.status.success());
+
+    // A sweep, which writes a log per run under fixed names, refuses the same way.
+    let before = std::fs::read(out_dir.join("run.mcap")).unwrap();
+    let sweep = sph()
+        .args([
+            "run",
+            "dam-break",
+            "--sweep",
+            "-q",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(sweep.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&sweep.stderr).contains("--force"));
+    assert_eq!(std::fs::read(out_dir.join("run.mcap")).unwrap(), before);
 }
 
 #[test]

@@ -283,4 +283,25 @@ fn a_killed_run_leaves_a_readable_part_file() {
         "--out",
         png.to_str().unwrap(),
     ]);
+    // And the run goes on from it: 40 steps past the last complete frame.
+    let frame = &log.frames()[k];
+    let dt = (log.frames()[1].time - log.frames()[0].time) / 20.0;
+    let resumed = dir.join("resumed.mcap");
+    run_ok(&[
+        "resume",
+        out.join("run.mcap.part").to_str().unwrap(),
+        "--until",
+        &(frame.time + 40.0 * dt).to_string(),
+        "--out",
+        resumed.to_str().unwrap(),
+        "-q",
+    ]);
+    let again = LogReader::open(&resumed).unwrap();
+    assert!(again.truncated.is_none());
+    assert_eq!(
+        again.frames()[0].step,
+        frame.step,
+        "starts at the frame resumed"
+    );
+    assert!(again.frames().last().unwrap().step >= frame.step + 40);
 }
