@@ -27,6 +27,7 @@
 //! (1966), as quoted in `reference/NOTES.md` of the project.
 
 use serde::{Deserialize, Serialize};
+use sph_engine::log::LoggedStats;
 use sph_engine::neighbours::CellGrid;
 use sph_engine::prelude::*;
 use sph_systems::background_pressure::AddBackgroundPressure;
@@ -516,7 +517,8 @@ pub struct CavityStats {
 struct Sample {
     time: f64,
     kinetic_energy: f64,
-    figures: CavityFigures,
+    /// None for a step before a resumed run's start (its fields are not in the log).
+    figures: Option<CavityFigures>,
 }
 
 impl CavityStats {
@@ -546,20 +548,20 @@ impl CavityStats {
         self.history.push_back(Sample {
             time: res.expect::<Clock>().time,
             kinetic_energy: e,
-            figures: f,
+            figures: Some(f),
         });
     }
 
     /// Inserts the mean of the figures of the logged steps from `first` on (see [`WindowMean`]).
     fn window_mean(&self, first: usize, res: &mut Resources) {
-        let in_window: Vec<CavityFigures> = self
-            .history
-            .range(first..)
-            .map(|s| s.figures.clone())
-            .collect();
+        // After a resume, the window's steps before the restart have no fields: the mean is
+        // then that of the steps since (WindowMean says which).
+        let with_fields = || self.history.range(first..).filter(|s| s.figures.is_some());
+        let in_window: Vec<CavityFigures> =
+            with_fields().filter_map(|s| s.figures.clone()).collect();
         if let (Some(mean), Some(a), Some(b)) = (
             CavityFigures::mean(&in_window),
-            self.history.get(first),
+            with_fields().next(),
             self.history.back(),
         ) {
             res.insert(WindowMean {
@@ -621,6 +623,24 @@ impl System for CavityStats {
         "cavity_figures"
     }
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        // A resumed run: the steady-state test's kinetic energies and the leak count so far, as
+        // the uninterrupted run logged them (it then stops at the same step).
+        if let Some(logged) = res.get::<LoggedStats>() {
+            let energies = logged.series("kinetic_energy");
+            let leaked_max = logged.last("leaked_max");
+            for (step, time, kinetic_energy) in energies {
+                if step.is_multiple_of(self.every) {
+                    self.history.push_back(Sample {
+                        time,
+                        kinetic_energy,
+                        figures: None,
+                    });
+                }
+            }
+            if let Some(m) = leaked_max {
+                res.get_or_default::<Leaks>().max = m as usize;
+            }
+        }
         self.leaks(world, res);
         self.figures(world, res);
         Ok(())

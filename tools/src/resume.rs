@@ -6,7 +6,7 @@ use crate::run::{build, execute};
 use crate::Failure;
 use clap::Args;
 use sph_cases::Scene;
-use sph_engine::log::{LogReader, Recorder, RecorderOptions};
+use sph_engine::log::{LogReader, LoggedStats, Recorder, RecorderOptions};
 use sph_engine::prelude::*;
 use std::path::PathBuf;
 
@@ -51,6 +51,9 @@ pub fn resume(args: ResumeArgs) -> Result<(), Failure> {
     let mut sim = build(&scene)?;
     let (world, clock) = log.load_world(sim.registry(), k)?;
     sim.restore(world, clock);
+    // What systems derived from the steps before (their logged stats) for their own histories.
+    sim.resources
+        .insert(LoggedStats::before(log.stats(), clock.step));
     sim.start()?;
     let path = args
         .out

@@ -305,3 +305,23 @@ fn a_killed_run_leaves_a_readable_part_file() {
     );
     assert!(again.frames().last().unwrap().step >= frame.step + 40);
 }
+
+/// A cavity resumed before its steady state stops at the same step as the uninterrupted run:
+/// the steady-state test's windows reach back before the restored frame, and the resumed run
+/// rebuilds them from the log's stats (the frames after K, the last included, then match).
+#[test]
+fn resumed_cavity_stops_at_the_same_step() {
+    resume_matches(
+        "cavity",
+        &[
+            "n=16",
+            "re=10",
+            "boundary=no_slip_ghosts",
+            "density=summation",
+            "steady_window=3",
+            "dt=2e-4",
+            "frame_every=400",
+        ],
+        5,
+    );
+}

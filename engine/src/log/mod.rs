@@ -11,11 +11,13 @@
 //! text is attached as `scene.ron`. Log times are the simulated time in nanoseconds.
 
 mod foxglove;
+mod logged_stats;
 mod reader;
 mod recorder;
 mod schema;
 
 pub use foxglove::{point_cloud, CloudField, POINT_CLOUD_SCHEMA, POINT_CLOUD_TOPIC};
+pub use logged_stats::LoggedStats;
 pub use reader::{ChannelInfo, FrameInfo, LogReader};
 pub use recorder::{Recorder, RecorderOptions};
 pub use schema::{
