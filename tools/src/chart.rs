@@ -95,27 +95,26 @@ pub fn read_cavity_csv(path: &Path) -> Result<Vec<ParetoPoint>, Failure> {
                 ))
             })
         };
-        let num = |c: usize| -> Result<f64, Failure> {
+        let parse = |c: usize, what: &str| -> Result<&str, Failure> {
             let s = at(c)?;
-            s.parse::<f64>().map_err(|_| {
+            let bad = || {
                 Failure::input(format!(
-                    "{}:{}: field `{}`: `{s}` is not a number",
+                    "{}:{}: field `{}`: `{s}` is not {what}",
                     path.display(),
                     i + 1,
                     names[c]
                 ))
-            })
+            };
+            match what {
+                "a number" => s.parse::<f64>().map(|_| s).map_err(|_| bad()),
+                _ => s.parse::<bool>().map(|_| s).map_err(|_| bad()),
+            }
+        };
+        let num = |c: usize| -> Result<f64, Failure> {
+            Ok(parse(c, "a number")?.parse().expect("checked"))
         };
         let flag = |c: usize| -> Result<bool, Failure> {
-            let s = at(c)?;
-            s.parse::<bool>().map_err(|_| {
-                Failure::input(format!(
-                    "{}:{}: field `{}`: `{s}` is not true or false",
-                    path.display(),
-                    i + 1,
-                    names[c]
-                ))
-            })
+            Ok(parse(c, "true or false")?.parse().expect("checked"))
         };
         let point = ParetoPoint {
             boundary: at(boundary)?.to_string(),

@@ -70,36 +70,27 @@ fn unknown_field_and_bad_override_are_named() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("speed"));
 
-    let out = sph()
-        .args(["run", "heat-plate", "-q", "--set", "warp=9"])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("warp") && err.contains("n_p"),
-        "lists the valid fields: {err}"
+    // Each bad override exits 2 and its message holds the words given.
+    let refused = |args: &[&str], words: &[&str], what: &str| {
+        let out = sph().args(args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(words.iter().all(|w| err.contains(w)), "{what}: {err}");
+    };
+    refused(
+        &["run", "heat-plate", "-q", "--set", "warp=9"],
+        &["warp", "n_p"],
+        "lists the valid fields",
     );
-
-    let out = sph()
-        .args(["run", "heat-plate", "-q", "--set", "kernel=octic"])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        String::from_utf8_lossy(&out.stderr).contains("quintic"),
-        "lists the valid kernels"
+    refused(
+        &["run", "heat-plate", "-q", "--set", "kernel=octic"],
+        &["quintic"],
+        "lists the valid kernels",
     );
-
-    let out = sph()
-        .args(["run", "cavity", "-q", "--set", "boundary=sponge"])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("boundary") && err.contains("no_slip_ghosts"),
-        "names the field and lists the valid boundaries: {err}"
+    refused(
+        &["run", "cavity", "-q", "--set", "boundary=sponge"],
+        &["boundary", "no_slip_ghosts"],
+        "names the field and lists the valid boundaries",
     );
 }
 
