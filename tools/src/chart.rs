@@ -116,15 +116,16 @@ pub fn read_cavity_csv(path: &Path) -> Result<Vec<ParetoPoint>, Failure> {
         let flag = |c: usize| -> Result<bool, Failure> {
             Ok(parse(c, "true or false")?.parse().expect("checked"))
         };
-        let point = ParetoPoint {
-            boundary: at(boundary)?.to_string(),
-            h_dx: num(h_dx)?,
-            n: num(n)? as usize,
-            wall_s: num(wall_s)?,
-            error: num(u_max)?.max(num(v_max)?),
-        };
+        // Rows that are not points are skipped before their figures are read (a diverged
+        // run's may be empty).
         if num(re)? == 100.0 && flag(steady)? && !flag(diverged)? {
-            points.push(point);
+            points.push(ParetoPoint {
+                boundary: at(boundary)?.to_string(),
+                h_dx: num(h_dx)?,
+                n: num(n)? as usize,
+                wall_s: num(wall_s)?,
+                error: num(u_max)?.max(num(v_max)?),
+            });
         }
     }
     Ok(points)

@@ -347,7 +347,7 @@ fn cavity_chart_combines_runs_and_names_bad_fields() {
             "{header}\n\
              40,no_slip_ghosts,100,1.5,true,36.8,0.013,0.012,0,false\n\
              40,lennard_jones,100,1.25,true,55.3,0.053,0.032,0,false\n\
-             20,lennard_jones,100,1.25,false,1.3,0.5,0.5,0,true\n\
+             20,lennard_jones,100,1.25,false,1.3,,,0,true\n\
              40,no_slip_ghosts,10,1.5,true,30.0,0.2,0.2,0,false\n\
              30,no_slip_ghosts,100,1.5,false,99.0,0.05,0.05,0,false\n"
         ),
