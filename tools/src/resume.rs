@@ -87,8 +87,20 @@ pub fn resume(args: ResumeArgs) -> Result<(), Failure> {
     if let RunEnd::Stopped(why) = &o.end {
         println!("  stopped: {why}");
     }
-    match o.error.take() {
-        Some(e) => Err(e.into()),
-        None => Ok(()),
+    if let Some(e) = o.error.take() {
+        return Err(e.into());
     }
+    if o.end == RunEnd::Stopped("interrupted".into()) {
+        return Err(Failure {
+            code: 130,
+            message: "interrupted".into(),
+        });
+    }
+    // The case's figures and outputs, as `sph run` writes them, beside the new log.
+    let out = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."))
+        .to_path_buf();
+    crate::run::report(&scene, o, &out, &path)
 }

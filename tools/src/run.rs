@@ -279,13 +279,23 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
             );
         }
     }
-    match &scene.case {
-        Case::HeatPlate(p) => heat_report::report_run(&scene, p, &outcome, &out)?,
-        Case::StillWater(p) => still_water_report::report_run(p, outcome, &out, &log_path)?,
-        Case::DamBreak(p) => dam_break_report::report_run(p, outcome, &out, &log_path)?,
-        Case::Cavity(p) => cavity_report::report_run(p, &outcome, &out)?,
-        Case::Fluid(p) => scene_report::report_run(p, &outcome, &out, &log_path)?,
-    }
+    report(&scene, outcome, &out, &log_path)?;
     println!("  log            {}", log_path.display());
     Ok(())
+}
+
+/// The case's figures and outputs (CSV, pictures) of a finished run, into `out`.
+pub fn report(
+    scene: &Scene,
+    outcome: RunOutcome,
+    out: &std::path::Path,
+    log_path: &std::path::Path,
+) -> Result<(), Failure> {
+    match &scene.case {
+        Case::HeatPlate(p) => heat_report::report_run(scene, p, &outcome, out),
+        Case::StillWater(p) => still_water_report::report_run(p, outcome, out, log_path),
+        Case::DamBreak(p) => dam_break_report::report_run(p, outcome, out, log_path),
+        Case::Cavity(p) => cavity_report::report_run(p, &outcome, out),
+        Case::Fluid(p) => scene_report::report_run(p, &outcome, out, log_path),
+    }
 }

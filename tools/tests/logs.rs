@@ -30,7 +30,7 @@ fn run_ok(args: &[&str]) -> String {
 /// Run a case, resume it from frame `k` of its log, and compare every later frame byte for byte.
 /// (Frame k itself may differ in derived fields, such as a pressure the equation of state
 /// recomputes when the run starts; they are recomputed before any use.)
-fn resume_matches(case: &str, sets: &[&str], k: usize) {
+fn resume_matches(case: &str, sets: &[&str], k: usize) -> PathBuf {
     let dir = temp_dir(&format!("resume-{case}"));
     let out = dir.join("out");
     let mut args = vec!["run", case, "-q", "--out", out.to_str().unwrap()];
@@ -67,6 +67,7 @@ fn resume_matches(case: &str, sets: &[&str], k: usize) {
         );
     }
     assert!(fb.len() > 2, "the resumed run logged frames");
+    dir
 }
 
 #[test]
@@ -311,7 +312,7 @@ fn a_killed_run_leaves_a_readable_part_file() {
 /// rebuilds them from the log's stats (the frames after K, the last included, then match).
 #[test]
 fn resumed_cavity_stops_at_the_same_step() {
-    resume_matches(
+    let dir = resume_matches(
         "cavity",
         &[
             "n=16",
@@ -324,4 +325,9 @@ fn resumed_cavity_stops_at_the_same_step() {
         ],
         5,
     );
+    // The case's outputs, as `sph run` writes them, beside the resumed log.
+    let csv = std::fs::read_to_string(dir.join("cavity.csv")).unwrap();
+    let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    assert_eq!(row[8], "true", "steady: {csv}");
+    assert!(dir.join("profiles.png").exists());
 }
