@@ -95,27 +95,8 @@ pub fn read_cavity_csv(path: &Path) -> Result<Vec<ParetoPoint>, Failure> {
                 ))
             })
         };
-        let parse = |c: usize, what: &str| -> Result<&str, Failure> {
-            let s = at(c)?;
-            let bad = || {
-                Failure::input(format!(
-                    "{}:{}: field `{}`: `{s}` is not {what}",
-                    path.display(),
-                    i + 1,
-                    names[c]
-                ))
-            };
-            match what {
-                "a number" => s.parse::<f64>().map(|_| s).map_err(|_| bad()),
-                _ => s.parse::<bool>().map(|_| s).map_err(|_| bad()),
-            }
-        };
-        let num = |c: usize| -> Result<f64, Failure> {
-            Ok(parse(c, "a number")?.parse().expect("checked"))
-        };
-        let flag = |c: usize| -> Result<bool, Failure> {
-            Ok(parse(c, "true or false")?.parse().expect("checked"))
-        };
+        let num = |c: usize| parse_field::<f64>(path, i + 1, names[c], at(c)?, "a number");
+        let flag = |c: usize| parse_field::<bool>(path, i + 1, names[c], at(c)?, "true or false");
         // Rows that are not points are skipped before their figures are read (a diverged
         // run's may be empty).
         if num(re)? == 100.0 && flag(steady)? && !flag(diverged)? {
@@ -129,6 +110,22 @@ pub fn read_cavity_csv(path: &Path) -> Result<Vec<ParetoPoint>, Failure> {
         }
     }
     Ok(points)
+}
+
+/// A CSV field's value, or an error naming the file, line and field.
+fn parse_field<T: std::str::FromStr>(
+    path: &Path,
+    line: usize,
+    name: &str,
+    s: &str,
+    what: &str,
+) -> Result<T, Failure> {
+    s.parse().map_err(|_| {
+        Failure::input(format!(
+            "{}:{line}: field `{name}`: `{s}` is not {what}",
+            path.display()
+        ))
+    })
 }
 
 /// pareto.png and pareto.csv of the points, and the table on stdout.
