@@ -65,6 +65,40 @@ fn re10_20x20_reaches_a_steady_vortex_in_the_upper_right_without_leaks() {
     assert_eq!(sim.stats().get("leaked_max"), Some(0.0));
 }
 
+/// The ghost walls step at `ghost_cfl` x the stability bound (their first step at 1.0 is twice
+/// that at 0.5, from the same state; `cfl`, the Lennard-Jones walls' factor, does not enter),
+/// and their scheme (semi-implicit Euler, h = 1.5 dx) stays stable at 1.0, the largest factor
+/// the scene accepts, where the default of 0.8 leaves a margin: 20 x 20 at Re = 100 through 3 T
+/// (the spin-up, when the accelerations are largest), with the cap on dt lifted so that the
+/// bound rules. Explicit Euler in its place diverges here; so would a step past the scheme's
+/// limit.
+#[test]
+fn the_ghost_walls_step_is_stable_at_the_largest_cfl_factor() {
+    let mut p = cavity(20, 100.0, CavityBoundary::NoSlipGhosts);
+    let first_dt = |ghost_cfl: f64| {
+        let q = CavityParams {
+            ghost_cfl,
+            cfl: 0.1,
+            ..p.clone()
+        };
+        let mut sim = build(&q, 1.0, 50).unwrap();
+        sim.start().unwrap();
+        sim.clock().dt
+    };
+    let (half, full) = (first_dt(0.5), first_dt(1.0));
+    assert!(
+        (full - 2.0 * half).abs() <= 1e-12 * full,
+        "{full} against 2 x {half}"
+    );
+
+    p.ghost_cfl = 1.0;
+    let mut sim = build(&p, 1.0, 50).unwrap();
+    let end = sim.run_until(3.0 * p.reference_time(), |_| {}).unwrap();
+    sim.finish().unwrap();
+    assert!(matches!(end, RunEnd::EndTime), "{end:?}");
+    assert_eq!(sim.resources.get::<Leaks>().unwrap().max, 0);
+}
+
 /// The paper's repulsion with D a million times too weak (1e-8 m^2/s^2 against U^2 = 1e-2 at
 /// Re = 100) lets particles through the walls, and the counter in the stats says so, before
 /// the divergence check stops the run.
@@ -185,6 +219,7 @@ fn bad_settings_name_their_field() {
     for (key, value) in [
         ("h_dx", "0.1"),
         ("ghost_h_dx", "4"),
+        ("ghost_cfl", "1.5"),
         ("re", "-1"),
         ("lj_r0_dx", "9"),
         ("mach", "0.9"),

@@ -13,7 +13,8 @@
 //!   velocity around the ghost), and the fluid's Shepard-averaged pressure (or, with
 //!   `ghost_extrapolation: mirror`, the fluid's values at the ghost's mirror image). The kernel
 //!   is then complete up to the wall, and the wall pressure keeps the fluid in. These runs use
-//!   their own, wider kernel (`ghost_h_dx`, 1.5) and semi-implicit Euler (`integrator: auto`).
+//!   their own, wider kernel (`ghost_h_dx`, 1.5), semi-implicit Euler (`integrator: auto`) and
+//!   CFL factor (`ghost_cfl`, 0.8).
 //!
 //! "Radius of the domain of influence 1.25 dx" (the paper): read as the smoothing length,
 //! h = 1.25 dx (`h_dx`). Read as the support radius of the Gaussian truncated at 3h, it would
@@ -153,7 +154,14 @@ pub struct CavityParams {
     #[serde(default = "default_extrapolation")]
     pub ghost_extrapolation: WallExtrapolation,
     /// A fixed dt must stay below cfl x the stability bound; an adaptive one is cfl x bound.
+    /// The Lennard-Jones walls' (0.4: at 0.6 the 30 x 30 run at Re = 100 drained a corner
+    /// particle's density and diverged at step 1,108).
     pub cfl: f64,
+    /// The CFL factor of the `no_slip_ghosts` runs (0.8: 45 % fewer steps than 0.4 for figures
+    /// as good at Re = 100; the whole 50 x 50 run is stable and as accurate at 1; see the
+    /// README).
+    #[serde(default = "default_ghost_cfl")]
+    pub ghost_cfl: f64,
     pub adaptive_dt: bool,
     /// Steady state: the kinetic energy changes by less than this fraction per reference time
     /// T = min(L / U, 0.1 L^2 / nu), over two consecutive windows.
@@ -170,6 +178,10 @@ pub struct CavityParams {
 
 fn default_ghost_h_dx() -> f64 {
     1.5
+}
+
+fn default_ghost_cfl() -> f64 {
+    0.8
 }
 
 fn default_extrapolation() -> WallExtrapolation {
@@ -265,8 +277,10 @@ impl CavityParams {
                 format!("must be zero or positive, got {}", self.density_diffusion),
             ));
         }
-        if !(self.cfl > 0.0 && self.cfl <= 1.0) {
-            return Err(("cfl", format!("must be in (0, 1], got {}", self.cfl)));
+        for (f, v) in [("cfl", self.cfl), ("ghost_cfl", self.ghost_cfl)] {
+            if !(v > 0.0 && v <= 1.0) {
+                return Err((f, format!("must be in (0, 1], got {v}")));
+            }
         }
         if let Some(re) = self.sweep_re.iter().find(|r| !(**r > 0.0 && r.is_finite())) {
             return Err(("sweep_re", format!("every Re must be positive, got {re}")));
@@ -314,6 +328,15 @@ impl CavityParams {
         match self.boundary {
             CavityBoundary::LennardJones => self.h_dx,
             CavityBoundary::NoSlipGhosts => self.ghost_h_dx,
+        }
+    }
+
+    /// The CFL factor of this run's treatment: `cfl` for the Lennard-Jones walls, `ghost_cfl`
+    /// for the ghost walls.
+    pub fn step_cfl(&self) -> f64 {
+        match self.boundary {
+            CavityBoundary::LennardJones => self.cfl,
+            CavityBoundary::NoSlipGhosts => self.ghost_cfl,
         }
     }
 
@@ -383,7 +406,7 @@ pub fn build(p: &CavityParams, dt: f64, stats_every: u64) -> SimResult<Simulatio
         params: fluid,
         integrator: p.integrator.resolve(p.boundary),
         stepping: TimeStepping {
-            cfl: p.cfl,
+            cfl: p.step_cfl(),
             adaptive: p.adaptive_dt,
         },
         domain: (lo, hi),

@@ -15,7 +15,7 @@ use sph_systems::fluid::timestep::StepBound;
 use std::fmt::Write as _;
 use std::path::Path;
 
-pub const CSV_HEADER: &str = "n,boundary,re,kernel,h_dx,integrator,lj_r0_dx,lj_strength,steady,t_end_s,t_over_t_ref,steps,dt_last_s,dt_bound_min_s,wall_s,particle_steps_per_s,vortex_x,vortex_y,psi_min,u_max_dev,u_rms_dev,v_max_dev,v_rms_dev,leaked_max,diverged";
+pub const CSV_HEADER: &str = "n,boundary,re,kernel,h_dx,integrator,cfl,lj_r0_dx,lj_strength,steady,t_end_s,t_over_t_ref,steps,dt_last_s,dt_bound_min_s,wall_s,particle_steps_per_s,vortex_x,vortex_y,psi_min,u_max_dev,u_rms_dev,v_max_dev,v_rms_dev,leaked_max,diverged";
 
 pub fn csv_row(p: &CavityParams, o: &RunOutcome, f: &CavityFigures) -> String {
     let steady = o.sim.resources.get::<SteadyAt>().is_some();
@@ -27,13 +27,14 @@ pub fn csv_row(p: &CavityParams, o: &RunOutcome, f: &CavityFigures) -> String {
         .map_or(f64::NAN, |b| b.min_bound);
     let t = o.sim.clock().time;
     format!(
-        "{},{},{},{},{},{},{},{},{},{:.5},{:.3},{},{:.4e},{:.4e},{:.3},{:.4e},{:.4},{:.4},{:.5},{:.4},{:.4},{:.4},{:.4},{},{}",
+        "{},{},{},{},{},{},{},{},{},{},{:.5},{:.3},{},{:.4e},{:.4e},{:.3},{:.4e},{:.4},{:.4},{:.5},{:.4},{:.4},{:.4},{:.4},{},{}",
         p.n,
         p.boundary.name(),
         p.re,
         p.kernel.name(),
         p.h_over_dx(),
         p.integrator.resolve(p.boundary).name(),
+        p.step_cfl(),
         p.lj_r0_dx,
         p.lj_strength,
         steady,
@@ -426,6 +427,7 @@ pub fn sweep(
         .map(|d| ParetoPoint {
             boundary: d.params.boundary.name().to_string(),
             h_dx: d.params.h_over_dx(),
+            cfl: Some(d.params.step_cfl()),
             n: d.params.n,
             wall_s: d.wall_s,
             error: d.figures.errors.u_max.max(d.figures.errors.v_max),
@@ -459,31 +461,37 @@ pub struct ParetoPoint {
     pub boundary: String,
     /// h / dx of the run's kernel.
     pub h_dx: f64,
+    /// The time step's CFL factor (None: a cavity.csv from before the column).
+    pub cfl: Option<f64>,
     pub n: usize,
     pub wall_s: f64,
     /// The larger of the u and v max deviations from Ghia's interior points, / U.
     pub error: f64,
 }
 
-/// pareto.png: centreline error against wall time to steady state, one line per treatment and
-/// h / dx, in the order of the points given.
+/// pareto.png: centreline error against wall time to steady state, one line per treatment,
+/// h / dx and CFL factor, in the order of the points given.
 pub fn pareto_png(path: &Path, points: &[ParetoPoint]) -> Result<(), Failure> {
-    let mut groups: Vec<(String, f64)> = Vec::new();
+    let same = |a: &ParetoPoint, b: &ParetoPoint| {
+        a.boundary == b.boundary && a.h_dx == b.h_dx && a.cfl == b.cfl
+    };
+    let mut groups: Vec<&ParetoPoint> = Vec::new();
     for p in points {
-        if !groups.iter().any(|(b, h)| *b == p.boundary && *h == p.h_dx) {
-            groups.push((p.boundary.clone(), p.h_dx));
+        if !groups.iter().any(|g| same(g, p)) {
+            groups.push(p);
         }
     }
     let series: Vec<Series> = groups
         .iter()
-        .map(|(b, h)| {
-            let runs: Vec<&ParetoPoint> = points
-                .iter()
-                .filter(|p| p.boundary == *b && p.h_dx == *h)
-                .collect();
+        .map(|g| {
+            let runs: Vec<&ParetoPoint> = points.iter().filter(|p| same(g, p)).collect();
             let ns: Vec<usize> = runs.iter().map(|p| p.n).collect();
+            let cfl = g.cfl.map(|c| format!(", cfl {c}")).unwrap_or_default();
             Series {
-                name: format!("{b}, h = {h} dx (points: n = {ns:?})"),
+                name: format!(
+                    "{}, h = {} dx{cfl} (points: n = {ns:?})",
+                    g.boundary, g.h_dx
+                ),
                 points: runs.iter().map(|p| (p.wall_s, p.error)).collect(),
                 style: SeriesStyle::LineMarkers,
             }

@@ -77,6 +77,8 @@ pub fn read_cavity_csv(path: &Path) -> Result<Vec<ParetoPoint>, Failure> {
         }
         out
     };
+    // Optional: files from before the column have no CFL factor.
+    let cfl = names.iter().position(|n| *n == "cfl");
     let mut points = Vec::new();
     for (i, line) in lines {
         if line.trim().is_empty() {
@@ -103,6 +105,7 @@ pub fn read_cavity_csv(path: &Path) -> Result<Vec<ParetoPoint>, Failure> {
             points.push(ParetoPoint {
                 boundary: at(boundary)?.to_string(),
                 h_dx: num(h_dx)?,
+                cfl: cfl.map(num).transpose()?,
                 n: num(n)? as usize,
                 wall_s: num(wall_s)?,
                 error: num(u_max)?.max(num(v_max)?),
@@ -133,23 +136,28 @@ pub fn cavity(points: &[ParetoPoint], out: &Path) -> Result<(), Failure> {
     std::fs::create_dir_all(out).map_err(|e| Failure::other(format!("{}: {e}", out.display())))?;
     let mut sorted = points.to_vec();
     sorted.sort_by(|a, b| {
-        (&a.boundary, a.h_dx.to_bits(), a.n, a.wall_s.to_bits()).cmp(&(
-            &b.boundary,
-            b.h_dx.to_bits(),
-            b.n,
-            b.wall_s.to_bits(),
-        ))
+        let key = |p: &ParetoPoint| {
+            (
+                p.boundary.clone(),
+                p.h_dx.to_bits(),
+                p.cfl.map(f64::to_bits),
+                p.n,
+                p.wall_s.to_bits(),
+            )
+        };
+        key(a).cmp(&key(b))
     });
-    let mut csv = String::from("boundary,h_dx,n,wall_s,centreline_error\n");
-    println!("| treatment | h / dx | n | wall time (s) | centreline error (/ U) |");
-    println!("|---|---|---|---|---|");
+    let mut csv = String::from("boundary,h_dx,cfl,n,wall_s,centreline_error\n");
+    println!("| treatment | h / dx | cfl | n | wall time (s) | centreline error (/ U) |");
+    println!("|---|---|---|---|---|---|");
     for p in &sorted {
+        let cfl = p.cfl.map(|c| c.to_string()).unwrap_or_default();
         csv.push_str(&format!(
-            "{},{},{},{:.3},{:.5}\n",
+            "{},{},{cfl},{},{:.3},{:.5}\n",
             p.boundary, p.h_dx, p.n, p.wall_s, p.error
         ));
         println!(
-            "| {} | {} | {} | {:.1} | {:.4} |",
+            "| {} | {} | {cfl} | {} | {:.1} | {:.4} |",
             p.boundary, p.h_dx, p.n, p.wall_s, p.error
         );
     }

@@ -334,8 +334,9 @@ fn a_free_form_scene_with_fluid_in_a_wall_or_outside_its_domain_is_refused() {
 }
 
 /// `sph chart cavity` reads cavity.csv files by column name, keeps the steady Re = 100 runs
-/// that did not diverge, one line per treatment and h / dx, and names the file, line and field
-/// of a bad value (exit 2, nothing written).
+/// that did not diverge, one line per treatment, h / dx and CFL factor (files from before the
+/// `cfl` column have none), and names the file, line and field of a bad value (exit 2, nothing
+/// written).
 #[test]
 fn cavity_chart_combines_runs_and_names_bad_fields() {
     let dir = temp_dir("chart");
@@ -353,12 +354,12 @@ fn cavity_chart_combines_runs_and_names_bad_fields() {
         ),
     )
     .unwrap();
-    // Another file, its columns in another order.
+    // Another file, its columns in another order, with the CFL factor.
     let b = dir.join("n80.csv");
     std::fs::write(
         &b,
-        "boundary,n,h_dx,re,steady,diverged,wall_s,v_max_dev,u_max_dev\n\
-         no_slip_ghosts,80,1.5,100,true,false,224.2,0.0067,0.0115\n",
+        "boundary,n,h_dx,re,steady,diverged,wall_s,cfl,v_max_dev,u_max_dev\n\
+         no_slip_ghosts,80,1.5,100,true,false,224.2,0.6,0.0067,0.0115\n",
     )
     .unwrap();
     let out_dir = dir.join("out");
@@ -379,9 +380,9 @@ fn cavity_chart_combines_runs_and_names_bad_fields() {
     assert_eq!(
         rows,
         [
-            "lennard_jones,1.25,40,55.300,0.05300",
-            "no_slip_ghosts,1.5,40,36.800,0.01300",
-            "no_slip_ghosts,1.5,80,224.200,0.01150",
+            "lennard_jones,1.25,,40,55.300,0.05300",
+            "no_slip_ghosts,1.5,,40,36.800,0.01300",
+            "no_slip_ghosts,1.5,0.6,80,224.200,0.01150",
         ],
         "{csv}"
     );

@@ -327,7 +327,15 @@ fn resumed_cavity_stops_at_the_same_step() {
     );
     // The case's outputs, as `sph run` writes them, beside the resumed log.
     let csv = std::fs::read_to_string(dir.join("cavity.csv")).unwrap();
-    let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
-    assert_eq!(row[8], "true", "steady: {csv}");
+    let field = |name: &str| {
+        let col = csv
+            .lines()
+            .next()
+            .unwrap()
+            .split(',')
+            .position(|c| c == name);
+        csv.lines().nth(1).unwrap().split(',').nth(col.unwrap())
+    };
+    assert_eq!(field("steady"), Some("true"), "steady: {csv}");
     assert!(dir.join("profiles.png").exists());
 }
