@@ -273,9 +273,11 @@ impl Sums {
         if fr != 0.0 {
             self.mu_max = self.mu_max.max(mu.abs());
         }
-        // Monaghan's viscosity acts on approaching pairs only (mu < 0).
-        if c.av > 0.0 && mu < 0.0 {
-            scalar += b.m * c.av * mu * 2.0 / (na.rho + b.rho);
+        // Monaghan's viscosity acts on approaching pairs only (mu < 0): min(mu, 0) instead of a
+        // branch, which half the pairs took at random (a misprediction each; 7 % of the dam
+        // break's run was this line).
+        if c.av > 0.0 {
+            scalar += b.m * c.av * mu.min(0.0) * 2.0 / (na.rho + b.rho);
         }
         self.acc_p += grad * scalar;
         // Laminar viscosity: x_ab . grad W = r^2 F.
