@@ -430,8 +430,74 @@ impl CellGrid {
     /// All pairs closer than `radius` (strictly, by the minimum image on periodic axes), built in
     /// parallel.
     pub fn neighbour_list(&self, positions: &[DVec2], radius: f64) -> NeighbourList {
-        self.neighbour_list_with_values(positions, radius, |_| 0.0)
-            .0
+        if self.periodicity.is_none() {
+            self.list_indices::<false>(positions, radius)
+        } else {
+            self.list_indices::<true>(positions, radius)
+        }
+    }
+
+    /// The candidates in the 3 x 3 block around cell (cx, cy) (what `scan_block` visits).
+    #[inline]
+    fn block_len(&self, cx: usize, cy: usize) -> usize {
+        let x0 = cx.saturating_sub(1);
+        let x1 = (cx + 1).min(self.nx - 1);
+        (cy.saturating_sub(1)..=(cy + 1).min(self.ny - 1))
+            .map(|row| {
+                (self.cell_start[row * self.nx + x1 + 1] - self.cell_start[row * self.nx + x0])
+                    as usize
+            })
+            .sum()
+    }
+
+    /// [`CellGrid::neighbour_list`]: the lists of `list_with` without values, and away from the
+    /// seams without a branch per candidate (about a third of the candidates are kept, at
+    /// random: a branch mispredicted for many of them). Every candidate is written at the end
+    /// of the row and kept by advancing the row's length; the same pairs in the same order.
+    fn list_indices<const PERIODIC: bool>(
+        &self,
+        positions: &[DVec2],
+        radius: f64,
+    ) -> NeighbourList {
+        let r2 = radius * radius;
+        let n = positions.len();
+        let per = self.periodicity;
+        let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n)
+            .into_par_iter()
+            .step_by(CHUNK)
+            .map(|start| {
+                let end = (start + CHUNK).min(n);
+                let mut counts = Vec::with_capacity(end - start);
+                let mut idx: Vec<u32> = Vec::with_capacity((end - start) * 32);
+                for i in start..end {
+                    let before = idx.len();
+                    let pi = positions[i];
+                    let (cx, cy) = self.cell_coords(pi);
+                    if !PERIODIC || self.away_from_seams(cx, cy) {
+                        idx.resize(before + self.block_len(cx, cy), 0);
+                        let mut k = before;
+                        self.scan_block(cx, cy, |j| {
+                            let d2 = (pi - positions[j as usize]).length_squared();
+                            idx[k] = j;
+                            k += usize::from(j as usize != i && d2 < r2);
+                        });
+                        idx.truncate(k);
+                    } else {
+                        // As `list_with` (seams are few: the branch is cheap there).
+                        self.scan_wrapped(cx, cy, |j, seam| {
+                            let pj = positions[j as usize];
+                            let d = if seam { per.delta(pi, pj) } else { pi - pj };
+                            if j as usize != i && d.length_squared() < r2 {
+                                idx.push(j);
+                            }
+                        });
+                    }
+                    counts.push((idx.len() - before) as u32);
+                }
+                (counts, idx)
+            })
+            .collect();
+        NeighbourList::from_chunks(chunks, n)
     }
 
     /// Like [`CellGrid::neighbour_list`], and `value(r)` of every pair (in list order), computed
