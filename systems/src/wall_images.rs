@@ -22,9 +22,8 @@ pub struct Image {
     pub b: u32,
     /// x_a - x_b' (from the image to the particle).
     pub delta: DVec2,
-    /// F = (dW/dr)/r and W at |delta|.
+    /// F = (dW/dr)/r at |delta| (W, which only the CSPM density needs, it takes from |delta|).
     pub f: f64,
-    pub w: f64,
     /// The reflection (row-major 2x2) that maps b's velocity to its image's.
     pub reflect: [f64; 4],
 }
@@ -179,7 +178,6 @@ fn images_of(
                 b: b as u32,
                 delta,
                 f: kernel.f_over_r(r),
-                w: kernel.w(r),
                 reflect,
             });
         }
@@ -385,7 +383,6 @@ mod tests {
             b: 0,
             delta: DVec2::ZERO,
             f: 0.0,
-            w: 0.0,
             reflect: r,
         };
         assert_eq!(img.velocity(DVec2::new(1.0, -2.0)), DVec2::new(1.0, 2.0));

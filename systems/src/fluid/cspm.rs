@@ -77,11 +77,14 @@ impl System for CspmDensity {
                     let real = ns
                         .pair_rows(a)
                         .map(|p| (p.b, p.x_ab, ns.kernel.w(p.r), p.f));
-                    let images = ns
-                        .images
-                        .of(a)
-                        .iter()
-                        .map(|im| (im.b as usize, im.delta, im.w, im.f));
+                    let images = ns.images.of(a).iter().map(|im| {
+                        (
+                            im.b as usize,
+                            im.delta,
+                            ns.kernel.w(im.delta.length()),
+                            im.f,
+                        )
+                    });
                     for (b, x_ab, w, fr) in real.chain(images) {
                         let vol = mass[b].0 / rho[b].0;
                         num += mass[b].0 * w;
