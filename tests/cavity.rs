@@ -65,31 +65,35 @@ fn re10_20x20_reaches_a_steady_vortex_in_the_upper_right_without_leaks() {
     assert_eq!(sim.stats().get("leaked_max"), Some(0.0));
 }
 
-/// The ghost walls step at `ghost_cfl` x the stability bound (their first step at 1.0 is twice
-/// that at 0.5, from the same state; `cfl`, the Lennard-Jones walls' factor, does not enter),
-/// and their scheme (semi-implicit Euler, h = 1.5 dx) stays stable at 1.0, the largest factor
-/// the scene accepts, where the default of 0.8 leaves a margin: 20 x 20 at Re = 100 through 3 T
-/// (the spin-up, when the accelerations are largest), with the cap on dt lifted so that the
-/// bound rules. Explicit Euler in its place diverges here; so would a step past the scheme's
-/// limit.
+/// The ghost walls step at `ghost_cfl` x the stability bound: from the same state, the first
+/// step at 1.0 is twice that at 0.5 whatever `cfl` (the Lennard-Jones walls' factor) is, and
+/// `ghost_cfl` = 0 (scenes and logs from before the field) steps at `cfl`. Their scheme
+/// (semi-implicit Euler, h = 1.5 dx) stays stable at 1.0, the largest factor the scene accepts,
+/// where the default of 0.8 leaves a margin: 20 x 20 at Re = 100 through 3 T from rest, with the
+/// cap on dt lifted so that the bound rules. (By hand: explicit Euler in its place, `--set n=20
+/// --set boundary=no_slip_ghosts --set density=summation --set ghost_cfl=1.0 --set
+/// integrator=euler --set dt=1`, diverges at step 50.)
 #[test]
 fn the_ghost_walls_step_is_stable_at_the_largest_cfl_factor() {
     let mut p = cavity(20, 100.0, CavityBoundary::NoSlipGhosts);
-    let first_dt = |ghost_cfl: f64| {
+    let first_dt = |ghost_cfl: f64, cfl: f64| {
         let q = CavityParams {
             ghost_cfl,
-            cfl: 0.1,
+            cfl,
             ..p.clone()
         };
         let mut sim = build(&q, 1.0, 50).unwrap();
         sim.start().unwrap();
         sim.clock().dt
     };
-    let (half, full) = (first_dt(0.5), first_dt(1.0));
+    let half = first_dt(0.5, 0.1);
+    assert_eq!(first_dt(0.5, 0.9), half, "cfl must not enter");
+    let full = first_dt(1.0, 0.1);
     assert!(
         (full - 2.0 * half).abs() <= 1e-12 * full,
         "{full} against 2 x {half}"
     );
+    assert_eq!(first_dt(0.0, 0.5), half, "ghost_cfl = 0 steps at cfl");
 
     p.ghost_cfl = 1.0;
     let mut sim = build(&p, 1.0, 50).unwrap();

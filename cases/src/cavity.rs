@@ -157,10 +157,11 @@ pub struct CavityParams {
     /// The Lennard-Jones walls' (0.4: at 0.6 the 30 x 30 run at Re = 100 drained a corner
     /// particle's density and diverged at step 1,108).
     pub cfl: f64,
-    /// The CFL factor of the `no_slip_ghosts` runs (0.8: 45 % fewer steps than 0.4 for figures
-    /// as good at Re = 100; the whole 50 x 50 run is stable and as accurate at 1; see the
-    /// README).
-    #[serde(default = "default_ghost_cfl")]
+    /// The CFL factor of the `no_slip_ghosts` runs; 0: `cfl`, as before the field existed, so
+    /// that scenes and logs without it keep their step (the built-in scene: 0.8, 45 % fewer
+    /// steps than 0.4 for figures as good at Re = 100; the whole 50 x 50 run is stable and as
+    /// accurate at 1; see the README).
+    #[serde(default)]
     pub ghost_cfl: f64,
     pub adaptive_dt: bool,
     /// Steady state: the kinetic energy changes by less than this fraction per reference time
@@ -178,10 +179,6 @@ pub struct CavityParams {
 
 fn default_ghost_h_dx() -> f64 {
     1.5
-}
-
-fn default_ghost_cfl() -> f64 {
-    0.8
 }
 
 fn default_extrapolation() -> WallExtrapolation {
@@ -277,10 +274,14 @@ impl CavityParams {
                 format!("must be zero or positive, got {}", self.density_diffusion),
             ));
         }
-        for (f, v) in [("cfl", self.cfl), ("ghost_cfl", self.ghost_cfl)] {
-            if !(v > 0.0 && v <= 1.0) {
-                return Err((f, format!("must be in (0, 1], got {v}")));
-            }
+        if !(self.cfl > 0.0 && self.cfl <= 1.0) {
+            return Err(("cfl", format!("must be in (0, 1], got {}", self.cfl)));
+        }
+        if !(self.ghost_cfl >= 0.0 && self.ghost_cfl <= 1.0) {
+            return Err((
+                "ghost_cfl",
+                format!("must be in (0, 1], or 0 for `cfl`, got {}", self.ghost_cfl),
+            ));
         }
         if let Some(re) = self.sweep_re.iter().find(|r| !(**r > 0.0 && r.is_finite())) {
             return Err(("sweep_re", format!("every Re must be positive, got {re}")));
@@ -332,11 +333,11 @@ impl CavityParams {
     }
 
     /// The CFL factor of this run's treatment: `cfl` for the Lennard-Jones walls, `ghost_cfl`
-    /// for the ghost walls.
+    /// (if not 0) for the ghost walls.
     pub fn step_cfl(&self) -> f64 {
         match self.boundary {
-            CavityBoundary::LennardJones => self.cfl,
-            CavityBoundary::NoSlipGhosts => self.ghost_cfl,
+            CavityBoundary::NoSlipGhosts if self.ghost_cfl > 0.0 => self.ghost_cfl,
+            _ => self.cfl,
         }
     }
 

@@ -450,10 +450,9 @@ impl CellGrid {
             .sum()
     }
 
-    /// [`CellGrid::neighbour_list`]: the lists of `list_with` without values, and away from the
-    /// seams without a branch per candidate (about a third of the candidates are kept, at
-    /// random: a branch mispredicted for many of them). Every candidate is written at the end
-    /// of the row and kept by advancing the row's length; the same pairs in the same order.
+    /// [`CellGrid::neighbour_list`]: away from the seams without a branch per candidate (about a
+    /// third of the candidates are kept, at random: a branch mispredicted for many of them).
+    /// Every candidate is written at the end of the row and kept by advancing the row's length.
     fn list_indices<const PERIODIC: bool>(
         &self,
         positions: &[DVec2],
@@ -483,9 +482,14 @@ impl CellGrid {
                         });
                         idx.truncate(k);
                     } else {
-                        // As `list_with` (seams are few: the branch is cheap there).
+                        // Seams are few: the branch is cheap there.
                         self.scan_wrapped(cx, cy, |j, seam| {
                             let pj = positions[j as usize];
+                            // Only candidates across a seam need the minimum image. Any other
+                            // lies within two cells, at most half a period when there are 4 or
+                            // more cells, so the plain difference is its minimum image; with 3
+                            // cells it may not be, but then both exceed the radius and the test
+                            // agrees.
                             let d = if seam { per.delta(pi, pj) } else { pi - pj };
                             if j as usize != i && d.length_squared() < r2 {
                                 idx.push(j);
@@ -498,91 +502,6 @@ impl CellGrid {
             })
             .collect();
         NeighbourList::from_chunks(chunks, n)
-    }
-
-    /// Like [`CellGrid::neighbour_list`], and `value(r)` of every pair (in list order), computed
-    /// in the same pass while the distance is at hand (e.g. the kernel gradient factor).
-    pub fn neighbour_list_with_values<F>(
-        &self,
-        positions: &[DVec2],
-        radius: f64,
-        value: F,
-    ) -> (NeighbourList, Vec<f64>)
-    where
-        F: Fn(f64) -> f64 + Sync,
-    {
-        // Choose once per list: the open grid compiles to its plain loop, with no per-pair test.
-        if self.periodicity.is_none() {
-            self.list_with::<false, F>(positions, radius, value)
-        } else {
-            self.list_with::<true, F>(positions, radius, value)
-        }
-    }
-
-    fn list_with<const PERIODIC: bool, F>(
-        &self,
-        positions: &[DVec2],
-        radius: f64,
-        value: F,
-    ) -> (NeighbourList, Vec<f64>)
-    where
-        F: Fn(f64) -> f64 + Sync,
-    {
-        let r2 = radius * radius;
-        let n = positions.len();
-        let per = self.periodicity;
-        let chunks: Vec<(Vec<u32>, Vec<u32>, Vec<f64>)> = (0..n)
-            .into_par_iter()
-            .step_by(CHUNK)
-            .map(|start| {
-                let end = (start + CHUNK).min(n);
-                let mut counts = Vec::with_capacity(end - start);
-                let mut idx = Vec::with_capacity((end - start) * 24);
-                let mut vals = Vec::with_capacity((end - start) * 24);
-                for i in start..end {
-                    let before = idx.len();
-                    let pi = positions[i];
-                    let (cx, cy) = self.cell_coords(pi);
-                    // Away from the seams (most particles) nothing wraps: the open grid's loop,
-                    // with the plain difference, and no per-candidate test.
-                    if !PERIODIC || self.away_from_seams(cx, cy) {
-                        self.scan_block(cx, cy, |j| {
-                            let d2 = (pi - positions[j as usize]).length_squared();
-                            if j as usize != i && d2 < r2 {
-                                idx.push(j);
-                                vals.push(value(d2.sqrt()));
-                            }
-                        });
-                    } else {
-                        self.scan_wrapped(cx, cy, |j, seam| {
-                            let pj = positions[j as usize];
-                            // Only candidates across a seam need the minimum image. Any other
-                            // lies within two cells, at most half a period when there are 4 or
-                            // more cells, so the plain difference is its minimum image; with 3
-                            // cells it may not be, but then both exceed the radius and the test
-                            // agrees.
-                            let d = if seam { per.delta(pi, pj) } else { pi - pj };
-                            let d2 = d.length_squared();
-                            if j as usize != i && d2 < r2 {
-                                idx.push(j);
-                                vals.push(value(d2.sqrt()));
-                            }
-                        });
-                    }
-                    counts.push((idx.len() - before) as u32);
-                }
-                (counts, idx, vals)
-            })
-            .collect();
-        let mut values = Vec::with_capacity(chunks.iter().map(|c| c.2.len()).sum());
-        let lists = chunks
-            .into_iter()
-            .map(|(c, i, v)| {
-                values.extend_from_slice(&v);
-                (c, i)
-            })
-            .collect();
-        (NeighbourList::from_chunks(lists, n), values)
     }
 }
 

@@ -334,8 +334,8 @@ fn a_free_form_scene_with_fluid_in_a_wall_or_outside_its_domain_is_refused() {
 }
 
 /// `sph chart cavity` reads cavity.csv files by column name, keeps the steady Re = 100 runs
-/// that did not diverge, one line per treatment, h / dx and CFL factor (files from before the
-/// `cfl` column have none), and names the file, line and field of a bad value (exit 2, nothing
+/// that did not diverge, carries their CFL factor into pareto.csv (files from before the `cfl`
+/// column have none), and names the file, line and field of a bad value (exit 2, nothing
 /// written).
 #[test]
 fn cavity_chart_combines_runs_and_names_bad_fields() {
