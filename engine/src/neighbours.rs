@@ -132,7 +132,12 @@ impl Periodic {
     fn image(&self, d: f64) -> f64 {
         // Wrapped positions differ by less than one period, so one comparison settles the
         // common case; the rounding also serves differences of unwrapped positions.
-        if d.abs() <= 0.5 * self.period {
+        // 2|d| <= period, not |d| <= period / 2 (the same test, exactly): a product of the
+        // period alone is loop-invariant, and the compiler computed it ahead of the loops of
+        // non-periodic scenes too, from the empty Option's undefined bytes; when those were a
+        // subnormal number, the multiplication took a microcode assist on every row (a quarter
+        // of the dam break's time in the pair filter).
+        if d.abs() + d.abs() <= self.period {
             d
         } else {
             d - self.period * (d / self.period).round()
