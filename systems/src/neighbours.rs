@@ -25,6 +25,12 @@ pub struct NeighbourState {
     pub radius: f64,
     /// Incremented at each rebuild, so that systems caching per-pair data know when to redo it.
     pub version: u64,
+    /// The Verlet skin (m): until the next rebuild no particle moves more than half of it
+    /// from where it was at the last one.
+    pub skin: f64,
+    /// Incremented at each rebuild of the lists only (not at each refresh, as `version` is), so
+    /// that systems caching per-list data (candidates within support + skin) know when to redo it.
+    pub builds: u64,
 }
 
 /// One pair (a, b) within the kernel support: b, x_ab = x_a - x_b, and the kernel gradient
@@ -129,10 +135,30 @@ impl NeighbourState {
             buf.resize(row.len(), Pair::default());
         }
         let xa = self.frame.positions[a];
+        // Two copies of the filter, chosen once per row: the plain difference for scenes
+        // without periodic axes (nearly all), so that its loop does not test the axes at every
+        // candidate (the compiler hoisted those tests out of the loop in some builds and not in
+        // others: 15 % more instructions in this function when it did not).
+        let k = if self.periodicity.is_none() {
+            self.filter_row(row, buf, |xb| xa - xb)
+        } else {
+            self.filter_row(row, buf, |xb| self.periodicity.delta(xa, xb))
+        };
+        let pairs = &mut buf[..k];
+        for p in pairs.iter_mut() {
+            p.r = p.r.sqrt();
+        }
+        pairs
+    }
+
+    /// Writes the candidates of `row` within the support to the front of `buf` (with r^2 in
+    /// `r`) and returns how many there are. `delta` gives x_a - x_b for b's position.
+    #[inline(always)]
+    fn filter_row(&self, row: &[u32], buf: &mut [Pair], delta: impl Fn(DVec2) -> DVec2) -> usize {
         let mut k = 0;
         for &b in row {
             let b = b as usize;
-            let x_ab = self.periodicity.delta(xa, self.frame.positions[b]);
+            let x_ab = delta(self.frame.positions[b]);
             let r2 = x_ab.length_squared();
             // r is kept as r^2 until the second loop.
             buf[k] = Pair {
@@ -143,11 +169,7 @@ impl NeighbourState {
             };
             k += usize::from(self.in_support(r2));
         }
-        let pairs = &mut buf[..k];
-        for p in pairs.iter_mut() {
-            p.r = p.r.sqrt();
-        }
-        pairs
+        k
     }
 
     /// The neighbours of `a` with their kernel gradient factors F.
@@ -217,7 +239,9 @@ impl NeighbourSearch {
         };
         let mut list = grid.neighbour_list(&frame.positions, list_radius);
         sort_rows(&mut list);
-        let version = res.get::<NeighbourState>().map_or(0, |s| s.version + 1);
+        let (version, builds) = res
+            .get::<NeighbourState>()
+            .map_or((0, 0), |s| (s.version + 1, s.builds + 1));
         self.anchor.clone_from(&frame.positions);
         res.insert(NeighbourState {
             frame,
@@ -228,6 +252,8 @@ impl NeighbourSearch {
             periodicity,
             radius,
             version,
+            skin: self.skin,
+            builds,
         });
         Ok(())
     }

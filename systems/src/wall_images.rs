@@ -87,6 +87,7 @@ fn compose(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
 pub struct WallImageBuilder {
     index: Option<NearWalls>,
     planes: Vec<Plane>,
+    candidates: Candidates,
 }
 
 impl WallImageBuilder {
@@ -94,7 +95,42 @@ impl WallImageBuilder {
         WallImageBuilder {
             index: None,
             planes: Vec::new(),
+            candidates: Candidates::default(),
         }
+    }
+}
+
+/// The images that can come within the support of each fluid particle before the neighbour
+/// lists are next rebuilt, found when they are (the Verlet idea applied to images): a source
+/// among the particle's list candidates, a wall within support + skin/2 of it, an image within
+/// support + skin. Until the rebuild no particle moves more than skin/2 and a mirror image
+/// moves as its source does, so no image within the support is missed; each step then tests
+/// only these few (about 1.5 per image made) instead of every neighbour against every near wall.
+#[derive(Default)]
+struct Candidates {
+    /// `NeighbourState::builds` of the lists they were found from (None: not yet found).
+    builds: Option<u64>,
+    offsets: Vec<u32>,
+    items: Vec<Candidate>,
+}
+
+/// A possible image of `b` across wall `k`, or across `k` and then the corner's second wall
+/// `m`. Each (b, k) entry comes before its corner entries, in the order in which the images
+/// are made, so that the table keeps the order (and the sums their bits) of a search over
+/// every neighbour.
+#[derive(Clone, Copy, Debug)]
+struct Candidate {
+    b: u32,
+    k: u32,
+    m: u32,
+}
+
+/// `Candidate::m` of an image across one wall.
+const ONE_WALL: u32 = u32::MAX;
+
+impl Candidates {
+    fn of(&self, a: usize) -> &[Candidate] {
+        &self.items[self.offsets[a] as usize..self.offsets[a + 1] as usize]
     }
 }
 
@@ -155,14 +191,67 @@ impl Default for WallImageBuilder {
 /// Two walls whose normals are this close to perpendicular make corner images.
 const RIGHT_ANGLE: f64 = 1e-3;
 
+/// The candidates of fluid particle `a` ([`Candidates`]) from the lists just rebuilt.
+fn candidates_of(
+    a: usize,
+    ns: &NeighbourState,
+    (walls, planes): (&Walls, &[Plane]),
+    near: &mut Vec<usize>,
+    out: &mut Vec<Candidate>,
+) {
+    let xa = ns.frame.positions[a];
+    // A margin of 1e-9 of the radii, so that rounding never drops a candidate.
+    let grow = 1.0 + 1e-9;
+    walls.within(xa, (ns.radius + 0.5 * ns.skin) * grow, near);
+    if near.is_empty() {
+        return;
+    }
+    let reach2 = ((ns.radius + ns.skin) * grow).powi(2);
+    let close = |image: DVec2| (xa - image).length_squared() < reach2;
+    let sources = std::iter::once(a).chain(ns.list.of(a).iter().map(|&b| b as usize));
+    for b in sources {
+        let xb = ns.frame.positions[b];
+        for (i, &k) in near.iter().enumerate() {
+            let wk = &planes[k];
+            let once = wk.mirror(xb);
+            let at = out.len();
+            out.push(Candidate {
+                b: b as u32,
+                k: k as u32,
+                m: ONE_WALL,
+            });
+            for &m in &near[i + 1..] {
+                let wm = &planes[m];
+                if wm.n.dot(wk.n).abs() < RIGHT_ANGLE && close(wm.mirror(once)) {
+                    out.push(Candidate {
+                        b: b as u32,
+                        k: k as u32,
+                        m: m as u32,
+                    });
+                }
+            }
+            // The one-wall entry stays if its image can come within reach or a corner image
+            // of it can (the corner images are made only where it passes its tests).
+            if out.len() == at + 1 && !close(once) {
+                out.pop();
+            }
+        }
+    }
+}
+
+/// The images of fluid particle `a` this step, from its candidates.
 fn images_of(
     a: usize,
     ns: &NeighbourState,
     kernel: &Kernel,
     (walls, index, planes): (&Walls, &NearWalls, &[Plane]),
+    candidates: &[Candidate],
     near: &mut Vec<usize>,
     out: &mut Vec<Image>,
 ) {
+    if candidates.is_empty() {
+        return;
+    }
     let xa = ns.frame.positions[a];
     index.within(walls, xa, near);
     if near.is_empty() {
@@ -193,26 +282,77 @@ fn images_of(
     // A point is mirrored across a wall only when it lies beside it (projects onto the
     // segment): past the end of a wall piece, at a convex corner (the top of a block on the
     // floor), its mirror image would land in the fluid.
+    // The walls taking part are those within the support of a now (`near`).
     let reach = kernel.support() * (1.0 + 1e-9);
-    let sources = std::iter::once(a).chain(ns.neighbours(a));
-    for b in sources {
+    // The one-wall image of the current (b, k) and whether it passed its tests.
+    let mut once = None;
+    for c in candidates {
+        let (b, k) = (c.b as usize, c.k as usize);
         let xb = ns.frame.positions[b];
-        for (i, &k) in near.iter().enumerate() {
-            let wk = &planes[k];
+        let wk = &planes[k];
+        if c.m == ONE_WALL {
+            let source = b == a || ns.in_support(ns.delta(a, b).length_squared());
             let side = wk.side(xb);
-            if !(side >= 0.0 && side < reach - wk.side(xa) && wk.projects_onto(xb)) {
-                continue;
+            once = (source
+                && near.contains(&k)
+                && side >= 0.0
+                && side < reach - wk.side(xa)
+                && wk.projects_onto(xb))
+            .then(|| wk.mirror(xb));
+            if let Some(image) = once {
+                push(b, image, wk.reflect);
             }
-            let once = wk.mirror(xb);
-            push(b, once, wk.reflect);
-            for &m in &near[i + 1..] {
-                let wm = &planes[m];
-                if wm.n.dot(wk.n).abs() < RIGHT_ANGLE && wm.beside(xb) {
-                    push(b, wm.mirror(once), compose(wm.reflect, wk.reflect));
-                }
+        } else if let Some(image) = once {
+            let m = c.m as usize;
+            let wm = &planes[m];
+            if near.contains(&m) && wm.beside(xb) {
+                push(b, wm.mirror(image), compose(wm.reflect, wk.reflect));
             }
         }
     }
+}
+
+/// Every fluid particle's candidates, in chunks across the threads.
+fn find_candidates(
+    ns: &NeighbourState,
+    walls: &Walls,
+    planes: &[Plane],
+    fluid: &[bool],
+) -> Candidates {
+    let n = ns.frame.len();
+    let parts: Vec<(Vec<u32>, Vec<Candidate>)> = (0..n)
+        .into_par_iter()
+        .step_by(CHUNK)
+        .map(|start| {
+            let (mut counts, mut items, mut near) = (Vec::new(), Vec::new(), Vec::new());
+            for (a, &is_fluid) in fluid
+                .iter()
+                .enumerate()
+                .take((start + CHUNK).min(n))
+                .skip(start)
+            {
+                let before = items.len();
+                if is_fluid {
+                    candidates_of(a, ns, (walls, planes), &mut near, &mut items);
+                }
+                counts.push((items.len() - before) as u32);
+            }
+            (counts, items)
+        })
+        .collect();
+    let mut c = Candidates {
+        builds: Some(ns.builds),
+        offsets: vec![0],
+        items: Vec::new(),
+    };
+    for (counts, items) in parts {
+        for k in counts {
+            let last = *c.offsets.last().expect("starts with 0");
+            c.offsets.push(last + k);
+        }
+        c.items.extend(items);
+    }
+    c
 }
 
 impl System for WallImageBuilder {
@@ -240,6 +380,10 @@ impl System for WallImageBuilder {
         };
         let fluid = ns.frame.mask::<Fluid>(world);
         let n = ns.frame.len();
+        if self.candidates.builds != Some(ns.builds) {
+            self.candidates = find_candidates(ns, &walls, planes, &fluid);
+        }
+        let candidates = &self.candidates;
         let parts: Vec<(Vec<u32>, Vec<Image>)> = (0..n)
             .into_par_iter()
             .step_by(CHUNK)
@@ -254,6 +398,7 @@ impl System for WallImageBuilder {
                             ns,
                             &kernel,
                             (&walls, index, planes),
+                            candidates.of(a),
                             &mut near,
                             &mut items,
                         );
@@ -329,15 +474,52 @@ mod tests {
         res.insert(Stats::default());
         res.insert(kernel);
         res.insert(walls);
-        NeighbourSearch::new(kernel, false, 0.2 * kernel.support())
-            .start(&mut world, &mut res)
-            .unwrap();
-        WallImageBuilder::new().start(&mut world, &mut res).unwrap();
+        let skin = 0.2 * kernel.support();
+        let mut search = NeighbourSearch::new(kernel, false, skin);
+        search.start(&mut world, &mut res).unwrap();
+        let mut builder = WallImageBuilder::new();
+        builder.start(&mut world, &mut res).unwrap();
+        let anchor: Vec<(hecs::Entity, DVec2)> = world
+            .query::<(hecs::Entity, &Position)>()
+            .iter()
+            .map(|(e, p)| (e, p.0))
+            .collect();
+        let mut total = 0;
+        // The positions the lists were built at, then three sets of moves of just under half
+        // the skin from them, which keep the lists (so the images come from the candidates
+        // found at the build).
+        for round in 0..4 {
+            if round > 0 {
+                for &(e, x0) in &anchor {
+                    let angle = 400.0 * jitter();
+                    let step = DVec2::new(angle.cos(), angle.sin()) * (0.499 * skin);
+                    world.get::<&mut Position>(e).unwrap().0 = x0 + step;
+                }
+                search.run(&mut world, &mut res).unwrap();
+                builder.run(&mut world, &mut res).unwrap();
+                assert_eq!(
+                    res.expect::<NeighbourState>().builds,
+                    0,
+                    "the lists were kept"
+                );
+            }
+            total += check_against_search_over_everything(&res, &segments, kernel.support());
+        }
+        // The scene has images at plane walls and at concave and convex corners.
+        assert!(total > 500, "{total} images");
+    }
+
+    /// Compares the image table in `res` with a search over every neighbour within the support
+    /// and every wall, with `Segment`'s own formulas; returns the number of images.
+    fn check_against_search_over_everything(
+        res: &Resources,
+        segments: &[Segment],
+        r: f64,
+    ) -> usize {
         let ns = res.expect::<NeighbourState>();
         let x = &ns.frame.positions;
-        let r = kernel.support();
-        let beside = |s: &Segment, p: DVec2| s.side(p) >= 0.0 && (0.0..=1.0).contains(&s.along(p));
         let mut total = 0;
+        let beside = |s: &Segment, p: DVec2| s.side(p) >= 0.0 && (0.0..=1.0).contains(&s.along(p));
         for a in 0..x.len() {
             let near: Vec<usize> = (0..segments.len())
                 .filter(|&k| segments[k].distance(x[a]) < r)
@@ -372,8 +554,7 @@ mod tests {
             assert_eq!(got, expected, "images of particle {a} at {:?}", x[a]);
             total += got.len();
         }
-        // The scene has images at plane walls and at concave and convex corners.
-        assert!(total > 500, "{total} images");
+        total
     }
 
     #[test]
