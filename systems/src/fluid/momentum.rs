@@ -269,10 +269,15 @@ impl Sums {
             _ => -b.m * (na.p_rho2 + b.p_rho2),
         };
         let mu = c.h * v_ab.dot(x_ab) * inv_d;
-        // Pairs beyond the support (Verlet skin) take no part, in the bound too.
-        if fr != 0.0 {
-            self.mu_max = self.mu_max.max(mu.abs());
-        }
+        // Pairs beyond the support (Verlet skin) take no part, in the bound too. Written as
+        // selects, which compile to one maxsd: f64::max's NaN rule costs three instructions
+        // more, and mu is never NaN where the run goes on (the divergence check stops it).
+        let mu_abs = if fr != 0.0 { mu.abs() } else { 0.0 };
+        self.mu_max = if mu_abs > self.mu_max {
+            mu_abs
+        } else {
+            self.mu_max
+        };
         // Monaghan's viscosity acts on approaching pairs only (mu < 0): min(mu, 0) instead of a
         // branch, which half the pairs took at random (a misprediction each; 7 % of the dam
         // break's run was this line).
