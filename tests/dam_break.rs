@@ -202,3 +202,32 @@ fn continuity_fused_into_the_momentum_pass_changes_nothing() {
     }
     assert!(states[0].bit_equal(&states[1]));
 }
+
+#[test]
+fn the_wall_viscosity_factor_acts_between_fluid_and_boundary_particles_only() {
+    // dx = 5 cm to 0.2 s, as the front test. Without viscosity at the walls the floor holds the
+    // surge back less: its front must be ahead (at full resolution 2.318 m against 2.304 m at
+    // 0.4 s), and by more than rounding (the factor must reach the pair sums).
+    let mut p = params(Boundary::Dynamic, 0.05);
+    let (sim, _) = run(&p, 1e-4, 0.2);
+    let with = front(&p, &sim);
+    p.dynamic.wall_viscosity = 0.0;
+    let (sim, _) = run(&p, 1e-4, 0.2);
+    let without = front(&p, &sim);
+    assert!(
+        without > with + 1e-4,
+        "front without wall viscosity {without:.5} m, with {with:.5} m"
+    );
+    // The geometric walls have no boundary particles: the factor changes nothing there.
+    let mut g = params(Boundary::Geometric, 0.05);
+    let (sim, _) = run(&g, 1e-4, 0.05);
+    let x1: Vec<DVec2> = sim.world.query::<&Position>().iter().map(|x| x.0).collect();
+    g.dynamic.wall_viscosity = 0.0;
+    let (sim, _) = run(&g, 1e-4, 0.05);
+    let x0: Vec<DVec2> = sim.world.query::<&Position>().iter().map(|x| x.0).collect();
+    assert_eq!(x0, x1);
+    // A negative factor is refused, naming the field.
+    p.dynamic.wall_viscosity = -1.0;
+    let (field, _) = p.validate().unwrap_err();
+    assert_eq!(field, "dynamic.wall_viscosity");
+}

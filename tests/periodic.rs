@@ -24,6 +24,7 @@ fn channel(velocity: DVec2) -> Simulation {
             gamma: 7,
             nu: 1e-6,
             alpha: 0.0,
+            alpha_wall_factor: 1.0,
             delta: 0.0,
             gravity: DVec2::ZERO,
             pressure: PressureModel::Absolute,

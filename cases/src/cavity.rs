@@ -357,6 +357,7 @@ impl CavityParams {
             gamma: 7,
             nu: self.nu,
             alpha: 0.0,
+            alpha_wall_factor: 1.0,
             delta: self.density_diffusion,
             gravity: DVec2::ZERO,
             pressure: PressureModel::Absolute,

@@ -146,6 +146,14 @@ pub struct DynamicSettings {
     /// The step is cfl x the stability bound, at most dt_max (s).
     pub cfl: f64,
     pub dt_max: f64,
+    /// Factor on the artificial viscosity between fluid and boundary particles (DualSPHysics'
+    /// ViscoBoundFactor; 1, its default, when absent from a scene).
+    #[serde(default = "one")]
+    pub wall_viscosity: f64,
+}
+
+pub(crate) fn one() -> f64 {
+    1.0
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -197,6 +205,13 @@ impl DamBreakParams {
             ("dynamic.dt_max", self.dynamic.dt_max),
         ] {
             positive(f, v)?;
+        }
+        let w = self.dynamic.wall_viscosity;
+        if !(w >= 0.0 && w.is_finite()) {
+            return Err((
+                "dynamic.wall_viscosity",
+                format!("must be zero or positive, got {w}"),
+            ));
         }
         if self.column_width > self.tank_width || self.column_height > self.tank_height {
             return Err((
@@ -269,6 +284,11 @@ impl DamBreakParams {
             gamma: 7,
             nu: self.nu,
             alpha: self.artificial_viscosity,
+            alpha_wall_factor: if geometric {
+                1.0
+            } else {
+                self.dynamic.wall_viscosity
+            },
             delta: if geometric && self.geometric.cspm {
                 0.0
             } else {

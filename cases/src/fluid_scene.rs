@@ -58,6 +58,10 @@ pub struct FluidSceneParams {
     pub wall_images: bool,
     /// Dynamic walls: rows of boundary particles (2: staggered, as SPHysics).
     pub layers: usize,
+    /// Dynamic walls: factor on the artificial viscosity between fluid and boundary particles
+    /// (DualSPHysics' ViscoBoundFactor; 1, its default, when absent).
+    #[serde(default = "crate::dam_break::one")]
+    pub wall_viscosity: f64,
     /// The region particles must stay in, ((x_min, y_min), (x_max, y_max)); a particle leaving
     /// it is counted (`outside`) and one far outside stops the run. Default: the bounding box
     /// of the walls and blocks.
@@ -210,6 +214,13 @@ impl FluidSceneParams {
         if !v2(self.gravity).is_finite() {
             return Err(("gravity".into(), "must be finite".into()));
         }
+        let w = self.wall_viscosity;
+        if !(w >= 0.0 && w.is_finite()) {
+            return Err((
+                "wall_viscosity".into(),
+                format!("must be zero or positive, got {w}"),
+            ));
+        }
         CommonSettings {
             stiffness: self.stiffness,
             nu: self.nu,
@@ -342,6 +353,7 @@ impl FluidSceneParams {
             gamma: 7,
             nu: self.nu,
             alpha: self.artificial_viscosity,
+            alpha_wall_factor: self.wall_viscosity,
             delta: self.density_diffusion,
             gravity: v2(self.gravity),
             pressure: PressureModel::Absolute,

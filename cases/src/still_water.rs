@@ -113,6 +113,7 @@ impl StillWaterParams {
             gamma: 7,
             nu: self.nu,
             alpha: self.artificial_viscosity,
+            alpha_wall_factor: 1.0,
             delta: self.density_diffusion,
             gravity: DVec2::new(0.0, -self.gravity),
             pressure: self.pressure,

@@ -94,6 +94,7 @@ impl System for Momentum {
         let eta2 = FluidParams::eta2(h);
         let two_nu = 2.0 * f.nu;
         let av = f.alpha * f.c0;
+        let av_wall = av * f.alpha_wall_factor;
         let cspm = f.gradient == PressureGradient::Cspm;
         self.out.clear();
         self.out.resize(frame.len(), Acceleration(DVec2::ZERO));
@@ -130,6 +131,7 @@ impl System for Momentum {
                         eta2,
                         h,
                         av,
+                        av_wall,
                         two_nu,
                     };
                     let acc = match f.gradient {
@@ -207,6 +209,8 @@ struct PairContext<'a> {
     eta2: f64,
     h: f64,
     av: f64,
+    /// av for a pair with a boundary particle.
+    av_wall: f64,
     two_nu: f64,
 }
 
@@ -282,7 +286,8 @@ impl Sums {
         // branch, which half the pairs took at random (a misprediction each; 7 % of the dam
         // break's run was this line).
         if c.av > 0.0 {
-            scalar += b.m * c.av * mu.min(0.0) * 2.0 / (na.rho + b.rho);
+            let av = if na.fluid && b.fluid { c.av } else { c.av_wall };
+            scalar += b.m * av * mu.min(0.0) * 2.0 / (na.rho + b.rho);
         }
         self.acc_p += grad * scalar;
         // Laminar viscosity: x_ab . grad W = r^2 F.

@@ -45,6 +45,9 @@ pub struct FluidParams {
     pub nu: f64,
     /// Monaghan's artificial viscosity alpha (0: none).
     pub alpha: f64,
+    /// Factor on alpha between a fluid particle and a boundary particle (DualSPHysics'
+    /// ViscoBoundFactor): 1 treats them as fluid pairs; 0 leaves the walls without viscosity.
+    pub alpha_wall_factor: f64,
     /// delta-SPH density diffusion coefficient (0: none), with the hydrostatic correction.
     pub delta: f64,
     /// Gravity, m/s^2.
