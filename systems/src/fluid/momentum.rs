@@ -95,6 +95,7 @@ impl System for Momentum {
         let two_nu = 2.0 * f.nu;
         let av = f.alpha * f.c0;
         let av_wall = av * f.alpha_wall_factor;
+        let wall_factor = f.alpha_wall_factor != 1.0;
         let cspm = f.gradient == PressureGradient::Cspm;
         self.out.clear();
         self.out.resize(frame.len(), Acceleration(DVec2::ZERO));
@@ -134,14 +135,27 @@ impl System for Momentum {
                         av_wall,
                         two_nu,
                     };
-                    let acc = match f.gradient {
-                        PressureGradient::Symmetric => {
-                            row_sums::<SYMMETRIC>(&ctx, ns, a, nb, &mut buf)
+                    // A scaled viscosity at the walls gets its own copy of the loop, so that
+                    // the usual case (factor 1) does not pay for the choice at every pair.
+                    let acc = match (f.gradient, wall_factor) {
+                        (PressureGradient::Symmetric, false) => {
+                            row_sums::<SYMMETRIC, false>(&ctx, ns, a, nb, &mut buf)
                         }
-                        PressureGradient::Difference => {
-                            row_sums::<DIFFERENCE>(&ctx, ns, a, nb, &mut buf)
+                        (PressureGradient::Symmetric, true) => {
+                            row_sums::<SYMMETRIC, true>(&ctx, ns, a, nb, &mut buf)
                         }
-                        PressureGradient::Cspm => row_sums::<CSPM>(&ctx, ns, a, nb, &mut buf),
+                        (PressureGradient::Difference, false) => {
+                            row_sums::<DIFFERENCE, false>(&ctx, ns, a, nb, &mut buf)
+                        }
+                        (PressureGradient::Difference, true) => {
+                            row_sums::<DIFFERENCE, true>(&ctx, ns, a, nb, &mut buf)
+                        }
+                        (PressureGradient::Cspm, false) => {
+                            row_sums::<CSPM, false>(&ctx, ns, a, nb, &mut buf)
+                        }
+                        (PressureGradient::Cspm, true) => {
+                            row_sums::<CSPM, true>(&ctx, ns, a, nb, &mut buf)
+                        }
                     };
                     let Sums {
                         mut acc_p,
@@ -180,7 +194,7 @@ const CSPM: u8 = 2;
 /// p and rho), as two plain loops over one inlined pair function (a chained iterator would
 /// test which half it is in at every pair).
 #[inline(always)]
-fn row_sums<const FORM: u8>(
+fn row_sums<const FORM: u8, const WALL_FACTOR: bool>(
     ctx: &PairContext,
     ns: &NeighbourState,
     a: usize,
@@ -190,11 +204,11 @@ fn row_sums<const FORM: u8>(
     let mut acc = Sums::default();
     for p in ns.pairs_into(a, buf) {
         let b = &nb[p.b];
-        acc.pair::<FORM>(ctx, b, p.x_ab, p.f, b.v);
+        acc.pair::<FORM, WALL_FACTOR>(ctx, b, p.x_ab, p.f, b.v);
     }
     for im in ns.images.of(a) {
         let b = &nb[im.b as usize];
-        acc.pair::<FORM>(ctx, b, im.delta, im.f, im.velocity(b.v));
+        acc.pair::<FORM, WALL_FACTOR>(ctx, b, im.delta, im.f, im.velocity(b.v));
     }
     acc
 }
@@ -232,7 +246,8 @@ struct Sums {
 
 impl Sums {
     #[inline(always)]
-    fn pair<const FORM: u8>(
+    /// WALL_FACTOR: the viscosity with boundary particles is scaled (`av_wall` differs from `av`).
+    fn pair<const FORM: u8, const WALL_FACTOR: bool>(
         &mut self,
         c: &PairContext,
         b: &NeighbourData,
@@ -286,7 +301,11 @@ impl Sums {
         // branch, which half the pairs took at random (a misprediction each; 7 % of the dam
         // break's run was this line).
         if c.av > 0.0 {
-            let av = if na.fluid && b.fluid { c.av } else { c.av_wall };
+            let av = if WALL_FACTOR && !(na.fluid && b.fluid) {
+                c.av_wall
+            } else {
+                c.av
+            };
             scalar += b.m * av * mu.min(0.0) * 2.0 / (na.rho + b.rho);
         }
         self.acc_p += grad * scalar;
