@@ -1,11 +1,12 @@
 //! `sph`: run the built-in cases or a scene file, sweep parameters, benchmark.
 //!
-//! Exit codes: 0 success, 1 other failure, 2 bad input (scene, option), 3 the run diverged,
+//! Exit codes: 0 success, 1 other failure (`compare`: the logs differ), 2 bad input (scene, option), 3 the run diverged,
 //! 130 interrupted (Ctrl-C or SIGTERM; the log is closed properly first).
 
 mod bench;
 mod cavity_report;
 mod chart;
+mod compare;
 mod dam_break_report;
 mod heat_report;
 mod inspect;
@@ -44,6 +45,9 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Show what a log holds: the scene, channels, frames, particles, stats.
     Inspect(inspect::InspectArgs),
+    /// Compare two logs frame by frame, bit for bit; where they differ, where first and by how
+    /// much (exit 1 when they differ).
+    Compare(compare::CompareArgs),
     /// Draw a logged frame (PNG) or all frames (GIF).
     Replay(replay::ReplayArgs),
     /// Restore the state at a logged frame and continue the run.
@@ -147,6 +151,13 @@ fn main() -> ExitCode {
         Command::Run(args) => run::run(args),
         Command::Bench(args) => bench::bench(args),
         Command::Inspect(args) => inspect::inspect(args),
+        Command::Compare(args) => compare::compare(args).and_then(|same| {
+            if same {
+                Ok(())
+            } else {
+                Err(Failure::other("the logs differ"))
+            }
+        }),
         Command::Replay(args) => replay::replay(args),
         Command::Resume(args) => resume::resume(args),
         Command::Chart(args) => chart::chart(args),

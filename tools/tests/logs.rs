@@ -339,3 +339,56 @@ fn resumed_cavity_stops_at_the_same_step() {
     assert_eq!(field("steady"), Some("true"), "steady: {csv}");
     assert!(dir.join("profiles.png").exists());
 }
+
+/// `sph compare`: the same run at 1 and 2 threads is the same log, bit for bit (exit 0); a run
+/// with another viscosity differs, and the report names the fields (exit 1); a missing log is
+/// bad input (exit 2).
+#[test]
+fn compare_tells_the_same_run_from_another() {
+    let dir = temp_dir("compare");
+    let run = |threads: &str, out: &str, sets: &[&str]| {
+        let out = dir.join(out);
+        let mut args = vec![
+            "--threads",
+            threads,
+            "run",
+            "dam-break",
+            "-q",
+            "--set",
+            "geometric.dx=0.08",
+            "--set",
+            "t_end=0.05",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        for s in sets {
+            args.extend(["--set", s]);
+        }
+        run_ok(&args);
+        out.join("run.mcap").to_str().unwrap().to_string()
+    };
+    let one = run("1", "one", &[]);
+    let two = run("2", "two", &[]);
+    let other = run("2", "other", &["artificial_viscosity=0.3"]);
+    let same = sph().args(["compare", &one, &two]).output().unwrap();
+    let text = String::from_utf8_lossy(&same.stdout);
+    assert!(same.status.success(), "{text}");
+    assert!(
+        text.contains("same:") && text.contains("bit for bit"),
+        "{text}"
+    );
+    assert!(!text.contains("scenes differ"), "{text}");
+    let differ = sph().args(["compare", &one, &other]).output().unwrap();
+    let text = String::from_utf8_lossy(&differ.stdout);
+    assert_eq!(differ.status.code(), Some(1), "{text}");
+    assert!(text.contains("scenes differ"), "{text}");
+    assert!(text.contains("artificial_viscosity: 0.3"), "{text}");
+    assert!(text.contains("first difference: frame 1"), "{text}");
+    assert!(text.contains("velocity.x"), "{text}");
+    let missing = dir.join("missing.mcap");
+    let bad = sph()
+        .args(["compare", &one, missing.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+}

@@ -21,5 +21,6 @@ pub use logged_stats::LoggedStats;
 pub use reader::{ChannelInfo, FrameInfo, LogReader};
 pub use recorder::{Recorder, RecorderOptions};
 pub use schema::{
-    decode_frame, encode_frame, FrameMessage, FRAME_SCHEMA, FRAME_TOPIC, STATS_SCHEMA, STATS_TOPIC,
+    decode_frame, decode_raw_frame, encode_frame, FrameMessage, RawFrame, RawGroup, FRAME_SCHEMA,
+    FRAME_TOPIC, STATS_SCHEMA, STATS_TOPIC,
 };

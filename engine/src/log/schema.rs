@@ -123,6 +123,49 @@ pub fn encode_frame(registry: &ComponentRegistry, snap: &Snapshot, clock: &Clock
     serde_json::to_vec(&msg).expect("frame messages serialise")
 }
 
+/// A frame's values without a registry (for comparing logs of any scene): per group, each
+/// data component's values, `count * fields` of them, with the field names of the message.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RawFrame {
+    pub step: u64,
+    pub time: f64,
+    pub fields: BTreeMap<String, Vec<String>>,
+    pub groups: Vec<RawGroup>,
+}
+
+/// One group of a [`RawFrame`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct RawGroup {
+    pub components: Vec<String>,
+    pub count: usize,
+    pub columns: BTreeMap<String, Vec<f64>>,
+}
+
+/// Parse a frame message into its values, without a registry.
+pub fn decode_raw_frame(bytes: &[u8]) -> Result<RawFrame, String> {
+    let msg: FrameMessage =
+        serde_json::from_slice(bytes).map_err(|e| format!("frame message: {e}"))?;
+    let mut groups = Vec::with_capacity(msg.groups.len());
+    for g in msg.groups {
+        let mut columns = BTreeMap::new();
+        for (name, text) in &g.columns {
+            let col = decode_f64s(text).map_err(|m| format!("column `{name}`: {m}"))?;
+            columns.insert(name.clone(), col);
+        }
+        groups.push(RawGroup {
+            components: g.components,
+            count: g.count,
+            columns,
+        });
+    }
+    Ok(RawFrame {
+        step: msg.step,
+        time: msg.time,
+        fields: msg.fields,
+        groups,
+    })
+}
+
 /// Parse a frame message back into a snapshot and the clock it was taken at.
 pub fn decode_frame(
     registry: &ComponentRegistry,
