@@ -43,7 +43,14 @@ fn frame_diffs(a: &RawFrame, b: &RawFrame) -> Result<Vec<FieldDiff>, String> {
             ));
         }
         for (name, ca) in &ga.columns {
-            let cb = &gb.columns[name];
+            let cb = match gb.columns.get(name) {
+                Some(cb) if cb.len() == ca.len() => cb,
+                _ => {
+                    return Err(format!(
+                        "the column `{name}` differs in length or is missing"
+                    ))
+                }
+            };
             let fields = a.fields.get(name).map_or(1, |f| f.len().max(1));
             for (i, (x, y)) in ca.iter().zip(cb).enumerate() {
                 if x.to_bits() == y.to_bits() {
