@@ -40,3 +40,21 @@ pub fn run_steps(sim: &mut Simulation, steps: u64) {
     }
     sim.finish().unwrap();
 }
+
+/// An example scene from `cases/examples/` with `--set` overrides, and its fluid parameters.
+#[allow(dead_code)]
+pub fn fluid_example(
+    name: &str,
+    sets: &[(&str, &str)],
+) -> (sph_cases::Scene, sph_cases::fluid_scene::FluidSceneParams) {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../cases/examples");
+    let sets: Vec<(String, String)> = sets
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+    let (scene, _) = sph_cases::load_scene(&format!("{dir}/{name}"), &sets).unwrap();
+    let sph_cases::Case::Fluid(p) = scene.case.clone() else {
+        panic!("{name} is not a fluid scene")
+    };
+    (scene, p)
+}

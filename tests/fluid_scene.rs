@@ -2,24 +2,12 @@
 //! gives the same states bit for bit (both wall treatments), the scene checks refuse blocks
 //! outside the domain or inside a wall, and the obstacle example runs without leaks.
 
+mod common;
+use common::fluid_example as example;
 use sph_cases::dam_break::{self, Boundary};
 use sph_cases::fluid_scene::{self, FluidSceneParams};
-use sph_cases::{Case, Scene};
+use sph_cases::Case;
 use sph_engine::prelude::*;
-
-const EXAMPLES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../cases/examples");
-
-fn example(name: &str, sets: &[(&str, &str)]) -> (Scene, FluidSceneParams) {
-    let sets: Vec<(String, String)> = sets
-        .iter()
-        .map(|(k, v)| (k.to_string(), v.to_string()))
-        .collect();
-    let (scene, _) = sph_cases::load_scene(&format!("{EXAMPLES}/{name}"), &sets).unwrap();
-    let Case::Fluid(p) = scene.case.clone() else {
-        panic!("{name} is not a fluid scene")
-    };
-    (scene, p)
-}
 
 /// Position, velocity and density of every particle, in world order.
 fn state(sim: &Simulation) -> Vec<(DVec2, DVec2, f64)> {
@@ -61,6 +49,7 @@ fn the_example_dam_break_is_the_built_in_one_bit_for_bit() {
             p.walls = vec![fluid_scene::Wall {
                 points: vec![(0.0, 4.0), (0.0, 0.0), (4.0, 0.0), (4.0, 4.0)],
                 closed: false,
+                motion: Default::default(),
             }];
             p.layers = db.dynamic.layers;
             p.integrator = db.dynamic.integrator;
@@ -164,4 +153,27 @@ fn the_obstacle_example_holds_its_water() {
         .map(|(x, _)| x.0.x)
         .fold(0.0f64, f64::max);
     assert!(front > 0.316, "front at {front} m");
+}
+
+/// Moving walls and gauges are checked with the rest: a moving wall needs dynamic walls, a
+/// piston's period must be positive, a gauge must lie in the domain; each error names its field.
+#[test]
+fn bad_motions_and_gauges_are_refused() {
+    use sph_systems::motion::Motion;
+    let (_, base) = example("piston-wavemaker.ron", &[]);
+    assert!(base.validate().is_ok(), "{:?}", base.validate());
+    let mut p = base.clone();
+    p.boundary = Boundary::Geometric;
+    let (field, msg) = refused(&p);
+    assert_eq!(field, "walls[0].motion");
+    assert!(msg.contains("boundary: dynamic"), "{msg}");
+    let mut p = base.clone();
+    let Motion::Piston { ref mut period, .. } = p.walls[0].motion else {
+        panic!("the example's first wall is a piston")
+    };
+    *period = 0.0;
+    assert_eq!(refused(&p).0, "walls[0].motion.period");
+    let mut p = base;
+    p.gauges[1].x = 7.0;
+    assert_eq!(refused(&p).0, "gauges[1].x");
 }

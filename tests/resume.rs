@@ -23,47 +23,59 @@ fn params() -> StillWaterParams {
     study(&tank).into_iter().find(|(t, _)| *t == "c").unwrap().1
 }
 
-#[test]
-fn a_run_resumed_from_a_frame_continues_bit_for_bit() {
-    let p = params();
-    let dir = temp_dir("resume");
+/// Run `build()` for `steps` steps, logging a frame every `every`; restore the frame of step
+/// `at` into a fresh `build()` and run it to the same step: the two end states must be equal
+/// bit for bit. Returns the uninterrupted run.
+fn resumes_bit_for_bit(
+    label: &str,
+    build: impl Fn() -> Simulation,
+    every: u64,
+    steps: u64,
+    at: u64,
+) -> Simulation {
+    let dir = temp_dir(&format!("resume-{label}"));
     let path = dir.join("run.mcap");
-    let mut full = build(&p, 1e-4, 25).unwrap();
+    let mut full = build();
     full.add_system(
         Stage::Record,
         Recorder::create(RecorderOptions {
             path: path.clone(),
-            frame_every: 25,
-            stats_every: 25,
-            scene_name: "still-water".into(),
+            frame_every: every,
+            stats_every: every,
+            scene_name: label.into(),
             scene_ron: String::new(),
             point_cloud: None,
         })
         .unwrap(),
     );
     full.start().unwrap();
-    for _ in 0..100 {
+    for _ in 0..steps {
         full.step().unwrap();
     }
     full.finish().unwrap();
     let end = full.registry().snapshot(&full.world);
-
-    // Restore step 25 into a freshly built scene and run the remaining 75 steps.
     let log = LogReader::open(&path).unwrap();
-    let k = log.frames().iter().position(|f| f.step == 25).unwrap();
-    let mut resumed = build(&p, 1e-4, 25).unwrap();
+    let k = log.frames().iter().position(|f| f.step == at).unwrap();
+    let mut resumed = build();
     let (world, clock) = log.load_world(resumed.registry(), k).unwrap();
     resumed.restore(world, clock);
     resumed.start().unwrap();
-    for _ in 0..75 {
+    for _ in at..steps {
         resumed.step().unwrap();
     }
-    assert_eq!(resumed.clock(), full.clock());
+    assert_eq!(resumed.clock(), full.clock(), "{label}");
     let again = resumed.registry().snapshot(&resumed.world);
     assert!(
         again.bit_equal(&end),
-        "the resumed run differs from the uninterrupted one"
+        "{label}: the resumed run differs from the uninterrupted one"
     );
+    full
+}
+
+#[test]
+fn a_run_resumed_from_a_frame_continues_bit_for_bit() {
+    let p = params();
+    let full = resumes_bit_for_bit("still-water", || build(&p, 1e-4, 25).unwrap(), 25, 100, 25);
     // And the particles did move (the test would be empty on a frozen tank).
     let moved = full
         .world
@@ -88,42 +100,30 @@ fn a_dam_break_resumed_from_a_frame_continues_bit_for_bit() {
         p.boundary = boundary;
         p.geometric.dx = 0.08;
         p.dynamic.dx = 0.08;
-        let dir = temp_dir(&format!("resume-dam-{boundary:?}"));
-        let path = dir.join("run.mcap");
-        let mut full = build(&p, 2e-4, 50).unwrap();
-        full.add_system(
-            Stage::Record,
-            Recorder::create(RecorderOptions {
-                path: path.clone(),
-                frame_every: 50,
-                stats_every: 50,
-                scene_name: "dam-break".into(),
-                scene_ron: String::new(),
-                point_cloud: None,
-            })
-            .unwrap(),
-        );
-        full.start().unwrap();
-        for _ in 0..1500 {
-            full.step().unwrap();
-        }
-        full.finish().unwrap();
-        let end = full.registry().snapshot(&full.world);
-
-        let log = LogReader::open(&path).unwrap();
-        let k = log.frames().iter().position(|f| f.step == 500).unwrap();
-        let mut resumed = build(&p, 2e-4, 50).unwrap();
-        let (world, clock) = log.load_world(resumed.registry(), k).unwrap();
-        resumed.restore(world, clock);
-        resumed.start().unwrap();
-        for _ in 0..1000 {
-            resumed.step().unwrap();
-        }
-        assert_eq!(resumed.clock(), full.clock(), "{boundary:?}");
-        let again = resumed.registry().snapshot(&resumed.world);
-        assert!(
-            again.bit_equal(&end),
-            "{boundary:?}: the resumed run differs from the uninterrupted one"
-        );
+        let label = format!("dam-{boundary:?}");
+        resumes_bit_for_bit(&label, || build(&p, 2e-4, 50).unwrap(), 50, 1500, 500);
     }
+}
+
+/// The same with a moving wall (the piston-wavemaker example at dx = 2 cm): a restored run puts
+/// the piston where its motion has it at the logged time, from the logged rest positions.
+#[test]
+fn a_wavemaker_resumed_from_a_frame_continues_bit_for_bit() {
+    use sph_cases::fluid_scene::build;
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../cases/examples/piston-wavemaker.ron"
+    );
+    let sets = [("dx".to_string(), "0.02".to_string())];
+    let (scene, _) = sph_cases::load_scene(path, &sets).unwrap();
+    let sph_cases::Case::Fluid(p) = scene.case else {
+        unreachable!()
+    };
+    resumes_bit_for_bit(
+        "wavemaker",
+        || build(&p, scene.dt, 50).unwrap(),
+        50,
+        1500,
+        500,
+    );
 }

@@ -19,6 +19,7 @@ use sph_systems::fluid::{
 };
 use sph_systems::free_surface::{FreeSurfacePlugin, SurfacePressure};
 use sph_systems::geometric_reflection::GeometricReflectionPlugin;
+use sph_systems::motion::Motion;
 use sph_systems::walls::Segment;
 use sph_systems::{NeighbourPlugin, NeighbourState};
 
@@ -432,6 +433,7 @@ pub fn build_with(
             dx,
             layers: p.dynamic.layers,
             rho0: p.rho0,
+            motion: Motion::Fixed,
         })?;
     }
     sim.add_plugin(&NeighbourPlugin {

@@ -17,6 +17,7 @@ use sph_systems::fluid::{
 };
 use sph_systems::free_surface::{FreeSurfacePlugin, SurfacePressure};
 use sph_systems::geometric_reflection::GeometricReflectionPlugin;
+use sph_systems::motion::Motion;
 use sph_systems::walls::Segment;
 use sph_systems::NeighbourPlugin;
 
@@ -40,6 +41,20 @@ pub struct Wall {
     /// Join the last point to the first.
     #[serde(default)]
     pub closed: bool,
+    /// How the wall moves (`fixed` when absent): `piston(...)`, `flap(...)`, `translation(...)`;
+    /// dynamic walls only. The fluid's lattice is checked against the wall's rest position.
+    #[serde(default)]
+    pub motion: Motion,
+}
+
+/// A wave gauge: the depth of water at x, read as the fluid's volume per unit width under a
+/// window of half width `half_width` (see [`crate::waves::elevation`]), logged as `gauge_<i>`
+/// in the stats channel.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Gauge {
+    pub x: f64,
+    pub half_width: f64,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -91,6 +106,9 @@ pub struct FluidSceneParams {
     /// g) rather than rho0 everywhere.
     #[serde(default = "yes")]
     pub hydrostatic: bool,
+    /// Wave gauges (none when absent).
+    #[serde(default)]
+    pub gauges: Vec<Gauge>,
 }
 
 fn yes() -> bool {
@@ -166,6 +184,15 @@ impl FluidSceneParams {
                     return Err((format!("walls[{i}].points[{k}]"), "must be finite".into()));
                 }
             }
+            w.motion
+                .validate()
+                .map_err(|(f, m)| (format!("walls[{i}].motion.{f}"), m))?;
+            if !w.motion.is_fixed() && self.boundary != Boundary::Dynamic {
+                return Err((
+                    format!("walls[{i}].motion"),
+                    "a moving wall needs `boundary: dynamic` (reflection planes are fixed)".into(),
+                ));
+            }
             for (k, pair) in w.points.windows(2).enumerate() {
                 if pair[0] == pair[1] {
                     return Err((
@@ -232,6 +259,24 @@ impl FluidSceneParams {
         }
         .validate()
         .map_err(|(f, m)| (f.to_string(), m))?;
+        let (lo, hi) = self.domain();
+        for (i, g) in self.gauges.iter().enumerate() {
+            if !(g.x >= lo.x && g.x <= hi.x) {
+                return Err((
+                    format!("gauges[{i}].x"),
+                    format!(
+                        "must lie in the domain, {} to {} m, got {}",
+                        lo.x, hi.x, g.x
+                    ),
+                ));
+            }
+            if !(g.half_width > 0.0 && g.half_width.is_finite()) {
+                return Err((
+                    format!("gauges[{i}].half_width"),
+                    format!("must be positive, got {}", g.half_width),
+                ));
+            }
+        }
         let cfl = self.cfl;
         if !(cfl > 0.0 && cfl <= 1.0) {
             return Err(("cfl".into(), format!("must be in (0, 1], got {cfl}")));
@@ -401,19 +446,38 @@ pub fn build(p: &FluidSceneParams, dt: f64, stats_every: u64) -> SimResult<Simul
             .insert_one(e, (Origin(x), FreeSurfacePlugin::component()))
             .expect("just spawned");
     }
-    let walls: Vec<Segment> = p.segments().into_iter().map(|(_, s)| s).collect();
     match p.boundary {
         Boundary::Geometric => sim.add_plugin(&GeometricReflectionPlugin {
-            walls,
+            walls: p.segments().into_iter().map(|(_, s)| s).collect(),
             restitution: p.restitution,
             images: p.wall_images,
         })?,
-        Boundary::Dynamic => sim.add_plugin(&DynamicBoundaryPlugin {
-            walls,
-            dx,
-            layers: p.layers,
-            rho0: p.rho0,
-        })?,
+        Boundary::Dynamic => {
+            let plugin = |walls, motion| DynamicBoundaryPlugin {
+                walls,
+                dx,
+                layers: p.layers,
+                rho0: p.rho0,
+                motion,
+            };
+            // The fixed walls as one plugin (consecutive pieces joined at their corners, as
+            // before walls could move), then one per moving wall.
+            let segments = p.segments();
+            let fixed: Vec<Segment> = segments
+                .iter()
+                .filter(|(i, _)| p.walls[*i].motion.is_fixed())
+                .map(|(_, s)| *s)
+                .collect();
+            if !fixed.is_empty() {
+                sim.add_plugin(&plugin(fixed, Motion::Fixed))?;
+            }
+            for (i, w) in p.walls.iter().enumerate() {
+                if !w.motion.is_fixed() {
+                    let own = segments.iter().filter(|(j, _)| *j == i).map(|(_, s)| *s);
+                    sim.add_plugin(&plugin(own.collect(), w.motion))?;
+                }
+            }
+        }
     }
     sim.add_plugin(&NeighbourPlugin {
         kernel,
@@ -433,6 +497,7 @@ pub fn build(p: &FluidSceneParams, dt: f64, stats_every: u64) -> SimResult<Simul
             gravity: fluid.gravity,
             every: stats_every.max(1),
             outside_max: 0,
+            gauges: p.gauges.iter().map(|g| (g.x, g.half_width)).collect(),
         },
     );
     Ok(sim)
@@ -445,6 +510,13 @@ pub struct SceneStats {
     gravity: DVec2,
     every: u64,
     outside_max: usize,
+    /// (x, half width) of each wave gauge.
+    gauges: Vec<(f64, f64)>,
+}
+
+/// The stats key of gauge i.
+pub fn gauge_key(i: usize) -> String {
+    format!("gauge_{i}")
 }
 
 /// The figures of one step.
@@ -491,6 +563,9 @@ impl SceneStats {
             s.set("kinetic_energy", f.kinetic);
             s.set("potential_energy", f.potential);
             s.set("max_speed", f.max_speed);
+            for (i, &(x, b)) in self.gauges.iter().enumerate() {
+                s.set(&gauge_key(i), crate::waves::elevation(world, x, b, 0.0));
+            }
         }
     }
 }

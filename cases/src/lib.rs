@@ -10,5 +10,6 @@ pub mod heat_plate;
 pub mod reference;
 pub mod scene;
 pub mod still_water;
+pub mod waves;
 
 pub use scene::{builtin, builtins, load_scene, Case, Scene};

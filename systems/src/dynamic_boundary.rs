@@ -7,8 +7,13 @@
 //! wall line and shifted by dx/2 along it from row j - 1, so that the fluid lattice (first row at
 //! dx/2 inside) continues into the wall and the wall surface lies on the segment.
 
+use crate::motion::{Motion, Motions, PrescribedMotion};
 use crate::walls::Segment;
 use sph_engine::prelude::*;
+
+/// Present once the boundary-density system is installed: a second plugin (walls with another
+/// motion) must not integrate the densities twice.
+struct BoundaryDensityInstalled;
 
 pub struct DynamicBoundaryPlugin {
     /// Wall segments, fluid on their left; consecutive segments that share an end are joined
@@ -21,6 +26,9 @@ pub struct DynamicBoundaryPlugin {
     /// Reference density, kg/m^3 (initial density; the density never falls below it, as in
     /// DualSPHysics, so that walls cannot pull fluid).
     pub rho0: f64,
+    /// How these walls move (a piston, a flap); `Motion::Fixed` for walls at rest. A scene with
+    /// walls of several motions adds one plugin per motion.
+    pub motion: Motion,
 }
 
 impl DynamicBoundaryPlugin {
@@ -71,7 +79,9 @@ impl DynamicBoundaryPlugin {
                 format!("must be positive, got {}", self.rho0),
             ));
         }
-        Ok(())
+        self.motion
+            .validate()
+            .map_err(|(field, why)| SimError::config(format!("motion.{field}"), why))
     }
 }
 
@@ -83,29 +93,40 @@ impl Plugin for DynamicBoundaryPlugin {
         self.validate()?;
         crate::walls::Walls::new(self.walls.clone())?;
         let mass = self.rho0 * self.dx * self.dx;
-        let batch: Vec<_> = self
-            .positions()
-            .into_iter()
-            .map(|x| {
-                (
-                    DynamicBoundary,
-                    Position(x),
-                    Velocity(DVec2::ZERO),
-                    Mass(mass),
-                    Density(self.rho0),
-                    DensityRate(0.0),
-                    Pressure(0.0),
-                )
-            })
-            .collect();
-        sim.world.spawn_batch(batch).for_each(drop);
-        sim.add_system(
-            Stage::Integrate,
-            BoundaryDensity {
-                rho0: self.rho0,
-                start: Vec::new(),
-            },
-        );
+        let particle = |x| {
+            (
+                DynamicBoundary,
+                Position(x),
+                Velocity(DVec2::ZERO),
+                Mass(mass),
+                Density(self.rho0),
+                DensityRate(0.0),
+                Pressure(0.0),
+            )
+        };
+        let positions = self.positions();
+        if self.motion.is_fixed() {
+            let batch: Vec<_> = positions.into_iter().map(particle).collect();
+            sim.world.spawn_batch(batch).for_each(drop);
+        } else {
+            let motion = Motions::add(sim, self.motion);
+            let batch: Vec<_> = positions
+                .into_iter()
+                .map(|x| (particle(x), PrescribedMotion { rest: x, motion }))
+                .map(|(p, m)| (p.0, p.1, p.2, p.3, p.4, p.5, p.6, m))
+                .collect();
+            sim.world.spawn_batch(batch).for_each(drop);
+        }
+        if sim.resources.get::<BoundaryDensityInstalled>().is_none() {
+            sim.resources.insert(BoundaryDensityInstalled);
+            sim.add_system(
+                Stage::Integrate,
+                BoundaryDensity {
+                    rho0: self.rho0,
+                    start: Vec::new(),
+                },
+            );
+        }
         Ok(())
     }
 }
@@ -168,6 +189,7 @@ mod tests {
             dx,
             layers,
             rho0: 1000.0,
+            motion: Motion::Fixed,
         }
     }
 

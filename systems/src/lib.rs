@@ -11,6 +11,7 @@ pub mod geometric_reflection;
 pub mod heat;
 pub mod lennard_jones;
 pub mod mirrored_thermal;
+pub mod motion;
 pub mod neighbours;
 pub mod no_slip_walls;
 pub mod periodic;

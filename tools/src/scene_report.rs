@@ -2,10 +2,10 @@
 //! energies, fastest particle and fluid outside the domain against time) and final.png (the
 //! particles at the end, coloured by pressure, with the walls).
 
-use crate::plot::{self, FieldPlot};
+use crate::plot::{self, Axes, FieldPlot, Series, SeriesStyle};
 use crate::run::RunOutcome;
 use crate::{write_text, Failure};
-use sph_cases::fluid_scene::{figures, FluidSceneParams};
+use sph_cases::fluid_scene::{figures, gauge_key, FluidSceneParams};
 use sph_engine::log::LogReader;
 use sph_engine::prelude::*;
 use std::fmt::Write as _;
@@ -79,6 +79,69 @@ pub fn report_run(
             lines: &walls,
         },
     )?;
-    println!("  outputs        {}/energy.csv, final.png", out.display());
+    let gauges = if p.gauges.is_empty() {
+        String::new()
+    } else {
+        write_gauges(p, stats, out)?;
+        ", gauges.csv, gauges.png".into()
+    };
+    println!(
+        "  outputs        {}/energy.csv, final.png{gauges}",
+        out.display()
+    );
+    Ok(())
+}
+
+/// gauges.csv: the depth of water at each gauge and its change since the start (eta) against
+/// time; gauges.png: eta against time.
+fn write_gauges(
+    p: &FluidSceneParams,
+    stats: &[serde_json::Value],
+    out: &Path,
+) -> Result<(), Failure> {
+    let n = p.gauges.len();
+    let series: Vec<Vec<(f64, f64)>> = (0..n)
+        .map(|i| {
+            let key = gauge_key(i);
+            stats
+                .iter()
+                .filter_map(|s| Some((s["time"].as_f64()?, s[&key].as_f64()?)))
+                .collect()
+        })
+        .collect();
+    let mut csv = String::from("time");
+    for g in &p.gauges {
+        write!(csv, ",depth_at_{x},eta_at_{x}", x = g.x).expect("writing to a String");
+    }
+    csv.push('\n');
+    let rows = series.iter().map(Vec::len).min().unwrap_or(0);
+    for r in 0..rows {
+        write!(csv, "{}", series[0][r].0).expect("writing to a String");
+        for s in &series {
+            write!(csv, ",{},{}", s[r].1, s[r].1 - s[0].1).expect("writing to a String");
+        }
+        csv.push('\n');
+    }
+    write_text(&out.join("gauges.csv"), &csv)?;
+    let curves: Vec<Series> = series
+        .iter()
+        .zip(&p.gauges)
+        .map(|(s, g)| Series {
+            name: format!("x = {} m", g.x),
+            points: s.iter().map(|&(t, d)| (t, d - s[0].1)).collect(),
+            style: SeriesStyle::Line,
+        })
+        .collect();
+    plot::line_chart(
+        &out.join("gauges.png"),
+        &Axes {
+            title: "wave gauges: the water level's change since the start".into(),
+            x_label: "t (s)".into(),
+            y_label: "eta (m)".into(),
+            log_x: false,
+            log_y: false,
+        },
+        &curves,
+    )?;
     Ok(())
 }

@@ -1,0 +1,129 @@
+//! Walls with a prescribed motion (dynamic boundary particles): a tank carried at a constant
+//! velocity holds the same flow as the tank at rest (Galilean invariance: the pair terms see
+//! only relative positions and velocities, so the walls must carry the velocity they move with,
+//! and be where their motion puts them at each integrator pass), and a piston wavemaker makes
+//! the wave linear theory predicts.
+
+mod common;
+use common::fluid_example as example;
+use sph_cases::fluid_scene;
+use sph_engine::prelude::*;
+use sph_systems::fluid::Integrator;
+use sph_systems::motion::Motion;
+
+/// The dam-break example with dynamic walls at dx = 8 cm, tank and water moving at `u`, stepped
+/// `steps` times at a fixed dt; the fluid's positions and velocities in world order.
+fn carried_dam_break(integrator: Integrator, u: DVec2, steps: usize) -> (f64, Vec<(DVec2, DVec2)>) {
+    let (scene, mut p) = example("dam-break.ron", &[("dx", "0.08")]);
+    p.boundary = sph_cases::dam_break::Boundary::Dynamic;
+    p.integrator = integrator;
+    p.domain = Some(((-10.0, -10.0), (14.0, 14.0)));
+    for w in &mut p.walls {
+        // Also at rest as a (zero) translation: the same archetypes, so the same particle
+        // order and summation order in both runs.
+        w.motion = Motion::Translation {
+            velocity: (u.x, u.y),
+        };
+    }
+    for b in &mut p.blocks {
+        b.velocity = (u.x, u.y);
+    }
+    let mut sim = fluid_scene::build(&p, scene.dt, 100).unwrap();
+    sim.start().unwrap();
+    for _ in 0..steps {
+        sim.step().unwrap();
+    }
+    sim.finish().unwrap();
+    let state = sim
+        .world
+        .query::<(&Position, &Velocity, &Fluid)>()
+        .iter()
+        .map(|(x, v, _)| (x.0, v.0))
+        .collect();
+    (sim.clock().time, state)
+}
+
+/// 800 steps of 1e-4 s into the collapse (the surge well under way): carried at (0.5, 0.2) m/s
+/// the flow relative to the tank is the flow in the tank at rest to 1e-9 m and 1e-7 m/s (what
+/// differs is the rounding of x + u t; measured 1.7e-14 m and 8.9e-14 m/s). Checked to fail:
+/// walls moved without their velocity are off by 7.7e-2 m (Euler); walls placed at the end of
+/// the step in the symplectic scheme's first pass (not at its half step) by 1.1e-5 m.
+#[test]
+fn a_tank_carried_at_constant_velocity_holds_the_same_flow() {
+    let u = DVec2::new(0.5, 0.2);
+    for integrator in [Integrator::Euler, Integrator::Symplectic] {
+        let (t, rest) = carried_dam_break(integrator, DVec2::ZERO, 800);
+        let (t2, moving) = carried_dam_break(integrator, u, 800);
+        assert_eq!(t, t2);
+        assert_eq!(rest.len(), moving.len());
+        let (mut dx, mut dv) = (0.0f64, 0.0f64);
+        for ((x0, v0), (x1, v1)) in rest.iter().zip(&moving) {
+            dx = dx.max((*x1 - u * t - *x0).length());
+            dv = dv.max((*v1 - u - *v0).length());
+        }
+        let fell = rest.iter().map(|(_, v)| v.length()).fold(0.0, f64::max);
+        assert!(fell > 1.0, "{integrator:?}: the column moved ({fell} m/s)");
+        assert!(
+            dx < 1e-9 && dv < 1e-7,
+            "{integrator:?}: relative flow differs by {dx:e} m, {dv:e} m/s"
+        );
+    }
+}
+
+/// The piston-wavemaker example (water 0.1 m deep, T = 2 s, stroke 4 cm) at its 10 particles per
+/// depth, to 3 s: the wave height at 0.2 m from the piston, fitted over 1-3 s (the front of the
+/// wave train passed, the reflection from the far wall not yet back), against Biesel's linear
+/// theory, H = 0.3225 S = 1.29 cm. Measured 1.15 cm (0.89; over 1-3.4 s, 1.19 cm at this dx and
+/// 1.22 cm at dx = 5 mm with the walls' viscosity off: the gap closes with resolution, so it is
+/// numerical damping, and a shallow wave's height shared with its harmonics). The band
+/// 0.85-1.05 H_Biesel is that resolution error with a little room for the fit. Checked to fail:
+/// a piston whose particles move without their velocity lets fluid behind it at t = 0.08 s.
+/// No fluid ever behind the piston; mass exact.
+#[test]
+fn a_piston_wavemaker_makes_the_wave_of_linear_theory() {
+    use sph_cases::waves;
+    let (scene, p) = example("piston-wavemaker.ron", &[]);
+    let Motion::Piston {
+        amplitude, period, ..
+    } = p.walls[0].motion
+    else {
+        panic!("the example's first wall is the piston")
+    };
+    let depth = p.blocks[0].max.1;
+    let mut sim = fluid_scene::build(&p, scene.dt, 100).unwrap();
+    sim.start().unwrap();
+    let m0 = fluid_scene::figures(&sim.world, p.domain(), DVec2::ZERO).mass;
+    let (gauge, window) = (0.2, 0.1);
+    let mut samples = Vec::new();
+    let mut next = 0.0;
+    while sim.clock().time < 3.0 {
+        sim.step().unwrap();
+        let t = sim.clock().time;
+        if t >= next {
+            next += 0.02;
+            let piston = amplitude * (2.0 * std::f64::consts::PI * t / period).sin();
+            let behind = sim
+                .world
+                .query::<(&Position, &Fluid)>()
+                .iter()
+                .filter(|(x, _)| x.0.x < piston)
+                .count();
+            assert_eq!(behind, 0, "fluid behind the piston at t = {t}");
+            if t >= 1.0 {
+                samples.push((t, waves::elevation(&sim.world, gauge, window, depth)));
+            }
+        }
+    }
+    sim.finish().unwrap();
+    let f = fluid_scene::figures(&sim.world, p.domain(), DVec2::ZERO);
+    assert_eq!(f.mass, m0);
+    assert_eq!(f.outside, 0);
+    let k = waves::wavenumber(period, depth, 9.81);
+    let biesel = waves::piston_height_per_stroke(k * depth) * 2.0 * amplitude;
+    let (h, mean, rms) = waves::fit_height(&samples, period);
+    let ratio = h / biesel;
+    assert!(
+        (0.85..=1.05).contains(&ratio),
+        "H = {h} m against Biesel's {biesel} m ({ratio}); mean {mean}, fit rms {rms}"
+    );
+}
