@@ -486,13 +486,15 @@ pub const WALL_BAND: f64 = 0.1;
 
 pub fn figures(p: &DamBreakParams, world: &World, ns: Option<&NeighbourState>) -> DamBreakFigures {
     let mut f = DamBreakFigures::default();
-    let neighbours: Vec<usize> = match ns {
-        Some(ns) => (0..ns.frame.len())
-            .map(|a| ns.neighbours(a).count())
-            .collect(),
-        None => Vec::new(),
-    };
     let fluid = ns.map(|ns| ns.frame.mask::<Fluid>(world));
+    // Fluid neighbours only: a droplet sliding along dynamic walls has wall particles around it,
+    // and is no more the front for that.
+    let neighbours: Vec<usize> = match (ns, &fluid) {
+        (Some(ns), Some(fluid)) => (0..ns.frame.len())
+            .map(|a| ns.neighbours(a).filter(|&b| fluid[b]).count())
+            .collect(),
+        _ => Vec::new(),
+    };
     let x = ns.map(|ns| ns.frame.gather(world, Position(DVec2::ZERO)));
     for (xp, v, m, _) in world
         .query::<(&Position, &Velocity, &Mass, &Fluid)>()
