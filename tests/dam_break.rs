@@ -190,17 +190,48 @@ fn logs_are_identical_at_one_and_two_threads() {
     }
 }
 
+/// The continuity rates computed in the momentum pass are those of the Continuity system: the
+/// same terms, summed in another order (the momentum pass sums two pairs at a time in SIMD
+/// lanes), so equal to rounding. Dynamic boundaries: rates of boundary rows too, delta-SPH, two
+/// passes per step. After one step the rates agree to 1e-14 of the largest (measured 3.4e-13
+/// of 547, 6e-16: the last bit); after 1,000 steps the positions to 1e-10 m (measured 3.3e-13
+/// m). A fused pass that dropped a term (the diffusion, the images, the boundary rows) would
+/// differ by far more.
 #[test]
 fn continuity_fused_into_the_momentum_pass_changes_nothing() {
-    // Dynamic boundaries: rates of boundary rows too, delta-SPH, two passes per step.
     let p = params(Boundary::Dynamic, 0.08);
-    let mut states = Vec::new();
-    for fused in [false, true] {
+    let state = |fused: bool, steps: usize| {
         let mut sim = sph_cases::dam_break::build_with(&p, 2e-4, 10, fused).unwrap();
-        common::run_steps(&mut sim, 1000);
-        states.push(sim.registry().snapshot(&sim.world));
-    }
-    assert!(states[0].bit_equal(&states[1]));
+        common::run_steps(&mut sim, steps as u64);
+        let v: Vec<(DVec2, f64)> = sim
+            .world
+            .query::<(&Position, &DensityRate)>()
+            .iter()
+            .map(|(x, d)| (x.0, d.0))
+            .collect();
+        v
+    };
+    let (a, b) = (state(false, 1), state(true, 1));
+    let largest = a.iter().map(|s| s.1.abs()).fold(0.0, f64::max);
+    let rate_gap = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x.1 - y.1).abs())
+        .fold(0.0, f64::max);
+    let (a, b) = (state(false, 1000), state(true, 1000));
+    let pos_gap = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x.0 - y.0).length())
+        .fold(0.0, f64::max);
+    assert!(
+        largest > 0.0 && rate_gap <= 1e-14 * largest,
+        "rates differ by {rate_gap:e} (largest {largest:e})"
+    );
+    assert!(
+        pos_gap <= 1e-10,
+        "positions differ by {pos_gap:e} m after 1000 steps"
+    );
 }
 
 #[test]

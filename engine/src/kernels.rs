@@ -123,6 +123,16 @@ impl Kernel {
     /// (dW/dr)/r, the factor F with grad W = x_ab F; zero at r = 0. This is the hot function of
     /// every pair loop, so it is written as sigma/h^2 (f'(q)/q), with one division at most.
     #[inline]
+    /// 1 / h.
+    pub fn inv_h(&self) -> f64 {
+        self.inv_h
+    }
+
+    /// sigma / h^2: F = f_scale f'(q) / q (what a vectorised loop needs to evaluate F itself).
+    pub fn f_scale(&self) -> f64 {
+        self.f_scale
+    }
+
     pub fn f_over_r(&self, r: f64) -> f64 {
         if r <= 0.0 {
             return 0.0;

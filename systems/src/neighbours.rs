@@ -130,6 +130,17 @@ impl NeighbourState {
     /// without their kernel factors (f = 0): for sums of W alone.
     #[inline]
     pub fn distances_into<'b>(&self, a: usize, buf: &'b mut Vec<Pair>) -> &'b mut [Pair] {
+        let pairs = self.candidates_into(a, buf);
+        for p in pairs.iter_mut() {
+            p.r = p.r.sqrt();
+        }
+        pairs
+    }
+
+    /// The pairs of `a` within the support as [`NeighbourState::distances_into`] writes them,
+    /// but with r^2 in `r` (for a loop that takes the square roots itself).
+    #[inline]
+    pub fn candidates_into<'b>(&self, a: usize, buf: &'b mut Vec<Pair>) -> &'b mut [Pair] {
         let row = self.list.of(a);
         if buf.len() < row.len() {
             buf.resize(row.len(), Pair::default());
@@ -144,11 +155,7 @@ impl NeighbourState {
         } else {
             self.filter_row(row, buf, |xb| self.periodicity.delta(xa, xb))
         };
-        let pairs = &mut buf[..k];
-        for p in pairs.iter_mut() {
-            p.r = p.r.sqrt();
-        }
-        pairs
+        &mut buf[..k]
     }
 
     /// Writes the candidates of `row` within the support to the front of `buf` (with r^2 in

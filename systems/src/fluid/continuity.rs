@@ -17,10 +17,10 @@ use sph_engine::prelude::*;
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct RateTerms {
     /// delta h c0 2 (0: no diffusion).
-    diffusion: f64,
+    pub(crate) diffusion: f64,
     /// rho0 / c0^2 and g, for the hydrostatic part of the density difference.
-    hydro_scale: f64,
-    gravity: DVec2,
+    pub(crate) hydro_scale: f64,
+    pub(crate) gravity: DVec2,
 }
 
 impl RateTerms {

@@ -6,6 +6,7 @@ pub mod cspm;
 pub mod divergence;
 pub mod eos;
 pub mod integrate;
+mod lanes;
 pub mod momentum;
 pub mod params;
 pub mod plugin;

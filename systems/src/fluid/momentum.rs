@@ -5,6 +5,7 @@
 //!           - sum_b m_b Pi_ab grad_a W_ab          (Monaghan's artificial viscosity, if alpha > 0)
 
 use super::continuity::RateTerms;
+use super::lanes::{Mask, L2};
 use super::params::{FluidParams, PressureGradient};
 use crate::neighbours::NeighbourState;
 use rayon::prelude::*;
@@ -51,6 +52,8 @@ struct NeighbourData {
     p_rho2: f64,
     rho: f64,
     fluid: bool,
+    /// `fluid` as lane-mask bits (see `lanes::mask_bits`).
+    fluid_bits: f64,
 }
 
 impl System for Momentum {
@@ -87,6 +90,7 @@ impl System for Momentum {
                 p_rho2: self.p[i].0 / (r * r),
                 rho: r,
                 fluid: fluid[i],
+                fluid_bits: super::lanes::mask_bits(fluid[i]),
             }
         }));
         let nb = &self.nb;
@@ -137,7 +141,24 @@ impl System for Momentum {
                     };
                     // A scaled viscosity at the walls gets its own copy of the loop, so that
                     // the usual case (factor 1) does not pay for the choice at every pair.
+                    let lanes = want_acc && want_rate && av > 0.0;
                     let acc = match (f.gradient, wall_factor) {
+                        (PressureGradient::Symmetric, w) if lanes => {
+                            let cubic = kernel.kind == KernelKind::Cubic;
+                            let diffusion = terms.diffusion > 0.0;
+                            macro_rules! lanes {
+                                ($($w:literal, $d:literal, $c:literal);*) => {
+                                    match (w, diffusion, cubic) {
+                                        $(($w, $d, $c) => row_sums_lanes::<$w, $d, $c>(
+                                            &ctx, ns, a, nb, &mut buf,
+                                        ),)*
+                                    }
+                                };
+                            }
+                            lanes!(false, false, false; false, false, true; false, true, false;
+                                false, true, true; true, false, false; true, false, true;
+                                true, true, false; true, true, true)
+                        }
                         (PressureGradient::Symmetric, false) => {
                             row_sums::<SYMMETRIC, false>(&ctx, ns, a, nb, &mut buf)
                         }
@@ -211,6 +232,241 @@ fn row_sums<const FORM: u8, const WALL_FACTOR: bool>(
         acc.pair::<FORM, WALL_FACTOR>(ctx, b, im.delta, im.f, im.velocity(b.v));
     }
     acc
+}
+
+/// One side of a two-lane step: b's data as the pair sees it (the velocity mirrored for an
+/// image), x_ab and F.
+#[derive(Clone, Copy)]
+struct LaneInput {
+    v: DVec2,
+    m: f64,
+    vol: f64,
+    p_rho2: f64,
+    rho: f64,
+    fluid_bits: f64,
+    x: DVec2,
+    f: f64,
+}
+
+impl LaneInput {
+    #[inline(always)]
+    fn new(b: &NeighbourData, x: DVec2, f: f64, v: DVec2) -> Self {
+        LaneInput {
+            v,
+            m: b.m,
+            vol: b.vol,
+            p_rho2: b.p_rho2,
+            rho: b.rho,
+            fluid_bits: b.fluid_bits,
+            x,
+            f,
+        }
+    }
+
+    /// A pair that adds exact zeros (no mass, no separation, F = 0): pads an odd list.
+    #[inline(always)]
+    fn null(na: &NeighbourData) -> Self {
+        LaneInput {
+            v: na.v,
+            m: 0.0,
+            vol: 0.0,
+            p_rho2: 0.0,
+            rho: na.rho,
+            fluid_bits: na.fluid_bits,
+            x: DVec2::ZERO,
+            f: 0.0,
+        }
+    }
+}
+
+/// The sums of a row that wants both its acceleration and its density rate, with the symmetric
+/// pressure gradient and the artificial viscosity (the dam break's and the free-form scenes'
+/// fluid rows): the terms of [`Sums::pair`], two pairs at a time in SSE2 lanes, half the
+/// arithmetic instructions. Lane 0 sums pairs 0, 2, 4, ..., lane 1 pairs 1, 3, 5, ... of the
+/// real neighbours, then of the images, each list padded to an even length with a pair adding
+/// zeros; the lanes are added at the end. The order is fixed by the lists alone, so the
+/// results do not depend on the thread count (or the machine: see `lanes`).
+#[inline(always)]
+fn row_sums_lanes<const WALL_FACTOR: bool, const DIFFUSION: bool, const CUBIC: bool>(
+    ctx: &PairContext,
+    ns: &NeighbourState,
+    a: usize,
+    nb: &[NeighbourData],
+    buf: &mut Vec<crate::neighbours::Pair>,
+) -> Sums {
+    let mut acc = LaneSums::new(ctx, &ns.kernel);
+    // The cubic spline's F is computed in the lanes from r^2 (no pass of scalar square roots
+    // and kernel factors over the row); other kernels take F from the pair list.
+    let pairs = if CUBIC {
+        ns.candidates_into(a, buf)
+    } else {
+        ns.pairs_into(a, buf)
+    };
+    let input = |p: &crate::neighbours::Pair| {
+        let b = &nb[p.b];
+        LaneInput::new(b, p.x_ab, p.f, b.v)
+    };
+    let mut chunks = pairs.chunks_exact(2);
+    for c in &mut chunks {
+        acc.pair2::<WALL_FACTOR, DIFFUSION, CUBIC>(input(&c[0]), input(&c[1]));
+    }
+    if let [p] = chunks.remainder() {
+        acc.pair2::<WALL_FACTOR, DIFFUSION, CUBIC>(input(p), LaneInput::null(ctx.na));
+    }
+    let image = |im: &crate::wall_images::Image| {
+        let b = &nb[im.b as usize];
+        LaneInput::new(b, im.delta, im.f, im.velocity(b.v))
+    };
+    let images = ns.images.of(a);
+    let mut chunks = images.chunks_exact(2);
+    // Images carry their own F.
+    for c in &mut chunks {
+        acc.pair2::<WALL_FACTOR, DIFFUSION, false>(image(&c[0]), image(&c[1]));
+    }
+    if let [im] = chunks.remainder() {
+        acc.pair2::<WALL_FACTOR, DIFFUSION, false>(image(im), LaneInput::null(ctx.na));
+    }
+    acc.finish()
+}
+
+/// Per-lane sums of a row, and the row's constants splatted once.
+struct LaneSums {
+    /// Pressure, artificial and laminar viscosity together.
+    px: L2,
+    py: L2,
+    mu_max: L2,
+    d: L2,
+    diff: L2,
+    fluid_a: Mask,
+    zero: L2,
+    one: L2,
+    two: L2,
+    three: L2,
+    three_quarters: L2,
+    inv_h: L2,
+    f_scale: L2,
+    va: (L2, L2),
+    rho_a: L2,
+    p_rho2_a: L2,
+    eta2: L2,
+    h: L2,
+    two_nu: L2,
+    av: L2,
+    av_wall: L2,
+    hydro_scale: L2,
+    g: (L2, L2),
+}
+
+impl LaneSums {
+    #[inline(always)]
+    fn new(c: &PairContext, kernel: &Kernel) -> Self {
+        let z = L2::splat(0.0);
+        let na = c.na;
+        LaneSums {
+            px: z,
+            py: z,
+            mu_max: z,
+            fluid_a: Mask::new(na.fluid, na.fluid),
+            d: z,
+            diff: z,
+            zero: z,
+            one: L2::splat(1.0),
+            two: L2::splat(2.0),
+            three: L2::splat(3.0),
+            three_quarters: L2::splat(0.75),
+            inv_h: L2::splat(kernel.inv_h()),
+            f_scale: L2::splat(kernel.f_scale()),
+            va: (L2::splat(na.v.x), L2::splat(na.v.y)),
+            rho_a: L2::splat(na.rho),
+            p_rho2_a: L2::splat(na.p_rho2),
+            eta2: L2::splat(c.eta2),
+            h: L2::splat(c.h),
+            two_nu: L2::splat(c.two_nu),
+            av: L2::splat(c.av),
+            av_wall: L2::splat(c.av_wall),
+            hydro_scale: L2::splat(c.terms.hydro_scale),
+            g: (L2::splat(c.terms.gravity.x), L2::splat(c.terms.gravity.y)),
+        }
+    }
+
+    /// [`Sums::pair`] for the symmetric form with both sums wanted, on two pairs.
+    #[inline(always)]
+    /// CUBIC_F: F of the cubic spline from r^2 (as `Kernel::f_over_r`), not the input's.
+    fn pair2<const WALL_FACTOR: bool, const DIFFUSION: bool, const CUBIC_F: bool>(
+        &mut self,
+        i0: LaneInput,
+        i1: LaneInput,
+    ) {
+        let l = |f: fn(&LaneInput) -> f64| L2::new(f(&i0), f(&i1));
+        let (vbx, vby) = (l(|i| i.v.x), l(|i| i.v.y));
+        let (m, vol, p_rho2_b, rho_b) = (l(|i| i.m), l(|i| i.vol), l(|i| i.p_rho2), l(|i| i.rho));
+        let (xx, xy) = (l(|i| i.x.x), l(|i| i.x.y));
+        let vabx = self.va.0.sub(vbx);
+        let vaby = self.va.1.sub(vby);
+        let r2 = xx.mul(xx).add(xy.mul(xy));
+        let fr = if CUBIC_F {
+            // F = sigma/h^2 (3 t1^2 - 3/4 t2^2) / q, t1 = max(1 - q, 0), t2 = max(2 - q, 0);
+            // 0 at r = 0 (a particle and itself).
+            let q = r2.sqrt().mul(self.inv_h);
+            let t1 = self.one.sub(q).max(self.zero);
+            let t2 = self.two.sub(q).max(self.zero);
+            let shape = self
+                .three
+                .mul(t1)
+                .mul(t1)
+                .sub(self.three_quarters.mul(t2).mul(t2));
+            self.f_scale.mul(shape.div(q)).and(r2.ne(self.zero))
+        } else {
+            l(|i| i.f)
+        };
+        let inv_d = self.one.div(r2.add(self.eta2));
+        let both_fluid = self.fluid_a.and(Mask::from_bits(l(|i| i.fluid_bits)));
+        // Continuity: m_b v_ab . (x_ab F).
+        let (gx, gy) = (xx.mul(fr), xy.mul(fr));
+        self.d = self.d.add(m.mul(vabx.mul(gx).add(vaby.mul(gy))));
+        if DIFFUSION {
+            let hydro = self.hydro_scale.mul(self.g.0.mul(xx).add(self.g.1.mul(xy)));
+            let psi = self.rho_a.sub(rho_b).sub(hydro);
+            let df = vol.mul(psi).mul(r2).mul(fr).mul(inv_d);
+            self.diff = self.diff.add(df.and(both_fluid));
+        }
+        let mut scalar = m.neg().mul(self.p_rho2_a.add(p_rho2_b));
+        let mu = self.h.mul(vabx.mul(xx).add(vaby.mul(xy))).mul(inv_d);
+        // Beyond the support (F = 0) a pair takes no part in the bound.
+        let mu_abs = mu.abs().and(fr.ne(self.zero));
+        self.mu_max = mu_abs.max(self.mu_max);
+        let av = if WALL_FACTOR {
+            L2::select(both_fluid, self.av, self.av_wall)
+        } else {
+            self.av
+        };
+        let visc = m
+            .mul(av)
+            .mul(mu.min(self.zero))
+            .mul(self.two)
+            .div(self.rho_a.add(rho_b));
+        scalar = scalar.add(visc);
+        // Laminar viscosity, x_ab . grad W = r^2 F, into the same sums (fewer registers).
+        let q = self.two_nu.mul(vol).mul(r2).mul(fr).mul(inv_d);
+        self.px = self.px.add(gx.mul(scalar).add(vabx.mul(q)));
+        self.py = self.py.add(gy.mul(scalar).add(vaby.mul(q)));
+    }
+
+    #[inline(always)]
+    fn finish(self) -> Sums {
+        let sum = |v: L2| {
+            let [a, b] = v.lanes();
+            a + b
+        };
+        let [m0, m1] = self.mu_max.lanes();
+        Sums {
+            acc_p: DVec2::new(sum(self.px), sum(self.py)),
+            mu_max: if m1 > m0 { m1 } else { m0 },
+            d: sum(self.d),
+            diff: sum(self.diff),
+            ..Sums::default()
+        }
+    }
 }
 
 /// What the pair function needs of particle a and the run.
