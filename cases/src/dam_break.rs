@@ -487,14 +487,6 @@ pub const WALL_BAND: f64 = 0.1;
 pub fn figures(p: &DamBreakParams, world: &World, ns: Option<&NeighbourState>) -> DamBreakFigures {
     let mut f = DamBreakFigures::default();
     let fluid = ns.map(|ns| ns.frame.mask::<Fluid>(world));
-    // Fluid neighbours only: a droplet sliding along dynamic walls has wall particles around it,
-    // and is no more the front for that.
-    let neighbours: Vec<usize> = match (ns, &fluid) {
-        (Some(ns), Some(fluid)) => (0..ns.frame.len())
-            .map(|a| ns.neighbours(a).filter(|&b| fluid[b]).count())
-            .collect(),
-        _ => Vec::new(),
-    };
     let x = ns.map(|ns| ns.frame.gather(world, Position(DVec2::ZERO)));
     for (xp, v, m, _) in world
         .query::<(&Position, &Velocity, &Mass, &Fluid)>()
@@ -509,16 +501,22 @@ pub fn figures(p: &DamBreakParams, world: &World, ns: Option<&NeighbourState>) -
             f.outside += 1;
         }
     }
-    if let (Some(fluid), Some(x)) = (fluid, x) {
-        for (i, xi) in x.iter().enumerate() {
-            if !fluid[i] || neighbours[i] < MIN_NEIGHBOURS {
-                continue;
-            }
-            f.front = f.front.max(xi.0.x);
-            if xi.0.x > p.tank_width - WALL_BAND {
-                f.runup = f.runup.max(xi.0.y);
-            }
-        }
+    if let (Some(ns), Some(fluid), Some(x)) = (ns, fluid, x) {
+        // Fluid neighbours only: a droplet sliding along dynamic walls has wall particles
+        // around it, and is no more the front for that. Counted only for the particles that
+        // could be the answer, taken from the farthest (the first that qualifies is it).
+        let counts = |i: &usize| ns.neighbours(*i).filter(|&b| fluid[b]).count();
+        let first = |mut order: Vec<usize>, key: &dyn Fn(usize) -> f64| {
+            order.sort_by(|&a, &b| key(b).total_cmp(&key(a)));
+            order
+                .into_iter()
+                .find(|i| counts(i) >= MIN_NEIGHBOURS)
+                .map_or(0.0, |i| key(i).max(0.0))
+        };
+        let candidates = (0..x.len()).filter(|&i| fluid[i] && x[i].0.is_finite());
+        f.front = first(candidates.clone().collect(), &|i| x[i].0.x);
+        let band = candidates.filter(|&i| x[i].0.x > p.tank_width - WALL_BAND);
+        f.runup = first(band.collect(), &|i| x[i].0.y);
     }
     f
 }

@@ -22,6 +22,23 @@ impl System for DivergenceCheck {
         let Some(ns) = res.get::<NeighbourState>() else {
             return Ok(());
         };
+        // The usual case, every particle sound, in one pass over the columns without copying
+        // them; only when something is wrong are they gathered in frame order to name the
+        // particle as before.
+        let (lo, hi) = (self.lo - self.margin, self.hi + self.margin);
+        let sound = world
+            .query::<(&Position, Option<&Velocity>, Option<&Density>, &DensityRate)>()
+            .iter()
+            .all(|(x, v, rho, _)| {
+                let ratio = rho.map_or(1.0, |r| r.0 / rho0);
+                x.0.is_finite()
+                    && v.is_none_or(|v| v.0.is_finite())
+                    && !(x.0.cmplt(lo).any() || x.0.cmpgt(hi).any())
+                    && (0.5..=2.0).contains(&ratio)
+            });
+        if sound {
+            return Ok(());
+        }
         let frame = &ns.frame;
         let x = frame.gather(world, Position(DVec2::NAN));
         let v = frame.gather(world, Velocity(DVec2::ZERO));
