@@ -45,7 +45,7 @@ fn carried_dam_break(integrator: Integrator, u: DVec2, steps: usize) -> (f64, Ve
 
 /// 800 steps of 1e-4 s into the collapse (the surge well under way): carried at (0.5, 0.2) m/s
 /// the flow relative to the tank is the flow in the tank at rest to 1e-9 m and 1e-7 m/s (what
-/// differs is the rounding of x + u t; measured 1.7e-14 m and 8.9e-14 m/s). Checked to fail:
+/// differs is the rounding of x + u t; measured 1.6e-14 m and 8.9e-14 m/s). Checked to fail:
 /// walls moved without their velocity are off by 7.7e-2 m (Euler); walls placed at the end of
 /// the step in the symplectic scheme's first pass (not at its half step) by 1.1e-5 m.
 #[test]
