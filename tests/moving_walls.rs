@@ -70,24 +70,17 @@ fn a_tank_carried_at_constant_velocity_holds_the_same_flow() {
     }
 }
 
-/// The piston-wavemaker example (water 0.1 m deep, T = 2 s, stroke 4 cm) at its 10 particles per
-/// depth, to 3 s: the wave height at 0.2 m from the piston, fitted over 1-3 s (the front of the
-/// wave train passed, the reflection from the far wall not yet back), against Biesel's linear
-/// theory, H = 0.3225 S = 1.29 cm. Measured 1.15 cm (0.89; over 1-3.4 s, 1.19 cm at this dx and
-/// 1.22 cm at dx = 5 mm with the walls' viscosity off: the gap closes with resolution, so it is
-/// numerical damping, and a shallow wave's height shared with its harmonics). The band
-/// 0.85-1.05 H_Biesel is that resolution error with a little room for the fit. Checked to fail:
-/// a piston whose particles move without their velocity lets fluid behind it at t = 0.08 s.
-/// No fluid ever behind the piston; mass exact.
-#[test]
-fn a_piston_wavemaker_makes_the_wave_of_linear_theory() {
+/// The piston-wavemaker example (its flume, water 0.1 m deep, 10 particles per depth) with its
+/// first wall moved by `paddle`, to 3 s: the wave height at 0.2 m from the paddle, a sinusoid
+/// fitted over 1-3 s (the front of the wave train passed, the reflection from the far wall not
+/// yet back); no fluid ever behind the paddle, mass exact. Returns (H, the motion's period).
+fn wave_height(paddle: Motion) -> (f64, f64) {
     use sph_cases::waves;
-    let (scene, p) = example("piston-wavemaker.ron", &[]);
-    let Motion::Piston {
-        amplitude, period, ..
-    } = p.walls[0].motion
-    else {
-        panic!("the example's first wall is the piston")
+    let (scene, mut p) = example("piston-wavemaker.ron", &[]);
+    p.walls[0].motion = paddle;
+    let period = match paddle {
+        Motion::Piston { period, .. } | Motion::Flap { period, .. } => period,
+        _ => panic!("a wavemaker oscillates"),
     };
     let depth = p.blocks[0].max.1;
     let mut sim = fluid_scene::build(&p, scene.dt, 100).unwrap();
@@ -101,14 +94,16 @@ fn a_piston_wavemaker_makes_the_wave_of_linear_theory() {
         let t = sim.clock().time;
         if t >= next {
             next += 0.02;
-            let piston = amplitude * (2.0 * std::f64::consts::PI * t / period).sin();
+            // The paddle's face: the line through where its foot and a point 1 m up it are.
+            let (foot, _) = paddle.at(DVec2::ZERO, t);
+            let (up, _) = paddle.at(DVec2::Y, t);
             let behind = sim
                 .world
                 .query::<(&Position, &Fluid)>()
                 .iter()
-                .filter(|(x, _)| x.0.x < piston)
+                .filter(|(x, _)| (up - foot).perp_dot(x.0 - foot) > 0.0)
                 .count();
-            assert_eq!(behind, 0, "fluid behind the piston at t = {t}");
+            assert_eq!(behind, 0, "fluid behind the paddle at t = {t}");
             if t >= 1.0 {
                 samples.push((t, waves::elevation(&sim.world, gauge, window, depth)));
             }
@@ -118,12 +113,89 @@ fn a_piston_wavemaker_makes_the_wave_of_linear_theory() {
     let f = fluid_scene::figures(&sim.world, p.domain(), DVec2::ZERO);
     assert_eq!(f.mass, m0);
     assert_eq!(f.outside, 0);
-    let k = waves::wavenumber(period, depth, 9.81);
-    let biesel = waves::piston_height_per_stroke(k * depth) * 2.0 * amplitude;
-    let (h, mean, rms) = waves::fit_height(&samples, period);
+    (waves::fit_height(&samples, period).0, period)
+}
+
+/// The piston of the example (T = 2 s, stroke 4 cm) against Biesel's linear theory,
+/// H = 0.3225 S = 1.29 cm. Measured 1.12 cm (0.87; before wall particles stopped changing each
+/// other's density, 1.15 cm, and over 1-3.4 s 1.19 cm at this dx and 1.22 cm at dx = 5 mm with
+/// the walls' viscosity off: the gap closes with resolution, so it is numerical damping, and a
+/// shallow wave's height shared with its harmonics). The band 0.85-1.05 H_Biesel is that
+/// resolution error with a little room for the fit. Checked to fail:
+/// a piston whose particles move without their velocity lets fluid behind it at t = 0.08 s.
+#[test]
+fn a_piston_wavemaker_makes_the_wave_of_linear_theory() {
+    use sph_cases::waves;
+    let (_, p) = example("piston-wavemaker.ron", &[]);
+    let Motion::Piston { amplitude, .. } = p.walls[0].motion else {
+        panic!("the example's first wall is the piston")
+    };
+    let (h, period) = wave_height(p.walls[0].motion);
+    let depth = p.blocks[0].max.1;
+    let kd = waves::wavenumber(period, depth, 9.81) * depth;
+    let biesel = waves::piston_height_per_stroke(kd) * 2.0 * amplitude;
     let ratio = h / biesel;
     assert!(
         (0.85..=1.05).contains(&ratio),
-        "H = {h} m against Biesel's {biesel} m ({ratio}); mean {mean}, fit rms {rms}"
+        "H = {h} m against Biesel's {biesel} m ({ratio})"
     );
+}
+
+/// A flap hinged at the bed in the same flume, rotated by 0.1974 rad (a stroke of 3.92 cm at the
+/// still-water level, 2 d sin theta), against Biesel's flap transfer function, H = 0.1626 S =
+/// 0.638 cm. Measured 0.522 cm (0.82; 0.95 at dx = 5 mm, over the same window: the gap is
+/// resolution, larger than the piston's because the flap's motion, and the wave it makes, shrink
+/// to nothing towards the hinge). The band 0.75-1.05 is that resolution error with a little room.
+#[test]
+fn a_flap_wavemaker_makes_the_wave_of_linear_theory() {
+    use sph_cases::waves;
+    let (_, p) = example("piston-wavemaker.ron", &[]);
+    let depth = p.blocks[0].max.1;
+    let (amplitude, period) = (0.1974, 2.0);
+    let (h, _) = wave_height(Motion::Flap {
+        pivot: (0.0, 0.0),
+        amplitude,
+        period,
+        ramp: 0.0,
+    });
+    let kd = waves::wavenumber(period, depth, 9.81) * depth;
+    let stroke = 2.0 * depth * f64::sin(amplitude);
+    let biesel = waves::flap_height_per_stroke(kd) * stroke;
+    let ratio = h / biesel;
+    assert!(
+        (0.75..=1.05).contains(&ratio),
+        "H = {h} m against Biesel's {biesel} m ({ratio})"
+    );
+}
+
+/// Wall particles do not change each other's density (as in DualSPHysics): the piston slides
+/// over the floor's particles, and the floor behind it, beyond the reach of any fluid particle
+/// (x < -0.045 m: the fluid stays right of x = -0.015 m, the support is 0.026 m; the piston's
+/// particles come within reach of it, down to x = -0.054 m), keeps rho0
+/// exactly. Without the rule the two rows compress each other as they pass and, the density
+/// never falling below rho0, without end.
+#[test]
+fn walls_moving_past_each_other_leave_each_other_alone() {
+    let (scene, p) = example("piston-wavemaker.ron", &[]);
+    let mut sim = fluid_scene::build(&p, scene.dt, 100).unwrap();
+    sim.start().unwrap();
+    // Past t = 1.5 s, when the piston is furthest back (-2 cm).
+    while sim.clock().time < 1.6 {
+        sim.step().unwrap();
+    }
+    let behind: Vec<(f64, f64)> = sim
+        .world
+        .query::<(&Position, &Density, &DynamicBoundary)>()
+        .iter()
+        .filter(|(x, _, _)| x.0.x < -0.045 && x.0.y < 0.0)
+        .map(|(x, r, _)| (x.0.x, r.0))
+        .collect();
+    assert!(
+        behind.len() >= 10,
+        "{} floor particles behind",
+        behind.len()
+    );
+    for (x, rho) in behind {
+        assert_eq!(rho, p.rho0, "floor particle at x = {x}: rho = {rho}");
+    }
 }

@@ -443,7 +443,7 @@ pub fn build(p: &FluidSceneParams, dt: f64, stats_every: u64) -> SimResult<Simul
         };
         let e = plugin.spawn(&mut sim.world, x, v2(b.velocity), rho, rho * dx * dx);
         sim.world
-            .insert_one(e, (Origin(x), FreeSurfacePlugin::component()))
+            .insert(e, (Origin(x), FreeSurfacePlugin::component()))
             .expect("just spawned");
     }
     match p.boundary {

@@ -36,9 +36,12 @@ impl RateTerms {
     }
 
     /// (m_b v_ab . grad W, the diffusion sum's term) of a pair with (m_b, V_b), (rho_a, rho_b),
-    /// (F, r^2, 1 / (r^2 + eta^2)).
+    /// (F, r^2, 1 / (r^2 + eta^2)), and whether a and b are fluid.
     /// Diffusion acts between fluid particles only, as DualSPHysics: a wall particle's density
-    /// is its own (dynamic boundaries) or imposed (ghosts).
+    /// is its own (dynamic boundaries) or imposed (ghosts). Two wall particles do not change
+    /// each other's density (as in DualSPHysics): at rest they could not, and walls that move
+    /// past one another (a sliding floor under a fixed side wall) would otherwise compress each
+    /// other without end (the density never falls below rho0).
     #[inline]
     pub(crate) fn pair(
         &self,
@@ -47,10 +50,13 @@ impl RateTerms {
         v_ab: DVec2,
         x_ab: DVec2,
         (fr, r2, inv_d): (f64, f64, f64),
-        both_fluid: bool,
+        (a_fluid, b_fluid): (bool, bool),
     ) -> (f64, f64) {
+        if !(a_fluid || b_fluid) {
+            return (0.0, 0.0);
+        }
         let d = m_b * v_ab.dot(x_ab * fr);
-        if self.diffusion > 0.0 && both_fluid {
+        if self.diffusion > 0.0 && a_fluid && b_fluid {
             let hydro = self.hydro_scale * self.gravity.dot(x_ab);
             let psi = (rho_a - rho_b) - hydro;
             (d, vol_b * psi * r2 * fr * inv_d)
@@ -121,7 +127,7 @@ impl System for Continuity {
                             vel[a].0 - v_b,
                             x_ab,
                             (fr, r2, 1.0 / (r2 + eta2)),
-                            fluid[a] && fluid[bi],
+                            (fluid[a], fluid[bi]),
                         );
                         d += dd;
                         diff += df;

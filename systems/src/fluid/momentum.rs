@@ -522,7 +522,7 @@ impl Sums {
                 v_ab,
                 x_ab,
                 (fr, r2, inv_d),
-                na.fluid && b.fluid,
+                (na.fluid, b.fluid),
             );
             self.d += dd;
             self.diff += df;
