@@ -199,3 +199,106 @@ fn walls_moving_past_each_other_leave_each_other_alone() {
         assert_eq!(rho, p.rho0, "floor particle at x = {x}: rho = {rho}");
     }
 }
+
+/// A floor sliding along itself (`slide`) drags the water above it as in Stokes' first problem,
+/// u(y, t) = U erfc(y / (2 sqrt(nu t))), whose momentum per unit floor length is
+/// U 2 sqrt(nu t / pi). A pool 1 m long and 0.15 m deep (dx = 1 cm, no gravity), nu = 1e-3 m^2/s,
+/// U = 0.1 m/s, to t = 0.2 s (2 sqrt(nu t) = 2.8 cm), measured in its middle fifth: the sound
+/// speed is 2 m/s (20 U), so that the end walls' pressure (the return flow of a closed pool) has
+/// not reached the middle by then. The momentum in the lowest 6 cm: measured 0.78 of Stokes'
+/// (0.89 at dx = 5 mm: the wall's drag converges; DBC walls hold a no-slip condition only to
+/// within about a particle spacing); the band 0.7-1.05. Five spacings up, u is Stokes' to 0.01 U
+/// (measured 0.021 U against 0.024 U). A floor at rest drags nothing.
+#[test]
+fn a_sliding_floor_drags_the_water_as_stokes_first_problem() {
+    use sph_cases::dam_break::Stiffness;
+    use sph_cases::fluid_scene::{Block, Wall};
+    let (scene, base) = example("piston-wavemaker.ron", &[]);
+    let (u, nu, t_end, dx) = (0.1, 1e-3, 0.2, 0.01);
+    let profile = |motion: Motion| {
+        let mut p = base.clone();
+        p.dx = dx;
+        p.nu = nu;
+        p.gravity = (0.0, 0.0);
+        p.stiffness = Stiffness::SoundSpeed(2.0);
+        p.blocks = vec![Block {
+            min: (0.0, 0.0),
+            max: (1.0, 0.15),
+            velocity: (0.0, 0.0),
+        }];
+        let wall = |points: Vec<(f64, f64)>, motion| Wall {
+            points,
+            closed: false,
+            motion,
+        };
+        p.walls = vec![
+            // The floor runs on under the end walls (walls of different motions are separate
+            // rows of particles, joined at no corner).
+            wall(vec![(-0.05, 0.0), (1.05, 0.0)], motion),
+            wall(vec![(1.0, 0.0), (1.0, 0.3)], Motion::Fixed),
+            wall(vec![(0.0, 0.3), (0.0, 0.0)], Motion::Fixed),
+        ];
+        p.domain = Some(((0.0, 0.0), (1.0, 0.3)));
+        p.gauges.clear();
+        let mut sim = fluid_scene::build(&p, scene.dt, 100).unwrap();
+        let walls = |sim: &Simulation| -> Vec<DVec2> {
+            let mut q = sim.world.query::<(&Position, &DynamicBoundary)>();
+            q.iter().map(|(x, _)| x.0).collect()
+        };
+        let before = walls(&sim);
+        sim.start().unwrap();
+        while sim.clock().time < t_end - 1e-9 {
+            sim.step().unwrap();
+        }
+        sim.finish().unwrap();
+        assert_eq!(before, walls(&sim), "wall particles moved");
+        // Each row of the initial lattice (by where its particles started), in the middle fifth:
+        // its mean height and mean u.
+        let row = |j: usize| {
+            let mut q = sim.world.query::<(&Position, &Velocity, &Origin, &Fluid)>();
+            let v: Vec<(f64, f64)> = q
+                .iter()
+                .filter(|(_, _, o, _)| ((o.0.y / dx) - 0.5).round() as usize == j)
+                .filter(|(_, _, o, _)| o.0.x > 0.4 && o.0.x < 0.6)
+                .map(|(x, v, _, _)| (x.0.y, v.0.x))
+                .collect();
+            let n = v.len() as f64;
+            let mean = |f: fn(&(f64, f64)) -> f64| v.iter().map(f).sum::<f64>() / n;
+            (mean(|p| p.0), mean(|p| p.1))
+        };
+        (sim.clock().time, (0..6).map(row).collect::<Vec<_>>())
+    };
+    let (t, rows) = profile(Motion::Slide { velocity: (u, 0.0) });
+    let momentum: f64 = rows.iter().map(|r| r.1 * dx).sum();
+    let stokes = u * 2.0 * (nu * t / std::f64::consts::PI).sqrt();
+    let ratio = momentum / stokes;
+    assert!(
+        (0.7..=1.05).contains(&ratio),
+        "momentum {momentum:e} m^2/s against Stokes' {stokes:e} ({ratio}); rows {rows:?}"
+    );
+    let (y, u4) = rows[4];
+    let u4_stokes = u * erfc(y / (2.0 * (nu * t).sqrt()));
+    assert!(
+        (u4 - u4_stokes).abs() < 0.01 * u,
+        "at y = {y}: u = {u4} against Stokes' {u4_stokes}"
+    );
+    let (_, still) = profile(Motion::Fixed);
+    assert!(
+        still.iter().all(|r| r.1.abs() < 1e-9),
+        "a floor at rest moved the water: {still:?}"
+    );
+}
+
+/// The complementary error function (Abramowitz & Stegun 7.1.26: |error| < 1.5e-7).
+fn erfc(x: f64) -> f64 {
+    let t = 1.0 / (1.0 + 0.3275911 * x.abs());
+    let poly = t
+        * (0.254829592
+            + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429))));
+    let e = poly * (-x * x).exp();
+    if x >= 0.0 {
+        e
+    } else {
+        2.0 - e
+    }
+}

@@ -1,7 +1,8 @@
 //! Prescribed rigid motion of boundary particles: a piston or a flap wavemaker, a tank carried at
-//! a constant velocity. The position of each moving particle is a function of time and of where it
-//! rests (`PrescribedMotion::rest`), evaluated exactly at every step, so nothing drifts and a run
-//! restored from a logged frame places the walls where the original run had them.
+//! a constant velocity, a lid or belt sliding along itself. The position of each moving particle
+//! is a function of time and of where it rests (`PrescribedMotion::rest`), evaluated exactly at
+//! every step, so nothing drifts and a run restored from a logged frame places the walls where the
+//! original run had them.
 //!
 //! The velocity given to the particles is the motion's time derivative: the fluid sees it through
 //! the continuity equation and the artificial viscosity, as it sees any neighbour's velocity.
@@ -21,6 +22,9 @@ pub enum Motion {
     Fixed,
     /// x(t) = x0 + velocity t.
     Translation { velocity: (f64, f64) },
+    /// In place, moving along itself at `velocity`: a belt, a lid dragging the fluid (the
+    /// particles keep their positions and carry the velocity; give it along the wall).
+    Slide { velocity: (f64, f64) },
     /// A piston: x(t) = x0 + direction s(t), s(t) = amplitude sin(2 pi t / period) (the stroke is
     /// twice the amplitude); `direction` is normalised.
     Piston {
@@ -64,6 +68,7 @@ impl Motion {
         match *self {
             Motion::Fixed => (rest, DVec2::ZERO),
             Motion::Translation { velocity } => (rest + v2(velocity) * t, v2(velocity)),
+            Motion::Slide { velocity } => (rest, v2(velocity)),
             Motion::Piston {
                 direction,
                 amplitude,
@@ -110,7 +115,7 @@ impl Motion {
         };
         match *self {
             Motion::Fixed => Ok(()),
-            Motion::Translation { velocity } => {
+            Motion::Translation { velocity } | Motion::Slide { velocity } => {
                 if finite2(velocity) {
                     Ok(())
                 } else {
@@ -300,6 +305,11 @@ mod tests {
         assert!((x.y - rest.y - 0.1).abs() < 1e-12, "{x:?}");
         let (x, _) = piston.at(rest, 3.0);
         assert!((x - rest).length() < 1e-12, "{x:?}");
+        // A sliding wall stays where it is and carries its velocity.
+        let slide = Motion::Slide {
+            velocity: (0.5, 0.0),
+        };
+        assert_eq!(slide.at(rest, 7.0), (rest, DVec2::new(0.5, 0.0)));
     }
 
     #[test]
