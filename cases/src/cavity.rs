@@ -792,9 +792,9 @@ fn solve3(m: &[[f64; 3]; 3], rhs: &[DVec2; 3]) -> Option<DVec2> {
 #[derive(Clone, Debug)]
 pub struct StreamFunction {
     pub m: usize,
-    /// psi[j][i] at (i, j) / (m - 1) in units of L.
+    /// `psi[j][i]` at (i, j) / (m - 1) in units of L.
     pub psi: Vec<Vec<f64>>,
-    /// Velocity / U at the nodes, [j][i].
+    /// Velocity / U at the nodes, `[j][i]`.
     pub vel: Vec<Vec<DVec2>>,
 }
 
