@@ -89,6 +89,7 @@ fn blocks_outside_the_domain_or_in_a_wall_are_refused() {
         min: (0.5, 0.1),
         max: (0.7, 0.2),
         velocity: (0.0, 0.0),
+        clip: false,
     });
     let (field, msg) = refused(&p);
     assert_eq!(field, "blocks[1].min");
@@ -99,6 +100,7 @@ fn blocks_outside_the_domain_or_in_a_wall_are_refused() {
         min: (0.28, 0.0),
         max: (0.33, 0.02),
         velocity: (0.0, 0.0),
+        clip: false,
     });
     let (field, msg) = refused(&p);
     assert_eq!(field, "blocks[1].min");
@@ -109,6 +111,7 @@ fn blocks_outside_the_domain_or_in_a_wall_are_refused() {
         min: (0.315, 0.0),
         max: (0.4, 0.04),
         velocity: (0.0, 0.0),
+        clip: false,
     });
     let (field, msg) = refused(&p);
     assert_eq!(field, "blocks[1].min");
@@ -176,4 +179,68 @@ fn bad_motions_and_gauges_are_refused() {
     let mut p = base;
     p.gauges[1].x = 7.0;
     assert_eq!(refused(&p).0, "gauges[1].x");
+}
+
+/// A block clipped by the walls (`clip: true`) fills only the fluid side: water 0.1 m deep over a
+/// flume whose floor turns into a 1:5 beach at x = 1 m. Every particle starts on the fluid side
+/// and at least dx/2 from every wall; their count is the water's area over dx^2 (0.125 m^2 less
+/// the dx/2 strip along the beach, 0.0026 m^2: 1224.5; measured 1225) to 2 %; without `clip` the same
+/// scene is refused, naming the block. Run 0.3 s as the piston example (it makes its waves): no
+/// fluid leaves the flume or gets under the beach, mass exact.
+#[test]
+fn a_clipped_block_fills_water_over_a_beach() {
+    use sph_systems::motion::Motion;
+    let (scene, mut p) = example("piston-wavemaker.ron", &[]);
+    p.walls[1].points = vec![(-0.1, 0.0), (1.0, 0.0), (2.0, 0.2), (2.0, 0.3)];
+    p.blocks[0].clip = true;
+    p.gauges.clear();
+    assert!(p.validate().is_ok(), "{:?}", p.validate());
+    let particles = p.particles();
+    let beach =
+        sph_systems::walls::Segment::new(glam::DVec2::new(1.0, 0.0), glam::DVec2::new(2.0, 0.2));
+    for (_, x) in &particles {
+        assert!(beach.side(*x) >= 0.0, "{x:?} under the beach");
+        for (_, s) in p.segments() {
+            assert!(
+                s.distance(*x) >= 0.5 * p.dx - 1e-12,
+                "{x:?} too close to a wall"
+            );
+        }
+    }
+    let expected = (0.125 - 0.5 * p.dx * (0.5f64.powi(2) + 0.1f64.powi(2)).sqrt()) / (p.dx * p.dx);
+    let n = particles.len() as f64;
+    assert!(
+        (n / expected - 1.0).abs() < 0.02,
+        "{n} particles, {expected} expected"
+    );
+    let mut refused = p.clone();
+    refused.blocks[0].clip = false;
+    let (field, msg) = refused.validate().expect_err("the beach cuts the block");
+    assert_eq!(field, "blocks[0].min");
+    assert!(msg.contains("clip: true"), "{msg}");
+    assert!(matches!(p.walls[0].motion, Motion::Piston { .. }));
+    let mut sim = fluid_scene::build(&p, scene.dt, 100).unwrap();
+    sim.start().unwrap();
+    let m0 = fluid_scene::figures(&sim.world, p.domain(), DVec2::ZERO).mass;
+    while sim.clock().time < 0.3 {
+        sim.step().unwrap();
+        let f = fluid_scene::figures(&sim.world, p.domain(), DVec2::ZERO);
+        assert_eq!(
+            f.outside,
+            0,
+            "fluid left the flume at t = {}",
+            sim.clock().time
+        );
+    }
+    let under = sim
+        .world
+        .query::<(&Position, &Fluid)>()
+        .iter()
+        .filter(|(x, _)| beach.side(x.0) < 0.0 && x.0.x > 1.0)
+        .count();
+    assert_eq!(under, 0, "fluid under the beach");
+    assert_eq!(
+        fluid_scene::figures(&sim.world, p.domain(), DVec2::ZERO).mass,
+        m0
+    );
 }

@@ -225,6 +225,7 @@ fn a_sliding_floor_drags_the_water_as_stokes_first_problem() {
             min: (0.0, 0.0),
             max: (1.0, 0.15),
             velocity: (0.0, 0.0),
+            clip: false,
         }];
         let wall = |points: Vec<(f64, f64)>, motion| Wall {
             points,

@@ -31,6 +31,10 @@ pub struct Block {
     /// Initial velocity, m/s.
     #[serde(default)]
     pub velocity: (f64, f64),
+    /// Keep only the lattice points on the fluid side of the walls and at least dx/2 from them,
+    /// instead of refusing the scene: water over a sloping beach, around an obstacle.
+    #[serde(default)]
+    pub clip: bool,
 }
 
 /// A wall: a polyline with the fluid on its left (going round a tank counter-clockwise).
@@ -281,7 +285,15 @@ impl FluidSceneParams {
         if !(cfl > 0.0 && cfl <= 1.0) {
             return Err(("cfl".into(), format!("must be in (0, 1], got {cfl}")));
         }
-        self.check_overlaps()
+        self.check_overlaps()?;
+        if self.particles().is_empty() {
+            return Err((
+                "blocks".into(),
+                "no fluid particle is left once the clipped blocks drop those outside the walls"
+                    .into(),
+            ));
+        }
+        Ok(())
     }
 
     /// No fluid particle may sit on the far side of a wall or closer than dx/2 to it: there
@@ -289,37 +301,47 @@ impl FluidSceneParams {
     /// start beyond the reflection plane (geometric walls).
     fn check_overlaps(&self) -> Result<(), Invalid> {
         let segments = self.segments();
-        let tol = 1e-9 * self.dx;
-        for (i, x) in self.particles() {
-            let (mut best, mut d_best) = (Vec::new(), f64::INFINITY);
-            for (k, (w, s)) in segments.iter().enumerate() {
-                let d = s.distance(x);
-                if d < d_best - tol {
-                    (best, d_best) = (vec![(k, *w)], d);
-                } else if d <= d_best + tol {
-                    best.push((k, *w));
-                }
-            }
-            let wrong_side = best.iter().find(|(k, _)| segments[*k].1.side(x) < 0.0);
-            let (reason, wall) = if let Some((_, w)) = wrong_side {
-                ("lies on the far side of", *w)
-            } else if d_best < 0.5 * self.dx - tol {
-                (
-                    "is closer than dx/2 to (it would overlap the wall)",
-                    best[0].1,
-                )
-            } else {
+        for (i, x) in self.lattice() {
+            if self.blocks[i].clip {
                 continue;
-            };
-            return Err((
-                format!("blocks[{i}].min"),
-                format!(
-                    "a fluid particle at ({:.6}, {:.6}) {reason} walls[{wall}] (walls keep the fluid on their left: go round a tank counter-clockwise)",
-                    x.x, x.y
-                ),
-            ));
+            }
+            if let Some((reason, wall)) = self.misplaced(x, &segments) {
+                return Err((
+                    format!("blocks[{i}].min"),
+                    format!(
+                        "a fluid particle at ({:.6}, {:.6}) {reason} walls[{wall}] (walls keep the fluid on their left: go round a tank counter-clockwise; or set `clip: true` on the block to drop such particles)",
+                        x.x, x.y
+                    ),
+                ));
+            }
         }
         Ok(())
+    }
+
+    /// Why a fluid particle at x may not start there (on the far side of the nearest wall, or
+    /// closer than dx/2 to it), and which wall; None where it may.
+    fn misplaced(&self, x: DVec2, segments: &[(usize, Segment)]) -> Option<(&'static str, usize)> {
+        let tol = 1e-9 * self.dx;
+        let (mut best, mut d_best) = (Vec::new(), f64::INFINITY);
+        for (k, (w, s)) in segments.iter().enumerate() {
+            let d = s.distance(x);
+            if d < d_best - tol {
+                (best, d_best) = (vec![(k, *w)], d);
+            } else if d <= d_best + tol {
+                best.push((k, *w));
+            }
+        }
+        let wrong_side = best.iter().find(|(k, _)| segments[*k].1.side(x) < 0.0);
+        if let Some((_, w)) = wrong_side {
+            Some(("lies on the far side of", *w))
+        } else if d_best < 0.5 * self.dx - tol {
+            Some((
+                "is closer than dx/2 to (it would overlap the wall)",
+                best[0].1,
+            ))
+        } else {
+            None
+        }
     }
 
     /// The wall segments, each with the index of its wall.
@@ -342,8 +364,18 @@ impl FluidSceneParams {
         (lo, lo + ((hi - lo) / self.dx).round() * self.dx)
     }
 
-    /// The fluid particles' positions, each with the index of its block.
+    /// The fluid particles' positions, each with the index of its block: every block's lattice,
+    /// less the points a clipped block drops.
     pub fn particles(&self) -> Vec<(usize, DVec2)> {
+        let segments = self.segments();
+        self.lattice()
+            .into_iter()
+            .filter(|&(i, x)| !self.blocks[i].clip || self.misplaced(x, &segments).is_none())
+            .collect()
+    }
+
+    /// Every block's lattice points, each with the index of its block.
+    fn lattice(&self) -> Vec<(usize, DVec2)> {
         let mut out = Vec::new();
         for (i, b) in self.blocks.iter().enumerate() {
             let (lo, hi) = (v2(b.min), v2(b.max));
