@@ -181,8 +181,8 @@ fn bad_motions_and_gauges_are_refused() {
     assert_eq!(refused(&p).0, "gauges[1].x");
 }
 
-/// A block clipped by the walls (`clip: true`) fills only the fluid side: water 0.1 m deep over a
-/// flume whose floor turns into a 1:5 beach at x = 1 m. Every particle starts on the fluid side
+/// A block clipped by the walls (`clip: true`) fills only the fluid side: the waves-on-a-beach
+/// example, water 0.1 m deep over a flume whose floor turns into a 1:5 beach at x = 1 m. Every particle starts on the fluid side
 /// and at least dx/2 from every wall; their count is the water's area over dx^2 (0.125 m^2 less
 /// the dx/2 strip along the beach, 0.0026 m^2: 1224.5; measured 1225) to 2 %; without `clip` the same
 /// scene is refused, naming the block. Run 0.3 s as the piston example (it makes its waves): no
@@ -190,10 +190,8 @@ fn bad_motions_and_gauges_are_refused() {
 #[test]
 fn a_clipped_block_fills_water_over_a_beach() {
     use sph_systems::motion::Motion;
-    let (scene, mut p) = example("piston-wavemaker.ron", &[]);
-    p.walls[1].points = vec![(-0.1, 0.0), (1.0, 0.0), (2.0, 0.2), (2.0, 0.3)];
-    p.blocks[0].clip = true;
-    p.gauges.clear();
+    let (scene, p) = example("waves-on-a-beach.ron", &[]);
+    assert!(p.blocks[0].clip);
     assert!(p.validate().is_ok(), "{:?}", p.validate());
     let particles = p.particles();
     let beach =
