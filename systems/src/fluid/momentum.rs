@@ -139,8 +139,10 @@ impl System for Momentum {
                         av_wall,
                         two_nu,
                     };
-                    // A scaled viscosity at the walls gets its own copy of the loop, so that
-                    // the usual case (factor 1) does not pay for the choice at every pair.
+                    // Fluid rows of the dam break and free-form scenes go through the SIMD lanes
+                    // (`row_sums_lanes`); the others through the scalar loop. A scaled viscosity
+                    // at the walls gets its own copy of either, so that the usual case (factor 1)
+                    // does not pay for the choice at every pair.
                     let lanes = want_acc && want_rate && av > 0.0;
                     let acc = match (f.gradient, wall_factor) {
                         (PressureGradient::Symmetric, w) if lanes => {
