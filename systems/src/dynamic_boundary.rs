@@ -110,10 +110,14 @@ impl Plugin for DynamicBoundaryPlugin {
             sim.world.spawn_batch(batch).for_each(drop);
         } else {
             let motion = Motions::add(sim, self.motion);
+            // The same components and the motion, as one bundle (hecs spawns flat tuples).
             let batch: Vec<_> = positions
                 .into_iter()
-                .map(|x| (particle(x), PrescribedMotion { rest: x, motion }))
-                .map(|(p, m)| (p.0, p.1, p.2, p.3, p.4, p.5, p.6, m))
+                .map(|x| {
+                    let (kind, pos, vel, m, rho, rate, p) = particle(x);
+                    let moving = PrescribedMotion { rest: x, motion };
+                    (kind, pos, vel, m, rho, rate, p, moving)
+                })
                 .collect();
             sim.world.spawn_batch(batch).for_each(drop);
         }
