@@ -62,10 +62,16 @@ pub fn report_run(
         .iter()
         .map(|(x, pr, _)| (x.0.x, x.0.y, pr.0))
         .collect();
+    // Moving walls where their motion has them at the end.
+    let t = outcome.sim.clock().time;
     let walls: Vec<plot::Segment> = p
         .segments()
         .iter()
-        .map(|(_, s)| ((s.a.x, s.a.y), (s.b.x, s.b.y)))
+        .map(|(i, s)| {
+            let motion = &p.walls[*i].motion;
+            let (a, b) = (motion.at(s.a, t).0, motion.at(s.b, t).0);
+            ((a.x, a.y), (b.x, b.y))
+        })
         .collect();
     plot::field_png(
         &out.join("final.png"),
