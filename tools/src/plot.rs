@@ -421,6 +421,7 @@ pub fn line_chart(path: &Path, axes: &Axes, series: &[Series]) -> Result<()> {
     let ctx = LineCtx {
         axes,
         series,
+        legend: legend_corner(&runs, (&xr, axes.log_x), (&yr, axes.log_y)),
         runs: &runs,
         x_fmt: axis_formatter(&xr, axes.log_x),
         y_fmt: axis_formatter(&yr, axes.log_y),
@@ -451,9 +452,64 @@ fn log_coord(r: Range<f64>) -> WithKeyPoints<LogCoord<f64>> {
     r.log_scale().with_key_points(bold).with_light_points(light)
 }
 
+/// The corner of the plot the legend covers least data in: the curves are sampled along their
+/// segments (in the axes' own scales) and counted in a box at each corner, about the size of a
+/// legend of a few lines; ties go to the upper right.
+fn legend_corner(
+    runs: &[Vec<Vec<(f64, f64)>>],
+    (xr, log_x): (&Range<f64>, bool),
+    (yr, log_y): (&Range<f64>, bool),
+) -> SeriesLabelPosition {
+    let unit = |v: f64, r: &Range<f64>, log: bool| {
+        if log {
+            (v.ln() - r.start.ln()) / (r.end.ln() - r.start.ln())
+        } else {
+            (v - r.start) / (r.end - r.start)
+        }
+    };
+    let mut counts = [0usize; 4];
+    let mut count = |(x, y): (f64, f64)| {
+        let (u, v) = (unit(x, xr, log_x), unit(y, yr, log_y));
+        let (right, left) = (u >= 0.5, u <= 0.5);
+        let (upper, lower) = (v >= 0.65, v <= 0.35);
+        for (i, inside) in [upper && right, upper && left, lower && right, lower && left]
+            .into_iter()
+            .enumerate()
+        {
+            counts[i] += inside as usize;
+        }
+    };
+    for run in runs.iter().flatten() {
+        if let [p] = run.as_slice() {
+            count(*p);
+        }
+        for w in run.windows(2) {
+            for k in 0..16 {
+                let t = k as f64 / 16.0;
+                count((
+                    w[0].0 + t * (w[1].0 - w[0].0),
+                    w[0].1 + t * (w[1].1 - w[0].1),
+                ));
+            }
+        }
+        if let (true, Some(p)) = (run.len() > 1, run.last()) {
+            count(*p);
+        }
+    }
+    let corners = [
+        SeriesLabelPosition::UpperRight,
+        SeriesLabelPosition::UpperLeft,
+        SeriesLabelPosition::LowerRight,
+        SeriesLabelPosition::LowerLeft,
+    ];
+    let best = (0..4).min_by_key(|&i| (counts[i], i)).unwrap_or(0);
+    corners[best].clone()
+}
+
 struct LineCtx<'s> {
     axes: &'s Axes,
     series: &'s [Series],
+    legend: SeriesLabelPosition,
     runs: &'s [Vec<Vec<(f64, f64)>>],
     x_fmt: TickFormatter,
     y_fmt: TickFormatter,
@@ -535,7 +591,7 @@ impl LineCtx<'_> {
                 .label_font(font(18))
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK.mix(0.5))
-                .position(SeriesLabelPosition::UpperRight)
+                .position(self.legend.clone())
                 .draw()
                 .map_err(plot_err)?;
         }
