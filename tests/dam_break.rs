@@ -262,3 +262,16 @@ fn the_wall_viscosity_factor_acts_between_fluid_and_boundary_particles_only() {
     let (field, _) = p.validate().unwrap_err();
     assert_eq!(field, "dynamic.wall_viscosity");
 }
+
+/// The resolution study's spacings are checked as the scene's own: a spacing that gives no
+/// particle, or more than the engine takes, is refused naming `sweep_dx`.
+#[test]
+fn bad_sweep_spacings_are_refused() {
+    let mut p = params(Boundary::Geometric, 0.0286);
+    assert!(p.validate().is_ok());
+    for bad in [0.0, -0.01, 5.0, 1e-4, f64::NAN] {
+        p.sweep_dx = vec![0.02, bad];
+        let (field, msg) = p.validate().unwrap_err();
+        assert_eq!(field, "sweep_dx", "{bad}: {msg}");
+    }
+}

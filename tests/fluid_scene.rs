@@ -159,7 +159,8 @@ fn the_obstacle_example_holds_its_water() {
 }
 
 /// Moving walls and gauges are checked with the rest: a moving wall needs dynamic walls, a
-/// piston's period must be positive, a gauge must lie in the domain; each error names its field.
+/// piston's period must be positive, a gauge must lie in the domain, ghost-node walls need
+/// dynamic walls; each error names its field.
 #[test]
 fn bad_motions_and_gauges_are_refused() {
     use sph_systems::motion::Motion;
@@ -176,9 +177,17 @@ fn bad_motions_and_gauges_are_refused() {
     };
     *period = 0.0;
     assert_eq!(refused(&p).0, "walls[0].motion.period");
-    let mut p = base;
+    let mut p = base.clone();
     p.gauges[1].x = 7.0;
     assert_eq!(refused(&p).0, "gauges[1].x");
+    // Ghost-node walls are dynamic boundary particles.
+    let mut p = base;
+    p.walls.iter_mut().for_each(|w| w.motion = Motion::Fixed);
+    p.boundary = Boundary::Geometric;
+    p.wall_density = sph_systems::dynamic_boundary::BoundaryDensityModel::GhostNode;
+    let (field, msg) = refused(&p);
+    assert_eq!(field, "wall_density");
+    assert!(msg.contains("boundary: dynamic"), "{msg}");
 }
 
 /// A block clipped by the walls (`clip: true`) fills only the fluid side: the waves-on-a-beach

@@ -95,18 +95,25 @@ fn a_dam_break_resumed_from_a_frame_continues_bit_for_bit() {
     let sph_cases::Case::DamBreak(base) = scene.case else {
         unreachable!()
     };
-    for boundary in [Boundary::Geometric, Boundary::Dynamic] {
+    use sph_systems::dynamic_boundary::BoundaryDensityModel as D;
+    for (boundary, density) in [
+        (Boundary::Geometric, D::Continuity),
+        (Boundary::Dynamic, D::Continuity),
+        (Boundary::Dynamic, D::GhostNode),
+    ] {
         let mut p = base.clone();
         p.boundary = boundary;
         p.geometric.dx = 0.08;
         p.dynamic.dx = 0.08;
-        let label = format!("dam-{boundary:?}");
+        p.dynamic.density = density;
+        let label = format!("dam-{boundary:?}-{density:?}");
         resumes_bit_for_bit(&label, || build(&p, 2e-4, 50).unwrap(), 50, 1500, 500);
     }
 }
 
 /// The same with a moving wall (the piston-wavemaker example at dx = 2 cm): a restored run puts
-/// the piston where its motion has it at the logged time, from the logged rest positions.
+/// the piston where its motion has it at the logged time, from the logged rest positions (and,
+/// with ghost-node walls, the piston's ghost nodes from their logged rest positions).
 #[test]
 fn a_wavemaker_resumed_from_a_frame_continues_bit_for_bit() {
     use sph_cases::fluid_scene::build;
@@ -116,11 +123,20 @@ fn a_wavemaker_resumed_from_a_frame_continues_bit_for_bit() {
     );
     let sets = [("dx".to_string(), "0.02".to_string())];
     let (scene, _) = sph_cases::load_scene(path, &sets).unwrap();
-    let sph_cases::Case::Fluid(p) = scene.case else {
+    let sph_cases::Case::Fluid(mut p) = scene.case else {
         unreachable!()
     };
     resumes_bit_for_bit(
         "wavemaker",
+        || build(&p, scene.dt, 50).unwrap(),
+        50,
+        1500,
+        500,
+    );
+    // With ghost-node walls, whose nodes move with the piston.
+    p.wall_density = sph_systems::dynamic_boundary::BoundaryDensityModel::GhostNode;
+    resumes_bit_for_bit(
+        "wavemaker-ghost-nodes",
         || build(&p, scene.dt, 50).unwrap(),
         50,
         1500,

@@ -12,7 +12,7 @@
 
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
-use sph_systems::dynamic_boundary::DynamicBoundaryPlugin;
+use sph_systems::dynamic_boundary::{BoundaryDensityModel, DynamicBoundaryPlugin};
 use sph_systems::fluid::{
     DensityRates, FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel,
     TimeStepping,
@@ -151,6 +151,10 @@ pub struct DynamicSettings {
     /// ViscoBoundFactor; 1, its default, when absent from a scene).
     #[serde(default = "one")]
     pub wall_viscosity: f64,
+    /// The boundary particles' density: `continuity` (DBC, the paper's SPHysics run) or
+    /// `ghost_node` (mDBC: from the fluid at their mirror images across the wall line).
+    #[serde(default)]
+    pub density: BoundaryDensityModel,
 }
 
 pub(crate) fn one() -> f64 {
@@ -182,6 +186,13 @@ pub struct DamBreakParams {
     pub free_surface_threshold: f64,
     /// Times at which to keep snapshots of the particles (the paper's Fig. 14: 0.4 and 0.8 s).
     pub snapshot_times: Vec<f64>,
+    /// `--sweep`: the spacings (m) of the resolution study, both treatments at each.
+    #[serde(default = "default_sweep_dx")]
+    pub sweep_dx: Vec<f64>,
+}
+
+fn default_sweep_dx() -> Vec<f64> {
+    vec![0.02, 0.0143, 0.01]
 }
 
 pub(crate) fn positive(field: &'static str, v: f64) -> Result<(), (&'static str, String)> {
@@ -252,6 +263,15 @@ impl DamBreakParams {
         ] {
             if !(c > 0.0 && c <= 1.0) {
                 return Err((f, format!("must be in (0, 1], got {c}")));
+            }
+        }
+        for &dx in &self.sweep_dx {
+            let n = (self.column_width / dx).round() * (self.column_height / dx).round();
+            if !(dx > 0.0 && (1.0..=4e6).contains(&n)) {
+                return Err((
+                    "sweep_dx",
+                    format!("{dx} m gives {n} fluid particles; each must give from 1 to 4e6"),
+                ));
             }
         }
         if let Some(t) = self.snapshot_times.iter().find(|t| !(**t >= 0.0)) {
@@ -434,6 +454,7 @@ pub fn build_with(
             layers: p.dynamic.layers,
             rho0: p.rho0,
             motion: Motion::Fixed,
+            density: p.dynamic.density,
         })?;
     }
     sim.add_plugin(&NeighbourPlugin {

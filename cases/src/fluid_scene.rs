@@ -10,7 +10,7 @@
 use crate::dam_break::{Boundary, CommonSettings, Stiffness};
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
-use sph_systems::dynamic_boundary::DynamicBoundaryPlugin;
+use sph_systems::dynamic_boundary::{BoundaryDensityModel, DynamicBoundaryPlugin};
 use sph_systems::fluid::{
     DensityRates, FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel,
     TimeStepping,
@@ -81,6 +81,10 @@ pub struct FluidSceneParams {
     /// (DualSPHysics' ViscoBoundFactor; 1, its default, when absent).
     #[serde(default = "crate::dam_break::one")]
     pub wall_viscosity: f64,
+    /// Dynamic walls: the boundary particles' density, `continuity` (DBC) or `ghost_node`
+    /// (mDBC: from the fluid at their mirror images across the wall line).
+    #[serde(default)]
+    pub wall_density: BoundaryDensityModel,
     /// The region particles must stay in, ((x_min, y_min), (x_max, y_max)); a particle leaving
     /// it is counted (`outside`) and one far outside stops the run. Default: the bounding box
     /// of the walls and blocks.
@@ -175,6 +179,14 @@ impl FluidSceneParams {
         }
         if self.walls.is_empty() {
             return Err(("walls".into(), "a scene needs at least one wall".into()));
+        }
+        if self.wall_density != BoundaryDensityModel::Continuity
+            && self.boundary != Boundary::Dynamic
+        {
+            return Err((
+                "wall_density".into(),
+                "ghost-node walls are dynamic boundary particles: set `boundary: dynamic`".into(),
+            ));
         }
         for (i, w) in self.walls.iter().enumerate() {
             if w.points.len() < 2 {
@@ -491,6 +503,7 @@ pub fn build(p: &FluidSceneParams, dt: f64, stats_every: u64) -> SimResult<Simul
                 layers: p.layers,
                 rho0: p.rho0,
                 motion,
+                density: p.wall_density,
             };
             // The fixed walls as one plugin (consecutive pieces joined at their corners, as
             // before walls could move), then one per moving wall.

@@ -3,17 +3,37 @@
 //! state, like fluid, but whose position is fixed. A fluid particle that approaches them raises
 //! their density, and their pressure pushes it back through the ordinary momentum equation.
 //!
+//! `density`: by continuity (DBC, the paper's), or from the fluid at each particle's ghost node
+//! (mDBC, [`crate::ghost_node_density`]).
+//!
 //! Layout: `layers` staggered rows along each wall segment, row j at (j + 1) dx/2 outside the
 //! wall line and shifted by dx/2 along it from row j - 1, so that the fluid lattice (first row at
 //! dx/2 inside) continues into the wall and the wall surface lies on the segment.
 
+use crate::ghost_node_density::{GhostNode, GhostNodeDensity};
 use crate::motion::{Motion, Motions, PrescribedMotion};
 use crate::walls::Segment;
+use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
+
+/// How dynamic boundary particles get their density.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundaryDensityModel {
+    /// The continuity equation, as the fluid (DBC: SPHysics, the paper).
+    #[default]
+    Continuity,
+    /// From the fluid at the particle's ghost node across the wall line (mDBC, English et
+    /// al. 2022; DualSPHysics 5).
+    GhostNode,
+}
 
 /// Present once the boundary-density system is installed: a second plugin (walls with another
 /// motion) must not integrate the densities twice.
 struct BoundaryDensityInstalled;
+
+/// Present once the ghost-node density system is installed.
+struct GhostNodeDensityInstalled;
 
 pub struct DynamicBoundaryPlugin {
     /// Wall segments, fluid on their left; consecutive segments that share an end are joined
@@ -29,11 +49,22 @@ pub struct DynamicBoundaryPlugin {
     /// How these walls move (a piston, a flap); `Motion::Fixed` for walls at rest. A scene with
     /// walls of several motions adds one plugin per motion.
     pub motion: Motion,
+    pub density: BoundaryDensityModel,
 }
 
 impl DynamicBoundaryPlugin {
     /// The positions of the boundary particles.
     pub fn positions(&self) -> Vec<DVec2> {
+        self.layout().into_iter().map(|(x, _)| x).collect()
+    }
+
+    /// (position, ghost node) of every boundary particle: the ghost node is the particle's
+    /// mirror image across its wall line, or through the corner point for a corner particle.
+    /// Continuity walls take SPHysics' staggered rows; ghost-node walls continue the fluid's
+    /// lattice through the wall (rows at (j + 1/2) dx, corners filled), so that the fluid's
+    /// pressure continued into them is summed as it would be in fluid.
+    pub fn layout(&self) -> Vec<(DVec2, DVec2)> {
+        let lattice = self.density == BoundaryDensityModel::GhostNode;
         let mut out = Vec::new();
         let n_seg = self.walls.len();
         for (k, s) in self.walls.iter().enumerate() {
@@ -43,17 +74,35 @@ impl DynamicBoundaryPlugin {
             let step = s.length() / n as f64;
             let prev = (k + n_seg - 1) % n_seg;
             let joined_before = n_seg > 1 && (self.walls[prev].b - s.a).length() < 1e-9 * self.dx;
-            for j in 0..self.layers {
-                let off = (j + 1) as f64 * 0.5 * self.dx;
-                // Even rows sit between the lattice points, odd rows on them.
-                let shift = if j % 2 == 0 { 0.5 } else { 0.0 };
-                let count = if j % 2 == 0 { n } else { n + 1 };
-                for i in 0..count {
-                    out.push(s.a + along * ((i as f64 + shift) * step) + outward * off);
+            let o2 = -self.walls[prev].normal();
+            let depth = |j: usize| {
+                if lattice {
+                    (j as f64 + 0.5) * self.dx
+                } else {
+                    (j + 1) as f64 * 0.5 * self.dx
                 }
-                if joined_before {
-                    let o2 = -self.walls[prev].normal();
-                    out.push(s.a + (outward + o2) * off);
+            };
+            for j in 0..self.layers {
+                let off = depth(j);
+                // Staggered: even rows sit between the lattice points, odd rows on them.
+                let (shift, count) = if lattice || j % 2 == 0 {
+                    (0.5, n)
+                } else {
+                    (0.0, n + 1)
+                };
+                for i in 0..count {
+                    let x = s.a + along * ((i as f64 + shift) * step) + outward * off;
+                    out.push((x, x - outward * (2.0 * off)));
+                }
+                if joined_before && lattice {
+                    // The corner's block, row j against every row of the wall before.
+                    for m in 0..self.layers {
+                        let x = s.a + outward * off + o2 * depth(m);
+                        out.push((x, 2.0 * s.a - x));
+                    }
+                } else if joined_before {
+                    let x = s.a + (outward + o2) * off;
+                    out.push((x, 2.0 * s.a - x));
                 }
             }
         }
@@ -104,22 +153,30 @@ impl Plugin for DynamicBoundaryPlugin {
                 Pressure(0.0),
             )
         };
-        let positions = self.positions();
-        if self.motion.is_fixed() {
-            let batch: Vec<_> = positions.into_iter().map(particle).collect();
-            sim.world.spawn_batch(batch).for_each(drop);
-        } else {
-            let motion = Motions::add(sim, self.motion);
-            // The same components and the motion, as one bundle (hecs spawns flat tuples).
-            let batch: Vec<_> = positions
-                .into_iter()
-                .map(|x| {
-                    let (kind, pos, vel, m, rho, rate, p) = particle(x);
-                    let moving = PrescribedMotion { rest: x, motion };
-                    (kind, pos, vel, m, rho, rate, p, moving)
-                })
-                .collect();
-            sim.world.spawn_batch(batch).for_each(drop);
+        let layout = self.layout();
+        let motion = (!self.motion.is_fixed()).then(|| Motions::add(sim, self.motion));
+        let ghost_nodes = self.density == BoundaryDensityModel::GhostNode;
+        // One bundle per particle (hecs spawns flat tuples); the motion and the ghost node
+        // added where the plugin has them.
+        let mut entities = Vec::with_capacity(layout.len());
+        for &(x, _) in &layout {
+            entities.push(sim.world.spawn(particle(x)));
+        }
+        for (&e, &(x, ghost)) in entities.iter().zip(&layout) {
+            if let Some(motion) = motion {
+                let moving = PrescribedMotion { rest: x, motion };
+                sim.world.insert_one(e, moving).expect("just spawned");
+            }
+            if ghost_nodes {
+                sim.world
+                    .insert_one(e, GhostNode(ghost))
+                    .expect("just spawned");
+            }
+        }
+        if ghost_nodes && sim.resources.get::<GhostNodeDensityInstalled>().is_none() {
+            sim.resources.insert(GhostNodeDensityInstalled);
+            sim.registry_mut().register::<GhostNode>();
+            sim.add_system(Stage::BoundaryPre, GhostNodeDensity::new(self.rho0));
         }
         if sim.resources.get::<BoundaryDensityInstalled>().is_none() {
             sim.resources.insert(BoundaryDensityInstalled);
@@ -152,7 +209,10 @@ impl System for BoundaryDensity {
         let dt = res.expect::<Clock>().dt;
         let pass = res.get::<Substep>().map_or((0, 1), |s| (s.index, s.count));
         let rho0 = self.rho0;
-        let q = world.query_mut::<(&mut Density, &DensityRate, &DynamicBoundary)>();
+        // (Walls whose density comes from their ghost nodes are not integrated.)
+        let q = world
+            .query_mut::<(&mut Density, &DensityRate, &DynamicBoundary)>()
+            .without::<&GhostNode>();
         match pass {
             (_, 1) => {
                 for (rho, d, _) in q {
@@ -194,6 +254,7 @@ mod tests {
             layers,
             rho0: 1000.0,
             motion: Motion::Fixed,
+            density: BoundaryDensityModel::Continuity,
         }
     }
 

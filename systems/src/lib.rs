@@ -8,6 +8,7 @@ pub mod dynamic_boundary;
 pub mod fluid;
 pub mod free_surface;
 pub mod geometric_reflection;
+pub mod ghost_node_density;
 pub mod heat;
 pub mod lennard_jones;
 pub mod mirrored_thermal;

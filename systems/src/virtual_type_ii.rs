@@ -227,6 +227,35 @@ fn first_row_of_inverse(m: &[[f64; 3]; 3]) -> Option<[f64; 3]> {
     Some([c00 / det, c01 / det, c02 / det])
 }
 
+/// The solution c of M c = e for a symmetric 3 x 3 matrix (Cramer's rule, with the singularity
+/// test of [`first_row_of_inverse`]), or None if M is (nearly) singular.
+fn solve_symmetric(m: &[[f64; 3]; 3], e: [f64; 3], min_det: f64) -> Option<[f64; 3]> {
+    let c = [
+        [
+            m[1][1] * m[2][2] - m[1][2] * m[2][1],
+            m[1][2] * m[2][0] - m[1][0] * m[2][2],
+            m[1][0] * m[2][1] - m[1][1] * m[2][0],
+        ],
+        [
+            m[0][2] * m[2][1] - m[0][1] * m[2][2],
+            m[0][0] * m[2][2] - m[0][2] * m[2][0],
+            m[0][1] * m[2][0] - m[0][0] * m[2][1],
+        ],
+        [
+            m[0][1] * m[1][2] - m[0][2] * m[1][1],
+            m[0][2] * m[1][0] - m[0][0] * m[1][2],
+            m[0][0] * m[1][1] - m[0][1] * m[1][0],
+        ],
+    ];
+    let det = m[0][0] * c[0][0] + m[0][1] * c[0][1] + m[0][2] * c[0][2];
+    let scale = (m[0][0] * m[1][1] * m[2][2]).abs();
+    if !(det.abs() > min_det * scale) {
+        return None;
+    }
+    // M^-1 = C^T / det (C the cofactors).
+    Some([0, 1, 2].map(|i| (c[0][i] * e[0] + c[1][i] * e[1] + c[2][i] * e[2]) / det))
+}
+
 /// Appends to `terms` the weights (fluid frame index j, w_j, x_j - x) with which first-order
 /// moving least squares interpolates the fluid at the point `x`: f(x) = sum_j w_j f_j, exact
 /// for linear fields. Where the moment matrix is singular (too few fluid particles, all on a
@@ -237,6 +266,74 @@ pub(crate) fn mls_weights(
     x: DVec2,
     (fluid, mass, rho): (&[bool], &[Mass], &[Density]),
     terms: &mut Vec<(usize, f64, DVec2)>,
+) {
+    mls_fit(
+        ns,
+        kernel,
+        x,
+        (fluid, mass, rho),
+        terms,
+        first_row_of_inverse,
+    );
+}
+
+/// The least det(M) / (M00 M11 M22) for which a fit is extrapolated. The ratio is 1 for a full
+/// support, 0.7 / 0.49 at a node half a spacing inside a flat / right-angled fluid edge, 0.23
+/// at a node on a free surface and 0.03 half a spacing above it (cubic spline, h = 1.3 dx, a
+/// square lattice): extrapolated only from nodes within the fluid or on its surface; beyond,
+/// the fit is a guess from one side (a density 2.7 rho0 at a splash against a wall with the
+/// 1e-8 of interpolation, the dam break diverging).
+const EXTRAPOLATION_MIN_DET: f64 = 0.1;
+
+/// As [`mls_weights`], but the linear fit about `x` is evaluated at `at`: f(at) = f(x) +
+/// (at - x) . grad f(x), both from the fluid around `x` (the extrapolation of modified dynamic
+/// boundaries from their ghost nodes). Where the fit is poorly conditioned
+/// ([`EXTRAPOLATION_MIN_DET`]), Shepard's average at `x`. `terms` holds the fluid particles
+/// within the support of `x`, (j, d = x - x_j), in index order: [`near_terms`] finds them.
+pub(crate) fn mls_extrapolation_weights(
+    kernel: &Kernel,
+    (x, at): (DVec2, DVec2),
+    (mass, rho): (&[Mass], &[Density]),
+    terms: &mut [(usize, f64, DVec2)],
+) {
+    for t in terms.iter_mut() {
+        let (j, d) = (t.0, t.2);
+        *t = (j, kernel.w(d.length()) * mass[j].0 / rho[j].0, -d);
+    }
+    let d = at - x;
+    fit_weights(terms, |m| {
+        solve_symmetric(m, [1.0, d.x, d.y], EXTRAPOLATION_MIN_DET)
+    });
+}
+
+/// Appends to `terms` the fluid particles within the support of `x`, (j, 0, x - x_j), in
+/// index order.
+pub(crate) fn near_terms(
+    ns: &NeighbourState,
+    x: DVec2,
+    fluid: &[bool],
+    terms: &mut Vec<(usize, f64, DVec2)>,
+) {
+    let start = terms.len();
+    ns.for_each_near(x, |j, d| {
+        if fluid[j] {
+            terms.push((j, 0.0, d));
+        }
+    });
+    // Sum in index order, not in the grid's cell order: the result must not depend on when
+    // the grid was built (a resumed run builds it at another step).
+    terms[start..].sort_unstable_by_key(|t| t.0);
+}
+
+/// The weights of a linear fit about `x` whose coefficients `coefficients(M)` gives (None:
+/// Shepard's weights instead).
+fn mls_fit(
+    ns: &NeighbourState,
+    kernel: &Kernel,
+    x: DVec2,
+    (fluid, mass, rho): (&[bool], &[Mass], &[Density]),
+    terms: &mut Vec<(usize, f64, DVec2)>,
+    coefficients: impl Fn(&[[f64; 3]; 3]) -> Option<[f64; 3]>,
 ) {
     let start = terms.len();
     // f(x) = e1 . M^-1 sum_b V_b W_b f_b (1, d_b), with M = sum_b V_b W_b (1, d_b)(1, d_b)^T and
@@ -251,9 +348,17 @@ pub(crate) fn mls_weights(
     // Sum in index order, not in the grid's cell order: the result must not depend on when
     // the grid was built (a resumed run builds it at another step).
     terms[start..].sort_unstable_by_key(|t| t.0);
+    fit_weights(&mut terms[start..], coefficients);
+}
+
+/// Turns the terms (j, V_j W_j, x_j - x) of a fit about x into its weights.
+fn fit_weights(
+    terms: &mut [(usize, f64, DVec2)],
+    coefficients: impl Fn(&[[f64; 3]; 3]) -> Option<[f64; 3]>,
+) {
     let mut m = [[0.0f64; 3]; 3];
     let mut sum = 0.0;
-    for &(_, w, d) in &terms[start..] {
+    for &(_, w, d) in terms.iter() {
         let e = [1.0, d.x, d.y];
         for r in 0..3 {
             for c in 0..3 {
@@ -262,14 +367,14 @@ pub(crate) fn mls_weights(
         }
         sum += w;
     }
-    match first_row_of_inverse(&m) {
+    match coefficients(&m) {
         Some(row) => {
-            for t in &mut terms[start..] {
+            for t in terms.iter_mut() {
                 t.1 *= row[0] + row[1] * t.2.x + row[2] * t.2.y;
             }
         }
         None if sum > 0.0 => {
-            for t in &mut terms[start..] {
+            for t in terms.iter_mut() {
                 t.1 /= sum;
             }
         }

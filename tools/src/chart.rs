@@ -1,11 +1,14 @@
 //! `sph chart cavity A.csv B.csv ...`: the cavity's speed-against-accuracy chart (pareto.png)
 //! from the cavity.csv rows of any number of runs and sweeps, so that a resolution study can be
 //! run in pieces (one `sph run cavity --set n=...` per size, on whatever machine has the time)
-//! and charted as one.
+//! and charted as one. `sph chart dam-break A.csv ...`: the dam break's resolution study
+//! (convergence.png, cost.png) from the dam-break.csv files of its sweeps.
 
 use crate::cavity_report::{pareto_png, ParetoPoint};
+use crate::dam_break_report::{resolution_charts, ResolutionPoint};
 use crate::{write_text, Failure};
 use clap::{Args, Subcommand};
+use sph_cases::dam_break::Boundary;
 use std::path::{Path, PathBuf};
 
 #[derive(Args, Clone)]
@@ -26,6 +29,16 @@ pub enum Chart {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// The dam break's resolution study from dam-break.csv files of `sph run dam-break
+    /// --sweep` (convergence.png: the front at 0.4 s against dx; cost.png: wall time against
+    /// the front's difference from the finest geometric run).
+    DamBreak {
+        #[arg(required = true)]
+        csv: Vec<PathBuf>,
+        /// Output directory (default: out/dam-break-chart).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 pub fn chart(args: ChartArgs) -> Result<(), Failure> {
@@ -38,97 +51,186 @@ pub fn chart(args: ChartArgs) -> Result<(), Failure> {
             }
             cavity(&points, &out)
         }
+        Chart::DamBreak { csv, out } => {
+            let out = out.unwrap_or_else(|| crate::default_out("dam-break-chart"));
+            let mut points = Vec::new();
+            for path in &csv {
+                points.extend(read_dam_break_csv(path)?);
+            }
+            std::fs::create_dir_all(&out)
+                .map_err(|e| Failure::other(format!("{}: {e}", out.display())))?;
+            resolution_charts(&points, &out)?;
+            println!(
+                "wrote {}/convergence.png, convergence.csv, cost.png ({} points)",
+                out.display(),
+                points.len()
+            );
+            Ok(())
+        }
+    }
+}
+
+/// A CSV file read for charting: its header and rows, with errors that name the file, the
+/// line and the field.
+struct Table {
+    path: PathBuf,
+    names: Vec<String>,
+    /// (line number, fields) per non-empty row.
+    rows: Vec<(usize, Vec<String>)>,
+}
+
+impl Table {
+    fn read(path: &Path) -> Result<Table, Failure> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Failure::input(format!("{}: {e}", path.display())))?;
+        let mut lines = text.lines().enumerate();
+        let Some((_, header)) = lines.next() else {
+            return Err(Failure::input(format!("{}: empty file", path.display())));
+        };
+        Ok(Table {
+            path: path.to_path_buf(),
+            names: header.split(',').map(str::to_string).collect(),
+            rows: lines
+                .filter(|(_, l)| !l.trim().is_empty())
+                .map(|(i, l)| (i + 1, l.split(',').map(str::to_string).collect()))
+                .collect(),
+        })
+    }
+
+    /// The index of column `name`; `what` names the file it is expected in ("a cavity.csv").
+    fn col(&self, name: &str, what: &str) -> Result<usize, Failure> {
+        self.names.iter().position(|n| n == name).ok_or_else(|| {
+            Failure::input(format!(
+                "{}:1: no column `{name}` (not {what}?)",
+                self.path.display()
+            ))
+        })
+    }
+
+    /// Column `c` of row `r` as text.
+    fn text<'t>(&'t self, r: &'t (usize, Vec<String>), c: usize) -> Result<&'t str, Failure> {
+        r.1.get(c).map(String::as_str).ok_or_else(|| {
+            Failure::input(format!(
+                "{}:{}: field `{}` missing ({} fields, the header has {})",
+                self.path.display(),
+                r.0,
+                self.names[c],
+                r.1.len(),
+                self.names.len()
+            ))
+        })
+    }
+
+    fn parse<T: std::str::FromStr>(
+        &self,
+        r: &(usize, Vec<String>),
+        c: usize,
+        what: &str,
+    ) -> Result<T, Failure> {
+        let s = self.text(r, c)?;
+        s.parse().map_err(|_| {
+            Failure::input(format!(
+                "{}:{}: field `{}`: `{s}` is not {what}",
+                self.path.display(),
+                r.0,
+                self.names[c]
+            ))
+        })
+    }
+
+    fn num(&self, r: &(usize, Vec<String>), c: usize) -> Result<f64, Failure> {
+        self.parse(r, c, "a number")
+    }
+
+    fn flag(&self, r: &(usize, Vec<String>), c: usize) -> Result<bool, Failure> {
+        self.parse(r, c, "true or false")
     }
 }
 
 /// The rows of one cavity.csv that can be points: Re = 100, steady, not diverged.
 pub fn read_cavity_csv(path: &Path) -> Result<Vec<ParetoPoint>, Failure> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Failure::input(format!("{}: {e}", path.display())))?;
-    let mut lines = text.lines().enumerate();
-    let Some((_, header)) = lines.next() else {
-        return Err(Failure::input(format!("{}: empty file", path.display())));
-    };
-    let names: Vec<&str> = header.split(',').collect();
-    let col = |name: &str| {
-        names.iter().position(|n| *n == name).ok_or_else(|| {
-            Failure::input(format!(
-                "{}:1: no column `{name}` (not a cavity.csv?)",
-                path.display()
-            ))
-        })
-    };
-    let cols = [
-        "n",
-        "boundary",
-        "re",
-        "h_dx",
-        "steady",
-        "wall_s",
-        "u_max_dev",
-        "v_max_dev",
-        "diverged",
-    ]
-    .map(col);
-    let [n, boundary, re, h_dx, steady, wall_s, u_max, v_max, diverged] = {
-        let mut out = [0; 9];
-        for (o, c) in out.iter_mut().zip(cols) {
-            *o = c?;
-        }
-        out
-    };
+    let t = Table::read(path)?;
+    let col = |name| t.col(name, "a cavity.csv");
+    let (n, boundary, re, h_dx, steady) = (
+        col("n")?,
+        col("boundary")?,
+        col("re")?,
+        col("h_dx")?,
+        col("steady")?,
+    );
+    let (wall_s, u_max, v_max, diverged) = (
+        col("wall_s")?,
+        col("u_max_dev")?,
+        col("v_max_dev")?,
+        col("diverged")?,
+    );
     // Optional: files from before the column have no CFL factor.
-    let cfl = names.iter().position(|n| *n == "cfl");
+    let cfl = t.names.iter().position(|n| n == "cfl");
     let mut points = Vec::new();
-    for (i, line) in lines {
-        if line.trim().is_empty() {
-            continue;
-        }
-        let fields: Vec<&str> = line.split(',').collect();
-        let at = |c: usize| -> Result<&str, Failure> {
-            fields.get(c).copied().ok_or_else(|| {
-                Failure::input(format!(
-                    "{}:{}: field `{}` missing ({} fields, the header has {})",
-                    path.display(),
-                    i + 1,
-                    names[c],
-                    fields.len(),
-                    names.len()
-                ))
-            })
-        };
-        let num = |c: usize| parse_field::<f64>(path, i + 1, names[c], at(c)?, "a number");
-        let flag = |c: usize| parse_field::<bool>(path, i + 1, names[c], at(c)?, "true or false");
+    for r in &t.rows {
         // Rows that are not points are skipped before their figures are read (a diverged
         // run's may be empty).
-        if num(re)? == 100.0 && flag(steady)? && !flag(diverged)? {
+        if t.num(r, re)? == 100.0 && t.flag(r, steady)? && !t.flag(r, diverged)? {
             points.push(ParetoPoint {
-                boundary: at(boundary)?.to_string(),
-                h_dx: num(h_dx)?,
-                cfl: cfl.map(num).transpose()?,
-                n: num(n)? as usize,
-                wall_s: num(wall_s)?,
-                error: num(u_max)?.max(num(v_max)?),
+                boundary: t.text(r, boundary)?.to_string(),
+                h_dx: t.num(r, h_dx)?,
+                cfl: cfl.map(|c| t.num(r, c)).transpose()?,
+                n: t.num(r, n)? as usize,
+                wall_s: t.num(r, wall_s)?,
+                error: t.num(r, u_max)?.max(t.num(r, v_max)?),
             });
         }
     }
     Ok(points)
 }
 
-/// A CSV field's value, or an error naming the file, line and field.
-fn parse_field<T: std::str::FromStr>(
-    path: &Path,
-    line: usize,
-    name: &str,
-    s: &str,
-    what: &str,
-) -> Result<T, Failure> {
-    s.parse().map_err(|_| {
-        Failure::input(format!(
-            "{}:{line}: field `{name}`: `{s}` is not {what}",
-            path.display()
-        ))
-    })
+/// The rows of one dam-break.csv (from `sph run dam-break --sweep`) that belong to its
+/// resolution study: the two runs at the scene's spacings ("geometric", "dynamic") and those
+/// of `sweep_dx` ("geometric dx=...", "dynamic dx=..."), when they reached 0.4 s.
+pub fn read_dam_break_csv(path: &Path) -> Result<Vec<ResolutionPoint>, Failure> {
+    let t = Table::read(path)?;
+    let col = |name| {
+        t.col(
+            name,
+            "a dam-break.csv written by `sph run dam-break --sweep`",
+        )
+    };
+    let (label, boundary, dx, wall_s, front, diverged) = (
+        col("label")?,
+        col("boundary")?,
+        col("dx_m")?,
+        col("wall_s")?,
+        col("front_at_0.4_m")?,
+        col("diverged")?,
+    );
+    let mut points = Vec::new();
+    for r in &t.rows {
+        let l = t.text(r, label)?;
+        let in_study = ["geometric", "dynamic"]
+            .iter()
+            .any(|b| l == *b || l.starts_with(&format!("{b} dx=")));
+        if !in_study || !t.text(r, diverged)?.is_empty() || t.text(r, front)?.is_empty() {
+            continue;
+        }
+        let boundary = match t.text(r, boundary)? {
+            "geometric" => Boundary::Geometric,
+            "dynamic" => Boundary::Dynamic,
+            other => {
+                return Err(Failure::input(format!(
+                    "{}:{}: field `boundary`: `{other}` is not geometric or dynamic",
+                    path.display(),
+                    r.0
+                )))
+            }
+        };
+        points.push(ResolutionPoint {
+            boundary,
+            dx: t.num(r, dx)?,
+            front_04: t.num(r, front)?,
+            wall_s: t.num(r, wall_s)?,
+        });
+    }
+    Ok(points)
 }
 
 /// pareto.png and pareto.csv of the points, and the table on stdout.

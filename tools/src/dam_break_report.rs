@@ -13,6 +13,7 @@ use sph_cases::dam_break::{
 use sph_cases::{Case, Scene};
 use sph_engine::components::count_kinds;
 use sph_engine::log::LogReader;
+use sph_systems::dynamic_boundary::BoundaryDensityModel;
 use sph_systems::free_surface::SurfacePressure;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -123,16 +124,17 @@ fn print_figures(f: &Finished) {
     );
 }
 
-const CSV_HEADER: &str = "label,boundary,diverged,fluid,boundary_particles,steps,t_end_s,wall_s,particle_steps_per_s,front_at_0.4_m,runup_at_0.8_m,mm_max_rel_diff,mm_points,mass_rel_change,outside_max,energy_lost_fraction";
+const CSV_HEADER: &str = "label,boundary,dx_m,diverged,fluid,boundary_particles,steps,t_end_s,wall_s,particle_steps_per_s,front_at_0.4_m,runup_at_0.8_m,mm_max_rel_diff,mm_points,mass_rel_change,outside_max,energy_lost_fraction";
 
 fn csv_row(f: &Finished) -> String {
     let fig = figures(f);
     let kinds = count_kinds(&f.outcome.sim.world);
     let o = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.5}"));
     format!(
-        "{},{:?},{},{},{},{},{:.4},{:.3},{:.4e},{},{},{},{},{:.3e},{},{:.4}",
+        "{},{:?},{},{},{},{},{},{:.4},{:.3},{:.4e},{},{},{},{},{:.3e},{},{:.4}",
         f.label,
         f.params.boundary,
+        f.params.dx(),
         f.outcome
             .error
             .as_ref()
@@ -324,8 +326,13 @@ pub fn report_run(
     Ok(())
 }
 
-/// The runs of `--sweep`: both treatments as the scene gives them, then where they fail.
-fn study(base: &DamBreakParams, scene: &Scene) -> Vec<(String, DamBreakParams, Scene)> {
+/// One run of `--sweep`: its label, settings and scene; `resolution`: part of the resolution
+/// study (with the two runs at the scene's dx, first in the list).
+type Planned = (String, DamBreakParams, Scene, bool);
+
+/// The runs of `--sweep`: both treatments as the scene gives them, then where they fail, then
+/// the resolution study.
+fn study(base: &DamBreakParams, scene: &Scene) -> Vec<Planned> {
     let geometric = DamBreakParams {
         boundary: Boundary::Geometric,
         ..base.clone()
@@ -334,13 +341,13 @@ fn study(base: &DamBreakParams, scene: &Scene) -> Vec<(String, DamBreakParams, S
         boundary: Boundary::Dynamic,
         ..base.clone()
     };
-    let mut v = vec![
-        ("geometric".to_string(), geometric.clone(), scene.clone()),
-        ("dynamic".to_string(), dynamic.clone(), scene.clone()),
+    let mut v: Vec<Planned> = vec![
+        ("geometric".into(), geometric.clone(), scene.clone(), true),
+        ("dynamic".into(), dynamic.clone(), scene.clone(), true),
     ];
     let mut cr = geometric.clone();
     cr.geometric.restitution = 0.5;
-    v.push(("geometric CR=0.5".into(), cr, scene.clone()));
+    v.push(("geometric CR=0.5".into(), cr, scene.clone(), false));
     // The paper's own recipe: CSPM density and pressure gradient, P = 0 on the free surface,
     // the support cut at every wall.
     let mut paper = geometric.clone();
@@ -348,11 +355,16 @@ fn study(base: &DamBreakParams, scene: &Scene) -> Vec<(String, DamBreakParams, S
     paper.geometric.surface_pressure = SurfacePressure::Zero;
     paper.geometric.wall_images = false;
     paper.geometric.lattice = Lattice::Paper;
-    v.push(("paper recipe".into(), paper.clone(), scene.clone()));
+    v.push(("paper recipe".into(), paper.clone(), scene.clone(), false));
     let mut paper_images = paper;
     paper_images.geometric.wall_images = true;
     paper_images.geometric.lattice = Lattice::Centred;
-    v.push(("paper recipe + images".into(), paper_images, scene.clone()));
+    v.push((
+        "paper recipe + images".into(),
+        paper_images,
+        scene.clone(),
+        false,
+    ));
     // dt = 5e-4 s is above cfl x bound for the default CFL number; CFL 1 lets it run.
     let mut big = geometric.clone();
     big.geometric.cfl = 1.0;
@@ -365,16 +377,48 @@ fn study(base: &DamBreakParams, scene: &Scene) -> Vec<(String, DamBreakParams, S
             stats_every: (scene.stats_every / 5).max(1),
             ..scene.clone()
         },
+        false,
     ));
     let mut one = dynamic.clone();
     one.dynamic.layers = 1;
-    v.push(("dynamic 1 layer".into(), one, scene.clone()));
+    v.push(("dynamic 1 layer".into(), one, scene.clone(), false));
     let mut no_av = geometric.clone();
     no_av.artificial_viscosity = 0.0;
-    v.push(("geometric no AV".into(), no_av, scene.clone()));
-    let mut no_av = dynamic;
+    v.push(("geometric no AV".into(), no_av, scene.clone(), false));
+    let mut no_av = dynamic.clone();
     no_av.artificial_viscosity = 0.0;
-    v.push(("dynamic no AV".into(), no_av, scene.clone()));
+    v.push(("dynamic no AV".into(), no_av, scene.clone(), false));
+    // The modified dynamic walls (mDBC): density from the ghost nodes, with and without the
+    // walls' viscosity (without it they are free-slip, as the geometric walls).
+    let mut mdbc = dynamic.clone();
+    mdbc.dynamic.density = BoundaryDensityModel::GhostNode;
+    v.push(("dynamic mDBC".into(), mdbc.clone(), scene.clone(), false));
+    mdbc.dynamic.wall_viscosity = 0.0;
+    v.push(("dynamic mDBC W=0".into(), mdbc, scene.clone(), false));
+    // The resolution study: both treatments at each of `sweep_dx`. The geometric walls' fixed
+    // step is divided by the whole number k that keeps its CFL margin (dt / dx no larger than
+    // at the scene's dx), and frames and stats every k times as many steps, so that they fall
+    // at the same times as the scene's.
+    for &dx in &base.sweep_dx {
+        let mut g = geometric.clone();
+        g.geometric.dx = dx;
+        let k = ((base.geometric.dx / dx) * (1.0 - 1e-9)).ceil().max(1.0) as u64;
+        let finer = Scene {
+            dt: scene.dt / k as f64,
+            frame_every: scene.frame_every * k,
+            stats_every: scene.stats_every * k,
+            ..scene.clone()
+        };
+        // (A spacing the scene already runs is not run twice.)
+        if dx != base.geometric.dx {
+            v.push((format!("geometric dx={dx}"), g, finer, true));
+        }
+        let mut d = dynamic.clone();
+        d.dynamic.dx = dx;
+        if dx != base.dynamic.dx {
+            v.push((format!("dynamic dx={dx}"), d, scene.clone(), true));
+        }
+    }
     v
 }
 
@@ -387,7 +431,8 @@ pub fn sweep(
 ) -> Result<(), Failure> {
     std::fs::create_dir_all(out).map_err(|e| Failure::other(format!("{}: {e}", out.display())))?;
     let mut runs = Vec::new();
-    for (i, (label, p, sc)) in study(base, scene).into_iter().enumerate() {
+    let mut resolution = Vec::new();
+    for (i, (label, p, sc, in_study)) in study(base, scene).into_iter().enumerate() {
         let sc = Scene {
             case: Case::DamBreak(p.clone()),
             ..sc
@@ -418,6 +463,7 @@ pub fn sweep(
             history: history(&log)?,
         };
         print_figures(&f);
+        resolution.push(in_study);
         runs.push(f);
     }
     if runs.is_empty() {
@@ -432,19 +478,214 @@ pub fn sweep(
     }
     write_text(&out.join("dam-break.csv"), &csv)?;
     write_text(&out.join("front.csv"), &front_csv(&runs))?;
+    let study: Vec<ResolutionPoint> = runs
+        .iter()
+        .zip(&resolution)
+        .filter(|(r, &s)| s && r.outcome.error.is_none())
+        .filter_map(|(r, _)| {
+            Some(ResolutionPoint {
+                boundary: r.params.boundary,
+                dx: r.params.dx(),
+                front_04: figures(r).front_04?,
+                wall_s: r.outcome.wall_s,
+            })
+        })
+        .collect();
+    resolution_charts(&study, out)?;
     // The figures compare the two treatments; the failure runs are in the CSV and the logs.
     let main: Vec<Finished> = runs.into_iter().take(2).collect();
     plots(&main, out)?;
     println!(
-        "wrote {}/dam-break.csv, front.csv, front.png, runup.png, snapshots.png, run-N.mcap",
+        "wrote {}/dam-break.csv, front.csv, front.png, runup.png, snapshots.png, convergence.png, convergence.csv, cost.png, run-N.mcap",
         out.display()
     );
+    Ok(())
+}
+
+/// Figures reported by the peers at dx = 3 cm, front at 0.4 s (m): drawn beside the
+/// resolution study for scale.
+const PEER_FRONTS: [(&str, f64); 3] = [
+    ("DualSPHysics 5 (DBC), dx = 3 cm", 2.305),
+    ("PySPH 1.0b2 WCSPH, dx = 3 cm", 2.32),
+    ("SPHysics 2D Case1 (DBC), dx = 3 cm", 2.147),
+];
+
+/// One run of the resolution study: its treatment, spacing, front at 0.4 s and wall time.
+#[derive(Clone, Copy, Debug)]
+pub struct ResolutionPoint {
+    pub boundary: Boundary,
+    pub dx: f64,
+    pub front_04: f64,
+    pub wall_s: f64,
+}
+
+/// The resolution study's charts: convergence.png (front at 0.4 s against dx, per treatment,
+/// with Martin & Moyce and the peers), convergence.csv (the points) and cost.png (wall time against the difference in front
+/// advance from the finest geometric run: speed against accuracy). Martin & Moyce's point is
+/// that of the built-in column (a = 1 m, n^2 = 2), the one the peers' figures are for.
+pub fn resolution_charts(points: &[ResolutionPoint], out: &Path) -> Result<(), Failure> {
+    let column_width = 1.0;
+    // (dx, front at 0.4 s, wall time) per treatment, coarse to fine.
+    let line = |b: Boundary| -> Vec<(f64, f64, f64)> {
+        let mut v: Vec<(f64, f64, f64)> = points
+            .iter()
+            .filter(|r| r.boundary == b)
+            .map(|r| (r.dx, r.front_04, r.wall_s))
+            .collect();
+        v.sort_by(|a, b| b.0.total_cmp(&a.0));
+        v
+    };
+    let (geo, dyn_) = (line(Boundary::Geometric), line(Boundary::Dynamic));
+    let name = |b: Boundary| match b {
+        Boundary::Geometric => "geometric walls (CR = 1, wall images)",
+        Boundary::Dynamic => "dynamic boundary particles (2 layers)",
+    };
+    let mut series: Vec<Series> = [(Boundary::Geometric, &geo), (Boundary::Dynamic, &dyn_)]
+        .iter()
+        .map(|(b, l)| Series {
+            name: name(*b).into(),
+            points: l.iter().map(|&(dx, x, _)| (100.0 * dx, x)).collect(),
+            style: SeriesStyle::LineMarkers,
+        })
+        .collect();
+    let (lo, hi) = geo
+        .iter()
+        .chain(&dyn_)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
+            (a.min(100.0 * r.0), b.max(100.0 * r.0))
+        });
+    let mm_t = 0.4 * (2.0f64 * 9.81 / column_width).sqrt();
+    if let (Some(z), true) = (sph_cases::reference::martin_moyce_z(mm_t), lo <= hi) {
+        series.push(Series {
+            name: format!("Martin & Moyce 1952 at T = {mm_t:.2}"),
+            points: vec![(lo, z * column_width), (hi, z * column_width)],
+            style: SeriesStyle::Dashed,
+        });
+    }
+    for (peer, x) in PEER_FRONTS {
+        series.push(Series {
+            name: peer.into(),
+            points: vec![(3.0, x)],
+            style: SeriesStyle::Markers,
+        });
+    }
+    plot::line_chart(
+        &out.join("convergence.png"),
+        &Axes {
+            title: "Dam break: front at 0.4 s against the particle spacing".into(),
+            x_label: "dx (cm)".into(),
+            y_label: "front at 0.4 s (m)".into(),
+            log_x: false,
+            log_y: false,
+        },
+        &series,
+    )?;
+    // Speed against accuracy, measured from the finest geometric run (whose own point is left
+    // out: its difference is zero by definition).
+    let Some(&(dx_ref, x_ref, _)) = geo.last() else {
+        return Ok(());
+    };
+    let advance_ref = x_ref - column_width;
+    let mut csv =
+        String::from("boundary,dx_m,front_at_0.4_m,wall_s,advance_diff_from_finest_geometric\n");
+    for (b, l) in [("geometric", &geo), ("dynamic", &dyn_)] {
+        for &(dx, x, wall) in l.iter() {
+            let _ = writeln!(
+                csv,
+                "{b},{dx},{x:.5},{wall:.3},{:.5}",
+                (x - x_ref) / advance_ref
+            );
+        }
+    }
+    write_text(&out.join("convergence.csv"), &csv)?;
+    let cost: Vec<Series> = [(Boundary::Geometric, &geo), (Boundary::Dynamic, &dyn_)]
+        .iter()
+        .map(|(b, l)| Series {
+            name: name(*b).into(),
+            points: l
+                .iter()
+                .filter(|r| !(*b == Boundary::Geometric && r.0 == dx_ref))
+                .map(|&(_, x, wall)| (wall, 100.0 * ((x - x_ref) / advance_ref).abs()))
+                .collect(),
+            style: SeriesStyle::LineMarkers,
+        })
+        .collect();
+    plot::line_chart(
+        &out.join("cost.png"),
+        &Axes {
+            title: "Dam break: cost against accuracy, front at 0.4 s".into(),
+            x_label: "wall time to 1 s (s)".into(),
+            y_label: format!("advance, % from geometric at dx = {} cm", 100.0 * dx_ref),
+            log_x: true,
+            log_y: true,
+        },
+        &cost,
+    )?;
     Ok(())
 }
 
 fn label_of(p: &DamBreakParams) -> String {
     match p.boundary {
         Boundary::Geometric => format!("geometric CR={}", p.geometric.restitution),
-        Boundary::Dynamic => format!("dynamic {} layers", p.dynamic.layers),
+        Boundary::Dynamic => match p.dynamic.density {
+            BoundaryDensityModel::Continuity => format!("dynamic {} layers", p.dynamic.layers),
+            BoundaryDensityModel::GhostNode => format!("dynamic mDBC {} layers", p.dynamic.layers),
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn builtin() -> (Scene, DamBreakParams) {
+        let (scene, _) = sph_cases::load_scene("dam-break", &[]).unwrap();
+        let Case::DamBreak(p) = scene.case.clone() else {
+            unreachable!()
+        };
+        (scene, p)
+    }
+
+    /// The resolution study runs both treatments at every `sweep_dx`; the geometric walls'
+    /// fixed step shrinks at least as the spacing does (the CFL margin of the scene's run is
+    /// kept) by a whole factor, so that frames and stats fall at the scene's times.
+    #[test]
+    fn resolution_runs_keep_the_cfl_margin_and_the_output_times() {
+        let (scene, mut p) = builtin();
+        p.sweep_dx = vec![0.02, 0.0143, 0.01, p.dynamic.dx];
+        let plan = study(&p, &scene);
+        let res: Vec<&Planned> = plan.iter().filter(|r| r.3).collect();
+        // The scene's two runs, then each spacing with both treatments, less the dynamic run
+        // at the dynamic treatment's own spacing (already the second run).
+        assert_eq!(res.len(), 2 + 2 * 4 - 1);
+        assert_eq!(
+            (res[0].0.as_str(), res[1].0.as_str()),
+            ("geometric", "dynamic")
+        );
+        for (label, q, sc, _) in &res[2..] {
+            assert_eq!(
+                q.boundary == Boundary::Geometric,
+                label.starts_with("geometric")
+            );
+            assert!(p.sweep_dx.contains(&q.dx()), "{label}");
+            if q.boundary == Boundary::Geometric {
+                let k = scene.dt / sc.dt;
+                assert_eq!(k, k.round(), "{label}: a whole refinement of dt");
+                assert!(
+                    sc.dt / q.dx() <= scene.dt / p.geometric.dx * (1.0 + 1e-12),
+                    "{label}"
+                );
+                assert_eq!(
+                    sc.frame_every as f64 * sc.dt,
+                    scene.frame_every as f64 * scene.dt
+                );
+                assert_eq!(
+                    sc.stats_every as f64 * sc.dt,
+                    scene.stats_every as f64 * scene.dt
+                );
+            } else {
+                assert_eq!((sc.dt, sc.frame_every), (scene.dt, scene.frame_every));
+            }
+        }
     }
 }

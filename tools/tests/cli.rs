@@ -400,3 +400,70 @@ fn cavity_chart_combines_runs_and_names_bad_fields() {
     assert!(err.contains("n80.csv:2: field `wall_s`"), "{err}");
     assert!(!bad_out.exists(), "nothing may be written on bad input");
 }
+
+/// `sph chart dam-break` keeps the resolution study's rows of dam-break.csv files (the scene's
+/// two runs and the `dx=` runs that reached 0.4 s; not the failure study's), writes their
+/// differences from the finest geometric run, and names the file, line and field of a bad
+/// value (exit 2, nothing written).
+#[test]
+fn dam_break_chart_keeps_the_resolution_study() {
+    let dir = temp_dir("chart-dam-break");
+    let header = "label,boundary,dx_m,diverged,fluid,wall_s,front_at_0.4_m";
+    let a = dir.join("dam-break.csv");
+    std::fs::write(
+        &a,
+        format!(
+            "{header}\n\
+             geometric,geometric,0.0286,,2450,7.7,2.34577\n\
+             dynamic,dynamic,0.03,,2211,5.3,2.28781\n\
+             geometric cr=0.5,geometric,0.0286,,2450,8.4,2.34602\n\
+             paper recipe,geometric,0.0286,\"diverged at step 219\",2556,0.4,\n\
+             geometric dx=0.01,geometric,0.01,,20000,266.3,2.36311\n\
+             dynamic dx=0.01,dynamic,0.01,,20000,169.4,2.35960\n"
+        ),
+    )
+    .unwrap();
+    let out_dir = dir.join("out");
+    let out = sph()
+        .args(["chart", "dam-break"])
+        .arg(&a)
+        .args(["--out", out_dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out_dir.join("convergence.png").exists());
+    assert!(out_dir.join("cost.png").exists());
+    let csv = std::fs::read_to_string(out_dir.join("convergence.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    // Advance differences from the geometric run at 1 cm (advance 1.36311 m).
+    assert_eq!(
+        rows,
+        [
+            "geometric,0.0286,2.34577,7.700,-0.01272",
+            "geometric,0.01,2.36311,266.300,0.00000",
+            "dynamic,0.03,2.28781,5.300,-0.05524",
+            "dynamic,0.01,2.35960,169.400,-0.00257",
+        ],
+        "{csv}"
+    );
+    std::fs::write(
+        &a,
+        format!("{header}\ngeometric dx=0.01,geometric,0.01,,20000,slow,2.36\n"),
+    )
+    .unwrap();
+    let bad_out = dir.join("bad-out");
+    let out = sph()
+        .args(["chart", "dam-break"])
+        .arg(&a)
+        .args(["--out", bad_out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("dam-break.csv:2: field `wall_s`"), "{err}");
+    assert!(!bad_out.exists(), "nothing may be written on bad input");
+}
