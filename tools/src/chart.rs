@@ -5,7 +5,7 @@
 //! (convergence.png, cost.png) from the dam-break.csv files of its sweeps.
 
 use crate::cavity_report::{pareto_png, ParetoPoint};
-use crate::dam_break_report::{resolution_charts, ResolutionPoint};
+use crate::dam_break_report::{resolution_charts, Geometry, ResolutionPoint};
 use crate::{write_text, Failure};
 use clap::{Args, Subcommand};
 use sph_cases::dam_break::Boundary;
@@ -57,8 +57,6 @@ pub fn chart(args: ChartArgs) -> Result<(), Failure> {
             for path in &csv {
                 points.extend(read_dam_break_csv(path)?);
             }
-            std::fs::create_dir_all(&out)
-                .map_err(|e| Failure::other(format!("{}: {e}", out.display())))?;
             resolution_charts(&points, &out)?;
             println!(
                 "wrote {}/convergence.png, convergence.csv, cost.png ({} points)",
@@ -203,6 +201,15 @@ pub fn read_dam_break_csv(path: &Path) -> Result<Vec<ResolutionPoint>, Failure> 
         col("front_at_0.4_m")?,
         col("diverged")?,
     );
+    // Optional: files from before these columns are of the built-in scene.
+    let geometry_cols = [
+        "column_width_m",
+        "column_height_m",
+        "tank_width_m",
+        "tank_height_m",
+        "gravity",
+    ]
+    .map(|n| t.names.iter().position(|c| c == n));
     let mut points = Vec::new();
     for r in &t.rows {
         let l = t.text(r, label)?;
@@ -223,11 +230,24 @@ pub fn read_dam_break_csv(path: &Path) -> Result<Vec<ResolutionPoint>, Failure> 
                 )))
             }
         };
+        let mut geometry = Geometry::BUILT_IN;
+        for (c, v) in [
+            (geometry_cols[0], &mut geometry.column.0),
+            (geometry_cols[1], &mut geometry.column.1),
+            (geometry_cols[2], &mut geometry.tank.0),
+            (geometry_cols[3], &mut geometry.tank.1),
+            (geometry_cols[4], &mut geometry.gravity),
+        ] {
+            if let Some(c) = c {
+                *v = t.num(r, c)?;
+            }
+        }
         points.push(ResolutionPoint {
             boundary,
             dx: t.num(r, dx)?,
             front_04: t.num(r, front)?,
             wall_s: t.num(r, wall_s)?,
+            geometry,
         });
     }
     Ok(points)

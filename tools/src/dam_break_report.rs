@@ -124,17 +124,22 @@ fn print_figures(f: &Finished) {
     );
 }
 
-const CSV_HEADER: &str = "label,boundary,dx_m,diverged,fluid,boundary_particles,steps,t_end_s,wall_s,particle_steps_per_s,front_at_0.4_m,runup_at_0.8_m,mm_max_rel_diff,mm_points,mass_rel_change,outside_max,energy_lost_fraction";
+const CSV_HEADER: &str = "label,boundary,dx_m,column_width_m,column_height_m,tank_width_m,tank_height_m,gravity,diverged,fluid,boundary_particles,steps,t_end_s,wall_s,particle_steps_per_s,front_at_0.4_m,runup_at_0.8_m,mm_max_rel_diff,mm_points,mass_rel_change,outside_max,energy_lost_fraction";
 
 fn csv_row(f: &Finished) -> String {
     let fig = figures(f);
     let kinds = count_kinds(&f.outcome.sim.world);
     let o = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.5}"));
     format!(
-        "{},{:?},{},{},{},{},{},{:.4},{:.3},{:.4e},{},{},{},{},{:.3e},{},{:.4}",
+        "{},{:?},{},{},{},{},{},{},{},{},{},{},{:.4},{:.3},{:.4e},{},{},{},{},{:.3e},{},{:.4}",
         f.label,
         f.params.boundary,
         f.params.dx(),
+        f.params.column_width,
+        f.params.column_height,
+        f.params.tank_width,
+        f.params.tank_height,
+        f.params.gravity,
         f.outcome
             .error
             .as_ref()
@@ -488,6 +493,7 @@ pub fn sweep(
                 dx: r.params.dx(),
                 front_04: figures(r).front_04?,
                 wall_s: r.outcome.wall_s,
+                geometry: Geometry::of(&r.params),
             })
         })
         .collect();
@@ -510,21 +516,60 @@ const PEER_FRONTS: [(&str, f64); 3] = [
     ("SPHysics 2D Case1 (DBC), dx = 3 cm", 2.147),
 ];
 
-/// One run of the resolution study: its treatment, spacing, front at 0.4 s and wall time.
+/// One run of the resolution study: its treatment, spacing, front at 0.4 s, wall time, and the
+/// scene it was a run of.
 #[derive(Clone, Copy, Debug)]
 pub struct ResolutionPoint {
     pub boundary: Boundary,
     pub dx: f64,
     pub front_04: f64,
     pub wall_s: f64,
+    pub geometry: Geometry,
+}
+
+/// What the references drawn beside a study depend on: the column (width a, height), the tank
+/// and gravity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Geometry {
+    pub column: (f64, f64),
+    pub tank: (f64, f64),
+    pub gravity: f64,
+}
+
+impl Geometry {
+    /// The built-in dam break's (SPHysics' Case1), the one the peers' figures are for.
+    pub const BUILT_IN: Geometry = Geometry {
+        column: (1.0, 2.0),
+        tank: (4.0, 4.0),
+        gravity: 9.81,
+    };
+
+    pub fn of(p: &DamBreakParams) -> Geometry {
+        Geometry {
+            column: (p.column_width, p.column_height),
+            tank: (p.tank_width, p.tank_height),
+            gravity: p.gravity,
+        }
+    }
 }
 
 /// The resolution study's charts: convergence.png (front at 0.4 s against dx, per treatment,
 /// with Martin & Moyce and the peers), convergence.csv (the points) and cost.png (wall time against the difference in front
-/// advance from the finest geometric run: speed against accuracy). Martin & Moyce's point is
-/// that of the built-in column (a = 1 m, n^2 = 2), the one the peers' figures are for.
+/// advance from the finest geometric run: speed against accuracy). Martin & Moyce's front is
+/// drawn for a column twice as high as wide (their n^2 = 2 series), the peers' for the built-in
+/// scene only. Every point must be of the same scene (else nothing is written).
 pub fn resolution_charts(points: &[ResolutionPoint], out: &Path) -> Result<(), Failure> {
-    let column_width = 1.0;
+    let Some(geometry) = points.first().map(|p| p.geometry) else {
+        return Ok(());
+    };
+    if let Some(p) = points.iter().find(|p| p.geometry != geometry) {
+        return Err(Failure::input(format!(
+            "the runs are of different dam breaks ({:?} and {:?}): chart one scene at a time",
+            geometry, p.geometry
+        )));
+    }
+    let (column_width, column_height) = geometry.column;
+    std::fs::create_dir_all(out).map_err(|e| Failure::other(format!("{}: {e}", out.display())))?;
     // (dx, front at 0.4 s, wall time) per treatment, coarse to fine.
     let line = |b: Boundary| -> Vec<(f64, f64, f64)> {
         let mut v: Vec<(f64, f64, f64)> = points
@@ -537,8 +582,8 @@ pub fn resolution_charts(points: &[ResolutionPoint], out: &Path) -> Result<(), F
     };
     let (geo, dyn_) = (line(Boundary::Geometric), line(Boundary::Dynamic));
     let name = |b: Boundary| match b {
-        Boundary::Geometric => "geometric walls (CR = 1, wall images)",
-        Boundary::Dynamic => "dynamic boundary particles (2 layers)",
+        Boundary::Geometric => "geometric walls",
+        Boundary::Dynamic => "dynamic boundary particles",
     };
     let mut series: Vec<Series> = [(Boundary::Geometric, &geo), (Boundary::Dynamic, &dyn_)]
         .iter()
@@ -554,15 +599,24 @@ pub fn resolution_charts(points: &[ResolutionPoint], out: &Path) -> Result<(), F
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
             (a.min(100.0 * r.0), b.max(100.0 * r.0))
         });
-    let mm_t = 0.4 * (2.0f64 * 9.81 / column_width).sqrt();
-    if let (Some(z), true) = (sph_cases::reference::martin_moyce_z(mm_t), lo <= hi) {
+    let mm_t = 0.4 * (2.0 * geometry.gravity / column_width).sqrt();
+    let n2_is_2 = (column_height / column_width - 2.0).abs() < 1e-9;
+    if let (Some(z), true) = (
+        sph_cases::reference::martin_moyce_z(mm_t),
+        n2_is_2 && lo <= hi,
+    ) {
         series.push(Series {
             name: format!("Martin & Moyce 1952 at T = {mm_t:.2}"),
             points: vec![(lo, z * column_width), (hi, z * column_width)],
             style: SeriesStyle::Dashed,
         });
     }
-    for (peer, x) in PEER_FRONTS {
+    let peers = if geometry == Geometry::BUILT_IN {
+        &PEER_FRONTS[..]
+    } else {
+        &[]
+    };
+    for &(peer, x) in peers {
         series.push(Series {
             name: peer.into(),
             points: vec![(3.0, x)],

@@ -466,4 +466,28 @@ fn dam_break_chart_keeps_the_resolution_study() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("dam-break.csv:2: field `wall_s`"), "{err}");
     assert!(!bad_out.exists(), "nothing may be written on bad input");
+    // Runs of two different scenes (files without the geometry columns are of the built-in
+    // one) are not charted together.
+    std::fs::write(
+        &a,
+        format!("{header}\ngeometric dx=0.01,geometric,0.01,,20000,266.3,2.36311\n"),
+    )
+    .unwrap();
+    let b = dir.join("wide.csv");
+    std::fs::write(
+        &b,
+        "label,boundary,dx_m,column_width_m,column_height_m,tank_width_m,tank_height_m,gravity,diverged,wall_s,front_at_0.4_m\n\
+         dynamic,dynamic,0.03,2,2,4,4,9.81,,10.0,3.1\n",
+    )
+    .unwrap();
+    let out = sph()
+        .args(["chart", "dam-break"])
+        .args([&a, &b])
+        .args(["--out", bad_out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("different dam breaks"), "{err}");
+    assert!(!bad_out.exists(), "nothing may be written on bad input");
 }
