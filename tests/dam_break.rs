@@ -275,3 +275,36 @@ fn bad_sweep_spacings_are_refused() {
         assert_eq!(field, "sweep_dx", "{bad}: {msg}");
     }
 }
+
+/// The front is compared with Martin & Moyce's series of the column's own aspect ratio: a
+/// square column (n^2 = 1) with the n^2 = 1 points, none for a ratio the data do not cover.
+#[test]
+fn the_front_is_compared_with_the_series_of_its_aspect_ratio() {
+    use sph_cases::dam_break::front_against_martin_moyce;
+    use sph_cases::reference::martin_moyce_front;
+    let mut p = params(Boundary::Geometric, 0.0286);
+    // A front moving at 1 m/s from x = a, sampled finely.
+    let front: Vec<(f64, f64)> = (0..=2000)
+        .map(|i| (i as f64 * 1e-3, 1.0 + i as f64 * 1e-3))
+        .collect();
+    let ts = |n2: f64| -> Vec<f64> {
+        martin_moyce_front(n2)
+            .iter()
+            .map(|m| m.t)
+            .filter(|t| (0.5..=2.5).contains(t))
+            .collect()
+    };
+    let got = |p: &DamBreakParams| -> Vec<f64> {
+        front_against_martin_moyce(p, &front, 0.5, 2.5)
+            .iter()
+            .map(|c| c.0)
+            .collect()
+    };
+    assert_eq!(got(&p), ts(2.0), "the built-in column, n^2 = 2");
+    p.column_height = p.column_width;
+    let square = got(&p);
+    assert!(!square.is_empty());
+    assert_eq!(square, ts(1.0), "a square column, n^2 = 1");
+    p.column_height = 0.5 * p.column_width;
+    assert!(got(&p).is_empty(), "no data for n^2 = 0.5");
+}

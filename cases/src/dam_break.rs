@@ -670,7 +670,11 @@ pub fn front_against_martin_moyce(
         .iter()
         .map(|&(t, x)| martin_moyce_variables(p, t, x))
         .collect();
-    crate::reference::martin_moyce_front(2.0)
+    // The series of the column's own aspect ratio; none for one the data do not cover.
+    let Some(n2) = crate::reference::martin_moyce_n2(p.column_height / p.column_width) else {
+        return Vec::new();
+    };
+    crate::reference::martin_moyce_front(n2)
         .into_iter()
         .filter(|m| m.t >= t_lo && m.t <= t_hi)
         .filter_map(|m| {

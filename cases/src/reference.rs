@@ -39,10 +39,27 @@ pub fn martin_moyce_front(n2: f64) -> Vec<FrontPoint> {
         .collect()
 }
 
+/// The aspect ratios n^2 (column height / width) Martin & Moyce's front data cover.
+pub const MARTIN_MOYCE_N2: [f64; 2] = [1.0, 2.0];
+
+/// The series of the data for a column `height / width` (n^2), if the data have one: an
+/// aspect ratio within 1e-6 of one of [`MARTIN_MOYCE_N2`].
+pub fn martin_moyce_n2(height_over_width: f64) -> Option<f64> {
+    MARTIN_MOYCE_N2
+        .into_iter()
+        .find(|n2| (height_over_width - n2).abs() < 1e-6)
+}
+
 /// Martin & Moyce's Z at T, interpolated linearly through the points of both n^2 = 2 series
 /// sorted by T (None outside their range).
 pub fn martin_moyce_z(t: f64) -> Option<f64> {
-    let mut pts: Vec<(f64, f64)> = martin_moyce_front(2.0).iter().map(|p| (p.t, p.z)).collect();
+    martin_moyce_z_for(2.0, t)
+}
+
+/// Martin & Moyce's Z at T for columns of aspect ratio n2, interpolated linearly through the
+/// points of that n^2's series sorted by T (None outside their range or for another n^2).
+pub fn martin_moyce_z_for(n2: f64, t: f64) -> Option<f64> {
+    let mut pts: Vec<(f64, f64)> = martin_moyce_front(n2).iter().map(|p| (p.t, p.z)).collect();
     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
     pts.windows(2).find_map(|w| {
         let ((t0, z0), (t1, z1)) = (w[0], w[1]);

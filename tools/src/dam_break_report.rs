@@ -165,7 +165,12 @@ fn front_csv(runs: &[Finished]) -> String {
     let mut s = String::from("label,t_s,T,x_front_m,Z,Z_martin_moyce,runup_m\n");
     for r in runs {
         let mm: Vec<(f64, f64)> = {
-            let mut v: Vec<(f64, f64)> = sph_cases::reference::martin_moyce_front(2.0)
+            let n2 = sph_cases::reference::martin_moyce_n2(
+                r.params.column_height / r.params.column_width,
+            );
+            let mut v: Vec<(f64, f64)> = n2
+                .map(sph_cases::reference::martin_moyce_front)
+                .unwrap_or_default()
                 .iter()
                 .map(|m| (m.t, m.z))
                 .collect();
@@ -201,11 +206,17 @@ fn plots(runs: &[Finished], out: &Path) -> Result<(), Failure> {
     }
     // The experiments ran on a longer floor: their points beyond this tank's right wall are
     // left out, and the shallow-water front is drawn until it reaches the wall.
+    // Only the series of the column's own aspect ratio n^2 (none if the data have no such).
     let z_wall = p0.tank_width / p0.column_width;
-    for m in ["n2=2_a1.125in", "n2=2_a2.25in"] {
+    let data = sph_cases::reference::martin_moyce_n2(p0.column_height / p0.column_width)
+        .map(sph_cases::reference::martin_moyce_front)
+        .unwrap_or_default();
+    let mut names: Vec<&str> = data.iter().map(|x| x.series.as_str()).collect();
+    names.dedup();
+    for m in names {
         series.push(Series {
             name: format!("Martin & Moyce 1952, {m}"),
-            points: sph_cases::reference::martin_moyce_front(2.0)
+            points: data
                 .iter()
                 .filter(|x| x.series == m && x.z <= z_wall)
                 .map(|x| (x.t, x.z))
@@ -226,7 +237,17 @@ fn plots(runs: &[Finished], out: &Path) -> Result<(), Failure> {
     plot::line_chart(
         &out.join("front.png"),
         &Axes {
-            title: "Dam break: surge front, Z = x/a against T = t sqrt(2g/a)".into(),
+            title: {
+                let n2 = p0.column_height / p0.column_width;
+                let t = if (n2 - 2.0).abs() < 1e-6 {
+                    "t sqrt(2g/a)".to_string()
+                } else if (n2 - 1.0).abs() < 1e-6 {
+                    "t sqrt(g/a)".to_string()
+                } else {
+                    format!("n t sqrt(g/a), n^2 = {n2:.3}")
+                };
+                format!("Dam break: surge front, Z = x/a against T = {t}")
+            },
             x_label: "T".into(),
             y_label: "Z".into(),
             log_x: false,
@@ -554,10 +575,10 @@ impl Geometry {
 }
 
 /// The resolution study's charts: convergence.png (front at 0.4 s against dx, per treatment,
-/// with Martin & Moyce and the peers), convergence.csv (the points) and cost.png (wall time against the difference in front
-/// advance from the finest geometric run: speed against accuracy). Martin & Moyce's front is
-/// drawn for a column twice as high as wide (their n^2 = 2 series), the peers' for the built-in
-/// scene only. Every point must be of the same scene (else nothing is written).
+/// with Martin & Moyce and the peers), convergence.csv (the points) and cost.png (wall time
+/// against the difference in front advance from the finest geometric run: speed against
+/// accuracy). Martin & Moyce's front is drawn for the aspect ratios their data cover, the
+/// peers' for the built-in scene only. Every point must be of the same scene (else nothing is written).
 pub fn resolution_charts(points: &[ResolutionPoint], out: &Path) -> Result<(), Failure> {
     let Some(geometry) = points.first().map(|p| p.geometry) else {
         return Ok(());
@@ -599,12 +620,10 @@ pub fn resolution_charts(points: &[ResolutionPoint], out: &Path) -> Result<(), F
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
             (a.min(100.0 * r.0), b.max(100.0 * r.0))
         });
-    let mm_t = 0.4 * (2.0 * geometry.gravity / column_width).sqrt();
-    let n2_is_2 = (column_height / column_width - 2.0).abs() < 1e-9;
-    if let (Some(z), true) = (
-        sph_cases::reference::martin_moyce_z(mm_t),
-        n2_is_2 && lo <= hi,
-    ) {
+    let n2 = sph_cases::reference::martin_moyce_n2(column_height / column_width);
+    let mm_t = 0.4 * (column_height / column_width * geometry.gravity / column_width).sqrt();
+    let mm_z = n2.and_then(|n2| sph_cases::reference::martin_moyce_z_for(n2, mm_t));
+    if let (Some(z), true) = (mm_z, lo <= hi) {
         series.push(Series {
             name: format!("Martin & Moyce 1952 at T = {mm_t:.2}"),
             points: vec![(lo, z * column_width), (hi, z * column_width)],
