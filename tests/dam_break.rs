@@ -264,12 +264,12 @@ fn the_wall_viscosity_factor_acts_between_fluid_and_boundary_particles_only() {
 }
 
 /// The resolution study's spacings are checked as the scene's own: a spacing that gives no
-/// particle, or more than the engine takes, is refused naming `sweep_dx`.
+/// particle, or more than the engine takes, or one listed twice, is refused naming `sweep_dx`.
 #[test]
 fn bad_sweep_spacings_are_refused() {
     let mut p = params(Boundary::Geometric, 0.0286);
     assert!(p.validate().is_ok());
-    for bad in [0.0, -0.01, 5.0, 1e-4, f64::NAN] {
+    for bad in [0.0, -0.01, 5.0, 1e-4, f64::NAN, 0.02] {
         p.sweep_dx = vec![0.02, bad];
         let (field, msg) = p.validate().unwrap_err();
         assert_eq!(field, "sweep_dx", "{bad}: {msg}");

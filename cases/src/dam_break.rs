@@ -265,7 +265,10 @@ impl DamBreakParams {
                 return Err((f, format!("must be in (0, 1], got {c}")));
             }
         }
-        for &dx in &self.sweep_dx {
+        for (i, &dx) in self.sweep_dx.iter().enumerate() {
+            if self.sweep_dx[..i].contains(&dx) {
+                return Err(("sweep_dx", format!("{dx} m is listed twice")));
+            }
             let n = (self.column_width / dx).round() * (self.column_height / dx).round();
             if !(dx > 0.0 && (1.0..=4e6).contains(&n)) {
                 return Err((

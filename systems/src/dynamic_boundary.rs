@@ -73,7 +73,13 @@ impl DynamicBoundaryPlugin {
             let n = (s.length() / self.dx).round().max(1.0) as usize;
             let step = s.length() / n as f64;
             let prev = (k + n_seg - 1) % n_seg;
-            let joined_before = n_seg > 1 && (self.walls[prev].b - s.a).length() < 1e-9 * self.dx;
+            let joined = n_seg > 1 && (self.walls[prev].b - s.a).length() < 1e-9 * self.dx;
+            // Corner particles fill the quadrant outside a corner the walls turn left at (the
+            // fluid's side is the inside, as in a tank's corner); where they turn right (the
+            // top of a step) both walls' rows already cover the solid there.
+            let before = self.walls[prev].b - self.walls[prev].a;
+            let turns_left = before.perp_dot(s.b - s.a) > 1e-9 * before.length() * s.length();
+            let joined_before = joined && turns_left;
             let o2 = -self.walls[prev].normal();
             let depth = |j: usize| {
                 if lattice {
@@ -106,7 +112,7 @@ impl DynamicBoundaryPlugin {
                 }
             }
         }
-        out
+        without_repeats(out, 1e-6 * self.dx)
     }
 
     fn validate(&self) -> SimResult<()> {
@@ -132,6 +138,29 @@ impl DynamicBoundaryPlugin {
             .validate()
             .map_err(|(field, why)| SimError::config(format!("motion.{field}"), why))
     }
+}
+
+/// `points` without those within `tol` of an earlier one (where two walls' rows meet, at the
+/// far side of a step, they can place particles on the same spots), in their order.
+fn without_repeats(points: Vec<(DVec2, DVec2)>, tol: f64) -> Vec<(DVec2, DVec2)> {
+    use std::collections::HashMap;
+    let cell = |x: DVec2| ((x.x / tol).floor() as i64, (x.y / tol).floor() as i64);
+    let mut seen: HashMap<(i64, i64), Vec<DVec2>> = HashMap::new();
+    let mut out = Vec::with_capacity(points.len());
+    for (x, ghost) in points {
+        let (cx, cy) = cell(x);
+        let repeat = (cx - 1..=cx + 1).any(|i| {
+            (cy - 1..=cy + 1).any(|j| {
+                seen.get(&(i, j))
+                    .is_some_and(|v| v.iter().any(|y| (*y - x).length() < tol))
+            })
+        });
+        if !repeat {
+            seen.entry((cx, cy)).or_default().push(x);
+            out.push((x, ghost));
+        }
+    }
+    out
 }
 
 impl Plugin for DynamicBoundaryPlugin {
@@ -272,6 +301,49 @@ mod tests {
             );
             for b in &x[i + 1..] {
                 assert!((*a - *b).length() > 0.3 * 0.1, "{a:?} and {b:?} overlap");
+            }
+        }
+    }
+
+    /// A floor with a block on it (concave corners at its foot, convex ones at its top): no two
+    /// boundary particles on the same spot, with either layout, and the ghost-node lattice
+    /// spaced at least dx everywhere. Checked to fail: without the left-turn rule and the
+    /// removal of repeats, particles coincide at the convex corners ((1.05, 0.45) twice with
+    /// the continuity walls).
+    #[test]
+    fn a_step_gets_no_particles_twice() {
+        let dx = 0.1;
+        let pts = [
+            (0.0, 1.0),
+            (0.0, 0.0),
+            (1.0, 0.0),
+            (1.0, 0.5),
+            (1.5, 0.5),
+            (1.5, 0.0),
+        ]
+        .map(|(x, y)| DVec2::new(x, y));
+        let mut walls: Vec<Segment> = pts.windows(2).map(|w| Segment::new(w[0], w[1])).collect();
+        walls.push(Segment::new(pts[5], DVec2::new(2.5, 0.0)));
+        for (density, layers, min) in [
+            (BoundaryDensityModel::Continuity, 2, 0.3 * dx),
+            (BoundaryDensityModel::GhostNode, 3, 0.999 * dx),
+        ] {
+            let p = DynamicBoundaryPlugin {
+                walls: walls.clone(),
+                dx,
+                layers,
+                rho0: 1000.0,
+                motion: Motion::Fixed,
+                density,
+            };
+            let x = p.positions();
+            for (i, a) in x.iter().enumerate() {
+                for b in &x[i + 1..] {
+                    assert!(
+                        (*a - *b).length() > min,
+                        "{density:?}: {a:?} and {b:?} closer than {min}"
+                    );
+                }
             }
         }
     }

@@ -129,14 +129,17 @@ impl System for GhostNodeDensity {
                         if terms.is_empty() {
                             return rho0;
                         }
-                        mls_extrapolation_weights(
-                            &kernel,
-                            (x_g, frame.positions[g]),
-                            (mass, rho),
-                            &mut terms,
-                        );
+                        // The particle as seen from the node (the minimum image where an
+                        // axis is periodic).
+                        let d = ns.periodicity.delta(frame.positions[g], x_g);
+                        mls_extrapolation_weights(&kernel, (x_g, x_g + d), (mass, rho), &mut terms);
                         let fit: f64 = terms.iter().map(|&(j, w, _)| w * rho[j].0).sum();
-                        fit.max(rho0)
+                        // Never below rho0; a NaN is kept for the divergence check to name.
+                        if fit < rho0 {
+                            rho0
+                        } else {
+                            fit
+                        }
                     })
                     .collect::<Vec<_>>()
             })

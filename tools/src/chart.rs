@@ -9,6 +9,7 @@ use crate::dam_break_report::{resolution_charts, Geometry, ResolutionPoint};
 use crate::{write_text, Failure};
 use clap::{Args, Subcommand};
 use sph_cases::dam_break::Boundary;
+use sph_systems::dynamic_boundary::BoundaryDensityModel;
 use std::path::{Path, PathBuf};
 
 #[derive(Args, Clone)]
@@ -57,10 +58,11 @@ pub fn chart(args: ChartArgs) -> Result<(), Failure> {
             for path in &csv {
                 points.extend(read_dam_break_csv(path)?);
             }
-            resolution_charts(&points, &out)?;
+            let written = resolution_charts(&points, &out)?;
             println!(
-                "wrote {}/convergence.png, convergence.csv, cost.png ({} points)",
+                "wrote {}/{} ({} points)",
                 out.display(),
+                written.join(", "),
                 points.len()
             );
             Ok(())
@@ -201,7 +203,8 @@ pub fn read_dam_break_csv(path: &Path) -> Result<Vec<ResolutionPoint>, Failure> 
         col("front_at_0.4_m")?,
         col("diverged")?,
     );
-    // Optional: files from before these columns are of the built-in scene.
+    // Optional: files from before these columns are of the built-in scene, with continuity
+    // walls.
     let geometry_cols = [
         "column_width_m",
         "column_height_m",
@@ -210,6 +213,7 @@ pub fn read_dam_break_csv(path: &Path) -> Result<Vec<ResolutionPoint>, Failure> 
         "gravity",
     ]
     .map(|n| t.names.iter().position(|c| c == n));
+    let density = t.names.iter().position(|c| c == "wall_density");
     let mut points = Vec::new();
     for r in &t.rows {
         let l = t.text(r, label)?;
@@ -242,12 +246,25 @@ pub fn read_dam_break_csv(path: &Path) -> Result<Vec<ResolutionPoint>, Failure> 
                 *v = t.num(r, c)?;
             }
         }
+        let wall_density = match density.map(|c| t.text(r, c)).transpose()? {
+            None | Some("continuity") => BoundaryDensityModel::Continuity,
+            Some("ghost_node") => BoundaryDensityModel::GhostNode,
+            Some(other) => {
+                return Err(Failure::input(format!(
+                    "{}:{}: field `wall_density`: `{other}` is not continuity or ghost_node",
+                    path.display(),
+                    r.0
+                )))
+            }
+        };
         points.push(ResolutionPoint {
             boundary,
             dx: t.num(r, dx)?,
             front_04: t.num(r, front)?,
             wall_s: t.num(r, wall_s)?,
             geometry,
+            wall_density,
+            source: format!("{}:{}", path.display(), r.0),
         });
     }
     Ok(points)

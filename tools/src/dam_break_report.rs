@@ -124,14 +124,14 @@ fn print_figures(f: &Finished) {
     );
 }
 
-const CSV_HEADER: &str = "label,boundary,dx_m,column_width_m,column_height_m,tank_width_m,tank_height_m,gravity,diverged,fluid,boundary_particles,steps,t_end_s,wall_s,particle_steps_per_s,front_at_0.4_m,runup_at_0.8_m,mm_max_rel_diff,mm_points,mass_rel_change,outside_max,energy_lost_fraction";
+const CSV_HEADER: &str = "label,boundary,dx_m,column_width_m,column_height_m,tank_width_m,tank_height_m,gravity,wall_density,diverged,fluid,boundary_particles,steps,t_end_s,wall_s,particle_steps_per_s,front_at_0.4_m,runup_at_0.8_m,mm_max_rel_diff,mm_points,mass_rel_change,outside_max,energy_lost_fraction";
 
 fn csv_row(f: &Finished) -> String {
     let fig = figures(f);
     let kinds = count_kinds(&f.outcome.sim.world);
     let o = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.5}"));
     format!(
-        "{},{:?},{},{},{},{},{},{},{},{},{},{},{:.4},{:.3},{:.4e},{},{},{},{},{:.3e},{},{:.4}",
+        "{},{:?},{},{},{},{},{},{},{},{},{},{},{},{:.4},{:.3},{:.4e},{},{},{},{},{:.3e},{},{:.4}",
         f.label,
         f.params.boundary,
         f.params.dx(),
@@ -140,6 +140,7 @@ fn csv_row(f: &Finished) -> String {
         f.params.tank_width,
         f.params.tank_height,
         f.params.gravity,
+        density_name(f.params.dynamic.density),
         f.outcome
             .error
             .as_ref()
@@ -515,13 +516,23 @@ pub fn sweep(
                 front_04: figures(r).front_04?,
                 wall_s: r.outcome.wall_s,
                 geometry: Geometry::of(&r.params),
+                wall_density: r.params.dynamic.density,
+                source: format!("run `{}`", r.label),
             })
         })
         .collect();
-    resolution_charts(&study, out)?;
-    // The figures compare the two treatments; the failure runs are in the CSV and the logs.
-    let main: Vec<Finished> = runs.into_iter().take(2).collect();
-    plots(&main, out)?;
+    if !study.is_empty() {
+        resolution_charts(&study, out)?;
+    }
+    // The figures compare the two treatments at the scene's settings (the first two runs, or
+    // whichever of them ran); the other runs are in the CSV and the logs.
+    let main: Vec<Finished> = runs
+        .into_iter()
+        .filter(|r| r.label == "geometric" || r.label == "dynamic")
+        .collect();
+    if !main.is_empty() {
+        plots(&main, out)?;
+    }
     println!(
         "wrote {}/dam-break.csv, front.csv, front.png, runup.png, snapshots.png, convergence.png, convergence.csv, cost.png, run-N.mcap",
         out.display()
@@ -537,15 +548,18 @@ const PEER_FRONTS: [(&str, f64); 3] = [
     ("SPHysics 2D Case1 (DBC), dx = 3 cm", 2.147),
 ];
 
-/// One run of the resolution study: its treatment, spacing, front at 0.4 s, wall time, and the
-/// scene it was a run of.
-#[derive(Clone, Copy, Debug)]
+/// One run of the resolution study: its treatment, spacing, front at 0.4 s, wall time, the
+/// scene it was a run of, and where it was read from (for messages).
+#[derive(Clone, Debug)]
 pub struct ResolutionPoint {
     pub boundary: Boundary,
     pub dx: f64,
     pub front_04: f64,
     pub wall_s: f64,
     pub geometry: Geometry,
+    /// The dynamic walls' density model (that of the scene for geometric runs).
+    pub wall_density: BoundaryDensityModel,
+    pub source: String,
 }
 
 /// What the references drawn beside a study depend on: the column (width a, height), the tank
@@ -579,14 +593,32 @@ impl Geometry {
 /// against the difference in front advance from the finest geometric run: speed against
 /// accuracy). Martin & Moyce's front is drawn for the aspect ratios their data cover, the
 /// peers' for the built-in scene only. Every point must be of the same scene (else nothing is written).
-pub fn resolution_charts(points: &[ResolutionPoint], out: &Path) -> Result<(), Failure> {
-    let Some(geometry) = points.first().map(|p| p.geometry) else {
-        return Ok(());
+/// Returns the files written.
+pub fn resolution_charts(
+    points: &[ResolutionPoint],
+    out: &Path,
+) -> Result<Vec<&'static str>, Failure> {
+    let Some(first) = points.first() else {
+        return Err(Failure::input(
+            "no run of a resolution study (rows `geometric`, `dynamic`, `... dx=...` that reached 0.4 s)".to_string(),
+        ));
     };
+    let geometry = first.geometry;
     if let Some(p) = points.iter().find(|p| p.geometry != geometry) {
         return Err(Failure::input(format!(
-            "the runs are of different dam breaks ({:?} and {:?}): chart one scene at a time",
-            geometry, p.geometry
+            "{} and {} are runs of different dam breaks ({:?} and {:?}): chart one scene at a time",
+            first.source, p.source, geometry, p.geometry
+        )));
+    }
+    let mut dynamic = points.iter().filter(|p| p.boundary == Boundary::Dynamic);
+    let wall_density = dynamic.next().map(|p| (p.wall_density, &p.source));
+    if let (Some((model, from)), Some(p)) = (
+        wall_density,
+        dynamic.find(|p| Some(p.wall_density) != wall_density.map(|w| w.0)),
+    ) {
+        return Err(Failure::input(format!(
+            "{from} and {} have dynamic walls of different densities ({model:?} and {:?}): chart one kind at a time",
+            p.source, p.wall_density
         )));
     }
     let (column_width, column_height) = geometry.column;
@@ -602,9 +634,12 @@ pub fn resolution_charts(points: &[ResolutionPoint], out: &Path) -> Result<(), F
         v
     };
     let (geo, dyn_) = (line(Boundary::Geometric), line(Boundary::Dynamic));
-    let name = |b: Boundary| match b {
-        Boundary::Geometric => "geometric walls",
-        Boundary::Dynamic => "dynamic boundary particles",
+    let name = |b: Boundary| match (b, wall_density.map(|w| w.0)) {
+        (Boundary::Geometric, _) => "geometric walls",
+        (Boundary::Dynamic, Some(BoundaryDensityModel::GhostNode)) => {
+            "dynamic boundary particles (mDBC)"
+        }
+        (Boundary::Dynamic, _) => "dynamic boundary particles",
     };
     let mut series: Vec<Series> = [(Boundary::Geometric, &geo), (Boundary::Dynamic, &dyn_)]
         .iter()
@@ -653,24 +688,28 @@ pub fn resolution_charts(points: &[ResolutionPoint], out: &Path) -> Result<(), F
         },
         &series,
     )?;
+    let mut written = vec!["convergence.png"];
     // Speed against accuracy, measured from the finest geometric run (whose own point is left
-    // out: its difference is zero by definition).
-    let Some(&(dx_ref, x_ref, _)) = geo.last() else {
-        return Ok(());
-    };
-    let advance_ref = x_ref - column_width;
+    // out: its difference is zero by definition); none without a geometric run whose front
+    // advanced.
+    let reference = geo
+        .last()
+        .map(|&(dx, x, _)| (dx, x, x - column_width))
+        .filter(|r| r.2 > 0.0 && r.2.is_finite());
+    let diff = |x: f64| reference.map(|(_, x_ref, adv)| (x - x_ref) / adv);
     let mut csv =
         String::from("boundary,dx_m,front_at_0.4_m,wall_s,advance_diff_from_finest_geometric\n");
     for (b, l) in [("geometric", &geo), ("dynamic", &dyn_)] {
         for &(dx, x, wall) in l.iter() {
-            let _ = writeln!(
-                csv,
-                "{b},{dx},{x:.5},{wall:.3},{:.5}",
-                (x - x_ref) / advance_ref
-            );
+            let d = diff(x).map_or(String::new(), |d| format!("{d:.5}"));
+            let _ = writeln!(csv, "{b},{dx},{x:.5},{wall:.3},{d}");
         }
     }
     write_text(&out.join("convergence.csv"), &csv)?;
+    written.push("convergence.csv");
+    let Some((dx_ref, _, _)) = reference else {
+        return Ok(written);
+    };
     let cost: Vec<Series> = [(Boundary::Geometric, &geo), (Boundary::Dynamic, &dyn_)]
         .iter()
         .map(|(b, l)| Series {
@@ -678,7 +717,7 @@ pub fn resolution_charts(points: &[ResolutionPoint], out: &Path) -> Result<(), F
             points: l
                 .iter()
                 .filter(|r| !(*b == Boundary::Geometric && r.0 == dx_ref))
-                .map(|&(_, x, wall)| (wall, 100.0 * ((x - x_ref) / advance_ref).abs()))
+                .filter_map(|&(_, x, wall)| Some((wall, 100.0 * diff(x)?.abs())))
                 .collect(),
             style: SeriesStyle::LineMarkers,
         })
@@ -694,7 +733,16 @@ pub fn resolution_charts(points: &[ResolutionPoint], out: &Path) -> Result<(), F
         },
         &cost,
     )?;
-    Ok(())
+    written.push("cost.png");
+    Ok(written)
+}
+
+/// The scene-file name of a density model (as `dynamic.density` is written).
+pub fn density_name(d: BoundaryDensityModel) -> &'static str {
+    match d {
+        BoundaryDensityModel::Continuity => "continuity",
+        BoundaryDensityModel::GhostNode => "ghost_node",
+    }
 }
 
 fn label_of(p: &DamBreakParams) -> String {

@@ -489,5 +489,38 @@ fn dam_break_chart_keeps_the_resolution_study() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("different dam breaks"), "{err}");
+    assert!(
+        err.contains("wide.csv:2"),
+        "the file and line are named: {err}"
+    );
     assert!(!bad_out.exists(), "nothing may be written on bad input");
+    // Continuity and ghost-node dynamic walls are not charted as one line; a file without a
+    // study's rows is refused.
+    std::fs::write(
+        &b,
+        "label,boundary,dx_m,wall_density,diverged,wall_s,front_at_0.4_m\n\
+         dynamic,dynamic,0.03,continuity,,5.3,2.288\n\
+         dynamic dx=0.02,dynamic,0.02,ghost_node,,20.0,2.31\n",
+    )
+    .unwrap();
+    std::fs::write(
+        &a,
+        format!("{header}\ngeometric cr=0.5,geometric,0.0286,,2450,8.4,2.346\n"),
+    )
+    .unwrap();
+    for (file, says) in [
+        (&b, "different densities"),
+        (&a, "no run of a resolution study"),
+    ] {
+        let out = sph()
+            .args(["chart", "dam-break"])
+            .arg(file)
+            .args(["--out", bad_out.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(says), "{err}");
+        assert!(!bad_out.exists(), "nothing may be written on bad input");
+    }
 }
