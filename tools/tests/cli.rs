@@ -333,6 +333,29 @@ fn a_free_form_scene_with_fluid_in_a_wall_or_outside_its_domain_is_refused() {
     }
 }
 
+/// `sph chart KIND FILES... --out OUT`.
+fn chart(kind: &str, files: &[&std::path::PathBuf], out: &std::path::Path) -> std::process::Output {
+    sph()
+        .args(["chart", kind])
+        .args(files)
+        .args(["--out", out.to_str().unwrap()])
+        .output()
+        .unwrap()
+}
+
+/// `chart` on bad input: exit 2, nothing written; returns what it printed on stderr.
+fn refused_chart(kind: &str, files: &[&std::path::PathBuf], out: &std::path::Path) -> String {
+    let o = chart(kind, files, out);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(!out.exists(), "nothing may be written on bad input");
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
 /// `sph chart cavity` reads cavity.csv files by column name, keeps the steady Re = 100 runs
 /// that did not diverge, carries their CFL factor into pareto.csv (files from before the `cfl`
 /// column have none), and names the file, line and field of a bad value (exit 2, nothing
@@ -363,12 +386,7 @@ fn cavity_chart_combines_runs_and_names_bad_fields() {
     )
     .unwrap();
     let out_dir = dir.join("out");
-    let out = sph()
-        .args(["chart", "cavity"])
-        .args([&a, &b])
-        .args(["--out", out_dir.to_str().unwrap()])
-        .output()
-        .unwrap();
+    let out = chart("cavity", &[&a, &b], &out_dir);
     assert!(
         out.status.success(),
         "{}",
@@ -389,16 +407,8 @@ fn cavity_chart_combines_runs_and_names_bad_fields() {
 
     std::fs::write(&b, "n,boundary,re,h_dx,steady,wall_s,u_max_dev,v_max_dev,diverged\n80,no_slip_ghosts,100,1.5,true,fast,0.01,0.01,false\n").unwrap();
     let bad_out = dir.join("bad-out");
-    let out = sph()
-        .args(["chart", "cavity"])
-        .args([&a, &b])
-        .args(["--out", bad_out.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = refused_chart("cavity", &[&a, &b], &bad_out);
     assert!(err.contains("n80.csv:2: field `wall_s`"), "{err}");
-    assert!(!bad_out.exists(), "nothing may be written on bad input");
 }
 
 /// `sph chart dam-break` keeps the resolution study's rows of dam-break.csv files (the scene's
@@ -424,12 +434,7 @@ fn dam_break_chart_keeps_the_resolution_study() {
     )
     .unwrap();
     let out_dir = dir.join("out");
-    let out = sph()
-        .args(["chart", "dam-break"])
-        .arg(&a)
-        .args(["--out", out_dir.to_str().unwrap()])
-        .output()
-        .unwrap();
+    let out = chart("dam-break", &[&a], &out_dir);
     assert!(
         out.status.success(),
         "{}",
@@ -456,16 +461,8 @@ fn dam_break_chart_keeps_the_resolution_study() {
     )
     .unwrap();
     let bad_out = dir.join("bad-out");
-    let out = sph()
-        .args(["chart", "dam-break"])
-        .arg(&a)
-        .args(["--out", bad_out.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = refused_chart("dam-break", &[&a], &bad_out);
     assert!(err.contains("dam-break.csv:2: field `wall_s`"), "{err}");
-    assert!(!bad_out.exists(), "nothing may be written on bad input");
     // Runs of two different scenes (files without the geometry columns are of the built-in
     // one) are not charted together.
     std::fs::write(
@@ -480,20 +477,12 @@ fn dam_break_chart_keeps_the_resolution_study() {
          dynamic,dynamic,0.03,2,2,4,4,9.81,,10.0,3.1\n",
     )
     .unwrap();
-    let out = sph()
-        .args(["chart", "dam-break"])
-        .args([&a, &b])
-        .args(["--out", bad_out.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = refused_chart("dam-break", &[&a, &b], &bad_out);
     assert!(err.contains("different dam breaks"), "{err}");
     assert!(
         err.contains("wide.csv:2"),
         "the file and line are named: {err}"
     );
-    assert!(!bad_out.exists(), "nothing may be written on bad input");
     // Continuity and ghost-node dynamic walls are not charted as one line; a file without a
     // study's rows is refused.
     std::fs::write(
@@ -512,15 +501,7 @@ fn dam_break_chart_keeps_the_resolution_study() {
         (&b, "different densities"),
         (&a, "no run of a resolution study"),
     ] {
-        let out = sph()
-            .args(["chart", "dam-break"])
-            .arg(file)
-            .args(["--out", bad_out.to_str().unwrap()])
-            .output()
-            .unwrap();
-        assert_eq!(out.status.code(), Some(2));
-        let err = String::from_utf8_lossy(&out.stderr);
+        let err = refused_chart("dam-break", &[file], &bad_out);
         assert!(err.contains(says), "{err}");
-        assert!(!bad_out.exists(), "nothing may be written on bad input");
     }
 }
