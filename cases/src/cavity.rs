@@ -353,15 +353,15 @@ impl CavityParams {
     pub fn fluid(&self) -> FluidParams {
         FluidParams {
             rho0: self.rho0,
-            c0: self.sound_speed(),
+            sound_speed: self.sound_speed(),
             gamma: 7,
             nu: self.nu,
-            alpha: 0.0,
-            alpha_wall_factor: 1.0,
-            delta: self.density_diffusion,
+            artificial_viscosity: 0.0,
+            wall_viscosity: 1.0,
+            density_diffusion: self.density_diffusion,
             gravity: DVec2::ZERO,
             pressure: PressureModel::Absolute,
-            gradient: PressureGradient::Symmetric,
+            pressure_gradient: PressureGradient::Symmetric,
             surface: 0.0,
         }
     }
@@ -410,6 +410,7 @@ pub fn build(p: &CavityParams, dt: f64, stats_every: u64) -> SimResult<Simulatio
         stepping: TimeStepping {
             cfl: p.step_cfl(),
             adaptive: p.adaptive_dt,
+            dt: sim.clock().dt,
         },
         domain: (lo, hi),
         cspm_density_every: 0,

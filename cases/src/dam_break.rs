@@ -304,23 +304,23 @@ impl DamBreakParams {
         let geometric = self.boundary == Boundary::Geometric;
         FluidParams {
             rho0: self.rho0,
-            c0: self.sound_speed(),
+            sound_speed: self.sound_speed(),
             gamma: 7,
             nu: self.nu,
-            alpha: self.artificial_viscosity,
-            alpha_wall_factor: if geometric {
+            artificial_viscosity: self.artificial_viscosity,
+            wall_viscosity: if geometric {
                 1.0
             } else {
                 self.dynamic.wall_viscosity
             },
-            delta: if geometric && self.geometric.cspm {
+            density_diffusion: if geometric && self.geometric.cspm {
                 0.0
             } else {
                 self.density_diffusion
             },
             gravity: DVec2::new(0.0, -self.gravity),
             pressure: PressureModel::Absolute,
-            gradient: if geometric && self.geometric.cspm {
+            pressure_gradient: if geometric && self.geometric.cspm {
                 PressureGradient::Cspm
             } else {
                 PressureGradient::Symmetric
@@ -406,7 +406,11 @@ pub fn build_with(
     let plugin = FluidPlugin {
         params: fluid,
         integrator,
-        stepping: TimeStepping { cfl, adaptive },
+        stepping: TimeStepping {
+            cfl,
+            adaptive,
+            dt: sim.clock().dt,
+        },
         domain: (DVec2::ZERO, DVec2::new(p.tank_width, p.tank_height)),
         cspm_density_every: if geometric && p.geometric.cspm { 1 } else { 0 },
         density_rates: if fused {

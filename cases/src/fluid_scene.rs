@@ -438,15 +438,15 @@ impl FluidSceneParams {
     pub fn fluid(&self) -> FluidParams {
         FluidParams {
             rho0: self.rho0,
-            c0: self.sound_speed(),
+            sound_speed: self.sound_speed(),
             gamma: 7,
             nu: self.nu,
-            alpha: self.artificial_viscosity,
-            alpha_wall_factor: self.wall_viscosity,
-            delta: self.density_diffusion,
+            artificial_viscosity: self.artificial_viscosity,
+            wall_viscosity: self.wall_viscosity,
+            density_diffusion: self.density_diffusion,
             gravity: v2(self.gravity),
             pressure: PressureModel::Absolute,
-            gradient: PressureGradient::Symmetric,
+            pressure_gradient: PressureGradient::Symmetric,
             surface: 0.0,
         }
     }
@@ -465,7 +465,11 @@ pub fn build(p: &FluidSceneParams, dt: f64, stats_every: u64) -> SimResult<Simul
     let plugin = FluidPlugin {
         params: fluid,
         integrator: p.integrator,
-        stepping: TimeStepping { cfl, adaptive },
+        stepping: TimeStepping {
+            cfl,
+            adaptive,
+            dt: sim.clock().dt,
+        },
         domain,
         cspm_density_every: 0,
         density_rates: DensityRates::Fused,

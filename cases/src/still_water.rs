@@ -109,15 +109,15 @@ impl StillWaterParams {
     pub fn fluid(&self) -> FluidParams {
         FluidParams {
             rho0: self.rho0,
-            c0: self.sound_speed,
+            sound_speed: self.sound_speed,
             gamma: 7,
             nu: self.nu,
-            alpha: self.artificial_viscosity,
-            alpha_wall_factor: 1.0,
-            delta: self.density_diffusion,
+            artificial_viscosity: self.artificial_viscosity,
+            wall_viscosity: 1.0,
+            density_diffusion: self.density_diffusion,
             gravity: DVec2::new(0.0, -self.gravity),
             pressure: self.pressure,
-            gradient: self.pressure_gradient,
+            pressure_gradient: self.pressure_gradient,
             surface: self.depth(),
         }
     }
@@ -180,6 +180,7 @@ pub fn build(p: &StillWaterParams, dt: f64, stats_every: u64) -> SimResult<Simul
         stepping: TimeStepping {
             cfl: p.cfl,
             adaptive: p.adaptive_dt,
+            dt: sim.clock().dt,
         },
         domain: (lo, hi),
         cspm_density_every: 0,

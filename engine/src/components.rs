@@ -214,6 +214,29 @@ pub fn count_kinds(world: &hecs::World) -> [usize; 6] {
     n
 }
 
+/// A particle's identity: unique in its run, given once and kept through logs and resumes, so
+/// that a particle can be followed from frame to frame (and across files: ParaView series, a
+/// run split over processes). Pair sums run over each particle's neighbours in the order of
+/// their ids, so that the sums do not depend on where a particle is stored.
+///
+/// [`Simulation::start`](crate::simulation::Simulation::start) numbers every particle that has
+/// none, in storage order, from one past the largest id present; a system that creates
+/// particles later (an inlet) takes new ids from [`ParticleIds`](crate::simulation::ParticleIds).
+/// Logged as an f64, exact below 2^53.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct ParticleId(pub u64);
+
+impl Logged for ParticleId {
+    const NAME: &'static str = "id";
+    const FIELDS: &'static [&'static str] = &["id"];
+    fn write(&self, out: &mut Vec<f64>) {
+        out.push(self.0 as f64);
+    }
+    fn read(values: &[f64]) -> Self {
+        ParticleId(values[0] as u64)
+    }
+}
+
 /// Where a particle started, m: drift and displacement figures are measured from it.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Origin(pub DVec2);

@@ -41,7 +41,7 @@ pub mod prelude {
     pub use crate::resources::Resources;
     pub use crate::schedule::{system, Stage, System};
     pub use crate::simulation::{
-        Clock, Control, Passes, Plugin, RunEnd, Simulation, Stats, Substep,
+        Clock, Control, ParticleIds, Passes, Plugin, RunEnd, Simulation, Stats, Substep,
     };
     pub use glam::DVec2;
     pub use hecs::World;

@@ -64,6 +64,7 @@ impl Default for ComponentRegistry {
         r.register::<Temperature>();
         r.register::<TemperatureRate>();
         r.register::<Origin>();
+        r.register::<ParticleId>();
         r
     }
 }

@@ -1,5 +1,6 @@
 //! The simulation: a world of particles, shared resources and a schedule of systems.
 
+use crate::components::{ParticleId, Position};
 use crate::error::{SimError, SimResult};
 use crate::registry::ComponentRegistry;
 use crate::resources::Resources;
@@ -50,6 +51,50 @@ pub struct Control {
     pub stop: Option<String>,
 }
 
+/// The next free particle id (a resource). [`Simulation::start`] sets it past the largest id
+/// in the world; take ids from it for particles created during a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ParticleIds {
+    next: u64,
+}
+
+impl ParticleIds {
+    /// A new id, never given before in this run.
+    pub fn allocate(&mut self) -> ParticleId {
+        let id = ParticleId(self.next);
+        self.next += 1;
+        id
+    }
+
+    /// The id the next call to [`ParticleIds::allocate`] returns.
+    pub fn peek(&self) -> u64 {
+        self.next
+    }
+}
+
+/// Give every particle (an entity with a `Position`) that has no id one, in storage order
+/// (archetype by archetype, row by row), after the largest id present; returns how many.
+pub fn number_particles(world: &mut World, ids: &mut ParticleIds) -> usize {
+    let largest = world
+        .query::<&ParticleId>()
+        .iter()
+        .map(|id| id.0 + 1)
+        .max()
+        .unwrap_or(0);
+    ids.next = ids.next.max(largest);
+    let missing: Vec<hecs::Entity> = world
+        .query::<(hecs::Entity, &Position)>()
+        .without::<&ParticleId>()
+        .iter()
+        .map(|(e, _)| e)
+        .collect();
+    for &e in &missing {
+        let id = ids.allocate();
+        world.insert_one(e, id).expect("queried just now");
+    }
+    missing.len()
+}
+
 /// Something that sets part of a scene up: spawns its particles, inserts its resources, adds
 /// its systems and registers its components. Boundary treatments are plugins.
 pub trait Plugin {
@@ -88,6 +133,7 @@ impl Simulation {
         resources.insert(Clock::default());
         resources.insert(Stats::default());
         resources.insert(Control::default());
+        resources.insert(ParticleIds::default());
         Simulation {
             world: World::new(),
             resources,
@@ -138,10 +184,12 @@ impl Simulation {
         self.started = false;
     }
 
-    /// Run every system's `start` (once; `step` calls it if needed).
+    /// Number the particles that have no id yet, then run every system's `start` (once;
+    /// `step` calls it if needed).
     pub fn start(&mut self) -> SimResult<()> {
         if !self.started {
             self.started = true;
+            number_particles(&mut self.world, self.resources.expect_mut::<ParticleIds>());
             self.schedule.start(&mut self.world, &mut self.resources)?;
         }
         Ok(())

@@ -15,6 +15,19 @@ pub struct CompareArgs {
     pub a: PathBuf,
     /// The second log.
     pub b: PathBuf,
+    /// Leave this component out of both logs' frames (repeatable), e.g. `--ignore id` to
+    /// compare with a log written before particles had ids.
+    #[arg(long = "ignore", value_name = "COMPONENT")]
+    pub ignore: Vec<String>,
+}
+
+/// `frame` without the components named in `ignore`.
+fn strip(mut frame: RawFrame, ignore: &[String]) -> RawFrame {
+    for g in &mut frame.groups {
+        g.components.retain(|c| !ignore.contains(c));
+        g.columns.retain(|c, _| !ignore.contains(c));
+    }
+    frame
 }
 
 /// How one field's values differ between two frames.
@@ -107,16 +120,24 @@ pub fn compare(args: CompareArgs) -> Result<bool, Failure> {
         if ba == bb {
             continue;
         }
+        let decode = |log: &LogReader, bytes: Option<&[u8]>| {
+            decode_raw_frame(bytes.unwrap_or_default())
+                .map(|f| strip(f, &args.ignore))
+                .map_err(|m| Failure::input(format!("{}: frame {k}: {m}", log.path.display())))
+        };
+        let (ra, rb) = (decode(&la, ba)?, decode(&lb, bb)?);
+        if !args.ignore.is_empty()
+            && ra.step == rb.step
+            && ra.time.to_bits() == rb.time.to_bits()
+            && frame_diffs(&ra, &rb).is_ok_and(|d| d.is_empty())
+        {
+            continue;
+        }
         same = false;
         differing += 1;
         if differing > 1 {
             continue;
         }
-        let decode = |log: &LogReader, bytes: Option<&[u8]>| {
-            decode_raw_frame(bytes.unwrap_or_default())
-                .map_err(|m| Failure::input(format!("{}: frame {k}: {m}", log.path.display())))
-        };
-        let (ra, rb) = (decode(&la, ba)?, decode(&lb, bb)?);
         println!(
             "first difference: frame {k} (A: step {}, t = {} s; B: step {}, t = {} s)",
             ra.step, ra.time, rb.step, rb.time

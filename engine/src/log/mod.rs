@@ -5,21 +5,31 @@
 //!   bit for bit. Particles are grouped by component set; each data component is a column of
 //!   little-endian f64 values, particle-major, base64-encoded.
 //! - `/sph/stats` (schema `sph.Stats`): step, time, dt and the scalar diagnostics of the scene.
+//! - `/sph/run` (schema `sph.Run`): one message when the run ends: its wall time, steps, how it
+//!   ended and the named results its systems derived (see [`RunRecord`]).
 //! - `/particles` (schema `foxglove.PointCloud`), optional: the particles for Foxglove / Lichtblick.
 //!
-//! Metadata record `scene` holds the scene as RON text (`ron`) and its name (`name`); the same
-//! text is attached as `scene.ron`. Log times are the simulated time in nanoseconds.
+//! Metadata record `scene` holds the scene as RON text (`ron`), its name (`name`) and the log
+//! format (`format`, [`LOG_FORMAT`]; absent in logs of format 1); the same text is attached as
+//! `scene.ron`. Log times are the simulated time in nanoseconds.
 
 mod foxglove;
 mod logged_stats;
 mod reader;
 mod recorder;
+mod run_record;
 mod schema;
+
+/// The version of the log layout this engine writes. 2: particle ids, the `/sph/run` record,
+/// scenes with one fluid-settings block and treatments by name. Logs of format 1 (written before)
+/// can be inspected, replayed and compared, not resumed or reported.
+pub const LOG_FORMAT: u32 = 2;
 
 pub use foxglove::{point_cloud, CloudField, POINT_CLOUD_SCHEMA, POINT_CLOUD_TOPIC};
 pub use logged_stats::LoggedStats;
 pub use reader::{ChannelInfo, FrameInfo, LogReader};
 pub use recorder::{Recorder, RecorderOptions};
+pub use run_record::{FrameRequest, Results, RunRecord, RUN_SCHEMA, RUN_TOPIC};
 pub use schema::{
     decode_frame, decode_raw_frame, encode_frame, FrameMessage, RawFrame, RawGroup, FRAME_SCHEMA,
     FRAME_TOPIC, STATS_SCHEMA, STATS_TOPIC,

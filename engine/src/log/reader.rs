@@ -3,6 +3,7 @@
 //! The reader walks the file record by record and does not need the summary section, so a log
 //! cut short (a killed run's `.part` file) is read up to its last complete chunk.
 
+use super::run_record::{RunRecord, RUN_TOPIC};
 use super::schema::*;
 use crate::error::{SimError, SimResult};
 use crate::registry::{ComponentRegistry, Snapshot};
@@ -34,6 +35,8 @@ pub struct LogReader {
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
     frames: Vec<(FrameInfo, Vec<u8>)>,
     stats: Vec<serde_json::Value>,
+    /// The `/sph/run` record, if the run got to write it (absent in a killed run's log).
+    run: Option<RunRecord>,
     /// Every channel seen, by topic: its schema and encodings, and how many messages it holds.
     pub channels: BTreeMap<String, ChannelInfo>,
     /// Why reading stopped before the end of the file, if it did (a truncated log).
@@ -62,13 +65,15 @@ impl LogReader {
         let mut footer = false;
         let mut frames = Vec::new();
         let mut stats = Vec::new();
+        let mut run = None;
         let mut channels: BTreeMap<String, ChannelInfo> = BTreeMap::new();
         // Schemas and channels by id, as the file declares them.
         let mut schema_of: BTreeMap<u16, (String, String)> = BTreeMap::new();
         let mut channel_of: BTreeMap<u16, mcap::records::Channel> = BTreeMap::new();
         let mut handle = |rec: mcap::records::Record<'_>,
                           frames: &mut Vec<(FrameInfo, Vec<u8>)>,
-                          stats: &mut Vec<serde_json::Value>|
+                          stats: &mut Vec<serde_json::Value>,
+                          run: &mut Option<RunRecord>|
          -> Result<(), String> {
             use mcap::records::Record;
             match rec {
@@ -116,6 +121,11 @@ impl LogReader {
                             let v = serde_json::from_slice(&data)
                                 .map_err(|e| format!("stats message {}: {e}", stats.len()))?;
                             stats.push(v);
+                        }
+                        RUN_TOPIC => {
+                            let r = serde_json::from_slice(&data)
+                                .map_err(|e| format!("the run record: {e}"))?;
+                            *run = Some(r);
                         }
                         _ => {}
                     }
@@ -175,7 +185,8 @@ impl LogReader {
                             for r in mcap::read::LinearReader::sans_magic(&plain) {
                                 match r {
                                     Ok(r) => {
-                                        if let Err(m) = handle(r, &mut frames, &mut stats) {
+                                        if let Err(m) = handle(r, &mut frames, &mut stats, &mut run)
+                                        {
                                             stop = Some(m);
                                             break;
                                         }
@@ -195,7 +206,7 @@ impl LogReader {
                     }
                 }
                 other => {
-                    if let Err(m) = handle(other, &mut frames, &mut stats) {
+                    if let Err(m) = handle(other, &mut frames, &mut stats, &mut run) {
                         truncated = Some(m);
                         break;
                     }
@@ -210,9 +221,24 @@ impl LogReader {
             metadata,
             frames,
             stats,
+            run,
             channels,
             truncated,
         })
+    }
+
+    /// The log format ([`super::LOG_FORMAT`]); 1 for logs written before the field existed.
+    pub fn format(&self) -> u32 {
+        self.metadata
+            .get("scene")
+            .and_then(|m| m.get("format"))
+            .and_then(|f| f.parse().ok())
+            .unwrap_or(1)
+    }
+
+    /// The run record, if the run ended (normally, stopped, diverged or interrupted) and wrote it.
+    pub fn run_record(&self) -> Option<&RunRecord> {
+        self.run.as_ref()
     }
 
     /// The scene as RON text, if the log holds it.

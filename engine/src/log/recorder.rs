@@ -5,7 +5,9 @@
 //! reader still opens up to its last complete chunk.
 
 use super::foxglove::{point_cloud, CloudField, POINT_CLOUD_SCHEMA, POINT_CLOUD_TOPIC};
+use super::run_record::{FrameRequest, Results, RunRecord, RUN_SCHEMA, RUN_TOPIC};
 use super::schema::*;
+use super::LOG_FORMAT;
 use crate::error::{SimError, SimResult};
 use crate::registry::ComponentRegistry;
 use crate::resources::Resources;
@@ -38,6 +40,7 @@ pub struct Recorder {
     writer: Option<mcap::Writer<BufWriter<File>>>,
     frame_channel: u16,
     stats_channel: u16,
+    run_channel: u16,
     cloud_channel: Option<u16>,
     last_frame_step: Option<u64>,
     last_stats_step: Option<u64>,
@@ -89,6 +92,12 @@ impl Recorder {
         let stats_channel = writer
             .add_channel(ss, STATS_TOPIC, "json", &BTreeMap::new())
             .map_err(|e| log_err(&part, e))?;
+        let rs = writer
+            .add_schema("sph.Run", "jsonschema", RUN_SCHEMA.as_bytes())
+            .map_err(|e| log_err(&part, e))?;
+        let run_channel = writer
+            .add_channel(rs, RUN_TOPIC, "json", &BTreeMap::new())
+            .map_err(|e| log_err(&part, e))?;
         let cloud_channel = match opts.point_cloud {
             Some(_) => {
                 let cs = writer
@@ -113,6 +122,7 @@ impl Recorder {
             "engine".to_string(),
             format!("sph-engine {}", env!("CARGO_PKG_VERSION")),
         );
+        meta.insert("format".to_string(), LOG_FORMAT.to_string());
         writer
             .write_metadata(&mcap::records::Metadata {
                 name: "scene".to_string(),
@@ -134,6 +144,7 @@ impl Recorder {
             writer: Some(writer),
             frame_channel,
             stats_channel,
+            run_channel,
             cloud_channel,
             last_frame_step: None,
             last_stats_step: None,
@@ -209,6 +220,17 @@ impl Recorder {
         self.last_stats_step = Some(clock.step);
         Ok(())
     }
+
+    /// The run record (the runner's [`RunRecord`] if it left one, with the systems' [`Results`]).
+    fn log_run(&mut self, res: &Resources) -> SimResult<()> {
+        let clock = *res.expect::<Clock>();
+        let mut record = res.get::<RunRecord>().cloned().unwrap_or_default();
+        if let Some(r) = res.get::<Results>() {
+            record.results.extend(r.values.clone());
+        }
+        let bytes = serde_json::to_vec(&record).expect("the run record serialises");
+        self.write(self.run_channel, &clock, &bytes)
+    }
 }
 
 /// `run.mcap` -> `run.mcap.part`.
@@ -233,7 +255,10 @@ impl System for Recorder {
         if step.is_multiple_of(self.opts.stats_every.max(1)) {
             self.log_stats(res)?;
         }
-        if step.is_multiple_of(self.opts.frame_every.max(1)) {
+        let requested = res
+            .get_mut::<FrameRequest>()
+            .is_some_and(|r| std::mem::take(&mut r.0));
+        if requested || step.is_multiple_of(self.opts.frame_every.max(1)) {
             self.log_frame(world, res)?;
         }
         Ok(())
@@ -246,6 +271,7 @@ impl System for Recorder {
         }
         self.log_stats(res)?;
         self.log_frame(world, res)?;
+        self.log_run(res)?;
         let mut w = self.writer.take().expect("checked above");
         w.finish().map_err(|e| log_err(&self.part, e))?;
         drop(w);

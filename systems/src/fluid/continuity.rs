@@ -26,11 +26,11 @@ pub(crate) struct RateTerms {
 impl RateTerms {
     pub(crate) fn new(f: &FluidParams, kernel: &Kernel) -> Self {
         RateTerms {
-            diffusion: f.delta * kernel.h * f.c0 * 2.0,
+            diffusion: f.density_diffusion * kernel.h * f.sound_speed * 2.0,
             // Hydrostatic density difference rho0 ((1 + rho0 g . x_ab / B)^(1/gamma) - 1), to
             // first order: rho0 g . x_ab / c0^2 (the next term is ~1e-3 of it for water at
             // kh = 5 cm; a power per pair would cost more than the rest of the loop).
-            hydro_scale: f.rho0 / (f.c0 * f.c0),
+            hydro_scale: f.rho0 / (f.sound_speed * f.sound_speed),
             gravity: f.gravity,
         }
     }

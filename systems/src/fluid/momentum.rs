@@ -97,10 +97,10 @@ impl System for Momentum {
         let h = kernel.h;
         let eta2 = FluidParams::eta2(h);
         let two_nu = 2.0 * f.nu;
-        let av = f.alpha * f.c0;
-        let av_wall = av * f.alpha_wall_factor;
-        let wall_factor = f.alpha_wall_factor != 1.0;
-        let cspm = f.gradient == PressureGradient::Cspm;
+        let av = f.artificial_viscosity * f.sound_speed;
+        let av_wall = av * f.wall_viscosity;
+        let wall_factor = f.wall_viscosity != 1.0;
+        let cspm = f.pressure_gradient == PressureGradient::Cspm;
         self.out.clear();
         self.out.resize(frame.len(), Acceleration(DVec2::ZERO));
         self.mu.clear();
@@ -144,7 +144,7 @@ impl System for Momentum {
                     // at the walls gets its own copy of either, so that the usual case (factor 1)
                     // does not pay for the choice at every pair.
                     let lanes = want_acc && want_rate && av > 0.0;
-                    let acc = match (f.gradient, wall_factor) {
+                    let acc = match (f.pressure_gradient, wall_factor) {
                         (PressureGradient::Symmetric, w) if lanes => {
                             let cubic = kernel.kind == KernelKind::Cubic;
                             let diffusion = terms.diffusion > 0.0;

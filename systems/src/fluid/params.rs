@@ -39,29 +39,50 @@ pub struct FluidParams {
     /// Reference density, kg/m^3.
     pub rho0: f64,
     /// Speed of sound, m/s: B = c0^2 rho0 / gamma.
-    pub c0: f64,
+    pub sound_speed: f64,
     pub gamma: i32,
     /// Kinematic viscosity, m^2/s (laminar term of the paper's eq. 06).
     pub nu: f64,
     /// Monaghan's artificial viscosity alpha (0: none).
-    pub alpha: f64,
-    /// Factor on alpha between a fluid particle and a boundary particle (DualSPHysics'
+    pub artificial_viscosity: f64,
+    /// Factor on the artificial viscosity between a fluid particle and a boundary particle (DualSPHysics'
     /// ViscoBoundFactor): 1 treats them as fluid pairs; 0 leaves the walls without viscosity.
-    pub alpha_wall_factor: f64,
+    pub wall_viscosity: f64,
     /// delta-SPH density diffusion coefficient (0: none), with the hydrostatic correction.
-    pub delta: f64,
+    pub density_diffusion: f64,
     /// Gravity, m/s^2.
     pub gravity: DVec2,
     pub pressure: PressureModel,
-    pub gradient: PressureGradient,
+    pub pressure_gradient: PressureGradient,
     /// Free-surface height H for the modified pressure, m.
     pub surface: f64,
+}
+
+impl Default for FluidParams {
+    /// Water under gravity: rho0 = 1000 kg/m^3, c0 = 20 m/s (ten times the speed of a 2 m fall
+    /// would be 63: set it for the scene), gamma = 7, nu = 1e-6 m^2/s, no artificial viscosity
+    /// or density diffusion, g = 9.81 m/s^2 down, absolute pressure, the symmetric gradient.
+    fn default() -> Self {
+        FluidParams {
+            rho0: 1000.0,
+            sound_speed: 20.0,
+            gamma: 7,
+            nu: 1e-6,
+            artificial_viscosity: 0.0,
+            wall_viscosity: 1.0,
+            density_diffusion: 0.0,
+            gravity: DVec2::new(0.0, -9.81),
+            pressure: PressureModel::Absolute,
+            pressure_gradient: PressureGradient::Symmetric,
+            surface: 0.0,
+        }
+    }
 }
 
 impl FluidParams {
     /// The Tait stiffness B, Pa.
     pub fn b(&self) -> f64 {
-        self.c0 * self.c0 * self.rho0 / self.gamma as f64
+        self.sound_speed * self.sound_speed * self.rho0 / self.gamma as f64
     }
 
     /// Tait equation of state, Pa.

@@ -39,8 +39,38 @@ pub struct TimeStepping {
     /// The CFL number: adaptive steps are cfl * bound; a fixed step must not exceed it.
     pub cfl: f64,
     pub adaptive: bool,
+    /// The fixed step, or the largest adaptive one, s. The plugin sets the clock's step to it.
+    pub dt: f64,
 }
 
+impl Default for TimeStepping {
+    /// A fixed step of 1e-4 s checked against 0.4 x the stability bound.
+    fn default() -> Self {
+        TimeStepping {
+            cfl: 0.4,
+            adaptive: false,
+            dt: 1e-4,
+        }
+    }
+}
+
+/// The weakly-compressible fluid: its systems (continuity, equation of state, momentum, gravity,
+/// the integrator, the divergence check, the time-step control) and its particles' components.
+///
+/// Needs a neighbour search (`NeighbourPlugin`). Compose it with [`FluidPlugin::default`] and the
+/// builder methods, setting only what differs from water in a 1 m box:
+///
+/// ```
+/// use sph_systems::fluid::{FluidPlugin, Integrator};
+/// let fluid = FluidPlugin::default()
+///     .sound_speed(20.0)
+///     .artificial_viscosity(0.1)
+///     .integrator(Integrator::Symplectic)
+///     .adaptive(0.2, 1e-3);
+/// assert_eq!(fluid.params.rho0, 1000.0);
+/// assert!(fluid.stepping.adaptive);
+/// ```
+#[derive(Clone, Debug, PartialEq)]
 pub struct FluidPlugin {
     pub params: FluidParams,
     pub integrator: Integrator,
@@ -51,6 +81,89 @@ pub struct FluidPlugin {
     pub cspm_density_every: u64,
     /// Where the continuity rates are computed.
     pub density_rates: DensityRates,
+}
+
+impl Default for FluidPlugin {
+    /// Water ([`FluidParams::default`]), explicit Euler at a fixed 1e-4 s, the domain [0, 1]^2,
+    /// no CSPM, continuity computed in the momentum pass.
+    fn default() -> Self {
+        FluidPlugin {
+            params: FluidParams::default(),
+            integrator: Integrator::Euler,
+            stepping: TimeStepping::default(),
+            domain: (DVec2::ZERO, DVec2::ONE),
+            cspm_density_every: 0,
+            density_rates: DensityRates::Fused,
+        }
+    }
+}
+
+impl FluidPlugin {
+    /// The fluid's properties, all at once.
+    pub fn params(mut self, params: FluidParams) -> Self {
+        self.params = params;
+        self
+    }
+    pub fn rho0(mut self, rho0: f64) -> Self {
+        self.params.rho0 = rho0;
+        self
+    }
+    pub fn sound_speed(mut self, c0: f64) -> Self {
+        self.params.sound_speed = c0;
+        self
+    }
+    /// Kinematic viscosity, m^2/s.
+    pub fn nu(mut self, nu: f64) -> Self {
+        self.params.nu = nu;
+        self
+    }
+    pub fn artificial_viscosity(mut self, alpha: f64) -> Self {
+        self.params.artificial_viscosity = alpha;
+        self
+    }
+    pub fn density_diffusion(mut self, delta: f64) -> Self {
+        self.params.density_diffusion = delta;
+        self
+    }
+    pub fn gravity(mut self, g: DVec2) -> Self {
+        self.params.gravity = g;
+        self
+    }
+    pub fn pressure(mut self, model: PressureModel) -> Self {
+        self.params.pressure = model;
+        self
+    }
+    pub fn integrator(mut self, integrator: Integrator) -> Self {
+        self.integrator = integrator;
+        self
+    }
+    /// A fixed step `dt`, checked against `cfl` x the stability bound at every step.
+    pub fn fixed_step(mut self, dt: f64, cfl: f64) -> Self {
+        self.stepping = TimeStepping {
+            cfl,
+            adaptive: false,
+            dt,
+        };
+        self
+    }
+    /// Steps of `cfl` x the stability bound, at most `dt_max`.
+    pub fn adaptive(mut self, cfl: f64, dt_max: f64) -> Self {
+        self.stepping = TimeStepping {
+            cfl,
+            adaptive: true,
+            dt: dt_max,
+        };
+        self
+    }
+    /// The region outside which a particle far away stops the run as diverged.
+    pub fn domain(mut self, lo: DVec2, hi: DVec2) -> Self {
+        self.domain = (lo, hi);
+        self
+    }
+    pub fn density_rates(mut self, rates: DensityRates) -> Self {
+        self.density_rates = rates;
+        self
+    }
 }
 
 /// Where the continuity equation's rates drho/dt come from.
@@ -98,7 +211,7 @@ impl Plugin for FluidPlugin {
     }
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
         let f = &self.params;
-        for (field, v) in [("rho0", f.rho0), ("c0", f.c0)] {
+        for (field, v) in [("rho0", f.rho0), ("sound_speed", f.sound_speed)] {
             if !(v > 0.0 && v.is_finite()) {
                 return Err(SimError::config(
                     field,
@@ -106,9 +219,9 @@ impl Plugin for FluidPlugin {
                 ));
             }
         }
-        if !(f.nu >= 0.0 && f.alpha >= 0.0 && f.delta >= 0.0) {
+        if !(f.nu >= 0.0 && f.artificial_viscosity >= 0.0 && f.density_diffusion >= 0.0) {
             return Err(SimError::config(
-                "nu/alpha/delta",
+                "nu/artificial_viscosity/density_diffusion",
                 "viscosities and diffusion must be >= 0",
             ));
         }
@@ -118,6 +231,14 @@ impl Plugin for FluidPlugin {
                 format!("must be in (0, 1], got {}", self.stepping.cfl),
             ));
         }
+        let dt = self.stepping.dt;
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(SimError::config(
+                "dt",
+                format!("the time step (the largest one when adaptive) must be positive, got {dt}"),
+            ));
+        }
+        sim.clock_mut().dt = dt;
         sim.resources.insert(self.params);
         if self.cspm_density_every > 0 {
             // Before continuity: the rates then use the corrected density.
@@ -153,13 +274,12 @@ impl Plugin for FluidPlugin {
                 margin: 0.5 * (self.domain.1 - self.domain.0).max_element(),
             },
         );
-        let dt_max = sim.clock().dt;
         sim.add_system(
             Stage::Diagnostics,
             TimeStepControl {
                 cfl: self.stepping.cfl,
                 adaptive: self.stepping.adaptive,
-                dt_max,
+                dt_max: dt,
             },
         );
         Ok(())

@@ -50,7 +50,7 @@ impl TimeStepControl {
         } else {
             f64::INFINITY
         };
-        let acoustic = h / (f.c0 + mu);
+        let acoustic = h / (f.sound_speed + mu);
         let viscous = if f.nu > 0.0 {
             0.125 * h * h / f.nu
         } else {
