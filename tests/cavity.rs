@@ -5,19 +5,17 @@
 mod common;
 use common::temp_dir;
 use sph_cases::cavity::{
-    build, figures, with_treatment, CavityBoundary, CavityParams, Leaks, SteadyAt, WindowMean,
+    build, figures, with_treatment, Cavity, CavityBoundary, Leaks, SteadyAt, WindowMean,
 };
-use sph_cases::{Case, Scene};
+use sph_cases::Scene;
 use sph_engine::log::{Recorder, RecorderOptions};
 use sph_engine::prelude::*;
 use sph_systems::no_slip_walls::{WallExtrapolation, WallVelocity};
 
 /// The built-in scene's cavity, resized, at another Re, with one of the two treatments.
-fn cavity(n: usize, re: f64, boundary: CavityBoundary) -> CavityParams {
-    let (scene, _) = sph_cases::load_scene("cavity", &[]).unwrap();
-    let Case::Cavity(mut p) = scene.case else {
-        panic!("cavity is a cavity scene")
-    };
+fn cavity(n: usize, re: f64, boundary: CavityBoundary) -> Cavity {
+    let scene = sph_cases::load::<sph_cases::cavity::Cavity>("cavity", &[]).unwrap();
+    let mut p = scene.case.clone();
     p.n = n;
     p.re = re;
     with_treatment(&p, boundary)
@@ -77,7 +75,7 @@ fn re10_20x20_reaches_a_steady_vortex_in_the_upper_right_without_leaks() {
 fn the_ghost_walls_step_is_stable_at_the_largest_cfl_factor() {
     let mut p = cavity(20, 100.0, CavityBoundary::NoSlipGhosts);
     let first_dt = |ghost_cfl: f64, cfl: f64| {
-        let q = CavityParams {
+        let q = Cavity {
             ghost_cfl,
             cfl,
             ..p.clone()
@@ -131,7 +129,7 @@ fn logs_are_identical_at_one_and_two_threads() {
     for boundary in CavityBoundary::ALL {
         let p = cavity(16, 100.0, boundary);
         let scene = Scene {
-            case: Case::Cavity(p.clone()),
+            case: p.clone(),
             dt: 5e-5,
             t_end: 1.0,
             frame_every: 100,
@@ -230,7 +228,7 @@ fn bad_settings_name_their_field() {
         ("n", "2"),
         ("density", "summation"), // with the paper's single line of wall particles
     ] {
-        let e = sph_cases::load_scene("cavity", &[(key.into(), value.into())]).unwrap_err();
+        let e = sph_cases::load::<Cavity>("cavity", &[(key.into(), value.into())]).unwrap_err();
         assert!(e.to_string().contains(key), "{key}={value}: {e}");
     }
 }

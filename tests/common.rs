@@ -1,12 +1,13 @@
 //! Helpers shared by the integration tests.
 
-use sph_cases::heat_plate::{HeatBoundary, HeatPlateParams};
+use sph_cases::fluid_scene::FluidScene;
+use sph_cases::heat_plate::{HeatBoundary, HeatPlate};
 use sph_engine::prelude::*;
 
 /// Heat-plate parameters at a reduced size.
 #[allow(dead_code)]
-pub fn plate(n_p: usize, boundary: HeatBoundary) -> HeatPlateParams {
-    HeatPlateParams {
+pub fn plate(n_p: usize, boundary: HeatBoundary) -> HeatPlate {
+    HeatPlate {
         n_p,
         kernel: KernelKind::Cubic,
         support_dx: 2.5,
@@ -46,15 +47,13 @@ pub fn run_steps(sim: &mut Simulation, steps: u64) {
 pub fn fluid_example(
     name: &str,
     sets: &[(&str, &str)],
-) -> (sph_cases::Scene, sph_cases::fluid_scene::FluidSceneParams) {
+) -> (sph_cases::Scene<FluidScene>, FluidScene) {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../cases/examples");
     let sets: Vec<(String, String)> = sets
         .iter()
         .map(|(k, v)| (k.to_string(), v.to_string()))
         .collect();
-    let (scene, _) = sph_cases::load_scene(&format!("{dir}/{name}"), &sets).unwrap();
-    let sph_cases::Case::Fluid(p) = scene.case.clone() else {
-        panic!("{name} is not a fluid scene")
-    };
+    let scene = sph_cases::load::<FluidScene>(&format!("{dir}/{name}"), &sets).unwrap();
+    let p = scene.case.clone();
     (scene, p)
 }

@@ -4,18 +4,16 @@
 
 mod common;
 use common::temp_dir;
-use sph_cases::dam_break::{build, figures, Boundary, DamBreakParams, Lattice};
+use sph_cases::dam_break::{build, figures, Boundary, DamBreak, Lattice};
 use sph_cases::reference::martin_moyce_z;
 use sph_engine::log::{Recorder, RecorderOptions};
 use sph_engine::prelude::*;
 use sph_systems::NeighbourState;
 
 /// The built-in scene's parameters with the spacing of both treatments set to `dx`.
-fn params(boundary: Boundary, dx: f64) -> DamBreakParams {
-    let (scene, _) = sph_cases::load_scene("dam-break", &[]).unwrap();
-    let sph_cases::Case::DamBreak(mut p) = scene.case else {
-        unreachable!()
-    };
+fn params(boundary: Boundary, dx: f64) -> DamBreak {
+    let scene = sph_cases::load::<sph_cases::dam_break::DamBreak>("dam-break", &[]).unwrap();
+    let mut p = scene.case.clone();
     p.boundary = boundary;
     p.geometric.dx = dx;
     p.dynamic.dx = dx;
@@ -25,7 +23,7 @@ fn params(boundary: Boundary, dx: f64) -> DamBreakParams {
 
 /// Run to `t_end` at `dt`, checking after every step that no fluid particle is outside the
 /// tank; returns the simulation (finished) and the most particles outside at any step.
-fn run(p: &DamBreakParams, dt: f64, t_end: f64) -> (Simulation, usize) {
+fn run(p: &DamBreak, dt: f64, t_end: f64) -> (Simulation, usize) {
     let mut sim = build(p, dt, 10).unwrap();
     sim.start().unwrap();
     let mut outside = 0usize;
@@ -38,7 +36,7 @@ fn run(p: &DamBreakParams, dt: f64, t_end: f64) -> (Simulation, usize) {
     (sim, outside)
 }
 
-fn front(p: &DamBreakParams, sim: &Simulation) -> f64 {
+fn front(p: &DamBreak, sim: &Simulation) -> f64 {
     figures(p, &sim.world, sim.resources.get::<NeighbourState>()).front
 }
 
@@ -46,7 +44,7 @@ fn front(p: &DamBreakParams, sim: &Simulation) -> f64 {
 /// less 10 % (the experiment's front lags that of an ideal fluid: the gate, friction; peers at
 /// dx = 3 cm lead it by about 10 % at 0.4 s), and no farther than the shallow-water (Ritter)
 /// front x = a + 2 sqrt(g H) t, which no real collapse outruns.
-fn assert_front_in_bounds(p: &DamBreakParams, x: f64, t: f64) {
+fn assert_front_in_bounds(p: &DamBreak, x: f64, t: f64) {
     let (tt, _) = sph_cases::dam_break::martin_moyce_variables(p, t, 0.0);
     let z_mm = martin_moyce_z(tt).expect("T inside the data");
     let lo = 0.9 * z_mm * p.column_width;
@@ -259,7 +257,7 @@ fn the_wall_viscosity_factor_acts_between_fluid_and_boundary_particles_only() {
     assert_eq!(x0, x1);
     // A negative factor is refused, naming the field.
     p.dynamic.wall_viscosity = -1.0;
-    let (field, _) = p.validate().unwrap_err();
+    let (field, _) = p.check().unwrap_err();
     assert_eq!(field, "dynamic.wall_viscosity");
 }
 
@@ -268,10 +266,10 @@ fn the_wall_viscosity_factor_acts_between_fluid_and_boundary_particles_only() {
 #[test]
 fn bad_sweep_spacings_are_refused() {
     let mut p = params(Boundary::Geometric, 0.0286);
-    assert!(p.validate().is_ok());
+    assert!(p.check().is_ok());
     for bad in [0.0, -0.01, 5.0, 1e-4, f64::NAN, 0.02] {
         p.sweep_dx = vec![0.02, bad];
-        let (field, msg) = p.validate().unwrap_err();
+        let (field, msg) = p.check().unwrap_err();
         assert_eq!(field, "sweep_dx", "{bad}: {msg}");
     }
 }
@@ -294,7 +292,7 @@ fn the_front_is_compared_with_the_series_of_its_aspect_ratio() {
             .filter(|t| (0.5..=2.5).contains(t))
             .collect()
     };
-    let got = |p: &DamBreakParams| -> Vec<f64> {
+    let got = |p: &DamBreak| -> Vec<f64> {
         front_against_martin_moyce(p, &front, 0.5, 2.5)
             .iter()
             .map(|c| c.0)

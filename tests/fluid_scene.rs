@@ -5,8 +5,7 @@
 mod common;
 use common::fluid_example as example;
 use sph_cases::dam_break::{self, Boundary};
-use sph_cases::fluid_scene::{self, FluidSceneParams};
-use sph_cases::Case;
+use sph_cases::fluid_scene::{self, FluidScene};
 use sph_engine::prelude::*;
 
 /// Position, velocity and density of every particle, in world order.
@@ -33,10 +32,8 @@ fn run_steps(mut sim: Simulation, steps: usize) -> Simulation {
 /// masses, initial density or settings shows as a difference in the state's bits.
 #[test]
 fn the_example_dam_break_is_the_built_in_one_bit_for_bit() {
-    let (builtin, _) = sph_cases::load_scene("dam-break", &[]).unwrap();
-    let Case::DamBreak(mut db) = builtin.case else {
-        unreachable!()
-    };
+    let builtin = sph_cases::load::<sph_cases::dam_break::DamBreak>("dam-break", &[]).unwrap();
+    let mut db = builtin.case.clone();
     db.snapshot_times.clear();
     for boundary in [Boundary::Geometric, Boundary::Dynamic] {
         db.boundary = boundary;
@@ -76,8 +73,8 @@ fn the_example_dam_break_is_the_built_in_one_bit_for_bit() {
     }
 }
 
-fn refused(p: &FluidSceneParams) -> (String, String) {
-    p.validate().expect_err("the scene must be refused")
+fn refused(p: &FluidScene) -> (String, String) {
+    p.check().expect_err("the scene must be refused")
 }
 
 #[test]
@@ -118,7 +115,7 @@ fn blocks_outside_the_domain_or_in_a_wall_are_refused() {
     assert!(msg.contains("closer than dx/2"), "{msg}");
     // The same block moved right by dx/4 fits (the check is not simply refusing everything).
     p.blocks[1].min.0 = 0.316;
-    assert!(p.validate().is_ok(), "{:?}", p.validate());
+    assert!(p.check().is_ok(), "{:?}", p.check());
     // A wall drawn clockwise round the tank puts the fluid on its far side.
     let mut p = base.clone();
     p.walls[0].points.reverse();
@@ -165,7 +162,7 @@ fn the_obstacle_example_holds_its_water() {
 fn bad_motions_and_gauges_are_refused() {
     use sph_systems::motion::Motion;
     let (_, base) = example("piston-wavemaker.ron", &[]);
-    assert!(base.validate().is_ok(), "{:?}", base.validate());
+    assert!(base.check().is_ok(), "{:?}", base.check());
     let mut p = base.clone();
     p.boundary = Boundary::Geometric;
     let (field, msg) = refused(&p);
@@ -201,7 +198,7 @@ fn a_clipped_block_fills_water_over_a_beach() {
     use sph_systems::motion::Motion;
     let (scene, p) = example("waves-on-a-beach.ron", &[]);
     assert!(p.blocks[0].clip);
-    assert!(p.validate().is_ok(), "{:?}", p.validate());
+    assert!(p.check().is_ok(), "{:?}", p.check());
     let particles = p.particles();
     let beach =
         sph_systems::walls::Segment::new(glam::DVec2::new(1.0, 0.0), glam::DVec2::new(2.0, 0.2));
@@ -222,7 +219,7 @@ fn a_clipped_block_fills_water_over_a_beach() {
     );
     let mut refused = p.clone();
     refused.blocks[0].clip = false;
-    let (field, msg) = refused.validate().expect_err("the beach cuts the block");
+    let (field, msg) = refused.check().expect_err("the beach cuts the block");
     assert_eq!(field, "blocks[0].min");
     assert!(msg.contains("clip: true"), "{msg}");
     assert!(matches!(p.walls[0].motion, Motion::Piston { .. }));

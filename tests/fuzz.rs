@@ -4,7 +4,7 @@
 mod common;
 use common::{run_steps, temp_dir};
 use sph_cases::heat_plate::{build, HeatBoundary};
-use sph_cases::{Case, Scene};
+use sph_cases::Scene;
 use sph_engine::log::{LogReader, Recorder, RecorderOptions};
 use sph_engine::prelude::*;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -66,9 +66,11 @@ fn mutated_scene_files_never_panic() {
     let t0 = std::time::Instant::now();
     let mut done = 0usize;
     // The built-in scenes and the free-form examples.
-    let mut bases: Vec<Vec<u8>> = sph_cases::builtins()
+    let mut bases: Vec<Vec<u8>> = sph_cases::Registry::builtin()
+        .entries()
         .iter()
-        .map(|(name, _)| sph_cases::builtin(name).unwrap().as_bytes().to_vec())
+        .filter_map(|e| e.default_scene)
+        .map(|text| text.as_bytes().to_vec())
         .collect();
     for example in ["dam-break.ron", "dam-break-obstacle.ron"] {
         let path = format!("{}/../cases/examples/{example}", env!("CARGO_MANIFEST_DIR"));
@@ -87,7 +89,10 @@ fn mutated_scene_files_never_panic() {
                 mutate(&mut rng, &mut text, alphabet);
             }
             let text = String::from_utf8_lossy(&text).into_owned();
-            let r = catch_unwind(|| Scene::from_ron("fuzz.ron", &text).map(|_| ()));
+            let registry = sph_cases::Registry::builtin();
+            let r = catch_unwind(AssertUnwindSafe(|| {
+                registry.parse("fuzz.ron", &text, &[]).map(|_| ())
+            }));
             match r {
                 Ok(Err(e)) => {
                     errors += 1;
@@ -108,7 +113,7 @@ fn mutated_scene_files_never_panic() {
 
 #[test]
 fn random_overrides_never_panic() {
-    let (scene, _) = sph_cases::load_scene("still-water", &[]).unwrap();
+    let scene = sph_cases::builtin::<sph_cases::still_water::StillWater>();
     let keys = [
         "nx",
         "dx",
@@ -142,7 +147,7 @@ fn random_overrides_never_panic() {
                     &scene,
                     &[(k.to_string(), v.to_string())],
                 )
-                .map(|s: Scene| s.validate("fuzz"))
+                .map(|s: Scene<sph_cases::still_water::StillWater>| s.validate())
             });
             assert!(r.is_ok(), "--set {k}={v} panicked");
         }
@@ -150,12 +155,12 @@ fn random_overrides_never_panic() {
 }
 
 fn small_log(path: &Path) -> Vec<u8> {
-    let p = sph_cases::heat_plate::HeatPlateParams {
+    let p = sph_cases::heat_plate::HeatPlate {
         n_p: 6,
         ..common::plate(6, HeatBoundary::MirroredTypeII)
     };
     let scene = Scene {
-        case: Case::HeatPlate(p.clone()),
+        case: p.clone(),
         dt: 1e-5,
         t_end: 1.0,
         frame_every: 10,
@@ -203,7 +208,9 @@ fn mutated_logs_never_panic() {
                 for f in log.frames() {
                     let _ = log.load_world(&registry, f.index);
                 }
-                let _ = log.scene_ron().map(|r| Scene::from_ron("log", r));
+                let _ = log
+                    .scene_ron()
+                    .map(|r| sph_cases::Registry::builtin().parse("log", r, &[]));
             }
         }));
         assert!(r.is_ok(), "the log reader panicked on mutation {i}");

@@ -2,15 +2,16 @@
 
 mod common;
 use common::{plate, run_steps, temp_dir};
+use sph_cases::heat_plate::HeatPlate;
 use sph_cases::heat_plate::{build, HeatBoundary};
-use sph_cases::{Case, Scene};
+use sph_cases::Scene;
 use sph_engine::log::{LogReader, Recorder, RecorderOptions};
 use sph_engine::prelude::*;
 use std::path::Path;
 
-fn scene(boundary: HeatBoundary) -> Scene {
+fn scene(boundary: HeatBoundary) -> Scene<HeatPlate> {
     Scene {
-        case: Case::HeatPlate(plate(12, boundary)),
+        case: plate(12, boundary),
         dt: 1e-5,
         t_end: 1.0,
         frame_every: 50,
@@ -21,9 +22,7 @@ fn scene(boundary: HeatBoundary) -> Scene {
 /// Run 220 steps of a small plate with a recorder writing to `path`; returns the final world's snapshot.
 fn recorded_run(path: &Path, boundary: HeatBoundary) -> Snapshot {
     let sc = scene(boundary);
-    let Case::HeatPlate(p) = &sc.case else {
-        unreachable!("a heat-plate scene")
-    };
+    let p = &sc.case;
     let mut sim = build(p, sc.dt, sc.stats_every).unwrap();
     let rec = Recorder::create(RecorderOptions {
         path: path.to_path_buf(),
@@ -69,7 +68,7 @@ fn round_trip_is_bit_for_bit() {
     };
     assert!(err.contains("temperature_mirror"), "{err}");
     // The scene is in the log and parses back to the same scene.
-    let back = Scene::from_ron("log", log.scene_ron().unwrap()).unwrap();
+    let back = Scene::<HeatPlate>::from_ron("log", log.scene_ron().unwrap()).unwrap();
     assert_eq!(back, scene(HeatBoundary::MirroredTypeII));
     // Stats every 10 steps, plus the initial ones; each has the error figures.
     assert_eq!(log.stats().len(), 23);

@@ -3,16 +3,14 @@
 //! pressure continued through the wall and the water rests on the wall line, where the
 //! continuity walls (DBC) hold it off by the pressure they build up.
 
-use sph_cases::dam_break::{build, Boundary, DamBreakParams};
+use sph_cases::dam_break::{build, Boundary, DamBreak};
 use sph_engine::prelude::*;
 use sph_systems::dynamic_boundary::BoundaryDensityModel;
 
 /// A pool 1 m wide and 0.5 m deep at rest in a 1 m x 1 m tank of dynamic walls, dx = 5 cm.
-fn pool(density: BoundaryDensityModel) -> DamBreakParams {
-    let (scene, _) = sph_cases::load_scene("dam-break", &[]).unwrap();
-    let sph_cases::Case::DamBreak(mut p) = scene.case else {
-        unreachable!()
-    };
+fn pool(density: BoundaryDensityModel) -> DamBreak {
+    let scene = sph_cases::load::<sph_cases::dam_break::DamBreak>("dam-break", &[]).unwrap();
+    let mut p = scene.case.clone();
     p.boundary = Boundary::Dynamic;
     p.tank_width = 1.0;
     p.tank_height = 1.0;
@@ -27,7 +25,7 @@ fn pool(density: BoundaryDensityModel) -> DamBreakParams {
 /// Runs the pool for `t_end` s; returns (the floor particles' pressures against hydrostatic
 /// rho0 g (H - y) under the middle half, as the largest relative difference; the mean height of
 /// the lowest fluid row above the wall line there, in spacings; the fastest fluid particle).
-fn settle(p: &DamBreakParams, t_end: f64) -> (f64, f64, f64) {
+fn settle(p: &DamBreak, t_end: f64) -> (f64, f64, f64) {
     let mut sim = build(p, 1e-4, 100).unwrap();
     sim.start().unwrap();
     while sim.clock().time < t_end {

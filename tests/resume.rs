@@ -4,18 +4,16 @@
 
 mod common;
 use common::temp_dir;
-use sph_cases::still_water::{build, study, StillWaterParams};
+use sph_cases::still_water::{build, study, StillWater};
 use sph_engine::log::{LogReader, Recorder, RecorderOptions};
 use sph_engine::prelude::*;
 
 /// The study's treatment (c) on a 12 x 12 tank: every kind of state (mirrored ghosts, two-pass
 /// stepping, Verlet lists, delta-SPH) takes part.
-fn params() -> StillWaterParams {
-    let (scene, _) = sph_cases::load_scene("still-water", &[]).unwrap();
-    let sph_cases::Case::StillWater(p) = scene.case else {
-        unreachable!()
-    };
-    let tank = StillWaterParams {
+fn params() -> StillWater {
+    let scene = sph_cases::load::<sph_cases::still_water::StillWater>("still-water", &[]).unwrap();
+    let p = scene.case.clone();
+    let tank = StillWater {
         nx: 12,
         ny: 12,
         ..p
@@ -91,10 +89,8 @@ fn a_run_resumed_from_a_frame_continues_bit_for_bit() {
 #[test]
 fn a_dam_break_resumed_from_a_frame_continues_bit_for_bit() {
     use sph_cases::dam_break::{build, Boundary};
-    let (scene, _) = sph_cases::load_scene("dam-break", &[]).unwrap();
-    let sph_cases::Case::DamBreak(base) = scene.case else {
-        unreachable!()
-    };
+    let scene = sph_cases::load::<sph_cases::dam_break::DamBreak>("dam-break", &[]).unwrap();
+    let base = scene.case.clone();
     use sph_systems::dynamic_boundary::BoundaryDensityModel as D;
     for (boundary, density) in [
         (Boundary::Geometric, D::Continuity),
@@ -122,10 +118,8 @@ fn a_wavemaker_resumed_from_a_frame_continues_bit_for_bit() {
         "/../cases/examples/piston-wavemaker.ron"
     );
     let sets = [("dx".to_string(), "0.02".to_string())];
-    let (scene, _) = sph_cases::load_scene(path, &sets).unwrap();
-    let sph_cases::Case::Fluid(mut p) = scene.case else {
-        unreachable!()
-    };
+    let scene = sph_cases::load::<sph_cases::fluid_scene::FluidScene>(path, &sets).unwrap();
+    let mut p = scene.case.clone();
     resumes_bit_for_bit(
         "wavemaker",
         || build(&p, scene.dt, 50).unwrap(),

@@ -2,23 +2,21 @@
 
 mod common;
 use common::temp_dir;
-use sph_cases::still_water::{build, figures, study, StillWaterParams};
+use sph_cases::still_water::{build, figures, study, StillWater};
 use sph_engine::log::{LogReader, Recorder, RecorderOptions};
 use sph_engine::prelude::*;
 
 /// The built-in scene's parameters (the paper's tank), resized.
-fn tank(n: usize) -> StillWaterParams {
-    let (scene, _) = sph_cases::load_scene("still-water", &[]).unwrap();
-    let sph_cases::Case::StillWater(mut p) = scene.case else {
-        panic!("still-water is a still-water scene")
-    };
+fn tank(n: usize) -> StillWater {
+    let scene = sph_cases::load::<sph_cases::still_water::StillWater>("still-water", &[]).unwrap();
+    let mut p = scene.case.clone();
     p.nx = n;
     p.ny = n;
     p
 }
 
 /// A variant of the study (see `sph_cases::still_water::study`) on an n x n tank.
-fn variant(tag: &str, n: usize) -> StillWaterParams {
+fn variant(tag: &str, n: usize) -> StillWater {
     study(&tank(n))
         .into_iter()
         .find(|(t, _)| *t == tag)
@@ -26,7 +24,7 @@ fn variant(tag: &str, n: usize) -> StillWaterParams {
         .1
 }
 
-fn run(p: &StillWaterParams, t_end: f64) -> (Simulation, Result<RunEnd, SimError>) {
+fn run(p: &StillWater, t_end: f64) -> (Simulation, Result<RunEnd, SimError>) {
     let mut sim = build(p, 1e-4, 25).unwrap();
     let r = sim.run_until(t_end, |_| {});
     sim.finish().unwrap();

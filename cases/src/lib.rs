@@ -1,15 +1,32 @@
 //! # sph-cases
 //!
-//! The validation cases of the paper as scene types, builders, reference solutions and error
-//! metrics. Scene files (`*.ron` beside this crate) are embedded as the built-in cases.
+//! The cases the engine runs by name, and what runs them. A case ([`Case`]) is a type of scene
+//! parameters that knows how to check itself, build its simulation and report a finished run
+//! from its log; the [`Registry`] finds cases by name, the [`runner`] runs, reports and resumes
+//! them. Each built-in case is one module here: its scene, build, figures and report (the
+//! paper's heat plate, still water, shear cavity and dam break, and free-form fluid scenes).
+//! [`plot`] draws the charts and field pictures the reports write.
+//!
+//! The built-in scenes (`*.ron` beside this crate) are embedded.
 
+pub mod case;
 pub mod cavity;
+pub mod csv_table;
 pub mod dam_break;
+pub mod failure;
 pub mod fluid_scene;
 pub mod heat_plate;
+pub mod plot;
 pub mod reference;
-pub mod scene;
+pub mod registry;
+pub mod report;
+pub mod runner;
 pub mod still_water;
+pub mod study;
 pub mod waves;
 
-pub use scene::{builtin, builtins, load_scene, Case, Scene};
+pub use case::{Case, Check, Scene};
+pub use failure::Failure;
+pub use registry::{builtin, load, AnyScene, Registry};
+pub use report::{Outputs, RunLog};
+pub use study::Study;

@@ -26,6 +26,7 @@ pub mod log;
 pub mod neighbours;
 pub mod registry;
 pub mod resources;
+pub mod ron_value;
 pub mod scene;
 pub mod schedule;
 pub mod simulation;

@@ -156,28 +156,41 @@ pub fn load_ron<T: DeserializeOwned>(path: &std::path::Path) -> Result<(T, Strin
     Ok((v, text))
 }
 
-/// Apply `key=value` overrides to `value`. A key is a field name that occurs exactly once in
-/// the scene (`n_p`), or a dotted path or the unique end of one (`case.dam_break.geometric.dx`,
-/// `geometric.dx`); the value is JSON (`70`, `true`, `"x"`) or a bare word, taken as a string
-/// (`quintic`, the name of an enum variant).
+/// Apply `key=value` overrides to `value`, one after the other. A key is a field name that
+/// occurs exactly once in the scene (`n_p`), or a dotted path or the unique end of one
+/// (`case.dam_break.fluid.nu`, `fluid.nu`); the value is written as the scene file writes it
+/// (RON: `70`, `true`, `quintic`, `sound_speed(62.6)`, `dynamic(layers: 1)`, `(0.0, -9.81)`)
+/// or as JSON (`{"sound_speed": 62.6}`). A bare name also selects an enum variant that has
+/// fields, with their defaults (`boundary=dynamic`). Each override is checked against the
+/// scene's types before the next is applied, so an error names its key.
 pub fn apply_overrides<T: Serialize + DeserializeOwned>(
     file: &str,
     value: &T,
     sets: &[(String, String)],
 ) -> Result<T, SceneError> {
-    let mut tree = serde_json::to_value(value).map_err(|e| SceneError::Override {
-        file: file.into(),
-        key: String::new(),
-        message: e.to_string(),
-    })?;
+    let to_tree = |v: &T| {
+        serde_json::to_value(v).map_err(|e| SceneError::Override {
+            file: file.into(),
+            key: String::new(),
+            message: e.to_string(),
+        })
+    };
+    let mut tree = to_tree(value)?;
+    let mut typed: Option<T> = None;
     for (key, raw) in sets {
         let err = |message: String| SceneError::Override {
             file: file.into(),
             key: key.clone(),
             message,
         };
-        let new: serde_json::Value =
-            serde_json::from_str(raw).unwrap_or_else(|_| serde_json::Value::String(raw.clone()));
+        // JSON, else RON, else the text itself (a string field takes any text).
+        let (new, not_ron) = match serde_json::from_str(raw) {
+            Ok(v) => (v, None),
+            Err(_) => match crate::ron_value::ron_to_json(raw) {
+                Ok(v) => (v, None),
+                Err(m) => (serde_json::Value::String(raw.clone()), Some(m)),
+            },
+        };
         let parts: Vec<&str> = key.split('.').collect();
         let mut paths = Vec::new();
         find_key(&tree, &parts, &mut Vec::new(), &mut paths);
@@ -198,21 +211,50 @@ pub fn apply_overrides<T: Serialize + DeserializeOwned>(
                 return Err(err(format!("ambiguous; use one of {}", names.join(", "))));
             }
         }
-        let slot = paths[0]
-            .iter()
-            .try_fold(&mut tree, |node, part| node.get_mut(part.as_str()))
-            .ok_or_else(|| err("no such field".into()))?;
-        *slot = new;
+        let with = |v: serde_json::Value| -> Result<T, String> {
+            let mut t = tree.clone();
+            let slot = paths[0]
+                .iter()
+                .try_fold(&mut t, |node, part| node.get_mut(part.as_str()))
+                .ok_or_else(|| "no such field".to_string())?;
+            *slot = v;
+            serde_json::from_value(t).map_err(|e| e.to_string())
+        };
+        let result = match with(new.clone()) {
+            Ok(t) => Ok(t),
+            // A bare name of a variant with fields: the variant with its defaults.
+            Err(first) => match &new {
+                serde_json::Value::String(name) if is_name(name) => {
+                    let mut m = serde_json::Map::new();
+                    m.insert(name.clone(), serde_json::Value::Object(Default::default()));
+                    with(serde_json::Value::Object(m)).map_err(|_| first)
+                }
+                _ => Err(first),
+            },
+        };
+        let t = result.map_err(|m| match &not_ron {
+            Some(why) => err(format!("`{raw}` is not a value ({why}): {m}")),
+            None => err(m),
+        })?;
+        // The typed value again as a tree: the defaults of what was just set become keys that a
+        // later override can name.
+        tree = to_tree(&t)?;
+        typed = Some(t);
     }
-    serde_json::from_value(tree).map_err(|e| SceneError::Override {
-        file: file.into(),
-        key: sets
-            .iter()
-            .map(|s| s.0.clone())
-            .collect::<Vec<_>>()
-            .join(", "),
-        message: e.to_string(),
-    })
+    match typed {
+        Some(t) => Ok(t),
+        None => serde_json::from_value(tree).map_err(|e| SceneError::Override {
+            file: file.into(),
+            key: String::new(),
+            message: e.to_string(),
+        }),
+    }
+}
+
+/// Whether `s` is a plain name (a unit or struct variant written bare).
+fn is_name(s: &str) -> bool {
+    s.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
+        && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
 }
 
 /// Every path in `v` that ends with the parts of a key.

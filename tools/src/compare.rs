@@ -4,8 +4,8 @@
 //! scene, so a field added with a default changes it). Compares every frame and every stats
 //! message; where frames differ, says where first and by how much.
 
-use crate::Failure;
 use clap::Args;
+use sph_cases::Failure;
 use sph_engine::log::{decode_raw_frame, LogReader, RawFrame};
 use std::path::PathBuf;
 

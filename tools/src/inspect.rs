@@ -1,8 +1,7 @@
 //! `sph inspect run.mcap`: what a log holds. Works on a complete log and on one cut short.
 
-use crate::Failure;
 use clap::Args;
-use sph_cases::Scene;
+use sph_cases::{Failure, Registry};
 use sph_engine::components::KIND_NAMES;
 use sph_engine::log::{LogReader, FRAME_TOPIC};
 use std::collections::BTreeMap;
@@ -41,7 +40,7 @@ fn kinds_of(frame: &serde_json::Value) -> BTreeMap<String, u64> {
     out
 }
 
-pub fn inspect(args: InspectArgs) -> Result<(), Failure> {
+pub fn inspect(_registry: &Registry, args: InspectArgs) -> Result<(), Failure> {
     let log = LogReader::open(&args.log)?;
     let frames = log.frames();
     let first: Option<serde_json::Value> = log
@@ -77,12 +76,30 @@ pub fn inspect(args: InspectArgs) -> Result<(), Failure> {
     if let Some(ron) = log.scene_ron() {
         if args.ron {
             println!("{ron}");
-        } else if let Ok(scene) = Scene::from_ron("log", ron) {
+        } else if let Some((dt, t_end, frames, stats)) = sph_cases::registry::run_settings(ron) {
             println!(
-                "          dt {} s, t_end {} s, frame every {} steps, stats every {} steps (--ron to print it)",
-                scene.dt, scene.t_end, scene.frame_every, scene.stats_every
+                "          dt {dt} s, t_end {t_end} s, frame every {frames} steps, stats every {stats} steps (--ron to print it)"
             );
         }
+    }
+    if log.format() != sph_engine::log::LOG_FORMAT {
+        println!(
+            "format    {} (this sph writes {}: such a log can be inspected, replayed and compared, not resumed or reported)",
+            log.format(),
+            sph_engine::log::LOG_FORMAT
+        );
+    }
+    if let Some(r) = log.run_record() {
+        println!(
+            "run       {} steps in {:.3} s, {}{}",
+            r.steps,
+            r.wall_s,
+            r.end,
+            r.error
+                .as_ref()
+                .map(|e| format!(": {e}"))
+                .unwrap_or_default()
+        );
     }
     println!("channels");
     for (topic, c) in &log.channels {

@@ -1,23 +1,21 @@
-//! `sph`: run the built-in cases or a scene file, sweep parameters, benchmark.
+//! `sph`: the command line around the library's entry points (`sph_cases::runner`): run a
+//! built-in case or a scene file, report a logged run, resume one, validate every case, sweep,
+//! benchmark, chart, and read logs back.
 //!
-//! Exit codes: 0 success, 1 other failure (`compare`: the logs differ), 2 bad input (scene, option), 3 the run diverged,
-//! 130 interrupted (Ctrl-C or SIGTERM; the log is closed properly first).
+//! Exit codes: 0 success, 1 other failure (`compare`, `validate`: the logs differ, a check
+//! failed), 2 bad input (scene, option, log), 3 the run diverged, 130 interrupted (Ctrl-C or
+//! SIGTERM; the log is closed properly first).
 
 mod bench;
-mod cavity_report;
-mod chart;
 mod compare;
-mod dam_break_report;
-mod heat_report;
 mod inspect;
-mod plot;
+mod progress;
 mod replay;
-mod resume;
 mod run;
-mod scene_report;
-mod still_water_report;
+mod validate;
 
 use clap::{Parser, Subcommand};
+use sph_cases::{Failure, Registry};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -37,10 +35,16 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// List the built-in cases.
+    /// List the cases.
     List,
     /// Run a built-in case or a scene file.
     Run(run::RunArgs),
+    /// Rebuild every output of a run (figures, CSV, pictures) from its log alone.
+    Report(run::ReportArgs),
+    /// Restore the state at a logged frame and continue the run.
+    Resume(run::ResumeArgs),
+    /// Run every case at a reduced size against its reference; one table, exit 1 if any fails.
+    Validate(validate::ValidateArgs),
     /// Measure particle-steps per second and how cost grows with particle count.
     Bench(bench::BenchArgs),
     /// Show what a log holds: the scene, channels, frames, particles, stats.
@@ -50,80 +54,52 @@ enum Command {
     Compare(compare::CompareArgs),
     /// Draw a logged frame (PNG) or all frames (GIF).
     Replay(replay::ReplayArgs),
-    /// Restore the state at a logged frame and continue the run.
-    Resume(resume::ResumeArgs),
-    /// Draw a chart from the CSV outputs of several runs (e.g. a resolution study run in
-    /// pieces).
-    Chart(chart::ChartArgs),
+    /// Draw a case's chart from the CSV outputs of several runs (a study run in pieces):
+    /// `sph chart cavity A.csv B.csv`, `sph chart dam-break A.csv`.
+    Chart(ChartArgs),
 }
 
-/// Set by Ctrl-C (SIGINT) or SIGTERM: runs stop at the end of the step and finish their log.
-pub static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
-
-/// An error with the exit code it should give.
-pub struct Failure {
-    pub code: u8,
-    pub message: String,
+#[derive(clap::Args)]
+struct ChartArgs {
+    /// The case (`cavity`: the Pareto chart of cavity.csv files; `dam-break`: the resolution
+    /// study of dam-break.csv files).
+    case: String,
+    /// The CSV files.
+    #[arg(required = true)]
+    csv: Vec<PathBuf>,
+    /// Output directory (default: out/CASE-chart).
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
-impl Failure {
-    pub fn input(m: impl std::fmt::Display) -> Self {
-        Failure {
-            code: 2,
-            message: m.to_string(),
-        }
-    }
-    pub fn other(m: impl std::fmt::Display) -> Self {
-        Failure {
-            code: 1,
-            message: m.to_string(),
-        }
-    }
+fn chart(registry: &Registry, args: ChartArgs) -> Result<(), Failure> {
+    let entry = registry
+        .get(&args.case)
+        .ok_or_else(|| Failure::input(format!("no case `{}`", args.case)))?;
+    let out = args
+        .out
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("{}-chart", args.case)));
+    let written = entry.chart(&args.csv, &out)?;
+    println!("wrote {}/{}", out.display(), written.join(", "));
+    Ok(())
 }
 
-impl From<sph_engine::error::SimError> for Failure {
-    fn from(e: sph_engine::error::SimError) -> Self {
-        use sph_engine::error::SimError;
-        let code = match e {
-            SimError::Diverged { .. } => 3,
-            SimError::Config { .. } => 2,
-            _ => 1,
+fn list(registry: &Registry) {
+    println!("Cases (run with `sph run NAME`, or `sph run FILE.ron` for a scene file):");
+    for e in registry.entries() {
+        let how = if e.default_scene.is_some() {
+            e.name.to_string()
+        } else {
+            format!("{} (a file)", e.name)
         };
-        Failure {
-            code,
-            message: e.to_string(),
-        }
+        println!("  {how:<14} {}", e.about);
     }
-}
-
-impl From<anyhow::Error> for Failure {
-    fn from(e: anyhow::Error) -> Self {
-        Failure::other(format!("{e:#}"))
-    }
-}
-
-/// Where a case's outputs go by default.
-pub fn default_out(case: &str) -> PathBuf {
-    PathBuf::from("out").join(case)
-}
-
-/// Write a text output (CSV) under a temporary name and rename it into place, so that a
-/// failure never leaves a half-written file; errors name the path.
-pub fn write_text(path: &std::path::Path, text: &str) -> Result<(), Failure> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text)
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|e| Failure::other(format!("{}: {e}", path.display())))
+    println!("Examples of scene files are in cases/examples/.");
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    // Ctrl-C or SIGTERM: finish the step, close the log, exit 130. A second one kills at once.
-    let _ = ctrlc::set_handler(|| {
-        if INTERRUPTED.swap(true, std::sync::atomic::Ordering::SeqCst) {
-            std::process::exit(130);
-        }
-    });
+    progress::catch_interrupts();
     // Run the whole command on a worker of the pool: parallel loops started from a worker are
     // shared by work stealing, without waking a sleeping thread from outside at every step.
     let pool = match rayon::ThreadPoolBuilder::new()
@@ -136,21 +112,18 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    let registry = Registry::builtin();
     let result = pool.install(|| match cli.command {
         Command::List => {
-            println!("Built-in cases (run with `sph run NAME`):");
-            for (name, about) in sph_cases::builtins() {
-                println!("  {name:<14} {about}");
-            }
-            println!(
-                "Your own scene: a .ron file with `case: fluid(...)` (fluid blocks, polyline walls; \
-                 `sph run FILE`); examples in cases/examples/, see the README's \"Your own scene\"."
-            );
+            list(&registry);
             Ok(())
         }
-        Command::Run(args) => run::run(args),
-        Command::Bench(args) => bench::bench(args),
-        Command::Inspect(args) => inspect::inspect(args),
+        Command::Run(args) => run::run(&registry, args),
+        Command::Report(args) => run::report(&registry, args),
+        Command::Resume(args) => run::resume(&registry, args),
+        Command::Validate(args) => validate::validate(&registry, args),
+        Command::Bench(args) => bench::bench(&registry, args),
+        Command::Inspect(args) => inspect::inspect(&registry, args),
         Command::Compare(args) => compare::compare(args).and_then(|same| {
             if same {
                 Ok(())
@@ -158,9 +131,8 @@ fn main() -> ExitCode {
                 Err(Failure::other("the logs differ"))
             }
         }),
-        Command::Replay(args) => replay::replay(args),
-        Command::Resume(args) => resume::resume(args),
-        Command::Chart(args) => chart::chart(args),
+        Command::Replay(args) => replay::replay(&registry, args),
+        Command::Chart(args) => chart(&registry, args),
     });
     match result {
         Ok(()) => ExitCode::SUCCESS,

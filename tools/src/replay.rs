@@ -1,11 +1,9 @@
 //! `sph replay run.mcap`: frames of a log as pictures: one frame to PNG, or all to a GIF.
 
-use crate::plot::{self, FieldPlot};
-use crate::run::build;
-use crate::Failure;
 use clap::Args;
-use sph_engine::log::{CloudField, LogReader};
-use sph_engine::prelude::*;
+use sph_cases::plot::{self, FieldPlot};
+use sph_cases::{Failure, Registry};
+use sph_engine::log::{decode_raw_frame, CloudField, LogReader, RawFrame};
 use std::path::PathBuf;
 
 #[derive(Args, Clone)]
@@ -48,33 +46,65 @@ impl From<Field> for CloudField {
     }
 }
 
-/// (x, y, value) of every particle of a world that has the field.
-fn points(world: &World, field: CloudField) -> Vec<(f64, f64, f64)> {
+/// (x, y, value) of every particle of a frame that has the field, read from the frame's columns
+/// by name (no scene needed: any log replays, of any format).
+fn points(frame: &RawFrame, field: CloudField) -> Vec<(f64, f64, f64)> {
     let mut out = Vec::new();
-    for arch in world.archetypes() {
-        let Some(pos) = arch.get::<&Position>() else {
+    for g in &frame.groups {
+        let Some(pos) = g.columns.get("position") else {
             continue;
         };
-        for (p, v) in pos.iter().zip(field.column(arch)) {
+        let values: Vec<f64> = match field {
+            CloudField::Speed => match g.columns.get("velocity") {
+                Some(v) => v
+                    .chunks_exact(2)
+                    .map(|c| (c[0] * c[0] + c[1] * c[1]).sqrt())
+                    .collect(),
+                None => continue,
+            },
+            f => match g.columns.get(f.name()) {
+                Some(v) => v.clone(),
+                None => continue,
+            },
+        };
+        for (p, v) in pos.chunks_exact(2).zip(values) {
             if v.is_finite() {
-                out.push((p.0.x, p.0.y, v));
+                out.push((p[0], p[1], v));
             }
         }
     }
     out
 }
 
-pub fn replay(args: ReplayArgs) -> Result<(), Failure> {
+/// The field of a frame by default: the case's own (when the log's scene reads), else the
+/// temperature where the particles have one, else the pressure.
+fn default_field(registry: &Registry, log: &LogReader, first: &RawFrame) -> CloudField {
+    if let Ok(scene) = sph_cases::registry::scene_of_log(registry, log) {
+        return scene.cloud_field();
+    }
+    let has = |name: &str| first.groups.iter().any(|g| g.columns.contains_key(name));
+    if has("temperature") {
+        CloudField::Temperature
+    } else {
+        CloudField::Pressure
+    }
+}
+
+pub fn replay(registry: &Registry, args: ReplayArgs) -> Result<(), Failure> {
     let log = LogReader::open(&args.log)?;
-    let (scene, _) = crate::resume::scene_of(&log)?;
-    // The scene's plugins register the components the frames hold.
-    let sim = build(&scene)?;
-    let registry = sim.registry();
-    let field: CloudField = args.field.map_or(scene.case.cloud_field(), Into::into);
     let frames = log.frames();
     if frames.is_empty() {
         return Err(Failure::input(format!("{}: no frames", args.log.display())));
     }
+    let frame = |k: usize| {
+        decode_raw_frame(log.frame_bytes(k).unwrap_or_default())
+            .map_err(|m| Failure::input(format!("{}: frame {k}: {m}", args.log.display())))
+    };
+    let field: CloudField = match args.field {
+        Some(f) => f.into(),
+        None => default_field(registry, &log, &frame(0)?),
+    };
+    let case = log.scene_name().unwrap_or("log").to_string();
     // Marker size: half the smallest spacing found between the first particles.
     let marker = |pts: &[(f64, f64, f64)]| -> f64 {
         let mut d = f64::INFINITY;
@@ -92,12 +122,11 @@ pub fn replay(args: ReplayArgs) -> Result<(), Failure> {
             0.01
         }
     };
-    let title = |t: f64| format!("{}: {} at t = {t:.4} s", scene.case.name(), field.name());
+    let title = |t: f64| format!("{case}: {} at t = {t:.4} s", field.name());
     if args.gif {
         let mut all = Vec::new();
         for f in &frames {
-            let (world, clock) = log.load_world(registry, f.index)?;
-            all.push((points(&world, field), clock.time));
+            all.push((points(&frame(f.index)?, field), f.time));
         }
         let m = marker(&all[0].0);
         let titles: Vec<String> = all.iter().map(|(_, t)| title(*t)).collect();
@@ -129,15 +158,15 @@ pub fn replay(args: ReplayArgs) -> Result<(), Failure> {
             .map_or(0, |f| f.index),
         (None, None) => frames.len() - 1,
     };
-    let (world, clock) = log.load_world(registry, k)?;
-    let pts = points(&world, field);
+    let raw = frame(k)?;
+    let pts = points(&raw, field);
     let out = args
         .out
         .unwrap_or_else(|| args.log.with_file_name(format!("frame-{k}.png")));
     plot::field_png(
         &out,
         &FieldPlot {
-            title: title(clock.time),
+            title: title(raw.time),
             points: &pts,
             range: None,
             marker_size: marker(&pts),
@@ -149,8 +178,8 @@ pub fn replay(args: ReplayArgs) -> Result<(), Failure> {
     println!(
         "wrote {} (frame {k}, step {}, t = {:.6} s)",
         out.display(),
-        clock.step,
-        clock.time
+        raw.step,
+        raw.time
     );
     Ok(())
 }

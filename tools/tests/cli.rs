@@ -7,6 +7,14 @@ fn sph() -> Command {
     Command::new(env!("CARGO_BIN_EXE_sph"))
 }
 
+/// The RON text of a built-in scene.
+fn builtin_text(name: &str) -> &'static str {
+    sph_cases::Registry::builtin()
+        .get(name)
+        .and_then(|e| e.default_scene)
+        .unwrap()
+}
+
 fn temp_dir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("sph-cli-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -19,8 +27,8 @@ fn list_names_every_builtin() {
     let out = sph().arg("list").output().unwrap();
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    for (name, _) in sph_cases::builtins() {
-        assert!(text.contains(name), "{text}");
+    for e in sph_cases::Registry::builtin().entries() {
+        assert!(text.contains(e.name), "{text}");
     }
 }
 
@@ -28,7 +36,7 @@ fn list_names_every_builtin() {
 fn malformed_scene_gives_file_line_column_and_exit_2_and_writes_nothing() {
     let dir = temp_dir("malformed");
     let scene = dir.join("bad.ron");
-    let good = sph_cases::builtin("heat-plate").unwrap();
+    let good = builtin_text("heat-plate");
     // Break the value of one field on a known line.
     let line = good
         .lines()
@@ -59,9 +67,7 @@ fn malformed_scene_gives_file_line_column_and_exit_2_and_writes_nothing() {
 fn unknown_field_and_bad_override_are_named() {
     let dir = temp_dir("unknown");
     let scene = dir.join("extra.ron");
-    let text = sph_cases::builtin("heat-plate")
-        .unwrap()
-        .replace("n_p: 50,", "n_p: 50, speed: 3,");
+    let text = builtin_text("heat-plate").replace("n_p: 50,", "n_p: 50, speed: 3,");
     std::fs::write(&scene, text).unwrap();
     let out = sph()
         .args(["run", scene.to_str().unwrap(), "-q"])

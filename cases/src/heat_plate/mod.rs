@@ -7,9 +7,16 @@
 //! - `mirrored_type_ii`: ceil(k h / dx) layers of ghosts outside the contour with antisymmetric
 //!   temperatures T_g = 2 T_wall - T_image (see `sph_systems::mirrored_thermal`).
 
+mod report;
+
+use crate::case::{Case, Check, Scene};
+use crate::failure::Failure;
+use crate::report::{Outputs, RunLog};
+use crate::study::Study;
 use serde::{Deserialize, Serialize};
+use sph_engine::log::{CloudField, Results};
 use sph_engine::prelude::*;
-use sph_systems::heat::HeatPlugin;
+use sph_systems::heat::{HeatPlugin, HeatStepBound, SteadyAt};
 use sph_systems::{ContourSegment, MirroredThermalLayers, NeighbourPlugin, VirtualTypeIPlugin};
 use std::f64::consts::PI;
 
@@ -29,11 +36,20 @@ impl HeatBoundary {
             HeatBoundary::MirroredTypeII => "mirrored_type_ii",
         }
     }
+
+    /// In words, for legends.
+    pub fn describe(self) -> &'static str {
+        match self {
+            HeatBoundary::VirtualTypeI => "virtual type I particles on the contour",
+            HeatBoundary::MirroredTypeII => "mirrored type II ghost layers",
+        }
+    }
 }
 
+/// The heat plate's scene parameters.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
-pub struct HeatPlateParams {
+pub struct HeatPlate {
     pub n_p: usize,
     pub kernel: KernelKind,
     pub support_dx: f64,
@@ -45,9 +61,41 @@ pub struct HeatPlateParams {
     pub steady_tolerance: f64,
 }
 
-impl HeatPlateParams {
+impl Case for HeatPlate {
+    const NAME: &'static str = "heat-plate";
+    const TAG: &'static str = "heat_plate";
+    const ABOUT: &'static str =
+        "heat diffusion in a unit plate, Dirichlet walls (paper 4.1); vs the series solution";
+
+    fn default_scene() -> Option<&'static str> {
+        Some(include_str!("../../heat-plate.ron"))
+    }
+    fn validate(&self) -> Result<(), (String, String)> {
+        self.check().map_err(|(f, m)| (f.to_string(), m))
+    }
+    fn build(scene: &Scene<Self>) -> SimResult<Simulation> {
+        build(&scene.case, scene.dt, scene.stats_every)
+    }
+    fn cloud_field(&self) -> CloudField {
+        CloudField::Temperature
+    }
+    fn report(run: &RunLog<Self>, out: &mut Outputs) -> Result<(), Failure> {
+        report::report_run(run, out)
+    }
+    fn sweep(scene: &Scene<Self>, study: &Study) -> Result<(), Failure> {
+        report::sweep(scene, study)
+    }
+    fn bench(scene: &Scene<Self>, _steps: u64) -> Vec<Scene<Self>> {
+        report::bench(scene)
+    }
+    fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failure> {
+        report::validation(quick, study)
+    }
+}
+
+impl HeatPlate {
     /// (field, message) for a value that cannot work.
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
         if self.n_p < 4 || self.n_p > 2000 {
             return Err((
                 "n_p",
@@ -125,15 +173,15 @@ pub fn series(x: f64, y: f64, ts: f64) -> f64 {
 }
 
 /// The steady solution for the scene's edge values: superpose the bottom and the uniform walls.
-pub fn exact(p: &HeatPlateParams, x: f64, y: f64) -> f64 {
+pub fn exact(p: &HeatPlate, x: f64, y: f64) -> f64 {
     // T = t_walls + (t_bottom - t_walls) * series(x, y, 1).
     p.t_walls + (p.t_bottom - p.t_walls) * series(x, y, 1.0)
 }
 
 /// Build the plate: particles, boundary plugin, neighbour search (once: particles never move),
 /// heat conduction with a steady-state stop, and the error diagnostics.
-pub fn build(p: &HeatPlateParams, dt: f64, stats_every: u64) -> SimResult<Simulation> {
-    p.validate().map_err(|(f, m)| SimError::config(f, m))?;
+pub fn build(p: &HeatPlate, dt: f64, stats_every: u64) -> SimResult<Simulation> {
+    p.check().map_err(|(f, m)| SimError::config(f, m))?;
     let mut sim = Simulation::new();
     sim.clock_mut().dt = dt;
     let dx = p.dx();
@@ -224,13 +272,13 @@ pub struct HeatErrors {
 }
 
 /// Whether a plate point lies in a bottom-corner zone (within the support radius of (0,0) or (1,0)).
-pub fn in_corner_zone(p: &HeatPlateParams, x: DVec2) -> bool {
+pub fn in_corner_zone(p: &HeatPlate, x: DVec2) -> bool {
     let r = p.support_dx * p.dx();
     x.length() < r || (x - DVec2::X).length() < r
 }
 
 /// Errors from (position, temperature, exact) triples of the plate particles.
-pub fn errors_of(p: &HeatPlateParams, points: &[(DVec2, f64, f64)]) -> HeatErrors {
+pub fn errors_of(p: &HeatPlate, points: &[(DVec2, f64, f64)]) -> HeatErrors {
     let r = p.support_dx * p.dx();
     let mut e = HeatErrors::default();
     let mut sq = 0.0;
@@ -256,7 +304,7 @@ pub fn errors_of(p: &HeatPlateParams, points: &[(DVec2, f64, f64)]) -> HeatError
 }
 
 /// (position, T, T_exact) of every plate particle (those whose temperature evolves).
-pub fn plate_field(p: &HeatPlateParams, world: &World) -> Vec<(DVec2, f64, f64)> {
+pub fn plate_field(p: &HeatPlate, world: &World) -> Vec<(DVec2, f64, f64)> {
     let mut out: Vec<(DVec2, f64, f64)> = world
         .query::<(&Position, &Temperature, &TemperatureRate)>()
         .iter()
@@ -268,7 +316,7 @@ pub fn plate_field(p: &HeatPlateParams, world: &World) -> Vec<(DVec2, f64, f64)>
 
 /// Writes err_max, err_rms, err_interior_max and err_corner_max to the stats every `every` steps.
 pub struct HeatErrorStats {
-    params: HeatPlateParams,
+    params: HeatPlate,
     every: u64,
     /// Exact temperature of each evolving particle, in query order (particles never move).
     exact: Vec<f64>,
@@ -316,6 +364,17 @@ impl System for HeatErrorStats {
     }
     fn finish(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         self.update(world, res);
+        // What the report reads that no frame holds: when the plate became steady, and the
+        // stencil's step bound.
+        let steady = res.get::<SteadyAt>().map(|s| s.0);
+        let bound = res.get::<HeatStepBound>().map(|b| b.0);
+        let r = res.get_or_default::<Results>();
+        if let Some(t) = steady {
+            r.set("steady_at", &t);
+        }
+        if let Some(b) = bound {
+            r.set("dt_bound", &b);
+        }
         Ok(())
     }
 }

@@ -4,6 +4,12 @@
 //! `layers` layers of virtual type II particles on all four sides (above the free surface too, as
 //! the paper). The reference is hydrostatics: p = rho0 g (H - y), particles at rest.
 
+mod report;
+
+use crate::case::{Case, Check, Scene};
+use crate::failure::Failure;
+use crate::report::{Outputs, RunLog};
+use crate::study::Study;
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
 use sph_systems::fluid::{
@@ -24,7 +30,7 @@ pub enum InitialDensity {
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
-pub struct StillWaterParams {
+pub struct StillWater {
     pub nx: usize,
     pub ny: usize,
     pub dx: f64,
@@ -46,8 +52,37 @@ pub struct StillWaterParams {
     pub adaptive_dt: bool,
 }
 
-impl StillWaterParams {
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+impl Case for StillWater {
+    const NAME: &'static str = "still-water";
+    const TAG: &'static str = "still_water";
+    const ABOUT: &'static str =
+        "still water in an open tank, virtual type II walls (paper 4.2); vs hydrostatics";
+
+    fn default_scene() -> Option<&'static str> {
+        Some(include_str!("../../still-water.ron"))
+    }
+    fn validate(&self) -> Result<(), (String, String)> {
+        self.check().map_err(|(f, m)| (f.to_string(), m))
+    }
+    fn build(scene: &Scene<Self>) -> SimResult<Simulation> {
+        build(&scene.case, scene.dt, scene.stats_every)
+    }
+    fn report(run: &RunLog<Self>, out: &mut Outputs) -> Result<(), Failure> {
+        report::report_run(run, out)
+    }
+    fn sweep(scene: &Scene<Self>, study: &Study) -> Result<(), Failure> {
+        report::study(scene, study)
+    }
+    fn bench(scene: &Scene<Self>, steps: u64) -> Vec<Scene<Self>> {
+        report::bench(scene, steps)
+    }
+    fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failure> {
+        report::validation(quick, study)
+    }
+}
+
+impl StillWater {
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
         if self.nx < 4 || self.ny < 4 || self.nx * self.ny > 4_000_000 {
             return Err((
                 "nx",
@@ -128,8 +163,8 @@ impl StillWaterParams {
 /// stepping; (b2) the same with symplectic stepping; (c) the ordinary formulation kept stable:
 /// mirrored (MLS) ghost pressures, delta-SPH 0.1, artificial viscosity 0.1, symplectic stepping.
 /// All start from the hydrostatic density, so (a) and (b) differ in the pressure model only.
-pub fn study(base: &StillWaterParams) -> Vec<(&'static str, StillWaterParams)> {
-    let ordinary = StillWaterParams {
+pub fn study(base: &StillWater) -> Vec<(&'static str, StillWater)> {
+    let ordinary = StillWater {
         pressure: PressureModel::Absolute,
         initial_density: InitialDensity::Hydrostatic,
         walls: GhostValues::Imposed,
@@ -140,7 +175,7 @@ pub fn study(base: &StillWaterParams) -> Vec<(&'static str, StillWaterParams)> {
     vec![
         (
             "a",
-            StillWaterParams {
+            StillWater {
                 pressure: PressureModel::Modified,
                 ..ordinary.clone()
             },
@@ -148,14 +183,14 @@ pub fn study(base: &StillWaterParams) -> Vec<(&'static str, StillWaterParams)> {
         ("b", ordinary.clone()),
         (
             "b2",
-            StillWaterParams {
+            StillWater {
                 integrator: Integrator::Symplectic,
                 ..ordinary.clone()
             },
         ),
         (
             "c",
-            StillWaterParams {
+            StillWater {
                 walls: GhostValues::Mirrored,
                 density_diffusion: 0.1,
                 artificial_viscosity: 0.1,
@@ -167,8 +202,8 @@ pub fn study(base: &StillWaterParams) -> Vec<(&'static str, StillWaterParams)> {
 }
 
 /// Build the tank; the figures go to the stats every `stats_every` steps.
-pub fn build(p: &StillWaterParams, dt: f64, stats_every: u64) -> SimResult<Simulation> {
-    p.validate().map_err(|(f, m)| SimError::config(f, m))?;
+pub fn build(p: &StillWater, dt: f64, stats_every: u64) -> SimResult<Simulation> {
+    p.check().map_err(|(f, m)| SimError::config(f, m))?;
     let mut sim = Simulation::new();
     sim.clock_mut().dt = dt;
     let fluid = p.fluid();
@@ -238,7 +273,7 @@ pub struct StillWaterFigures {
 }
 
 /// The absolute (gauge) pressure of a fluid particle: the modified model stores P_mod.
-pub fn absolute_pressure(p: &StillWaterParams, y: f64, stored: f64) -> f64 {
+pub fn absolute_pressure(p: &StillWater, y: f64, stored: f64) -> f64 {
     let f = p.fluid();
     match p.pressure {
         PressureModel::Absolute => stored,
@@ -246,7 +281,7 @@ pub fn absolute_pressure(p: &StillWaterParams, y: f64, stored: f64) -> f64 {
     }
 }
 
-pub fn figures(p: &StillWaterParams, world: &World) -> StillWaterFigures {
+pub fn figures(p: &StillWater, world: &World) -> StillWaterFigures {
     let rho_g = p.rho0 * p.gravity;
     let mut fig = StillWaterFigures::default();
     let (mut sq, mut n) = (0.0, 0usize);
@@ -277,7 +312,7 @@ pub fn figures(p: &StillWaterParams, world: &World) -> StillWaterFigures {
 }
 
 /// (y, absolute pressure) of every fluid particle, for the pressure profile.
-pub fn pressure_profile(p: &StillWaterParams, world: &World) -> Vec<(f64, f64)> {
+pub fn pressure_profile(p: &StillWater, world: &World) -> Vec<(f64, f64)> {
     world
         .query::<(&Position, &Pressure, &Fluid)>()
         .iter()
@@ -287,7 +322,7 @@ pub fn pressure_profile(p: &StillWaterParams, world: &World) -> Vec<(f64, f64)> 
 
 /// Logs the figures to the stats.
 pub struct StillWaterStats {
-    params: StillWaterParams,
+    params: StillWater,
     /// Only the logged steps need the figures (they cost a pass over the fluid).
     every: u64,
 }
@@ -308,6 +343,7 @@ impl System for StillWaterStats {
     }
     fn finish(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         self.update(world, res);
+        crate::report::record_step_bound(res);
         Ok(())
     }
 }

@@ -7,7 +7,12 @@
 //! images completing the support) or dynamic boundary particles, a weakly-compressible fluid
 //! with artificial viscosity and delta-SPH, free-surface marking.
 
+mod report;
+
+use crate::case::{Case, Scene};
 use crate::dam_break::{Boundary, CommonSettings, Stiffness};
+use crate::failure::Failure;
+use crate::report::{Outputs, RunLog};
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
 use sph_systems::dynamic_boundary::{BoundaryDensityModel, DynamicBoundaryPlugin};
@@ -63,7 +68,7 @@ pub struct Gauge {
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
-pub struct FluidSceneParams {
+pub struct FluidScene {
     /// Particle spacing, m.
     pub dx: f64,
     pub blocks: Vec<Block>,
@@ -138,9 +143,29 @@ fn positive(field: &str, v: f64) -> Result<(), Invalid> {
     }
 }
 
-impl FluidSceneParams {
+impl Case for FluidScene {
+    const NAME: &'static str = "fluid";
+    const TAG: &'static str = "fluid";
+    const ABOUT: &'static str =
+        "your own scene: fluid blocks and walls of any shape, fixed or moving (a file with `case: fluid(...)`; examples in cases/examples/)";
+
+    fn validate(&self) -> Result<(), (String, String)> {
+        self.check()
+    }
+    fn build(scene: &Scene<Self>) -> SimResult<Simulation> {
+        build(&scene.case, scene.dt, scene.stats_every)
+    }
+    fn report(run: &RunLog<Self>, out: &mut Outputs) -> Result<(), Failure> {
+        report::report_run(run, out)
+    }
+    fn bench(scene: &Scene<Self>, steps: u64) -> Vec<Scene<Self>> {
+        report::bench(scene, steps)
+    }
+}
+
+impl FluidScene {
     /// Check the scene; errors name the field (`blocks[1].max`, `walls[0].points[2]`).
-    pub fn validate(&self) -> Result<(), Invalid> {
+    pub fn check(&self) -> Result<(), Invalid> {
         positive("dx", self.dx)?;
         positive("rho0", self.rho0)?;
         if self.blocks.is_empty() {
@@ -453,8 +478,8 @@ impl FluidSceneParams {
 }
 
 /// Build the scene. `dt` is the fixed step, or the largest one when adaptive.
-pub fn build(p: &FluidSceneParams, dt: f64, stats_every: u64) -> SimResult<Simulation> {
-    p.validate().map_err(|(f, m)| SimError::config(&f, m))?;
+pub fn build(p: &FluidScene, dt: f64, stats_every: u64) -> SimResult<Simulation> {
+    p.check().map_err(|(f, m)| SimError::config(&f, m))?;
     let mut sim = Simulation::new();
     let fluid = p.fluid();
     let dx = p.dx;

@@ -2,23 +2,19 @@
 //! energies, fastest particle and fluid outside the domain against time) and final.png (the
 //! particles at the end, coloured by pressure, with the walls).
 
+use super::{figures, gauge_key, FluidScene};
+use crate::case::Scene;
+use crate::failure::Failure;
 use crate::plot::{self, Axes, FieldPlot, Series, SeriesStyle};
-use crate::run::RunOutcome;
-use crate::{write_text, Failure};
-use sph_cases::fluid_scene::{figures, gauge_key, FluidSceneParams};
-use sph_engine::log::LogReader;
+use crate::report::{Outputs, RunLog};
 use sph_engine::prelude::*;
 use std::fmt::Write as _;
-use std::path::Path;
 
-pub fn report_run(
-    p: &FluidSceneParams,
-    outcome: &RunOutcome,
-    out: &Path,
-    log: &Path,
-) -> Result<(), Failure> {
-    let reader = LogReader::open(log)?;
-    let stats = reader.stats();
+/// After a run: the figures, energy.csv, final.png, and gauges.csv and gauges.png if the scene
+/// has gauges.
+pub(super) fn report_run(run: &RunLog<FluidScene>, out: &mut Outputs) -> Result<(), Failure> {
+    let p = run.params();
+    let stats = run.stats();
     let get = |s: &serde_json::Value, k: &str| s[k].as_f64().unwrap_or(f64::NAN);
     let mut csv =
         String::from("time,kinetic_energy,potential_energy,total_energy,max_speed,outside\n");
@@ -34,9 +30,9 @@ pub fn report_run(
         )
         .expect("writing to a String");
     }
-    write_text(&out.join("energy.csv"), &csv)?;
+    out.text("energy.csv", &csv)?;
     let fluid = p.fluid();
-    let end = figures(&outcome.sim.world, p.domain(), fluid.gravity);
+    let end = figures(&run.world, p.domain(), fluid.gravity);
     let start_energy = stats
         .first()
         .map(|s| get(s, "kinetic_energy") + get(s, "potential_energy"))
@@ -55,15 +51,14 @@ pub fn report_run(
         end.outside,
         outside_max
     );
-    let points: Vec<(f64, f64, f64)> = outcome
-        .sim
+    let points: Vec<(f64, f64, f64)> = run
         .world
         .query::<(&Position, &Pressure, &Fluid)>()
         .iter()
         .map(|(x, pr, _)| (x.0.x, x.0.y, pr.0))
         .collect();
     // Moving walls where their motion has them at the end.
-    let t = outcome.sim.clock().time;
+    let t = run.clock.time;
     let walls: Vec<plot::Segment> = p
         .segments()
         .iter()
@@ -74,9 +69,9 @@ pub fn report_run(
         })
         .collect();
     plot::field_png(
-        &out.join("final.png"),
+        &out.path("final.png"),
         &FieldPlot {
-            title: format!("t = {:.3} s", outcome.sim.clock().time),
+            title: format!("the fluid at t = {t:.3} s, coloured by pressure, and the walls"),
             points: &points,
             range: None,
             marker_size: 0.5 * p.dx,
@@ -85,25 +80,34 @@ pub fn report_run(
             lines: &walls,
         },
     )?;
-    let gauges = if p.gauges.is_empty() {
-        String::new()
-    } else {
+    if !p.gauges.is_empty() {
         write_gauges(p, stats, out)?;
-        ", gauges.csv, gauges.png".into()
-    };
-    println!(
-        "  outputs        {}/energy.csv, final.png{gauges}",
-        out.display()
-    );
+    }
     Ok(())
+}
+
+/// `sph bench` of a scene: at dx, dx/2, dx/4 (1x, 4x, 16x the particles), dt scaled with dx,
+/// `steps` steps each from the start.
+pub(super) fn bench(scene: &Scene<FluidScene>, steps: u64) -> Vec<Scene<FluidScene>> {
+    [1usize, 2, 4]
+        .into_iter()
+        .map(|refine| {
+            let mut p = scene.case.clone();
+            p.dx /= refine as f64;
+            let mut sc = scene.with(p);
+            sc.dt = scene.dt / refine as f64;
+            sc.t_end = sc.dt * steps as f64;
+            sc
+        })
+        .collect()
 }
 
 /// gauges.csv: the depth of water at each gauge and its change since the start (eta) against
 /// time; gauges.png: eta against time.
 fn write_gauges(
-    p: &FluidSceneParams,
+    p: &FluidScene,
     stats: &[serde_json::Value],
-    out: &Path,
+    out: &mut Outputs,
 ) -> Result<(), Failure> {
     let n = p.gauges.len();
     let series: Vec<Vec<(f64, f64)>> = (0..n)
@@ -128,7 +132,7 @@ fn write_gauges(
         }
         csv.push('\n');
     }
-    write_text(&out.join("gauges.csv"), &csv)?;
+    out.text("gauges.csv", &csv)?;
     let curves: Vec<Series> = series
         .iter()
         .zip(&p.gauges)
@@ -139,7 +143,7 @@ fn write_gauges(
         })
         .collect();
     plot::line_chart(
-        &out.join("gauges.png"),
+        &out.path("gauges.png"),
         &Axes {
             title: "wave gauges: the water level's change since the start".into(),
             x_label: "t (s)".into(),

@@ -3,20 +3,22 @@
 //! snapshot times, as the paper's Fig. 14), dam-break.csv; and the study of both wall
 //! treatments and of where they fail (`--sweep`).
 
-use crate::plot::{self, Axes, FieldPlot, Series, SeriesStyle};
-use crate::run::{run_recorded, RunOutcome};
-use crate::{write_text, Failure};
-use sph_cases::dam_break::{
+use super::{
     front_against_martin_moyce, interpolate, martin_moyce_variables, ritter_front, Boundary,
-    DamBreakParams, Lattice, Snapshots,
+    DamBreak, Lattice, Snapshot,
 };
-use sph_cases::{Case, Scene};
+use crate::case::{Check, Scene};
+use crate::csv_table::Table;
+use crate::failure::Failure;
+use crate::plot::{self, Axes, FieldPlot, Series, SeriesStyle};
+use crate::report::{Outputs, RunLog};
+use crate::study::Study;
 use sph_engine::components::count_kinds;
-use sph_engine::log::LogReader;
+use sph_engine::prelude::*;
 use sph_systems::dynamic_boundary::BoundaryDensityModel;
 use sph_systems::free_surface::SurfacePressure;
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// The window of the front comparison, in T (before the front reaches the right wall).
 const T_WINDOW: (f64, f64) = (0.5, 2.5);
@@ -32,16 +34,26 @@ struct Row {
     mass: f64,
 }
 
-struct Finished {
+struct Finished<'a> {
     label: String,
-    params: DamBreakParams,
-    outcome: RunOutcome,
+    params: DamBreak,
+    run: &'a RunLog<DamBreak>,
     history: Vec<Row>,
 }
 
-fn history(log: &Path) -> Result<Vec<Row>, Failure> {
-    let r = LogReader::open(log)?;
-    Ok(r.stats()
+impl<'a> Finished<'a> {
+    fn new(label: String, run: &'a RunLog<DamBreak>) -> Self {
+        Finished {
+            label,
+            params: run.params().clone(),
+            history: history(run),
+            run,
+        }
+    }
+}
+
+fn history(run: &RunLog<DamBreak>) -> Vec<Row> {
+    run.stats()
         .iter()
         .filter_map(|s| {
             Some(Row {
@@ -53,7 +65,7 @@ fn history(log: &Path) -> Result<Vec<Row>, Failure> {
                 mass: s["mass"].as_f64()?,
             })
         })
-        .collect())
+        .collect()
 }
 
 /// The figures of one run.
@@ -88,14 +100,14 @@ fn figures(f: &Finished) -> Figures {
             .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x)))),
         mm_points: cmp.len(),
         mass_rel_change: (m1 - m0) / m0,
-        outside_max: f.outcome.sim.stats().get("outside_max").unwrap_or(f64::NAN),
+        outside_max: f.run.last_stat("outside_max").unwrap_or(f64::NAN),
         energy_loss: (e0 - e1) / (e0 - potential_floor(&f.params)),
     }
 }
 
 /// The potential energy of the column spread flat over the tank floor (the lowest it can
 /// reach): the energy available to the flow is E0 minus this.
-fn potential_floor(p: &DamBreakParams) -> f64 {
+fn potential_floor(p: &DamBreak) -> f64 {
     let area = p.column_width * p.column_height;
     let depth = area / p.tank_width;
     p.rho0 * area * p.gravity * 0.5 * depth
@@ -128,7 +140,8 @@ const CSV_HEADER: &str = "label,boundary,dx_m,column_width_m,column_height_m,tan
 
 fn csv_row(f: &Finished) -> String {
     let fig = figures(f);
-    let kinds = count_kinds(&f.outcome.sim.world);
+    let kinds = count_kinds(&f.run.world);
+    let r = &f.run.record;
     let o = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.5}"));
     format!(
         "{},{:?},{},{},{},{},{},{},{},{},{},{},{},{:.4},{:.3},{:.4e},{},{},{},{},{:.3e},{},{:.4}",
@@ -141,16 +154,15 @@ fn csv_row(f: &Finished) -> String {
         f.params.tank_height,
         f.params.gravity,
         density_name(f.params.dynamic.density),
-        f.outcome
-            .error
+        r.error
             .as_ref()
             .map_or(String::new(), |e| format!("\"{e}\"").replace(',', ";")),
         kinds[1],
         kinds[4],
-        f.outcome.steps,
-        f.outcome.sim.clock().time,
-        f.outcome.wall_s,
-        f.outcome.particle_steps_per_s(),
+        r.steps,
+        f.run.clock.time,
+        r.wall_s,
+        r.particle_steps_per_s(),
         o(fig.front_04),
         o(fig.runup_08),
         o(fig.mm_max_rel),
@@ -166,11 +178,10 @@ fn front_csv(runs: &[Finished]) -> String {
     let mut s = String::from("label,t_s,T,x_front_m,Z,Z_martin_moyce,runup_m\n");
     for r in runs {
         let mm: Vec<(f64, f64)> = {
-            let n2 = sph_cases::reference::martin_moyce_n2(
-                r.params.column_height / r.params.column_width,
-            );
+            let n2 =
+                crate::reference::martin_moyce_n2(r.params.column_height / r.params.column_width);
             let mut v: Vec<(f64, f64)> = n2
-                .map(sph_cases::reference::martin_moyce_front)
+                .map(crate::reference::martin_moyce_front)
                 .unwrap_or_default()
                 .iter()
                 .map(|m| (m.t, m.z))
@@ -191,7 +202,7 @@ fn front_csv(runs: &[Finished]) -> String {
     s
 }
 
-fn plots(runs: &[Finished], out: &Path) -> Result<(), Failure> {
+fn plots(runs: &[Finished], out: &mut Outputs) -> Result<(), Failure> {
     let p0 = &runs[0].params;
     let mut series = Vec::new();
     for r in runs {
@@ -209,8 +220,8 @@ fn plots(runs: &[Finished], out: &Path) -> Result<(), Failure> {
     // left out, and the shallow-water front is drawn until it reaches the wall.
     // Only the series of the column's own aspect ratio n^2 (none if the data have no such).
     let z_wall = p0.tank_width / p0.column_width;
-    let data = sph_cases::reference::martin_moyce_n2(p0.column_height / p0.column_width)
-        .map(sph_cases::reference::martin_moyce_front)
+    let data = crate::reference::martin_moyce_n2(p0.column_height / p0.column_width)
+        .map(crate::reference::martin_moyce_front)
         .unwrap_or_default();
     let mut names: Vec<&str> = data.iter().map(|x| x.series.as_str()).collect();
     names.dedup();
@@ -236,7 +247,7 @@ fn plots(runs: &[Finished], out: &Path) -> Result<(), Failure> {
         style: SeriesStyle::Dashed,
     });
     plot::line_chart(
-        &out.join("front.png"),
+        &out.path("front.png"),
         &Axes {
             title: {
                 let n2 = p0.column_height / p0.column_width;
@@ -265,11 +276,11 @@ fn plots(runs: &[Finished], out: &Path) -> Result<(), Failure> {
         })
         .collect();
     plot::line_chart(
-        &out.join("runup.png"),
+        &out.path("runup.png"),
         &Axes {
             title: format!(
                 "Dam break: height at the right wall (highest fluid particle within {} m of it)",
-                sph_cases::dam_break::WALL_BAND
+                crate::dam_break::WALL_BAND
             ),
             x_label: "t (s)".into(),
             y_label: "height (m)".into(),
@@ -281,20 +292,24 @@ fn plots(runs: &[Finished], out: &Path) -> Result<(), Failure> {
     snapshots(runs, out)
 }
 
-/// snapshots.png: one panel per snapshot time and run (a row per run), coloured by pressure.
-fn snapshots(runs: &[Finished], out: &Path) -> Result<(), Failure> {
+/// snapshots.png: one panel per snapshot time and run (a row per run), coloured by pressure,
+/// from the frames logged at the snapshot times.
+fn snapshots(runs: &[Finished], out: &mut Outputs) -> Result<(), Failure> {
     // (panel title, (x, y, pressure) per particle)
     type Panel = (String, Vec<(f64, f64, f64)>);
     let mut data: Vec<Panel> = Vec::new();
     for r in runs {
-        let Some(s) = r.outcome.sim.resources.get::<Snapshots>() else {
-            continue;
-        };
-        for snap in &s.0 {
-            data.push((
-                format!("{}: t = {:.2} s", r.label, snap.time),
-                snap.points.iter().map(|(x, p)| (x.x, x.y, *p)).collect(),
-            ));
+        let snaps: Vec<Snapshot> = r.run.result("snapshots").unwrap_or_default();
+        for snap in snaps {
+            let Some((world, _)) = r.run.frame_at_step(snap.step)? else {
+                continue;
+            };
+            let points = world
+                .query::<(&Position, &Pressure, &Fluid)>()
+                .iter()
+                .map(|(x, p, _)| (x.0.x, x.0.y, p.0))
+                .collect();
+            data.push((format!("{}: t = {:.2} s", r.label, snap.time), points));
         }
     }
     if data.is_empty() {
@@ -320,51 +335,32 @@ fn snapshots(runs: &[Finished], out: &Path) -> Result<(), Failure> {
             lines: &walls,
         })
         .collect();
-    plot::field_panels_png(&out.join("snapshots.png"), &panels)?;
+    plot::field_panels_png(&out.path("snapshots.png"), &panels)?;
     Ok(())
 }
 
-/// After `sph run dam-break`: figures, front.csv, front.png, runup.png, snapshots.png,
-/// dam-break.csv.
-pub fn report_run(
-    p: &DamBreakParams,
-    outcome: RunOutcome,
-    out: &Path,
-    log: &Path,
-) -> Result<(), Failure> {
-    let f = Finished {
-        label: label_of(p),
-        params: p.clone(),
-        outcome,
-        history: history(log)?,
-    };
+/// After a run: figures, front.csv, front.png, runup.png, snapshots.png, dam-break.csv.
+pub(super) fn report_run(run: &RunLog<DamBreak>, out: &mut Outputs) -> Result<(), Failure> {
+    let f = Finished::new(label_of(run.params()), run);
     print_figures(&f);
     let runs = std::slice::from_ref(&f);
-    write_text(&out.join("front.csv"), &front_csv(runs))?;
-    write_text(
-        &out.join("dam-break.csv"),
-        &format!("{CSV_HEADER}\n{}\n", csv_row(&f)),
-    )?;
-    plots(runs, out)?;
-    println!(
-        "  outputs        {}/front.png, front.csv, runup.png, snapshots.png, dam-break.csv",
-        out.display()
-    );
-    Ok(())
+    out.text("front.csv", &front_csv(runs))?;
+    out.text("dam-break.csv", &format!("{CSV_HEADER}\n{}\n", csv_row(&f)))?;
+    plots(runs, out)
 }
 
 /// One run of `--sweep`: its label, settings and scene; `resolution`: part of the resolution
 /// study (with the two runs at the scene's dx, first in the list).
-type Planned = (String, DamBreakParams, Scene, bool);
+type Planned = (String, DamBreak, Scene<DamBreak>, bool);
 
 /// The runs of `--sweep`: both treatments as the scene gives them, then where they fail, then
 /// the resolution study.
-fn study(base: &DamBreakParams, scene: &Scene) -> Vec<Planned> {
-    let geometric = DamBreakParams {
+fn study(base: &DamBreak, scene: &Scene<DamBreak>) -> Vec<Planned> {
+    let geometric = DamBreak {
         boundary: Boundary::Geometric,
         ..base.clone()
     };
-    let dynamic = DamBreakParams {
+    let dynamic = DamBreak {
         boundary: Boundary::Dynamic,
         ..base.clone()
     };
@@ -449,24 +445,13 @@ fn study(base: &DamBreakParams, scene: &Scene) -> Vec<Planned> {
     v
 }
 
-/// `sph run dam-break --sweep`.
-pub fn sweep(
-    scene: &Scene,
-    base: &DamBreakParams,
-    out: &Path,
-    progress: bool,
-) -> Result<(), Failure> {
-    std::fs::create_dir_all(out).map_err(|e| Failure::other(format!("{}: {e}", out.display())))?;
-    let mut runs = Vec::new();
-    let mut resolution = Vec::new();
-    for (i, (label, p, sc, in_study)) in study(base, scene).into_iter().enumerate() {
-        let sc = Scene {
-            case: Case::DamBreak(p.clone()),
-            ..sc
-        };
-        let log = out.join(format!("run-{i}.mcap"));
-        let outcome = match run_recorded(&sc, &log, true, progress) {
-            Ok(o) => o,
+/// `sph run dam-break --sweep`: both treatments, where they fail, the resolution study; a log
+/// per run (`run-N.mcap`).
+pub(super) fn sweep(scene: &Scene<DamBreak>, study: &Study) -> Result<(), Failure> {
+    let mut logs = Vec::new();
+    for (i, (label, p, sc, in_study)) in self::study(&scene.case, scene).into_iter().enumerate() {
+        let run = match study.run(&sc.with(p), &i.to_string()) {
+            Ok(r) => r,
             Err(e) if e.code == 2 => {
                 // Refused at the start (a setting that cannot work): reported, the study goes on.
                 println!("  [{label}] refused: {}", e.message);
@@ -474,70 +459,156 @@ pub fn sweep(
             }
             Err(e) => return Err(e),
         };
-        if let Some(e) = &outcome.error {
+        if let Some(e) = run.log.diverged() {
             println!("  [{label}] {e}");
         }
         println!(
             "  [{label}] {} steps, wall {:.2} s, log {}",
-            outcome.steps,
-            outcome.wall_s,
-            log.display()
+            run.log.record.steps,
+            run.log.record.wall_s,
+            run.path.display()
         );
-        let f = Finished {
-            label,
-            params: p,
-            outcome,
-            history: history(&log)?,
-        };
-        print_figures(&f);
-        resolution.push(in_study);
-        runs.push(f);
+        logs.push((label, run, in_study));
     }
-    if runs.is_empty() {
+    if logs.is_empty() {
         return Err(Failure::other(
             "no run of the study could start".to_string(),
         ));
+    }
+    let runs: Vec<Finished> = logs
+        .iter()
+        .map(|(label, r, _)| Finished::new(label.clone(), &r.log))
+        .collect();
+    for f in &runs {
+        print_figures(f);
     }
     let mut csv = format!("{CSV_HEADER}\n");
     for r in &runs {
         csv.push_str(&csv_row(r));
         csv.push('\n');
     }
-    write_text(&out.join("dam-break.csv"), &csv)?;
-    write_text(&out.join("front.csv"), &front_csv(&runs))?;
-    let study: Vec<ResolutionPoint> = runs
+    let mut out = study.outputs()?;
+    out.text("dam-break.csv", &csv)?;
+    out.text("front.csv", &front_csv(&runs))?;
+    let points: Vec<ResolutionPoint> = runs
         .iter()
-        .zip(&resolution)
-        .filter(|(r, &s)| s && r.outcome.error.is_none())
+        .zip(&logs)
+        .filter(|(r, l)| l.2 && r.run.diverged().is_none())
         .filter_map(|(r, _)| {
             Some(ResolutionPoint {
                 boundary: r.params.boundary,
                 dx: r.params.dx(),
                 front_04: figures(r).front_04?,
-                wall_s: r.outcome.wall_s,
+                wall_s: r.run.record.wall_s,
                 geometry: Geometry::of(&r.params),
                 wall_density: r.params.dynamic.density,
                 source: format!("run `{}`", r.label),
             })
         })
         .collect();
-    if !study.is_empty() {
-        resolution_charts(&study, out)?;
+    if !points.is_empty() {
+        resolution_charts(&points, &mut out)?;
     }
     // The figures compare the two treatments at the scene's settings (the first two runs, or
     // whichever of them ran); the other runs are in the CSV and the logs.
-    let main: Vec<Finished> = runs
-        .into_iter()
+    let main: Vec<&Finished> = runs
+        .iter()
         .filter(|r| r.label == "geometric" || r.label == "dynamic")
         .collect();
     if !main.is_empty() {
-        plots(&main, out)?;
+        let main: Vec<Finished> = main
+            .into_iter()
+            .map(|f| Finished::new(f.label.clone(), f.run))
+            .collect();
+        plots(&main, &mut out)?;
     }
+    let names = out.commit()?;
     println!(
-        "wrote {}/dam-break.csv, front.csv, front.png, runup.png, snapshots.png, convergence.png, convergence.csv, cost.png, run-N.mcap",
-        out.display()
+        "wrote {}/{}, run-N.mcap",
+        study.out.display(),
+        names.join(", ")
     );
     Ok(())
+}
+
+/// `sph bench dam-break`: the scene's treatment at dx, dx/2, dx/4: 1x, 4x, 16x the particles;
+/// dt (and the dynamic treatment's largest step, which it then takes) shrink with dx. Each size
+/// runs `steps` steps from the release.
+pub(super) fn bench(scene: &Scene<DamBreak>, steps: u64) -> Vec<Scene<DamBreak>> {
+    [1usize, 2, 4]
+        .into_iter()
+        .map(|refine| {
+            let mut p = scene.case.clone();
+            p.geometric.dx /= refine as f64;
+            p.dynamic.dx /= refine as f64;
+            let mut sc = scene.clone();
+            sc.dt = scene.dt / refine as f64;
+            p.dynamic.dt_max = sc.dt;
+            sc.case = p;
+            sc.t_end = sc.dt * steps as f64;
+            sc
+        })
+        .collect()
+}
+
+/// `sph validate`: the built-in dam break at a coarse spacing to 0.4 s: the front against the
+/// finest run of the resolution study (docs/validation/dam-break.md: 2.363 m at dx = 1 cm,
+/// geometric walls) and below the shallow-water bound; the mass kept.
+pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failure> {
+    let mut base = crate::builtin::<DamBreak>();
+    let dx = if quick { 0.08 } else { 0.04 };
+    let mut p = base.case.clone();
+    p.geometric.dx = dx;
+    p.dynamic.dx = dx;
+    base.t_end = 0.42;
+    let run = study
+        .run(&base.with(p), &format!("validate-dam-break-{dx}"))?
+        .log;
+    let f = Finished::new(label_of(run.params()), &run);
+    let fig = figures(&f);
+    let front = fig.front_04.unwrap_or(f64::NAN);
+    let converged = 2.363;
+    let ritter = ritter_front(run.params(), 0.4);
+    let tol = if quick { 0.05 } else { 0.03 };
+    Ok(vec![
+        Check {
+            case: "dam-break".into(),
+            figure: format!("surge front at 0.4 s, dx = {dx} m, geometric walls (m)"),
+            reference: format!("{converged} (geometric, dx = 1 cm)"),
+            value: front,
+            tolerance: format!("within {:.0} %", 100.0 * tol),
+            pass: ((front - converged) / converged).abs() <= tol,
+        },
+        Check {
+            case: "dam-break".into(),
+            figure: "surge front at 0.4 s below the shallow-water front (m)".into(),
+            reference: format!("{ritter:.3} (Ritter 1892, an upper bound)"),
+            value: front,
+            tolerance: "< reference".into(),
+            pass: front < ritter,
+        },
+        Check {
+            case: "dam-break".into(),
+            figure: "relative change of the fluid mass".into(),
+            reference: "0".into(),
+            value: fig.mass_rel_change,
+            tolerance: "|value| <= 1e-12".into(),
+            pass: fig.mass_rel_change.abs() <= 1e-12,
+        },
+    ])
+}
+
+/// `sph chart dam-break A.csv ...`: the resolution study (convergence.png, convergence.csv,
+/// cost.png) from the dam-break.csv files of sweeps.
+pub(super) fn chart(csv: &[PathBuf], out: &Path) -> Result<Vec<String>, Failure> {
+    let mut points = Vec::new();
+    for path in csv {
+        points.extend(read_dam_break_csv(path)?);
+    }
+    let mut outputs = Outputs::new(out, true)?;
+    resolution_charts(&points, &mut outputs)?;
+    println!("({} points)", points.len());
+    outputs.commit()
 }
 
 /// Figures reported by the issue's peers at dx = 3 cm, front at 0.4 s (m): drawn beside the
@@ -579,7 +650,7 @@ impl Geometry {
         gravity: 9.81,
     };
 
-    pub fn of(p: &DamBreakParams) -> Geometry {
+    pub fn of(p: &DamBreak) -> Geometry {
         Geometry {
             column: (p.column_width, p.column_height),
             tank: (p.tank_width, p.tank_height),
@@ -596,7 +667,7 @@ impl Geometry {
 /// Returns the files written.
 pub fn resolution_charts(
     points: &[ResolutionPoint],
-    out: &Path,
+    out: &mut Outputs,
 ) -> Result<Vec<&'static str>, Failure> {
     let Some(first) = points.first() else {
         return Err(Failure::input(
@@ -622,7 +693,6 @@ pub fn resolution_charts(
         )));
     }
     let (column_width, column_height) = geometry.column;
-    std::fs::create_dir_all(out).map_err(|e| Failure::other(format!("{}: {e}", out.display())))?;
     // (dx, front at 0.4 s, wall time) per treatment, coarse to fine.
     let line = |b: Boundary| -> Vec<(f64, f64, f64)> {
         let mut v: Vec<(f64, f64, f64)> = points
@@ -655,9 +725,9 @@ pub fn resolution_charts(
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
             (a.min(100.0 * r.0), b.max(100.0 * r.0))
         });
-    let n2 = sph_cases::reference::martin_moyce_n2(column_height / column_width);
+    let n2 = crate::reference::martin_moyce_n2(column_height / column_width);
     let mm_t = 0.4 * (column_height / column_width * geometry.gravity / column_width).sqrt();
-    let mm_z = n2.and_then(|n2| sph_cases::reference::martin_moyce_z_for(n2, mm_t));
+    let mm_z = n2.and_then(|n2| crate::reference::martin_moyce_z_for(n2, mm_t));
     if let (Some(z), true) = (mm_z, lo <= hi) {
         series.push(Series {
             name: format!("Martin & Moyce 1952 at T = {mm_t:.2}"),
@@ -678,7 +748,7 @@ pub fn resolution_charts(
         });
     }
     plot::line_chart(
-        &out.join("convergence.png"),
+        &out.path("convergence.png"),
         &Axes {
             title: "Dam break: front at 0.4 s against the particle spacing".into(),
             x_label: "dx (cm)".into(),
@@ -705,7 +775,7 @@ pub fn resolution_charts(
             let _ = writeln!(csv, "{b},{dx},{x:.5},{wall:.3},{d}");
         }
     }
-    write_text(&out.join("convergence.csv"), &csv)?;
+    out.text("convergence.csv", &csv)?;
     written.push("convergence.csv");
     let Some((dx_ref, _, _)) = reference else {
         return Ok(written);
@@ -723,7 +793,7 @@ pub fn resolution_charts(
         })
         .collect();
     plot::line_chart(
-        &out.join("cost.png"),
+        &out.path("cost.png"),
         &Axes {
             title: "Dam break: cost against accuracy, front at 0.4 s".into(),
             x_label: "wall time to 1 s (s)".into(),
@@ -745,7 +815,7 @@ pub fn density_name(d: BoundaryDensityModel) -> &'static str {
     }
 }
 
-fn label_of(p: &DamBreakParams) -> String {
+fn label_of(p: &DamBreak) -> String {
     match p.boundary {
         Boundary::Geometric => format!("geometric CR={}", p.geometric.restitution),
         Boundary::Dynamic => match p.dynamic.density {
@@ -755,15 +825,104 @@ fn label_of(p: &DamBreakParams) -> String {
     }
 }
 
+/// The rows of one dam-break.csv (from `sph run dam-break --sweep`) that belong to its
+/// resolution study: the two runs at the scene's spacings ("geometric", "dynamic") and those
+/// of `sweep_dx` ("geometric dx=...", "dynamic dx=..."), when they reached 0.4 s.
+fn read_dam_break_csv(path: &Path) -> Result<Vec<ResolutionPoint>, Failure> {
+    let t = Table::read(path)?;
+    let col = |name| {
+        t.col(
+            name,
+            "a dam-break.csv written by `sph run dam-break --sweep`",
+        )
+    };
+    let (label, boundary, dx, wall_s, front, diverged) = (
+        col("label")?,
+        col("boundary")?,
+        col("dx_m")?,
+        col("wall_s")?,
+        col("front_at_0.4_m")?,
+        col("diverged")?,
+    );
+    // Optional: files from before these columns are of the built-in scene, with continuity
+    // walls.
+    let geometry_cols = [
+        "column_width_m",
+        "column_height_m",
+        "tank_width_m",
+        "tank_height_m",
+        "gravity",
+    ]
+    .map(|n| t.names.iter().position(|c| c == n));
+    let density = t.names.iter().position(|c| c == "wall_density");
+    let mut points = Vec::new();
+    for r in &t.rows {
+        let l = t.text(r, label)?;
+        let in_study = ["geometric", "dynamic"]
+            .iter()
+            .any(|b| l == *b || l.starts_with(&format!("{b} dx=")));
+        if !in_study || !t.text(r, diverged)?.is_empty() || t.text(r, front)?.is_empty() {
+            continue;
+        }
+        let boundary = match t.text(r, boundary)? {
+            "geometric" => Boundary::Geometric,
+            "dynamic" => Boundary::Dynamic,
+            other => {
+                return Err(Failure::input(format!(
+                    "{}:{}: field `boundary`: `{other}` is not geometric or dynamic",
+                    path.display(),
+                    r.0
+                )))
+            }
+        };
+        let mut geometry = Geometry::BUILT_IN;
+        for (c, v) in [
+            (geometry_cols[0], &mut geometry.column.0),
+            (geometry_cols[1], &mut geometry.column.1),
+            (geometry_cols[2], &mut geometry.tank.0),
+            (geometry_cols[3], &mut geometry.tank.1),
+            (geometry_cols[4], &mut geometry.gravity),
+        ] {
+            if let Some(c) = c {
+                *v = t.num(r, c)?;
+            }
+        }
+        let wall_density = match density.map(|c| t.text(r, c)).transpose()? {
+            None | Some("continuity") => BoundaryDensityModel::Continuity,
+            Some("ghost_node") => BoundaryDensityModel::GhostNode,
+            Some(other) => {
+                return Err(Failure::input(format!(
+                    "{}:{}: field `wall_density`: `{other}` is not continuity or ghost_node",
+                    path.display(),
+                    r.0
+                )))
+            }
+        };
+        points.push(ResolutionPoint {
+            boundary,
+            dx: t.num(r, dx)?,
+            front_04: t.num(r, front)?,
+            wall_s: t.num(r, wall_s)?,
+            geometry,
+            wall_density,
+            source: format!("{}:{}", path.display(), r.0),
+        });
+    }
+    Ok(points)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn builtin() -> (Scene, DamBreakParams) {
-        let (scene, _) = sph_cases::load_scene("dam-break", &[]).unwrap();
-        let Case::DamBreak(p) = scene.case.clone() else {
-            unreachable!()
-        };
+    fn builtin() -> (Scene<DamBreak>, DamBreak) {
+        let (scene, _) = crate::Registry::builtin().load("dam-break", &[]).unwrap();
+        let scene = scene
+            .as_any()
+            .downcast_ref::<Scene<DamBreak>>()
+            .unwrap()
+            .clone();
+        let p = scene.case.clone();
         (scene, p)
     }
 

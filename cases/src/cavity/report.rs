@@ -1,31 +1,60 @@
 //! Cavity outputs: the figures (vortex centre, centreline deviations from Ghia, leaks, cost),
-//! cavity.csv, profiles.png and streamlines.png; and the sweep (Re list, both treatments, the
-//! resolution study, the Pareto chart).
+//! cavity.csv, profiles.png and streamlines.png; the sweep (Re list, both treatments, the
+//! resolution study, the Pareto chart); the Pareto chart of several runs' cavity.csv files; the
+//! benchmark series; the validation run.
 
-use crate::plot::{self, Axes, FieldPlot, Segment, Series, SeriesStyle};
-use crate::run::{build, execute, RunOutcome};
-use crate::{write_text, Failure};
-use sph_cases::cavity::{
-    figures, ghia_u, ghia_v, ghia_vortex, with_treatment, CavityBoundary, CavityFigures,
-    CavityParams, Leaks, SteadyAt, StreamFunction, WindowMean, STOKES_VORTEX,
+use super::{
+    figures, ghia_u, ghia_v, ghia_vortex, with_treatment, Cavity, CavityBoundary, CavityFigures,
+    StreamFunction, WindowMean, STOKES_VORTEX,
 };
-use sph_cases::{Case, Scene};
+use crate::case::{Check, Scene};
+use crate::csv_table::Table;
+use crate::failure::Failure;
+use crate::plot::{self, Axes, FieldPlot, Segment, Series, SeriesStyle};
+use crate::report::{Outputs, RunLog};
+use crate::study::Study;
 use sph_engine::prelude::*;
-use sph_systems::fluid::timestep::StepBound;
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 pub const CSV_HEADER: &str = "n,boundary,re,kernel,h_dx,integrator,cfl,lj_r0_dx,lj_strength,steady,t_end_s,t_over_t_ref,steps,dt_last_s,dt_bound_min_s,wall_s,particle_steps_per_s,vortex_x,vortex_y,psi_min,u_max_dev,u_rms_dev,v_max_dev,v_rms_dev,leaked_max,diverged";
 
-pub fn csv_row(p: &CavityParams, o: &RunOutcome, f: &CavityFigures) -> String {
-    let steady = o.sim.resources.get::<SteadyAt>().is_some();
-    let leaks = o.sim.resources.get::<Leaks>().copied().unwrap_or_default();
-    let bound = o
-        .sim
-        .resources
-        .get::<StepBound>()
-        .map_or(f64::NAN, |b| b.min_bound);
-    let t = o.sim.clock().time;
+/// What a cavity run is judged by, read back from its log.
+struct Judged {
+    /// The figures of the fields averaged over the last steady-state window when there is one
+    /// (see `WindowMean`), else those of the final state; and which.
+    figures: CavityFigures,
+    what: String,
+    steady_at: Option<f64>,
+    leaked_now: usize,
+    leaked_max: usize,
+    dt_bound_min: Option<f64>,
+}
+
+fn judge(run: &RunLog<Cavity>) -> Judged {
+    let (figures, what) = match run.result::<WindowMean>("window_mean") {
+        Some(w) => (
+            w.figures,
+            format!(
+                "mean of {} logged steps over t = {:.4}..{:.4} s",
+                w.samples, w.from, w.to
+            ),
+        ),
+        None => (figures(run.params(), &run.world), "final state".into()),
+    };
+    Judged {
+        figures,
+        what,
+        steady_at: run.result("steady_at"),
+        leaked_now: run.result("leaked_now").unwrap_or(0),
+        leaked_max: run.result("leaked_max").unwrap_or(0),
+        dt_bound_min: run.result("dt_bound_min"),
+    }
+}
+
+fn csv_row(run: &RunLog<Cavity>, j: &Judged) -> String {
+    let (p, r, f) = (run.params(), &run.record, &j.figures);
+    let t = run.clock.time;
     format!(
         "{},{},{},{},{},{},{},{},{},{},{:.5},{:.3},{},{:.4e},{:.4e},{:.3},{:.4e},{:.4},{:.4},{:.5},{:.4},{:.4},{:.4},{:.4},{},{}",
         p.n,
@@ -37,14 +66,14 @@ pub fn csv_row(p: &CavityParams, o: &RunOutcome, f: &CavityFigures) -> String {
         p.step_cfl(),
         p.lj_r0_dx,
         p.lj_strength,
-        steady,
+        j.steady_at.is_some(),
         t,
         t / p.reference_time(),
-        o.steps,
-        o.sim.clock().dt,
-        bound,
-        o.wall_s,
-        o.particle_steps_per_s(),
+        r.steps,
+        run.clock.dt,
+        j.dt_bound_min.unwrap_or(f64::NAN),
+        r.wall_s,
+        r.particle_steps_per_s(),
         f.vortex.x,
         f.vortex.y,
         f.psi_min,
@@ -52,49 +81,34 @@ pub fn csv_row(p: &CavityParams, o: &RunOutcome, f: &CavityFigures) -> String {
         f.errors.u_rms,
         f.errors.v_max,
         f.errors.v_rms,
-        leaks.max,
-        o.error.is_some()
+        j.leaked_max,
+        run.diverged().is_some()
     )
 }
 
-/// The figures a run is judged by: those of the fields averaged over the last steady-state
-/// window when there is one (see `WindowMean`), else those of the final state; and which.
-pub fn final_figures(p: &CavityParams, o: &RunOutcome) -> (CavityFigures, String) {
-    match o.sim.resources.get::<WindowMean>() {
-        Some(w) => (
-            w.figures.clone(),
-            format!(
-                "mean of {} logged steps over t = {:.4}..{:.4} s",
-                w.samples, w.from, w.to
-            ),
-        ),
-        None => (figures(p, &o.sim.world), "final state".into()),
-    }
-}
-
-pub fn print_figures(p: &CavityParams, o: &RunOutcome, f: &CavityFigures, what: &str) {
-    println!("  figures of     {what}");
-    let leaks = o.sim.resources.get::<Leaks>().copied().unwrap_or_default();
-    match o.sim.resources.get::<SteadyAt>() {
+fn print_figures(run: &RunLog<Cavity>, j: &Judged) {
+    let (p, f) = (run.params(), &j.figures);
+    println!("  figures of     {}", j.what);
+    match j.steady_at {
         Some(s) => println!(
             "  steady state   t = {:.4} s = {:.2} T (T = {:.3e} s), wall time {:.2} s",
-            s.0,
-            s.0 / p.reference_time(),
+            s,
+            s / p.reference_time(),
             p.reference_time(),
-            o.wall_s
+            run.record.wall_s
         ),
         None => println!(
             "  steady state   not reached by t = {:.4} s ({:.2} T)",
-            o.sim.clock().time,
-            o.sim.clock().time / p.reference_time()
+            run.clock.time,
+            run.clock.time / p.reference_time()
         ),
     }
-    if let Some(b) = o.sim.resources.get::<StepBound>() {
+    if let Some(b) = j.dt_bound_min {
         println!(
             "  time step      {}, dt = {:.3e} s at the end; smallest bound met {:.3e} s (c0 = {:.4e} m/s, U = {:.4e} m/s)",
             p.integrator.resolve(p.boundary).name(),
-            o.sim.clock().dt,
-            b.min_bound,
+            run.clock.dt,
+            b,
             p.sound_speed(),
             p.lid_speed()
         );
@@ -103,8 +117,8 @@ pub fn print_figures(p: &CavityParams, o: &RunOutcome, f: &CavityFigures, what: 
         "  vortex centre  ({:.4}, {:.4}) L, psi_min = {:.5} U L",
         f.vortex.x, f.vortex.y, f.psi_min
     );
-    let g = sph_cases::cavity::ghia_vortex();
-    let s = sph_cases::cavity::STOKES_VORTEX;
+    let g = ghia_vortex();
+    let s = STOKES_VORTEX;
     println!(
         "                 vs Ghia Re=100 ({:.4}, {:.4}): {:+.2} %, {:+.2} %; vs Stokes ({:.3}, {:.3}): {:+.2} %, {:+.2} %",
         g.x,
@@ -122,7 +136,7 @@ pub fn print_figures(p: &CavityParams, o: &RunOutcome, f: &CavityFigures, what: 
     );
     println!(
         "  leaks          {} fluid particles outside the cavity now, {} at most",
-        leaks.now, leaks.max
+        j.leaked_now, j.leaked_max
     );
 }
 
@@ -161,7 +175,7 @@ fn contour(s: &StreamFunction, level: f64, side: f64) -> Vec<Segment> {
 
 /// The stream lines: psi contours at fractions of psi_min (the primary vortex), a cross at
 /// its centre, and the cavity's walls.
-fn stream_lines(p: &CavityParams, f: &CavityFigures) -> Vec<Segment> {
+fn stream_lines(p: &Cavity, f: &CavityFigures) -> Vec<Segment> {
     let l = p.side;
     let mut lines = Vec::new();
     for frac in [
@@ -182,14 +196,21 @@ fn stream_lines(p: &CavityParams, f: &CavityFigures) -> Vec<Segment> {
     lines
 }
 
-fn label(p: &CavityParams) -> String {
-    format!("{} {}x{} Re={}", p.boundary.name(), p.n, p.n, p.re)
+/// A run in words, for titles and legends.
+fn label(p: &Cavity) -> String {
+    format!(
+        "{}, {} x {}, Re = {}",
+        p.boundary.describe(),
+        p.n,
+        p.n,
+        p.re
+    )
 }
 
 /// streamlines.png: the fluid particles coloured by speed / U, with the stream lines.
 fn streamlines_png(
     path: &Path,
-    p: &CavityParams,
+    p: &Cavity,
     world: &World,
     f: &CavityFigures,
 ) -> Result<(), Failure> {
@@ -221,7 +242,7 @@ fn streamlines_png(
 }
 
 /// profiles.png: u(y)/U on x = L/2 and v(x)/U on y = L/2 of each run, with Ghia's points.
-fn profiles_png(path: &Path, runs: &[(&CavityParams, &CavityFigures)]) -> Result<(), Failure> {
+fn profiles_png(path: &Path, runs: &[(&Cavity, &CavityFigures)]) -> Result<(), Failure> {
     let mut series = Vec::new();
     for (p, f) in runs {
         series.push(Series {
@@ -259,26 +280,26 @@ fn profiles_png(path: &Path, runs: &[(&CavityParams, &CavityFigures)]) -> Result
     Ok(())
 }
 
-/// After `sph run cavity`: figures, cavity.csv, profiles.png, streamlines.png.
-pub fn report_run(p: &CavityParams, o: &RunOutcome, out: &Path) -> Result<(), Failure> {
-    let (f, what) = final_figures(p, o);
-    print_figures(p, o, &f, &what);
-    write_text(
-        &out.join("cavity.csv"),
-        &format!("{CSV_HEADER}\n{}\n", csv_row(p, o, &f)),
+/// After a run: figures, cavity.csv, profiles.png, streamlines.png.
+pub(super) fn report_run(run: &RunLog<Cavity>, out: &mut Outputs) -> Result<(), Failure> {
+    let j = judge(run);
+    print_figures(run, &j);
+    out.text(
+        "cavity.csv",
+        &format!("{CSV_HEADER}\n{}\n", csv_row(run, &j)),
     )?;
-    profiles_png(&out.join("profiles.png"), &[(p, &f)])?;
-    streamlines_png(&out.join("streamlines.png"), p, &o.sim.world, &f)?;
-    println!(
-        "  outputs        {}/cavity.csv, profiles.png, streamlines.png",
-        out.display()
-    );
-    Ok(())
+    profiles_png(&out.path("profiles.png"), &[(run.params(), &j.figures)])?;
+    streamlines_png(
+        &out.path("streamlines.png"),
+        run.params(),
+        &run.world,
+        &j.figures,
+    )
 }
 
 /// One finished run of the sweep.
 struct Done {
-    params: CavityParams,
+    params: Cavity,
     figures: CavityFigures,
     wall_s: f64,
     steady: bool,
@@ -287,64 +308,53 @@ struct Done {
 }
 
 fn run_one(
-    scene: &Scene,
-    p: &CavityParams,
+    scene: &Scene<Cavity>,
+    p: &Cavity,
     csv: &mut String,
-    progress: bool,
+    study: &Study,
 ) -> Result<Done, Failure> {
-    let sc = Scene {
-        case: Case::Cavity(p.clone()),
-        ..scene.clone()
-    };
-    let mut sim = build(&sc)?;
-    sim.start()?;
-    let o = execute(sim, &sc, false)?;
-    let (f, _) = final_figures(p, &o);
-    let row = csv_row(p, &o, &f);
-    if progress {
+    let name = format!("{}-{}-re{}", p.boundary.name(), p.n, p.re);
+    let run = study.run(&scene.with(p.clone()), &name)?.log;
+    let j = judge(&run);
+    let row = csv_row(&run, &j);
+    if study.verbose {
         println!("{row}");
-        if let Some(e) = &o.error {
+        if let Some(e) = run.diverged() {
             println!("  ({e})");
         }
     }
     let _ = writeln!(csv, "{row}");
     Ok(Done {
-        steady: o.sim.resources.get::<SteadyAt>().is_some(),
-        leaked: o.sim.resources.get::<Leaks>().map_or(0, |l| l.max),
-        diverged: o.error.as_ref().map(|e| e.to_string()),
+        steady: j.steady_at.is_some(),
+        leaked: j.leaked_max,
+        diverged: run.diverged().map(str::to_string),
         params: p.clone(),
-        figures: f,
-        wall_s: o.wall_s,
+        figures: j.figures,
+        wall_s: run.record.wall_s,
     })
 }
 
 /// `sph run cavity --sweep`: (1) every Re of `sweep_re` with both wall treatments at the
 /// scene's resolution; (2) at Re = 100, every resolution of `sweep_n` with both treatments.
 /// cavity.csv (one row per run), vortex.png (centre against Re), profiles.png (Re = 100),
-/// pareto.png (centreline error against wall time to steady state).
-pub fn sweep(
-    scene: &Scene,
-    base: &CavityParams,
-    out: &Path,
-    progress: bool,
-) -> Result<(), Failure> {
-    std::fs::create_dir_all(out).map_err(|e| Failure::other(format!("{}: {e}", out.display())))?;
+/// pareto.png (centreline error against wall time to steady state); a log per run.
+pub(super) fn sweep(scene: &Scene<Cavity>, study: &Study) -> Result<(), Failure> {
+    let base = &scene.case;
     let mut csv = format!("{CSV_HEADER}\n");
     let mut by_re: Vec<Done> = Vec::new();
     for boundary in CavityBoundary::ALL {
         for &re in &base.sweep_re {
-            let p = CavityParams {
+            let p = Cavity {
                 re,
                 ..with_treatment(base, boundary)
             };
-            by_re.push(run_one(scene, &p, &mut csv, progress)?);
-            write_text(&out.join("cavity.csv"), &csv)?;
+            by_re.push(run_one(scene, &p, &mut csv, study)?);
         }
     }
     let mut by_n: Vec<Done> = Vec::new();
     for boundary in CavityBoundary::ALL {
         for &n in &base.sweep_n {
-            let p = CavityParams {
+            let p = Cavity {
                 re: 100.0,
                 n,
                 ..with_treatment(base, boundary)
@@ -361,10 +371,11 @@ pub fn sweep(
                 });
                 continue;
             }
-            by_n.push(run_one(scene, &p, &mut csv, progress)?);
-            write_text(&out.join("cavity.csv"), &csv)?;
+            by_n.push(run_one(scene, &p, &mut csv, study)?);
         }
     }
+    let mut out = study.outputs()?;
+    out.text("cavity.csv", &csv)?;
     // Vortex centre against Re, with Ghia's (Re = 100) and the Stokes value (drawn at the
     // smallest Re of the sweep).
     let mut series = Vec::new();
@@ -374,7 +385,7 @@ pub fn sweep(
             .filter(|d| d.params.boundary == boundary)
             .collect();
         series.push(Series {
-            name: format!("{}: x / L", boundary.name()),
+            name: format!("{}: x / L", boundary.describe()),
             points: runs
                 .iter()
                 .map(|d| (d.params.re, d.figures.vortex.x))
@@ -382,7 +393,7 @@ pub fn sweep(
             style: SeriesStyle::LineMarkers,
         });
         series.push(Series {
-            name: format!("{}: y / L", boundary.name()),
+            name: format!("{}: y / L", boundary.describe()),
             points: runs
                 .iter()
                 .map(|d| (d.params.re, d.figures.vortex.y))
@@ -403,22 +414,22 @@ pub fn sweep(
         style: SeriesStyle::Markers,
     });
     plot::line_chart(
-        &out.join("vortex.png"),
+        &out.path("vortex.png"),
         &Axes {
             title: format!(
                 "Cavity {}x{}: primary vortex centre against Re",
                 base.n, base.n
             ),
-            x_label: "Re".into(),
+            x_label: "Reynolds number U L / nu".into(),
             y_label: "vortex centre x / L, y / L".into(),
             log_x: true,
             log_y: false,
         },
         &series,
     )?;
-    let re100: Vec<(&CavityParams, &CavityFigures)> =
+    let re100: Vec<(&Cavity, &CavityFigures)> =
         by_n.iter().map(|d| (&d.params, &d.figures)).collect();
-    profiles_png(&out.join("profiles.png"), &re100)?;
+    profiles_png(&out.path("profiles.png"), &re100)?;
     // Only runs that reached steady state are points: a diverged run's cost and error say
     // nothing of the method's (the notes below list it).
     let points: Vec<ParetoPoint> = by_n
@@ -433,7 +444,7 @@ pub fn sweep(
             error: d.figures.errors.u_max.max(d.figures.errors.v_max),
         })
         .collect();
-    pareto_png(&out.join("pareto.png"), &points)?;
+    pareto_png(&out.path("pareto.png"), &points)?;
     for d in by_re.iter().chain(&by_n) {
         let mut why = Vec::new();
         if let Some(e) = &d.diverged {
@@ -448,11 +459,152 @@ pub fn sweep(
             println!("  note: {}: {}", label(&d.params), why.join("; "));
         }
     }
-    println!(
-        "wrote {}/cavity.csv, vortex.png, profiles.png, pareto.png",
-        out.display()
-    );
+    let names = out.commit()?;
+    println!("wrote {}/{}", study.out.display(), names.join(", "));
     Ok(())
+}
+
+/// `sph bench cavity`: the scene's cavity at n and 2n particles a side, about `steps` steps
+/// each (the adaptive step is taken from the start; the steady-state stop off).
+pub(super) fn bench(scene: &Scene<Cavity>, steps: u64) -> Vec<Scene<Cavity>> {
+    [1usize, 2]
+        .into_iter()
+        .map(|refine| {
+            let mut p = scene.case.clone();
+            p.n *= refine;
+            p.steady_tolerance = 1e-300;
+            let mut sc = scene.with(p);
+            // The adaptive step is about the CFL bound, which shrinks with dx.
+            sc.t_end = scene.dt / refine as f64 * steps as f64;
+            sc
+        })
+        .collect()
+}
+
+/// `sph validate`: the no-slip ghost walls at Re = 100 against Ghia et al. (the better
+/// treatment: the paper's Lennard-Jones walls are not within a tolerance worth checking at a
+/// reduced size), to steady state.
+pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failure> {
+    let base = crate::builtin::<Cavity>();
+    let n = if quick { 20 } else { 40 };
+    let p = Cavity {
+        n,
+        re: 100.0,
+        ..with_treatment(&base.case, CavityBoundary::NoSlipGhosts)
+    };
+    let run = study
+        .run(&base.with(p), &format!("validate-cavity-{n}"))?
+        .log;
+    let j = judge(&run);
+    let f = &j.figures;
+    let g = ghia_vortex();
+    let err = f.errors.u_max.max(f.errors.v_max);
+    let tol = if quick { 0.1 } else { 0.05 };
+    let centre = (f.vortex - g).length();
+    Ok(vec![
+        Check {
+            case: "cavity".into(),
+            figure: format!("largest centreline deviation from Ghia, {n} x {n}, Re = 100 (/ U)"),
+            reference: "0 (Ghia et al. 1982)".into(),
+            value: err,
+            tolerance: format!("<= {tol}"),
+            pass: err <= tol,
+        },
+        Check {
+            case: "cavity".into(),
+            figure: "primary vortex centre, distance from Ghia's (/ L)".into(),
+            reference: format!("({:.4}, {:.4})", g.x, g.y),
+            value: centre,
+            tolerance: "<= 0.03".into(),
+            pass: centre <= 0.03,
+        },
+        Check {
+            case: "cavity".into(),
+            figure: "steady state reached".into(),
+            reference: "yes".into(),
+            value: if j.steady_at.is_some() { 1.0 } else { 0.0 },
+            tolerance: "= 1".into(),
+            pass: j.steady_at.is_some(),
+        },
+    ])
+}
+
+/// `sph chart cavity A.csv B.csv ...`: the Pareto chart (pareto.png, pareto.csv) from the
+/// Re = 100 rows of any number of runs' and sweeps' cavity.csv files, so that a resolution study
+/// can be run in pieces and charted as one; prints the table.
+pub(super) fn chart(csv: &[PathBuf], out: &Path) -> Result<Vec<String>, Failure> {
+    let mut points = Vec::new();
+    for path in csv {
+        points.extend(read_cavity_csv(path)?);
+    }
+    let mut sorted = points.to_vec();
+    sorted.sort_by(|a, b| {
+        let key = |p: &ParetoPoint| {
+            (
+                p.boundary.clone(),
+                p.h_dx.to_bits(),
+                p.cfl.map(f64::to_bits),
+                p.n,
+                p.wall_s.to_bits(),
+            )
+        };
+        key(a).cmp(&key(b))
+    });
+    let mut table = String::from("boundary,h_dx,cfl,n,wall_s,centreline_error\n");
+    println!("| treatment | h / dx | cfl | n | wall time (s) | centreline error (/ U) |");
+    println!("|---|---|---|---|---|---|");
+    for p in &sorted {
+        let cfl = p.cfl.map(|c| c.to_string()).unwrap_or_default();
+        table.push_str(&format!(
+            "{},{},{cfl},{},{:.3},{:.5}\n",
+            p.boundary, p.h_dx, p.n, p.wall_s, p.error
+        ));
+        println!(
+            "| {} | {} | {cfl} | {} | {:.1} | {:.4} |",
+            p.boundary, p.h_dx, p.n, p.wall_s, p.error
+        );
+    }
+    let mut outputs = Outputs::new(out, true)?;
+    outputs.text("pareto.csv", &table)?;
+    pareto_png(&outputs.path("pareto.png"), &sorted)?;
+    outputs.commit()
+}
+
+/// The rows of one cavity.csv that can be points: Re = 100, steady, not diverged.
+fn read_cavity_csv(path: &Path) -> Result<Vec<ParetoPoint>, Failure> {
+    let t = Table::read(path)?;
+    let col = |name| t.col(name, "a cavity.csv");
+    let (n, boundary, re, h_dx, steady) = (
+        col("n")?,
+        col("boundary")?,
+        col("re")?,
+        col("h_dx")?,
+        col("steady")?,
+    );
+    let (wall_s, u_max, v_max, diverged) = (
+        col("wall_s")?,
+        col("u_max_dev")?,
+        col("v_max_dev")?,
+        col("diverged")?,
+    );
+    // Optional: files from before the column have no CFL factor.
+    let cfl = t.names.iter().position(|n| n == "cfl");
+    let mut points = Vec::new();
+    for r in &t.rows {
+        // Rows that are not points are skipped before their figures are read (a diverged
+        // run's may be empty).
+        if t.num(r, re)? == 100.0 && t.flag(r, steady)? && !t.flag(r, diverged)? {
+            points.push(ParetoPoint {
+                boundary: t.text(r, boundary)?.to_string(),
+                h_dx: t.num(r, h_dx)?,
+                cfl: cfl.map(|c| t.num(r, c)).transpose()?,
+                n: t.num(r, n)? as usize,
+                wall_s: t.num(r, wall_s)?,
+                error: t.num(r, u_max)?.max(t.num(r, v_max)?),
+            });
+        }
+    }
+    Ok(points)
 }
 
 /// One run of the resolution study, as the Pareto chart shows it.
@@ -490,7 +642,9 @@ pub fn pareto_png(path: &Path, points: &[ParetoPoint]) -> Result<(), Failure> {
             Series {
                 name: format!(
                     "{}, h = {} dx{cfl} (points: n = {ns:?})",
-                    g.boundary, g.h_dx
+                    CavityBoundary::from_name(&g.boundary)
+                        .map_or(g.boundary.as_str(), |b| b.describe()),
+                    g.h_dx
                 ),
                 points: runs.iter().map(|p| (p.wall_s, p.error)).collect(),
                 style: SeriesStyle::LineMarkers,

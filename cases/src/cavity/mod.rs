@@ -27,8 +27,16 @@
 //! vortex centre) and, for Re <= 1, the Stokes-flow vortex centre (0.500, 0.765) L of Burggraf
 //! (1966), as quoted in `reference/NOTES.md` of the project.
 
+mod report;
+
+pub use report::{pareto_png, ParetoPoint};
+
+use crate::case::{Case, Check, Scene};
+use crate::failure::Failure;
+use crate::report::{Outputs, RunLog};
+use crate::study::Study;
 use serde::{Deserialize, Serialize};
-use sph_engine::log::LoggedStats;
+use sph_engine::log::{CloudField, LoggedStats, Results};
 use sph_engine::neighbours::CellGrid;
 use sph_engine::prelude::*;
 use sph_systems::background_pressure::AddBackgroundPressure;
@@ -61,6 +69,19 @@ impl CavityBoundary {
         match self {
             CavityBoundary::LennardJones => "lennard_jones",
             CavityBoundary::NoSlipGhosts => "no_slip_ghosts",
+        }
+    }
+
+    /// The treatment of a scene-file name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|b| b.name() == name)
+    }
+
+    /// In words, for legends.
+    pub fn describe(self) -> &'static str {
+        match self {
+            CavityBoundary::LennardJones => "Lennard-Jones walls (virtual type I)",
+            CavityBoundary::NoSlipGhosts => "no-slip ghost layers (type II, Adami)",
         }
     }
 }
@@ -101,7 +122,7 @@ impl CavityIntegrator {
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
-pub struct CavityParams {
+pub struct Cavity {
     /// Fluid particles per side.
     pub n: usize,
     /// Side L, m.
@@ -193,8 +214,43 @@ fn default_sweep_n() -> Vec<usize> {
     vec![40, 80, 160]
 }
 
-impl CavityParams {
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+impl Case for Cavity {
+    const NAME: &'static str = "cavity";
+    const TAG: &'static str = "cavity";
+    const ABOUT: &'static str =
+        "shear-driven cavity, Lennard-Jones or no-slip ghost walls (paper 4.3); vs Ghia et al. 1982";
+
+    fn default_scene() -> Option<&'static str> {
+        Some(include_str!("../../cavity.ron"))
+    }
+    fn validate(&self) -> Result<(), (String, String)> {
+        self.check().map_err(|(f, m)| (f.to_string(), m))
+    }
+    fn build(scene: &Scene<Self>) -> SimResult<Simulation> {
+        build(&scene.case, scene.dt, scene.stats_every)
+    }
+    fn cloud_field(&self) -> CloudField {
+        CloudField::Speed
+    }
+    fn report(run: &RunLog<Self>, out: &mut Outputs) -> Result<(), Failure> {
+        report::report_run(run, out)
+    }
+    fn sweep(scene: &Scene<Self>, study: &Study) -> Result<(), Failure> {
+        report::sweep(scene, study)
+    }
+    fn bench(scene: &Scene<Self>, steps: u64) -> Vec<Scene<Self>> {
+        report::bench(scene, steps)
+    }
+    fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failure> {
+        report::validation(quick, study)
+    }
+    fn chart(csv: &[std::path::PathBuf], out: &std::path::Path) -> Result<Vec<String>, Failure> {
+        report::chart(csv, out)
+    }
+}
+
+impl Cavity {
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
         if !(4..=1000).contains(&self.n) {
             return Err(("n", format!("must be between 4 and 1000, got {}", self.n)));
         }
@@ -373,8 +429,8 @@ impl CavityParams {
 
 /// The scene `base` with one of the two wall treatments as the sweep and the tests run them:
 /// `lennard_jones` with continuity density (the paper's), `no_slip_ghosts` with summation density.
-pub fn with_treatment(base: &CavityParams, boundary: CavityBoundary) -> CavityParams {
-    CavityParams {
+pub fn with_treatment(base: &Cavity, boundary: CavityBoundary) -> Cavity {
+    Cavity {
         boundary,
         density: match boundary {
             CavityBoundary::LennardJones => DensityModel::Continuity,
@@ -397,8 +453,8 @@ pub struct Leaks {
 
 /// Build the cavity; stats every `stats_every` steps. `dt` is the fixed step, or the largest
 /// adaptive one.
-pub fn build(p: &CavityParams, dt: f64, stats_every: u64) -> SimResult<Simulation> {
-    p.validate().map_err(|(f, m)| SimError::config(f, m))?;
+pub fn build(p: &Cavity, dt: f64, stats_every: u64) -> SimResult<Simulation> {
+    p.check().map_err(|(f, m)| SimError::config(f, m))?;
     let mut sim = Simulation::new();
     sim.clock_mut().dt = dt;
     let fluid = p.fluid();
@@ -507,7 +563,7 @@ pub fn build(p: &CavityParams, dt: f64, stats_every: u64) -> SimResult<Simulatio
 }
 
 /// Fluid particles outside the closed cavity [0, L]^2.
-pub fn count_outside(p: &CavityParams, world: &World) -> usize {
+pub fn count_outside(p: &Cavity, world: &World) -> usize {
     world
         .query::<(&Position, &Fluid)>()
         .iter()
@@ -533,7 +589,7 @@ pub fn kinetic_energy(world: &World) -> (f64, f64) {
 /// Diagnostics: the leak counter every step; kinetic energy, max speed and the figures on
 /// logged steps; the steady-state stop.
 pub struct CavityStats {
-    params: CavityParams,
+    params: Cavity,
     every: u64,
     /// The logged steps of the last two steady-state windows (and the one just before them).
     history: VecDeque<Sample>,
@@ -695,6 +751,21 @@ impl System for CavityStats {
             }
         }
         self.figures(world, res);
+        // What the report reads that no frame holds: the steady state, the leaks, the window
+        // mean of the fields, the smallest step bound.
+        let steady = res.get::<SteadyAt>().map(|s| s.0);
+        let leaks = res.get::<Leaks>().copied().unwrap_or_default();
+        let mean = res.get::<WindowMean>().cloned();
+        crate::report::record_step_bound(res);
+        let r = res.get_or_default::<Results>();
+        if let Some(t) = steady {
+            r.set("steady_at", &t);
+        }
+        r.set("leaked_now", &leaks.now);
+        r.set("leaked_max", &leaks.max);
+        if let Some(m) = mean {
+            r.set("window_mean", &m);
+        }
         Ok(())
     }
 }
@@ -713,7 +784,7 @@ pub struct VelocityField {
 }
 
 impl VelocityField {
-    pub fn new(p: &CavityParams, world: &World) -> Self {
+    pub fn new(p: &Cavity, world: &World) -> Self {
         let (mut x, mut v, mut vol) = (Vec::new(), Vec::new(), Vec::new());
         for (xp, vp, m, r, _) in world
             .query::<(&Position, &Velocity, &Mass, &Density, &Fluid)>()
@@ -790,17 +861,18 @@ fn solve3(m: &[[f64; 3]; 3], rhs: &[DVec2; 3]) -> Option<DVec2> {
 /// The stream function on an m x m grid of nodes over [0, L]^2 (spacing L / (m - 1)), from the
 /// interpolated velocity: psi = 0 on the bottom wall and psi(x, y) = integral of u dy from 0
 /// (trapezoids), with u = 0 on the bottom and U on the lid. Normalised: psi / (U L).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct StreamFunction {
     pub m: usize,
     /// `psi[j][i]` at (i, j) / (m - 1) in units of L.
     pub psi: Vec<Vec<f64>>,
-    /// Velocity / U at the nodes, `[j][i]`.
+    /// Velocity / U at the nodes, `[j][i]` (for averaging; not logged: the figures need psi).
+    #[serde(skip)]
     pub vel: Vec<Vec<DVec2>>,
 }
 
 impl StreamFunction {
-    pub fn new(p: &CavityParams, field: &VelocityField, m: usize) -> Self {
+    pub fn new(p: &Cavity, field: &VelocityField, m: usize) -> Self {
         let (l, u) = (p.side, p.lid_speed());
         let h = 1.0 / (m - 1) as f64;
         let mut vel = vec![vec![DVec2::ZERO; m]; m];
@@ -857,16 +929,16 @@ impl StreamFunction {
 /// Reference data of Ghia, Ghia & Shin (1982) at Re = 100, read from the CSV files beside this
 /// crate (`reference/`, with their sources): (coordinate, velocity / U) rows.
 pub fn ghia_u() -> Vec<(f64, f64)> {
-    parse_two_columns(include_str!("../reference/ghia_re100_u.csv"))
+    parse_two_columns(include_str!("../../reference/ghia_re100_u.csv"))
 }
 
 pub fn ghia_v() -> Vec<(f64, f64)> {
-    parse_two_columns(include_str!("../reference/ghia_re100_v.csv"))
+    parse_two_columns(include_str!("../../reference/ghia_re100_v.csv"))
 }
 
 /// Ghia's primary vortex centre at Re = 100, (x, y) / L.
 pub fn ghia_vortex() -> DVec2 {
-    let text = include_str!("../reference/ghia_vortex_centres.csv");
+    let text = include_str!("../../reference/ghia_vortex_centres.csv");
     let row = text
         .lines()
         .filter(|l| !l.starts_with('#'))
@@ -894,7 +966,7 @@ fn parse_two_columns(text: &str) -> Vec<(f64, f64)> {
 
 /// Deviation of the SPH centreline profiles from Ghia's interior points (the walls' two points
 /// are boundary values, left out), in units of U.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ProfileErrors {
     pub u_max: f64,
     pub u_rms: f64,
@@ -903,7 +975,7 @@ pub struct ProfileErrors {
 }
 
 /// Everything one finished cavity run is judged by.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct CavityFigures {
     /// Primary vortex centre / L.
     pub vortex: DVec2,
@@ -923,7 +995,7 @@ pub struct CavityFigures {
 /// resolved well below Ghia's own 1/128 grid once refined by the parabola fit).
 pub const STREAM_NODES: usize = 101;
 
-pub fn figures(p: &CavityParams, world: &World) -> CavityFigures {
+pub fn figures(p: &Cavity, world: &World) -> CavityFigures {
     let field = VelocityField::new(p, world);
     let (l, u) = (p.side, p.lid_speed());
     let at = |x: f64, y: f64| field.at(DVec2::new(x * l, y * l)) / u;
@@ -1035,7 +1107,7 @@ impl CavityFigures {
 /// The figures averaged over the last complete steady-state window (the fields of the logged
 /// steps in it): WCSPH velocities carry acoustic and particle noise of a few per cent of U, and
 /// the instantaneous vortex centre wanders by about 0.01 L with it.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct WindowMean {
     pub figures: CavityFigures,
     /// Logged steps averaged.
@@ -1059,10 +1131,13 @@ mod tests {
 
     #[test]
     fn sound_speed_and_reference_time_follow_re() {
-        let (scene, _) = crate::load_scene("cavity", &[]).unwrap();
-        let crate::Case::Cavity(mut p) = scene.case else {
-            panic!("cavity")
-        };
+        let (scene, _) = crate::Registry::builtin().load("cavity", &[]).unwrap();
+        let mut p = scene
+            .as_any()
+            .downcast_ref::<Scene<Cavity>>()
+            .expect("cavity")
+            .case
+            .clone();
         p.re = 100.0;
         assert!((p.lid_speed() - 0.1).abs() < 1e-15);
         assert!((p.sound_speed() - 0.1 / p.mach).abs() < 1e-12);

@@ -10,7 +10,16 @@
 //! The reference is Martin & Moyce (1952): the surge front Z = x/a against T = t sqrt(2 g / a)
 //! for a column of width a and height 2a.
 
+mod report;
+
+pub use report::{density_name, resolution_charts, Geometry, ResolutionPoint};
+
+use crate::case::{Case, Check, Scene};
+use crate::failure::Failure;
+use crate::report::{Outputs, RunLog};
+use crate::study::Study;
 use serde::{Deserialize, Serialize};
+use sph_engine::log::{FrameRequest, Results};
 use sph_engine::prelude::*;
 use sph_systems::dynamic_boundary::{BoundaryDensityModel, DynamicBoundaryPlugin};
 use sph_systems::fluid::{
@@ -163,7 +172,7 @@ pub(crate) fn one() -> f64 {
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
-pub struct DamBreakParams {
+pub struct DamBreak {
     pub tank_width: f64,
     pub tank_height: f64,
     pub column_width: f64,
@@ -203,8 +212,40 @@ pub(crate) fn positive(field: &'static str, v: f64) -> Result<(), (&'static str,
     }
 }
 
-impl DamBreakParams {
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+impl Case for DamBreak {
+    const NAME: &'static str = "dam-break";
+    const TAG: &'static str = "dam_break";
+    const ABOUT: &'static str =
+        "collapse of a water column, geometric or dynamic walls (paper 4.5); vs Martin & Moyce";
+
+    fn default_scene() -> Option<&'static str> {
+        Some(include_str!("../../dam-break.ron"))
+    }
+    fn validate(&self) -> Result<(), (String, String)> {
+        self.check().map_err(|(f, m)| (f.to_string(), m))
+    }
+    fn build(scene: &Scene<Self>) -> SimResult<Simulation> {
+        build(&scene.case, scene.dt, scene.stats_every)
+    }
+    fn report(run: &RunLog<Self>, out: &mut Outputs) -> Result<(), Failure> {
+        report::report_run(run, out)
+    }
+    fn sweep(scene: &Scene<Self>, study: &Study) -> Result<(), Failure> {
+        report::sweep(scene, study)
+    }
+    fn bench(scene: &Scene<Self>, steps: u64) -> Vec<Scene<Self>> {
+        report::bench(scene, steps)
+    }
+    fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failure> {
+        report::validation(quick, study)
+    }
+    fn chart(csv: &[std::path::PathBuf], out: &std::path::Path) -> Result<Vec<String>, Failure> {
+        report::chart(csv, out)
+    }
+}
+
+impl DamBreak {
+    pub fn check(&self) -> Result<(), (&'static str, String)> {
         for (f, v) in [
             ("tank_width", self.tank_width),
             ("tank_height", self.tank_height),
@@ -379,19 +420,14 @@ impl DamBreakParams {
 
 /// Build the dam break. `dt` is the fixed step (geometric); the dynamic treatment steps by the
 /// CFL bound up to `dynamic.dt_max`.
-pub fn build(p: &DamBreakParams, dt: f64, stats_every: u64) -> SimResult<Simulation> {
+pub fn build(p: &DamBreak, dt: f64, stats_every: u64) -> SimResult<Simulation> {
     build_with(p, dt, stats_every, true)
 }
 
 /// [`build`] with the continuity rates computed by their own system (`fused = false`) or in the
 /// momentum pass (`true`, what `build` does); the two must agree bit for bit.
-pub fn build_with(
-    p: &DamBreakParams,
-    dt: f64,
-    stats_every: u64,
-    fused: bool,
-) -> SimResult<Simulation> {
-    p.validate().map_err(|(f, m)| SimError::config(f, m))?;
+pub fn build_with(p: &DamBreak, dt: f64, stats_every: u64, fused: bool) -> SimResult<Simulation> {
+    p.check().map_err(|(f, m)| SimError::config(f, m))?;
     let mut sim = Simulation::new();
     let fluid = p.fluid();
     let dx = p.dx();
@@ -484,6 +520,7 @@ pub fn build_with(
             every: stats_every.max(1),
             outside_max: 0,
             taken: 0,
+            snapshots: Vec::new(),
         },
     );
     Ok(sim)
@@ -512,7 +549,7 @@ pub const MIN_NEIGHBOURS: usize = 4;
 /// Width of the band along the right wall in which the run-up height is measured, m.
 pub const WALL_BAND: f64 = 0.1;
 
-pub fn figures(p: &DamBreakParams, world: &World, ns: Option<&NeighbourState>) -> DamBreakFigures {
+pub fn figures(p: &DamBreak, world: &World, ns: Option<&NeighbourState>) -> DamBreakFigures {
     let mut f = DamBreakFigures::default();
     let fluid = ns.map(|ns| ns.frame.mask::<Fluid>(world));
     let x = ns.map(|ns| ns.frame.gather(world, Position(DVec2::ZERO)));
@@ -549,26 +586,24 @@ pub fn figures(p: &DamBreakParams, world: &World, ns: Option<&NeighbourState>) -
     f
 }
 
-/// Particle positions and pressures at one time, for the snapshots figure.
-#[derive(Clone, Debug, Default)]
+/// A snapshot of the particles (the paper's Fig. 14): the recorder logs a frame at its step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Snapshot {
     pub time: f64,
-    pub points: Vec<(DVec2, f64)>,
+    pub step: u64,
 }
 
-/// The snapshots taken so far (a resource).
-#[derive(Clone, Debug, Default)]
-pub struct Snapshots(pub Vec<Snapshot>);
-
-/// Logs the figures every `every` steps, counts particles outside the tank every step, and keeps
-/// the snapshots.
+/// Logs the figures every `every` steps, counts particles outside the tank every step, and has
+/// a frame logged at each snapshot time (their steps go into the run's results, `snapshots`).
 pub struct DamBreakStats {
-    params: DamBreakParams,
+    params: DamBreak,
     every: u64,
     /// Most fluid particles outside the tank at any step so far.
     outside_max: usize,
-    /// Snapshots taken.
+    /// Snapshot times passed.
     taken: usize,
+    /// Snapshots taken by this run.
+    snapshots: Vec<Snapshot>,
 }
 
 impl DamBreakStats {
@@ -600,14 +635,10 @@ impl DamBreakStats {
         let f = figures(&self.params, world, res.get::<NeighbourState>());
         self.outside_max = self.outside_max.max(f.outside);
         if want_snapshot {
-            let points = world
-                .query::<(&Position, &Pressure, &Fluid)>()
-                .iter()
-                .map(|(x, p, _)| (x.0, p.0))
-                .collect();
-            res.get_or_default::<Snapshots>().0.push(Snapshot {
+            res.get_or_default::<FrameRequest>().0 = true;
+            self.snapshots.push(Snapshot {
                 time: clock.time,
-                points,
+                step: clock.step,
             });
             self.taken += 1;
         }
@@ -645,13 +676,15 @@ impl System for DamBreakStats {
     }
     fn finish(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         self.update(world, res, true);
+        let r = res.get_or_default::<Results>();
+        r.set("snapshots", &self.snapshots);
         Ok(())
     }
 }
 
 /// Martin & Moyce's variables for the front of this column: T = t sqrt(2 g / a) as their
 /// n^2 = 2 series use (n t sqrt(g / a) in general), Z = x / a.
-pub fn martin_moyce_variables(p: &DamBreakParams, t: f64, x: f64) -> (f64, f64) {
+pub fn martin_moyce_variables(p: &DamBreak, t: f64, x: f64) -> (f64, f64) {
     let a = p.column_width;
     let n = (p.column_height / a).sqrt();
     (n * t * (p.gravity / a).sqrt(), x / a)
@@ -668,7 +701,7 @@ pub fn interpolate(series: &[(f64, f64)], t: f64) -> Option<f64> {
 /// The simulated front against each Martin & Moyce (n^2 = 2) point with T in [t_lo, t_hi]:
 /// (T, Z measured, Z simulated, relative difference). `front` is (t, x_front).
 pub fn front_against_martin_moyce(
-    p: &DamBreakParams,
+    p: &DamBreak,
     front: &[(f64, f64)],
     t_lo: f64,
     t_hi: f64,
@@ -692,6 +725,6 @@ pub fn front_against_martin_moyce(
 }
 
 /// The shallow-water (Ritter 1892) front, an upper bound: x = a + 2 sqrt(g H) t.
-pub fn ritter_front(p: &DamBreakParams, t: f64) -> f64 {
+pub fn ritter_front(p: &DamBreak, t: f64) -> f64 {
     p.column_width + 2.0 * (p.gravity * p.column_height).sqrt() * t
 }
