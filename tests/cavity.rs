@@ -7,10 +7,12 @@ use common::temp_dir;
 use sph_cases::cavity::{
     build, figures, with_treatment, Cavity, CavityBoundary, Leaks, SteadyAt, WindowMean,
 };
+use sph_cases::settings::TimeStep;
+use sph_cases::treatment::{GhostValues, Treatment};
 use sph_cases::Scene;
 use sph_engine::log::{Recorder, RecorderOptions};
 use sph_engine::prelude::*;
-use sph_systems::no_slip_walls::{WallExtrapolation, WallVelocity};
+use sph_systems::no_slip_walls::WallVelocity;
 
 /// The built-in scene's cavity, resized, at another Re, with one of the two treatments.
 fn cavity(n: usize, re: f64, boundary: CavityBoundary) -> Cavity {
@@ -63,37 +65,37 @@ fn re10_20x20_reaches_a_steady_vortex_in_the_upper_right_without_leaks() {
     assert_eq!(sim.stats().get("leaked_max"), Some(0.0));
 }
 
-/// The ghost walls step at `ghost_cfl` x the stability bound: from the same state, the first
-/// step at 1.0 is twice that at 0.5 whatever `cfl` (the Lennard-Jones walls' factor) is, and
-/// `ghost_cfl` = 0 (scenes and logs from before the field) steps at `cfl`. Their scheme
-/// (semi-implicit Euler, h = 1.5 dx) stays stable at 1.0, the largest factor the scene accepts,
-/// where the default of 0.8 leaves a margin: 20 x 20 at Re = 100 through 3 T from rest, with the
-/// cap on dt lifted so that the bound rules. (By hand: explicit Euler in its place, `--set n=20
-/// --set boundary=no_slip_ghosts --set density=summation --set ghost_cfl=1.0 --set
-/// integrator=euler --set dt=1`, diverges at step 50.)
+/// The ghost walls step at the scene's CFL factor x the stability bound (`auto`: 0.8): from
+/// the same state, the first step at 1.0 is twice that at 0.5, and `auto` steps at 0.8. Their
+/// scheme (semi-implicit Euler, h = 1.5 dx) stays stable at 1.0, the largest factor the scene
+/// accepts, where the default of 0.8 leaves a margin: 20 x 20 at Re = 100 through 3 T from
+/// rest, with the cap on dt lifted so that the bound rules. (By hand: explicit Euler in its
+/// place, `--set integrator=euler` with the ghost walls at `--set 'time_step=adaptive(cfl:
+/// 1.0)' --set dt=1`, diverges at step 50.)
 #[test]
 fn the_ghost_walls_step_is_stable_at_the_largest_cfl_factor() {
     let mut p = cavity(20, 100.0, CavityBoundary::NoSlipGhosts);
-    let first_dt = |ghost_cfl: f64, cfl: f64| {
-        let q = Cavity {
-            ghost_cfl,
-            cfl,
-            ..p.clone()
-        };
+    let first_dt = |time_step: TimeStep| {
+        let mut q = p.clone();
+        q.fluid.time_step = time_step;
         let mut sim = build(&q, 1.0, 50).unwrap();
         sim.start().unwrap();
         sim.clock().dt
     };
-    let half = first_dt(0.5, 0.1);
-    assert_eq!(first_dt(0.5, 0.9), half, "cfl must not enter");
-    let full = first_dt(1.0, 0.1);
+    let adaptive = |cfl| TimeStep::Adaptive { cfl, dt_max: None };
+    let half = first_dt(adaptive(0.5));
+    let full = first_dt(adaptive(1.0));
     assert!(
         (full - 2.0 * half).abs() <= 1e-12 * full,
         "{full} against 2 x {half}"
     );
-    assert_eq!(first_dt(0.0, 0.5), half, "ghost_cfl = 0 steps at cfl");
+    let auto = first_dt(TimeStep::Auto);
+    assert!(
+        (auto - 1.6 * half).abs() <= 1e-12 * auto,
+        "auto {auto} against 0.8 / 0.5 x {half}"
+    );
 
-    p.ghost_cfl = 1.0;
+    p.fluid.time_step = adaptive(1.0);
     let mut sim = build(&p, 1.0, 50).unwrap();
     let end = sim.run_until(3.0 * p.reference_time(), |_| {}).unwrap();
     sim.finish().unwrap();
@@ -107,7 +109,9 @@ fn the_ghost_walls_step_is_stable_at_the_largest_cfl_factor() {
 #[test]
 fn too_weak_a_repulsion_lets_particles_leak_and_the_counter_says_so() {
     let mut p = cavity(20, 100.0, CavityBoundary::LennardJones);
-    p.lj_strength = 1e-8;
+    if let Treatment::VirtualTypeI(t) = &mut p.boundary {
+        t.lennard_jones.as_mut().unwrap().strength = Some(1e-8);
+    }
     let mut sim = build(&p, 5e-5, 50).unwrap();
     let r = sim.run_until(0.01, |_| {});
     sim.finish().unwrap();
@@ -179,7 +183,9 @@ fn logs_are_identical_at_one_and_two_threads() {
 fn mirror_ghosts_continue_a_shear_flow_through_the_walls() {
     let worst = |extrapolation| {
         let mut p = cavity(20, 100.0, CavityBoundary::NoSlipGhosts);
-        p.ghost_extrapolation = extrapolation;
+        if let Treatment::VirtualTypeII(t) = &mut p.boundary {
+            t.values = extrapolation;
+        }
         let (l, u) = (p.side, p.lid_speed());
         let gamma = 0.5 * u / l;
         let mut sim = build(&p, 1e-6, 1).unwrap();
@@ -209,27 +215,27 @@ fn mirror_ghosts_continue_a_shear_flow_through_the_walls() {
         }
         worst
     };
-    let mirror = worst(WallExtrapolation::Mirror);
+    let mirror = worst(GhostValues::Mirrored);
     assert!(mirror < 1e-9, "mirror extrapolation off by {mirror} U");
-    let adami = worst(WallExtrapolation::Adami);
+    let adami = worst(GhostValues::Adami);
     assert!(adami > 1e-2, "Adami's extrapolation off by only {adami} U");
 }
 
 /// Settings that cannot work are refused, naming the field.
 #[test]
 fn bad_settings_name_their_field() {
-    for (key, value) in [
-        ("h_dx", "0.1"),
-        ("ghost_h_dx", "4"),
-        ("ghost_cfl", "1.5"),
-        ("re", "-1"),
-        ("lj_r0_dx", "9"),
-        ("mach", "0.9"),
-        ("n", "2"),
-        ("density", "summation"), // with the paper's single line of wall particles
+    for (key, value, field) in [
+        ("support_dx", "0.1", "support_dx"),
+        ("time_step", "adaptive(cfl: 1.5)", "time_step"),
+        ("re", "-1", "re"),
+        ("r0_dx", "9", "r0_dx"),
+        ("stiffness", "mach(0.9)", "stiffness"),
+        ("n", "2", "n"),
+        ("density", "summation", "density"), // with the paper's single line of wall particles
+        ("boundary", "dynamic", "boundary"), // not a treatment the cavity builds
     ] {
         let e = sph_cases::load::<Cavity>("cavity", &[(key.into(), value.into())]).unwrap_err();
-        assert!(e.to_string().contains(key), "{key}={value}: {e}");
+        assert!(e.to_string().contains(field), "{key}={value}: {e}");
     }
 }
 

@@ -11,7 +11,7 @@ pub fn plate(n_p: usize, boundary: HeatBoundary) -> HeatPlate {
         n_p,
         kernel: KernelKind::Cubic,
         support_dx: 2.5,
-        boundary,
+        boundary: boundary.treatment(),
         diffusivity: 1.0,
         t_bottom: 100.0,
         t_walls: 0.0,

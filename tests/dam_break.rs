@@ -13,10 +13,8 @@ use sph_systems::NeighbourState;
 /// The built-in scene's parameters with the spacing of both treatments set to `dx`.
 fn params(boundary: Boundary, dx: f64) -> DamBreak {
     let scene = sph_cases::load::<sph_cases::dam_break::DamBreak>("dam-break", &[]).unwrap();
-    let mut p = scene.case.clone();
-    p.boundary = boundary;
-    p.geometric.dx = dx;
-    p.dynamic.dx = dx;
+    let mut p = scene.case.with_walls(boundary);
+    p.dx = dx;
     p.snapshot_times.clear();
     p
 }
@@ -117,10 +115,10 @@ fn a_still_column_between_geometric_walls_stays_still() {
     // images (the paper's recipe) this column collapses into its corners within 0.2 s.
     let mut p = params(Boundary::Geometric, 0.05);
     p.tank_width = p.column_width;
-    p.geometric.lattice = Lattice::Centred;
+    p.lattice = Lattice::Centred;
     let (sim, _) = run(&p, 1e-4, 0.3);
     let f = figures(&p, &sim.world, None);
-    let scale = (p.gravity * p.column_height).sqrt();
+    let scale = (p.g() * p.column_height).sqrt();
     // 2 % of sqrt(g H) (0.09 m/s): the acoustic noise of the start (the first row's half
     // spacing to the wall, Euler's growth) stays below it; a column that collapses or leaks
     // reaches several m/s.
@@ -135,10 +133,10 @@ fn a_still_column_between_geometric_walls_stays_still() {
 fn the_free_surface_is_the_top_row_of_a_still_column() {
     let mut p = params(Boundary::Geometric, 0.05);
     p.tank_width = p.column_width;
-    p.geometric.lattice = Lattice::Centred;
+    p.lattice = Lattice::Centred;
     let mut sim = build(&p, 1e-4, 10).unwrap();
     sim.start().unwrap();
-    let top = p.column_height - 0.5 * p.geometric.dx;
+    let top = p.column_height - 0.5 * p.dx;
     for (x, s, _) in sim
         .world
         .query::<(&Position, &FreeSurface, &Fluid)>()
@@ -240,25 +238,17 @@ fn the_wall_viscosity_factor_acts_between_fluid_and_boundary_particles_only() {
     let mut p = params(Boundary::Dynamic, 0.05);
     let (sim, _) = run(&p, 1e-4, 0.2);
     let with = front(&p, &sim);
-    p.dynamic.wall_viscosity = 0.0;
+    p.dynamic_mut().unwrap().wall_viscosity = 0.0;
     let (sim, _) = run(&p, 1e-4, 0.2);
     let without = front(&p, &sim);
     assert!(
         without > with + 1e-4,
         "front without wall viscosity {without:.5} m, with {with:.5} m"
     );
-    // The geometric walls have no boundary particles: the factor changes nothing there.
-    let mut g = params(Boundary::Geometric, 0.05);
-    let (sim, _) = run(&g, 1e-4, 0.05);
-    let x1: Vec<DVec2> = sim.world.query::<&Position>().iter().map(|x| x.0).collect();
-    g.dynamic.wall_viscosity = 0.0;
-    let (sim, _) = run(&g, 1e-4, 0.05);
-    let x0: Vec<DVec2> = sim.world.query::<&Position>().iter().map(|x| x.0).collect();
-    assert_eq!(x0, x1);
     // A negative factor is refused, naming the field.
-    p.dynamic.wall_viscosity = -1.0;
+    p.dynamic_mut().unwrap().wall_viscosity = -1.0;
     let (field, _) = p.check().unwrap_err();
-    assert_eq!(field, "dynamic.wall_viscosity");
+    assert_eq!(field, "boundary.dynamic.wall_viscosity");
 }
 
 /// The resolution study's spacings are checked as the scene's own: a spacing that gives no

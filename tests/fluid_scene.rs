@@ -6,6 +6,7 @@ mod common;
 use common::fluid_example as example;
 use sph_cases::dam_break::{self, Boundary};
 use sph_cases::fluid_scene::{self, FluidScene};
+use sph_cases::treatment::Treatment;
 use sph_engine::prelude::*;
 
 /// Position, velocity and density of every particle, in world order.
@@ -36,23 +37,21 @@ fn the_example_dam_break_is_the_built_in_one_bit_for_bit() {
     let mut db = builtin.case.clone();
     db.snapshot_times.clear();
     for boundary in [Boundary::Geometric, Boundary::Dynamic] {
-        db.boundary = boundary;
-        db.geometric.dx = 0.08;
-        db.dynamic.dx = 0.08;
+        let mut db = db.with_walls(boundary);
+        db.dx = 0.08;
         let (scene, mut p) = example("dam-break.ron", &[("dx", "0.08")]);
-        p.boundary = boundary;
+        p.boundary = db.boundary.clone();
         let dt = if boundary == Boundary::Dynamic {
-            // The built-in dynamic treatment: open tank, symplectic, adaptive up to dt_max.
+            // The built-in dynamic treatment: open tank, symplectic, adaptive up to 1 ms (the
+            // `auto` stepping of both scenes, at a largest step of 1 ms).
             p.walls = vec![fluid_scene::Wall {
                 points: vec![(0.0, 4.0), (0.0, 0.0), (4.0, 0.0), (4.0, 4.0)],
                 closed: false,
                 motion: Default::default(),
             }];
-            p.layers = db.dynamic.layers;
-            p.integrator = db.dynamic.integrator;
-            p.adaptive = true;
-            p.cfl = db.dynamic.cfl;
-            db.dynamic.dt_max
+            p.fluid.integrator = db.fluid.integrator;
+            p.fluid.time_step = db.fluid.time_step;
+            1e-3
         } else {
             scene.dt
         };
@@ -164,7 +163,7 @@ fn bad_motions_and_gauges_are_refused() {
     let (_, base) = example("piston-wavemaker.ron", &[]);
     assert!(base.check().is_ok(), "{:?}", base.check());
     let mut p = base.clone();
-    p.boundary = Boundary::Geometric;
+    p.boundary = Treatment::Geometric(Default::default());
     let (field, msg) = refused(&p);
     assert_eq!(field, "walls[0].motion");
     assert!(msg.contains("boundary: dynamic"), "{msg}");
@@ -177,14 +176,12 @@ fn bad_motions_and_gauges_are_refused() {
     let mut p = base.clone();
     p.gauges[1].x = 7.0;
     assert_eq!(refused(&p).0, "gauges[1].x");
-    // Ghost-node walls are dynamic boundary particles.
+    // A treatment the free-form scenes do not build yet is refused by name.
     let mut p = base;
-    p.walls.iter_mut().for_each(|w| w.motion = Motion::Fixed);
-    p.boundary = Boundary::Geometric;
-    p.wall_density = sph_systems::dynamic_boundary::BoundaryDensityModel::GhostNode;
+    p.boundary = Treatment::Repulsive(Default::default());
     let (field, msg) = refused(&p);
-    assert_eq!(field, "wall_density");
-    assert!(msg.contains("boundary: dynamic"), "{msg}");
+    assert_eq!(field, "boundary");
+    assert!(msg.contains("`repulsive` cannot serve"), "{msg}");
 }
 
 /// A block clipped by the walls (`clip: true`) fills only the fluid side: the waves-on-a-beach

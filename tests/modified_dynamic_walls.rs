@@ -10,14 +10,13 @@ use sph_systems::dynamic_boundary::BoundaryDensityModel;
 /// A pool 1 m wide and 0.5 m deep at rest in a 1 m x 1 m tank of dynamic walls, dx = 5 cm.
 fn pool(density: BoundaryDensityModel) -> DamBreak {
     let scene = sph_cases::load::<sph_cases::dam_break::DamBreak>("dam-break", &[]).unwrap();
-    let mut p = scene.case.clone();
-    p.boundary = Boundary::Dynamic;
+    let mut p = scene.case.with_walls(Boundary::Dynamic);
     p.tank_width = 1.0;
     p.tank_height = 1.0;
     p.column_width = 1.0;
     p.column_height = 0.5;
-    p.dynamic.dx = 0.05;
-    p.dynamic.density = density;
+    p.dx = 0.05;
+    p.dynamic_mut().unwrap().density = density;
     p.snapshot_times.clear();
     p
 }
@@ -32,7 +31,7 @@ fn settle(p: &DamBreak, t_end: f64) -> (f64, f64, f64) {
         sim.step().unwrap();
     }
     sim.finish().unwrap();
-    let (g, rho0, h, dx) = (p.gravity, p.rho0, p.column_height, p.dynamic.dx);
+    let (g, rho0, h, dx) = (p.g(), p.fluid.rho0, p.column_height, p.dx);
     let mut worst: f64 = 0.0;
     for (x, pr, _) in sim
         .world

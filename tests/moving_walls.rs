@@ -15,8 +15,8 @@ use sph_systems::motion::Motion;
 /// `steps` times at a fixed dt; the fluid's positions and velocities in world order.
 fn carried_dam_break(integrator: Integrator, u: DVec2, steps: usize) -> (f64, Vec<(DVec2, DVec2)>) {
     let (scene, mut p) = example("dam-break.ron", &[("dx", "0.08")]);
-    p.boundary = sph_cases::dam_break::Boundary::Dynamic;
-    p.integrator = integrator;
+    p.boundary = sph_cases::treatment::Treatment::Dynamic(Default::default());
+    p.fluid.integrator = integrator.into();
     p.domain = Some(((-10.0, -10.0), (14.0, 14.0)));
     for w in &mut p.walls {
         // Also at rest as a (zero) translation: the same archetypes, so the same particle
@@ -196,7 +196,7 @@ fn walls_moving_past_each_other_leave_each_other_alone() {
         behind.len()
     );
     for (x, rho) in behind {
-        assert_eq!(rho, p.rho0, "floor particle at x = {x}: rho = {rho}");
+        assert_eq!(rho, p.fluid.rho0, "floor particle at x = {x}: rho = {rho}");
     }
 }
 
@@ -211,16 +211,16 @@ fn walls_moving_past_each_other_leave_each_other_alone() {
 /// (measured 0.021 U against 0.024 U). A floor at rest drags nothing.
 #[test]
 fn a_sliding_floor_drags_the_water_as_stokes_first_problem() {
-    use sph_cases::dam_break::Stiffness;
     use sph_cases::fluid_scene::{Block, Wall};
+    use sph_cases::settings::Stiffness;
     let (scene, base) = example("piston-wavemaker.ron", &[]);
     let (u, nu, t_end, dx) = (0.1, 1e-3, 0.2, 0.01);
     let profile = |motion: Motion| {
         let mut p = base.clone();
         p.dx = dx;
-        p.nu = nu;
-        p.gravity = (0.0, 0.0);
-        p.stiffness = Stiffness::SoundSpeed(2.0);
+        p.fluid.nu = nu;
+        p.fluid.gravity = (0.0, 0.0);
+        p.fluid.stiffness = Stiffness::SoundSpeed(2.0);
         p.blocks = vec![Block {
             min: (0.0, 0.0),
             max: (1.0, 0.15),

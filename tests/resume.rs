@@ -97,11 +97,11 @@ fn a_dam_break_resumed_from_a_frame_continues_bit_for_bit() {
         (Boundary::Dynamic, D::Continuity),
         (Boundary::Dynamic, D::GhostNode),
     ] {
-        let mut p = base.clone();
-        p.boundary = boundary;
-        p.geometric.dx = 0.08;
-        p.dynamic.dx = 0.08;
-        p.dynamic.density = density;
+        let mut p = base.with_walls(boundary);
+        p.dx = 0.08;
+        if let Some(d) = p.dynamic_mut() {
+            d.density = density;
+        }
         let label = format!("dam-{boundary:?}-{density:?}");
         resumes_bit_for_bit(&label, || build(&p, 2e-4, 50).unwrap(), 50, 1500, 500);
     }
@@ -128,7 +128,9 @@ fn a_wavemaker_resumed_from_a_frame_continues_bit_for_bit() {
         500,
     );
     // With ghost-node walls, whose nodes move with the piston.
-    p.wall_density = sph_systems::dynamic_boundary::BoundaryDensityModel::GhostNode;
+    if let sph_cases::treatment::Treatment::Dynamic(d) = &mut p.boundary {
+        d.density = sph_systems::dynamic_boundary::BoundaryDensityModel::GhostNode;
+    }
     resumes_bit_for_bit(
         "wavemaker-ghost-nodes",
         || build(&p, scene.dt, 50).unwrap(),

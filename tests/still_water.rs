@@ -63,9 +63,9 @@ fn treatment_c_stays_hydrostatic() {
     assert_eq!(r.unwrap(), RunEnd::EndTime);
     let f = figures(&p, &sim.world);
     let h = p.depth();
-    assert!(f.max_speed < 0.005 * (p.gravity * h).sqrt(), "{f:?}");
+    assert!(f.max_speed < 0.005 * (p.g() * h).sqrt(), "{f:?}");
     assert!(f.p_bottom_rel_error.abs() < 0.01, "{f:?}");
-    assert!(f.p_rms_error < 0.005 * p.rho0 * p.gravity * h, "{f:?}");
+    assert!(f.p_rms_error < 0.005 * p.fluid.rho0 * p.g() * h, "{f:?}");
     assert!(f.max_displacement < 0.1 * p.dx, "{f:?}");
 }
 

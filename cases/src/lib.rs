@@ -21,8 +21,10 @@ pub mod reference;
 pub mod registry;
 pub mod report;
 pub mod runner;
+pub mod settings;
 pub mod still_water;
 pub mod study;
+pub mod treatment;
 pub mod waves;
 
 pub use case::{Case, Check, Scene};

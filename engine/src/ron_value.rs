@@ -100,11 +100,11 @@ impl Parser<'_> {
                     "true" if !called => Ok(Value::Bool(true)),
                     "false" if !called => Ok(Value::Bool(false)),
                     "None" if !called => Ok(Value::Null),
+                    // Scene files write a struct or tuple in `Some(...)` without its own
+                    // parentheses, as a variant's content.
                     "Some" if called => {
                         self.i += 1;
-                        let v = self.value()?;
-                        self.expect(b')')?;
-                        Ok(v)
+                        self.group()
                     }
                     _ if called => {
                         // A variant with content: its fields, one value (a newtype) or several.

@@ -95,8 +95,8 @@ fn unknown_field_and_bad_override_are_named() {
     );
     refused(
         &["run", "cavity", "-q", "--set", "boundary=sponge"],
-        &["boundary", "no_slip_ghosts"],
-        "names the field and lists the valid boundaries",
+        &["boundary", "virtual_type_ii"],
+        "names the field and lists the valid treatments",
     );
 }
 
@@ -128,9 +128,12 @@ fn a_fluid_block_outside_its_tank_and_bad_wall_settings_are_refused() {
     for (set, field) in [
         ("column_width=5", "column_width"),
         ("restitution=1.5", "restitution"),
-        ("layers=0", "layers"),
-        ("geometric.dx=-0.01", "geometric.dx"),
-        ("free_surface_threshold=4", "free_surface_threshold"),
+        ("boundary=dynamic(layers: 0)", "layers"),
+        ("dx=-0.01", "dx"),
+        (
+            "free_surface=Some(threshold: 4, pressure: keep)",
+            "free_surface",
+        ),
     ] {
         let out = sph()
             .args(["run", "dam-break", "-q", "--set", set, "--out"])

@@ -86,7 +86,7 @@ fn resumed_still_water_is_bit_identical() {
             "t_end=0.05",
             "frame_every=50",
             "pressure=absolute",
-            "walls=mirrored",
+            "boundary=virtual_type_ii(values: mirrored, layers: Some(3))",
             "density_diffusion=0.1",
             "artificial_viscosity=0.1",
             "integrator=symplectic",
@@ -103,11 +103,7 @@ fn resumed_dam_breaks_are_bit_identical() {
     for (boundary, every) in [("geometric", 200), ("dynamic", 20)] {
         let b = format!("boundary={boundary}");
         let e = format!("frame_every={every}");
-        resume_matches(
-            "dam-break",
-            &["geometric.dx=0.08", "dynamic.dx=0.08", &b, "t_end=0.3", &e],
-            3,
-        );
+        resume_matches("dam-break", &["dx=0.08", &b, "t_end=0.3", &e], 3);
     }
 }
 
@@ -120,7 +116,7 @@ fn inspect_and_replay_read_a_dam_break_log() {
         "dam-break",
         "-q",
         "--set",
-        "geometric.dx=0.08",
+        "dx=0.08",
         "--set",
         "t_end=0.1",
         "--out",
@@ -317,8 +313,10 @@ fn resumed_cavity_stops_at_the_same_step() {
         &[
             "n=16",
             "re=10",
-            "boundary=no_slip_ghosts",
+            "boundary=virtual_type_ii(values: adami, lennard_jones: Some(r0_dx: 1.0))",
             "density=summation",
+            "shepard_every=0",
+            "support_dx=4.5",
             "steady_window=3",
             "dt=2e-4",
             "frame_every=400",
@@ -355,7 +353,7 @@ fn compare_tells_the_same_run_from_another() {
             "dam-break",
             "-q",
             "--set",
-            "geometric.dx=0.08",
+            "dx=0.08",
             "--set",
             "t_end=0.05",
             "--out",

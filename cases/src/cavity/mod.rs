@@ -34,24 +34,20 @@ pub use report::{pareto_png, ParetoPoint};
 use crate::case::{Case, Check, Scene};
 use crate::failure::Failure;
 use crate::report::{Outputs, RunLog};
+use crate::settings::{DensityModel, FluidContext, FluidSettings, Stiffness, TimeStep};
 use crate::study::Study;
+use crate::treatment::{self, LennardJonesWall, Treatment, VirtualTypeI, VirtualTypeII};
 use serde::{Deserialize, Serialize};
 use sph_engine::log::{CloudField, LoggedStats, Results};
 use sph_engine::neighbours::CellGrid;
 use sph_engine::prelude::*;
-use sph_systems::background_pressure::AddBackgroundPressure;
-use sph_systems::fluid::{
-    DensityRates, FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel,
-    TimeStepping,
-};
+use sph_systems::fluid::{FluidParams, Integrator};
 use sph_systems::lennard_jones::{LennardJones, LennardJonesPlugin};
 use sph_systems::no_slip_walls::WallExtrapolation;
-use sph_systems::summation_density::SummationDensity;
-use sph_systems::{
-    ContourSegment, NeighbourPlugin, NoSlipWallPlugin, ShepardFilter, VirtualTypeIPlugin,
-};
+use sph_systems::{ContourSegment, NoSlipWallPlugin, VirtualTypeIPlugin};
 use std::collections::VecDeque;
 
+/// The two treatments the cavity builds, as its studies tell them apart.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq, Hash)]
 #[serde(rename_all = "snake_case")]
 pub enum CavityBoundary {
@@ -65,6 +61,7 @@ impl CavityBoundary {
     pub const ALL: [CavityBoundary; 2] =
         [CavityBoundary::LennardJones, CavityBoundary::NoSlipGhosts];
 
+    /// The name in CSV files.
     pub fn name(self) -> &'static str {
         match self {
             CavityBoundary::LennardJones => "lennard_jones",
@@ -72,7 +69,7 @@ impl CavityBoundary {
         }
     }
 
-    /// The treatment of a scene-file name.
+    /// The treatment of a CSV name.
     pub fn from_name(name: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|b| b.name() == name)
     }
@@ -84,42 +81,32 @@ impl CavityBoundary {
             CavityBoundary::NoSlipGhosts => "no-slip ghost layers (type II, Adami)",
         }
     }
-}
 
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum DensityModel {
-    Continuity,
-    Summation,
-}
-
-/// The time integrator of a cavity run: one of the fluid plugin's, or `auto`, which picks the
-/// cheapest that is stable for the treatment.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum CavityIntegrator {
-    /// `symplectic` for `lennard_jones` (semi-implicit Euler lets the continuity density of the
-    /// particles by the walls drain: at 40 x 40, Re = 100 a particle by the bottom wall fell to
-    /// rho/rho0 = 0.47 at step 702); `semi_implicit_euler` for `no_slip_ghosts` (the same
-    /// steady state as `symplectic` at half the cost: one force evaluation per step).
-    Auto,
-    Euler,
-    SemiImplicitEuler,
-    Symplectic,
-}
-
-impl CavityIntegrator {
-    pub fn resolve(self, boundary: CavityBoundary) -> Integrator {
-        match (self, boundary) {
-            (CavityIntegrator::Auto, CavityBoundary::LennardJones) => Integrator::Symplectic,
-            (CavityIntegrator::Auto, CavityBoundary::NoSlipGhosts) => Integrator::SemiImplicitEuler,
-            (CavityIntegrator::Euler, _) => Integrator::Euler,
-            (CavityIntegrator::SemiImplicitEuler, _) => Integrator::SemiImplicitEuler,
-            (CavityIntegrator::Symplectic, _) => Integrator::Symplectic,
+    /// The treatment as the cavity's studies run it: the paper's Lennard-Jones walls (80
+    /// particles a wall at n = 40, r0 = dx/2, D = 1e-2 m^2/s^2), or the ghost layers with
+    /// Adami's values and a Lennard-Jones guard within dx of the wall line (D = U^2).
+    pub fn treatment(self) -> Treatment {
+        match self {
+            CavityBoundary::LennardJones => Treatment::VirtualTypeI(VirtualTypeI {
+                spacing_dx: 0.5,
+                lennard_jones: Some(LennardJonesWall {
+                    r0_dx: 0.5,
+                    strength: Some(1e-2),
+                }),
+            }),
+            CavityBoundary::NoSlipGhosts => Treatment::VirtualTypeII(VirtualTypeII {
+                values: treatment::GhostValues::Adami,
+                layers: None,
+                lennard_jones: Some(LennardJonesWall {
+                    r0_dx: 1.0,
+                    strength: None,
+                }),
+            }),
         }
     }
 }
 
+/// The shear cavity's scene parameters.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Cavity {
@@ -129,62 +116,13 @@ pub struct Cavity {
     pub side: f64,
     /// Reynolds number U L / nu; sets the lid speed U.
     pub re: f64,
-    pub kernel: KernelKind,
-    /// Smoothing length h / dx (the paper's 1.25, see the module notes).
-    pub h_dx: f64,
-    /// h / dx of the `no_slip_ghosts` runs. With h / dx fixed, SPH's error does not vanish as
-    /// dx does (the particles' disorder leaves a floor); a wider kernel lowers that floor: at
-    /// Re = 100, 1.5 gives 0.011 / 0.007 U at 80 x 80 where 1.25 gives 0.017 / 0.012 U, at
-    /// about the same cost (fewer, longer steps). See the README.
-    #[serde(default = "default_ghost_h_dx")]
-    pub ghost_h_dx: f64,
-    pub boundary: CavityBoundary,
-    /// Spacing of the virtual type I particles / dx (lennard_jones; 0.5: 80 per wall at n = 40).
-    pub wall_spacing_dx: f64,
-    /// Lennard-Jones cut-off r0 / dx (0.5: the paper's 1.25e-5 m at n = 40).
-    pub lj_r0_dx: f64,
-    /// no_slip_ghosts: cut-off / dx of the Lennard-Jones repulsion from the first ghost layer, a
-    /// guard against penetration (1: it acts within half a spacing of the wall line; 0: none);
-    /// its strength is D = U^2.
-    pub ghost_lj_r0_dx: f64,
-    /// Lennard-Jones strength D of the `lennard_jones` walls, m^2/s^2 (the paper's 1e-2).
-    pub lj_strength: f64,
-    /// Density, kg/m^3.
-    pub rho0: f64,
-    /// Kinematic viscosity, m^2/s.
-    pub nu: f64,
-    /// Mach number of the lid, U / c0 at Re >= 1 / mach; below, the sound speed is raised (see
-    /// `sound_speed`).
-    pub mach: f64,
-    /// Background pressure / (rho0 c0^2), added to the Tait pressure (0: none, the paper's).
-    /// Keeps the pressure positive so that the fluid does not go into tension (see
-    /// `sph_systems::background_pressure`).
-    pub background_pressure: f64,
-    /// How the fluid density evolves: `continuity` (the paper's, with Shepard renormalisation
-    /// every `shepard_every` steps) or `summation` (rho = sum_b m_b W_ab each pass; needs the
-    /// complete support of `no_slip_ghosts`).
-    pub density: DensityModel,
-    /// Steps between Shepard density renormalisations of the continuity density (0: none;
-    /// not used with `summation`).
-    pub shepard_every: u64,
-    /// delta-SPH density diffusion coefficient (0: none).
-    pub density_diffusion: f64,
-    pub integrator: CavityIntegrator,
-    /// `no_slip_ghosts`: where the ghosts take the fluid's values (Adami's average around the
-    /// ghost, or the moving least squares value at its mirror image).
-    #[serde(default = "default_extrapolation")]
-    pub ghost_extrapolation: WallExtrapolation,
-    /// A fixed dt must stay below cfl x the stability bound; an adaptive one is cfl x bound.
-    /// The Lennard-Jones walls' (0.4: at 0.6 the 30 x 30 run at Re = 100 drained a corner
-    /// particle's density and diverged at step 1,108).
-    pub cfl: f64,
-    /// The CFL factor of the `no_slip_ghosts` runs; 0: `cfl`, as before the field existed, so
-    /// that scenes and logs without it keep their step (the built-in scene: 0.8, 45 % fewer
-    /// steps than 0.4 for figures as good at Re = 100; the whole 50 x 50 run is stable and as
-    /// accurate at 1; see the README).
-    #[serde(default)]
-    pub ghost_cfl: f64,
-    pub adaptive_dt: bool,
+    /// `virtual_type_i(spacing_dx: 0.5, lennard_jones: Some(...))` (the paper's) or
+    /// `virtual_type_ii(values: adami | mirrored, ...)` (no-slip ghosts).
+    pub boundary: Treatment,
+    /// The fluid; `stiffness: mach(M)` takes U / M, raised where viscosity rules (see
+    /// [`Cavity::sound_speed`]); `auto` stepping: symplectic at 0.4 of the bound for the
+    /// Lennard-Jones walls, semi-implicit Euler at 0.8 for the ghosts.
+    pub fluid: FluidSettings,
     /// Steady state: the kinetic energy changes by less than this fraction per reference time
     /// T = min(L / U, 0.1 L^2 / nu), over two consecutive windows.
     pub steady_tolerance: f64,
@@ -198,14 +136,6 @@ pub struct Cavity {
     pub sweep_n: Vec<usize>,
 }
 
-fn default_ghost_h_dx() -> f64 {
-    1.5
-}
-
-fn default_extrapolation() -> WallExtrapolation {
-    WallExtrapolation::Adami
-}
-
 fn default_sweep_re() -> Vec<f64> {
     vec![0.01, 0.1, 1.0, 10.0, 25.0, 50.0, 100.0]
 }
@@ -213,6 +143,10 @@ fn default_sweep_re() -> Vec<f64> {
 fn default_sweep_n() -> Vec<usize> {
     vec![40, 80, 160]
 }
+
+/// h / dx of the kernel the figures interpolate the velocity with, whatever the run's kernel
+/// width: the paper's 1.25 dx, so that a wider kernel does not also smooth what it is judged by.
+pub const FIGURE_H_DX: f64 = 1.25;
 
 impl Case for Cavity {
     const NAME: &'static str = "cavity";
@@ -224,7 +158,7 @@ impl Case for Cavity {
         Some(include_str!("../../cavity.ron"))
     }
     fn validate(&self) -> Result<(), (String, String)> {
-        self.check().map_err(|(f, m)| (f.to_string(), m))
+        self.check()
     }
     fn build(scene: &Scene<Self>) -> SimResult<Simulation> {
         build(&scene.case, scene.dt, scene.stats_every)
@@ -250,105 +184,99 @@ impl Case for Cavity {
 }
 
 impl Cavity {
-    pub fn check(&self) -> Result<(), (&'static str, String)> {
+    /// Values that cannot work; errors name the field.
+    pub fn check(&self) -> Result<(), (String, String)> {
+        let bad = |f: &str, m: String| Err((f.to_string(), m));
         if !(4..=1000).contains(&self.n) {
-            return Err(("n", format!("must be between 4 and 1000, got {}", self.n)));
+            return bad("n", format!("must be between 4 and 1000, got {}", self.n));
         }
         for (f, v) in [
             ("side", self.side),
             ("re", self.re),
-            ("rho0", self.rho0),
-            ("nu", self.nu),
-            ("lj_strength", self.lj_strength),
             ("steady_tolerance", self.steady_tolerance),
             ("steady_window", self.steady_window),
         ] {
             if !(v > 0.0 && v.is_finite()) {
-                return Err((f, format!("must be positive, got {v}")));
+                return bad(f, format!("must be positive, got {v}"));
             }
         }
-        for (f, v) in [("h_dx", self.h_dx), ("ghost_h_dx", self.ghost_h_dx)] {
-            if !(0.5..=3.0).contains(&v) {
-                return Err((f, format!("must be between 0.5 and 3, got {v}")));
+        self.fluid.check()?;
+        if !(self.fluid.nu > 0.0) {
+            return bad("fluid.nu", "must be positive: Re = U L / nu".into());
+        }
+        if self.walls_checked().is_none() {
+            return Err(self.boundary.refused(
+                "cavity",
+                "virtual_type_i(...) with Lennard-Jones repulsion, or virtual_type_ii(values: adami | mirrored)",
+                "its walls are the square's contour or ghost layers around it",
+            ));
+        }
+        self.boundary.check()?;
+        let support_dx = self.fluid.support_dx;
+        if let Some(l) = self.lennard_jones_wall() {
+            if l.r0_dx > support_dx {
+                return bad(
+                    "boundary.lennard_jones.r0_dx",
+                    format!(
+                        "must lie within the kernel support ({support_dx} dx), got {}",
+                        l.r0_dx
+                    ),
+                );
             }
         }
-        let support_dx = self.h_over_dx() * self.kernel.support_factor();
-        if !(self.wall_spacing_dx > 0.05 && self.wall_spacing_dx <= 1.0) {
-            return Err((
-                "wall_spacing_dx",
-                format!("must be in (0.05, 1], got {}", self.wall_spacing_dx),
-            ));
-        }
-        if !(self.lj_r0_dx > 0.0 && self.lj_r0_dx <= support_dx) {
-            return Err((
-                "lj_r0_dx",
-                format!(
-                    "must be positive and within the kernel support ({support_dx} dx), got {}",
-                    self.lj_r0_dx
-                ),
-            ));
-        }
-        if !(self.ghost_lj_r0_dx >= 0.0 && self.ghost_lj_r0_dx <= support_dx) {
-            return Err((
-                "ghost_lj_r0_dx",
-                format!(
-                    "must be zero or positive and within the kernel support ({support_dx} dx), got {}",
-                    self.ghost_lj_r0_dx
-                ),
-            ));
-        }
-        if !(self.mach > 0.0 && self.mach <= 0.5) {
-            return Err((
-                "mach",
-                format!(
-                    "must be in (0, 0.5] for a weakly compressible fluid, got {}",
-                    self.mach
-                ),
-            ));
-        }
-        if self.density == DensityModel::Summation && self.boundary == CavityBoundary::LennardJones
+        if self.fluid.density == DensityModel::Summation
+            && self.walls() == CavityBoundary::LennardJones
         {
-            return Err((
-                "density",
-                "summation density needs a complete kernel support at the walls (boundary: no_slip_ghosts); \
-                 with a single line of wall particles it would be too low there"
+            return bad(
+                "fluid.density",
+                "summation density needs a complete kernel support at the walls (ghost layers, \
+                 virtual_type_ii); with a single line of wall particles it would be too low there"
                     .into(),
-            ));
+            );
         }
-        if !(self.background_pressure >= 0.0 && self.background_pressure <= 10.0) {
-            return Err((
-                "background_pressure",
-                format!(
-                    "must be between 0 and 10 (in units of rho0 c0^2), got {}",
-                    self.background_pressure
-                ),
-            ));
-        }
-        if !(self.density_diffusion >= 0.0 && self.density_diffusion.is_finite()) {
-            return Err((
-                "density_diffusion",
-                format!("must be zero or positive, got {}", self.density_diffusion),
-            ));
-        }
-        if !(self.cfl > 0.0 && self.cfl <= 1.0) {
-            return Err(("cfl", format!("must be in (0, 1], got {}", self.cfl)));
-        }
-        if !(self.ghost_cfl >= 0.0 && self.ghost_cfl <= 1.0) {
-            return Err((
-                "ghost_cfl",
-                format!("must be in (0, 1], or 0 for `cfl`, got {}", self.ghost_cfl),
-            ));
+        if self.fluid.density == DensityModel::Cspm {
+            return bad(
+                "fluid.density",
+                "the cavity takes continuity or summation density".into(),
+            );
         }
         if let Some(re) = self.sweep_re.iter().find(|r| !(**r > 0.0 && r.is_finite())) {
-            return Err(("sweep_re", format!("every Re must be positive, got {re}")));
+            return bad("sweep_re", format!("every Re must be positive, got {re}"));
         }
         if let Some(n) = self.sweep_n.iter().find(|n| !(4..=1000).contains(*n)) {
-            return Err((
+            return bad(
                 "sweep_n",
                 format!("every n must be between 4 and 1000, got {n}"),
-            ));
+            );
         }
         Ok(())
+    }
+
+    fn walls_checked(&self) -> Option<CavityBoundary> {
+        match &self.boundary {
+            Treatment::VirtualTypeI(t) if t.lennard_jones.is_some() => {
+                Some(CavityBoundary::LennardJones)
+            }
+            Treatment::VirtualTypeII(t) if t.values != treatment::GhostValues::Imposed => {
+                Some(CavityBoundary::NoSlipGhosts)
+            }
+            _ => None,
+        }
+    }
+
+    /// Which of the two treatments the scene uses.
+    pub fn walls(&self) -> CavityBoundary {
+        self.walls_checked()
+            .expect("checked: Lennard-Jones walls or no-slip ghosts")
+    }
+
+    /// The treatment's Lennard-Jones repulsion, if it has one.
+    pub fn lennard_jones_wall(&self) -> Option<LennardJonesWall> {
+        match &self.boundary {
+            Treatment::VirtualTypeI(t) => t.lennard_jones,
+            Treatment::VirtualTypeII(t) => t.lennard_jones,
+            _ => None,
+        }
     }
 
     pub fn dx(&self) -> f64 {
@@ -357,87 +285,160 @@ impl Cavity {
 
     /// Lid speed U = Re nu / L, m/s.
     pub fn lid_speed(&self) -> f64 {
-        self.re * self.nu / self.side
+        self.re * self.fluid.nu / self.side
     }
 
-    /// Speed of sound, the largest of: U / mach (density variations of mach^2 from the flow);
-    /// sqrt(nu U / L) / mach (the same from the viscous stresses, Morris et al. 1997); and
-    /// nu / (L mach^2), which keeps the acoustic crossing time L / c0 below mach^2 of the viscous
-    /// time L^2 / nu. The last one rules below Re = 1 / mach: without it, at Re = 1 (c0 = 10 nu / L)
-    /// the measured vortex centre sat at x = 0.59 L instead of the Stokes 0.50 L (20 x 20).
+    /// The cavity's reference speed for `stiffness: mach(M)`, c0 = this / M: the largest of U
+    /// (density variations of M^2 from the flow); sqrt(nu U / L) (the same from the viscous
+    /// stresses, Morris et al. 1997); and nu / (L M), which keeps the acoustic crossing time
+    /// L / c0 below M^2 of the viscous time L^2 / nu. The last one rules below Re = 1 / M:
+    /// without it, at Re = 1 (c0 = 10 nu / L) the measured vortex centre sat at x = 0.59 L
+    /// instead of the Stokes 0.50 L (20 x 20).
+    pub fn reference_speed(&self) -> f64 {
+        let (u, nu, l) = (self.lid_speed(), self.fluid.nu, self.side);
+        let m = match self.fluid.stiffness {
+            Stiffness::Mach(m) => m,
+            _ => return u,
+        };
+        u.max((nu * u / l).sqrt()).max(nu / (l * m))
+    }
+
+    /// Speed of sound, m/s.
     pub fn sound_speed(&self) -> f64 {
-        let (u, m) = (self.lid_speed(), self.mach);
-        let viscous = (self.nu * u / self.side).sqrt() / m;
-        let acoustic_time = self.nu / (self.side * m * m);
-        (u / m).max(viscous).max(acoustic_time)
+        self.fluid.sound_speed(&self.context(1.0, 1))
     }
 
     /// Reference time T = min(L / U, 0.1 L^2 / nu), s: the convective time, or at low Re a
     /// tenth of the viscous time L^2 / nu (the slowest viscous mode of the cavity decays in a
     /// few hundredths of L^2 / nu, so the flow is steady after some tenths of it).
     pub fn reference_time(&self) -> f64 {
-        (self.side / self.lid_speed()).min(0.1 * self.side * self.side / self.nu)
+        (self.side / self.lid_speed()).min(0.1 * self.side * self.side / self.fluid.nu)
     }
 
-    /// h / dx of this run's treatment: `h_dx` for the Lennard-Jones walls, `ghost_h_dx` for
-    /// the ghost walls.
+    /// h / dx of the run's kernel.
     pub fn h_over_dx(&self) -> f64 {
-        match self.boundary {
-            CavityBoundary::LennardJones => self.h_dx,
-            CavityBoundary::NoSlipGhosts => self.ghost_h_dx,
+        self.fluid.support_dx / self.fluid.kernel.support_factor()
+    }
+
+    /// The `auto` choices: symplectic at 0.4 of the bound for the Lennard-Jones walls
+    /// (semi-implicit Euler lets the continuity density of the particles by the walls drain: at
+    /// 40 x 40, Re = 100 a particle by the bottom wall fell to rho/rho0 = 0.47 at step 702; at
+    /// 0.6 the 30 x 30 run drained a corner particle's density and diverged at step 1,108);
+    /// semi-implicit Euler at 0.8 for the ghosts (the same steady state as symplectic at half
+    /// the cost, and 45 % fewer steps than at 0.4 for figures as good at Re = 100).
+    fn auto(&self) -> (Integrator, TimeStep) {
+        match self.walls() {
+            CavityBoundary::LennardJones => (
+                Integrator::Symplectic,
+                TimeStep::Adaptive {
+                    cfl: 0.4,
+                    dt_max: None,
+                },
+            ),
+            CavityBoundary::NoSlipGhosts => (
+                Integrator::SemiImplicitEuler,
+                TimeStep::Adaptive {
+                    cfl: 0.8,
+                    dt_max: None,
+                },
+            ),
         }
     }
 
-    /// The CFL factor of this run's treatment: `cfl` for the Lennard-Jones walls, `ghost_cfl`
-    /// (if not 0) for the ghost walls.
+    /// The integrator the run uses.
+    pub fn integrator(&self) -> Integrator {
+        self.fluid.integrator.resolve(self.auto().0)
+    }
+
+    /// The CFL factor of the run's time step.
     pub fn step_cfl(&self) -> f64 {
-        match self.boundary {
-            CavityBoundary::NoSlipGhosts if self.ghost_cfl > 0.0 => self.ghost_cfl,
-            _ => self.cfl,
+        match self.fluid.time_step {
+            TimeStep::Fixed { cfl } | TimeStep::Adaptive { cfl, .. } => cfl,
+            TimeStep::Auto => match self.auto().1 {
+                TimeStep::Fixed { cfl } | TimeStep::Adaptive { cfl, .. } => cfl,
+                TimeStep::Auto => 0.4,
+            },
+        }
+    }
+
+    /// What the fluid settings need to know of the scene. Continuity runs in its own
+    /// Density-stage system, as the cavity was validated with.
+    pub fn context(&self, dt: f64, stats_every: u64) -> FluidContext {
+        let (auto_integrator, auto_time_step) = self.auto();
+        FluidContext {
+            dx: self.dx(),
+            domain: (DVec2::ZERO, DVec2::splat(self.side)),
+            height: self.side,
+            surface: 0.0,
+            flow_speed: self.reference_speed(),
+            dt,
+            auto_integrator,
+            auto_time_step,
+            stats_every,
+            fused_continuity: false,
         }
     }
 
     pub fn kernel(&self) -> Kernel {
-        Kernel::new(self.kernel, self.h_over_dx() * self.dx())
+        self.fluid.kernel(self.dx())
     }
 
-    /// Ghost layers for `no_slip_ghosts`: enough to cover the support of a fluid particle.
+    /// Ghost layers for the no-slip walls: as the treatment gives them, or enough to cover the
+    /// support of a fluid particle.
     pub fn layers(&self) -> usize {
-        (self.h_over_dx() * self.kernel.support_factor()).ceil() as usize
-    }
-
-    pub fn fluid(&self) -> FluidParams {
-        FluidParams {
-            rho0: self.rho0,
-            sound_speed: self.sound_speed(),
-            gamma: 7,
-            nu: self.nu,
-            artificial_viscosity: 0.0,
-            wall_viscosity: 1.0,
-            density_diffusion: self.density_diffusion,
-            gravity: DVec2::ZERO,
-            pressure: PressureModel::Absolute,
-            pressure_gradient: PressureGradient::Symmetric,
-            surface: 0.0,
+        match &self.boundary {
+            Treatment::VirtualTypeII(t) => t
+                .layers
+                .unwrap_or_else(|| (self.fluid.support_dx - 1e-9).ceil() as usize),
+            _ => 0,
         }
     }
 
-    pub fn lennard_jones(&self) -> LennardJones {
-        LennardJones::paper(self.lj_r0_dx * self.dx(), self.lj_strength)
+    pub fn fluid_params(&self) -> FluidParams {
+        self.fluid.params(&self.context(1.0, 1), 1.0)
+    }
+
+    /// The Lennard-Jones law of the walls: D as the treatment gives it, or U^2 (enough to stop a
+    /// particle approaching at U, the potential inside r0/2 being about 340 D, without the kicks
+    /// that the paper's fixed D = 1e-2 m^2/s^2 (10^4 U^2 at Re = 1) would give).
+    pub fn lennard_jones(&self) -> Option<LennardJones> {
+        let u = self.lid_speed();
+        self.lennard_jones_wall()
+            .map(|l| LennardJones::paper(l.r0_dx * self.dx(), l.strength.unwrap_or(u * u)))
     }
 }
 
 /// The scene `base` with one of the two wall treatments as the sweep and the tests run them:
-/// `lennard_jones` with continuity density (the paper's), `no_slip_ghosts` with summation density.
+/// the Lennard-Jones walls with continuity density (the paper's) and h = 1.25 dx; the no-slip
+/// ghosts with summation density (no Shepard filter) and a wider kernel, h = 1.5 dx (with h / dx
+/// fixed SPH's error does not vanish as dx does, the particles' disorder leaves a floor; a wider
+/// kernel lowers it: at Re = 100, 1.5 gives 0.011 / 0.007 U at 80 x 80 where 1.25 gives 0.017 /
+/// 0.012 U, at about the same cost). A treatment of the kind `base` already has keeps its
+/// settings.
 pub fn with_treatment(base: &Cavity, boundary: CavityBoundary) -> Cavity {
-    Cavity {
-        boundary,
-        density: match boundary {
-            CavityBoundary::LennardJones => DensityModel::Continuity,
-            CavityBoundary::NoSlipGhosts => DensityModel::Summation,
-        },
-        ..base.clone()
+    let mut p = base.clone();
+    let same = base.walls_checked() == Some(boundary);
+    if !same {
+        p.boundary = boundary.treatment();
     }
+    let factor = p.fluid.kernel.support_factor();
+    match boundary {
+        CavityBoundary::LennardJones => {
+            p.fluid.density = DensityModel::Continuity;
+            if !same {
+                p.fluid.support_dx = 1.25 * factor;
+                p.fluid.shepard_every = 30;
+            }
+        }
+        CavityBoundary::NoSlipGhosts => {
+            p.fluid.density = DensityModel::Summation;
+            p.fluid.shepard_every = 0;
+            if !same {
+                p.fluid.support_dx = 1.5 * factor;
+            }
+        }
+    }
+    p
 }
 
 /// When the run reached steady state (simulated time, s).
@@ -456,37 +457,22 @@ pub struct Leaks {
 pub fn build(p: &Cavity, dt: f64, stats_every: u64) -> SimResult<Simulation> {
     p.check().map_err(|(f, m)| SimError::config(f, m))?;
     let mut sim = Simulation::new();
-    sim.clock_mut().dt = dt;
-    let fluid = p.fluid();
+    let ctx = p.context(dt, stats_every);
+    let plugin = p.fluid.plugin(&ctx, 1.0);
+    let fluid = plugin.params;
     let (l, dx, u) = (p.side, p.dx(), p.lid_speed());
-    let (lo, hi) = (DVec2::ZERO, DVec2::splat(l));
-    let plugin = FluidPlugin {
-        params: fluid,
-        integrator: p.integrator.resolve(p.boundary),
-        stepping: TimeStepping {
-            cfl: p.step_cfl(),
-            adaptive: p.adaptive_dt,
-            dt: sim.clock().dt,
-        },
-        domain: (lo, hi),
-        cspm_density_every: 0,
-        // Continuity in its own Density-stage system, as the cavity was validated with (its
-        // density systems run in that stage too); none where summation sets the density.
-        density_rates: match p.density {
-            DensityModel::Continuity => DensityRates::Separate,
-            DensityModel::Summation => DensityRates::None,
-        },
-    };
+    let (lo, hi) = ctx.domain;
+    let rho0 = p.fluid.rho0;
     for j in 0..p.n {
         for i in 0..p.n {
             let x = DVec2::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx);
-            let e = plugin.spawn(&mut sim.world, x, DVec2::ZERO, p.rho0, p.rho0 * dx * dx);
+            let e = plugin.spawn(&mut sim.world, x, DVec2::ZERO, rho0, rho0 * dx * dx);
             sim.world.insert_one(e, Origin(x)).expect("just spawned");
         }
     }
     let lid = DVec2::new(u, 0.0);
-    match p.boundary {
-        CavityBoundary::LennardJones => {
+    match &p.boundary {
+        Treatment::VirtualTypeI(t) => {
             let seg = |a: DVec2, b: DVec2, v: DVec2| ContourSegment {
                 a,
                 b,
@@ -503,15 +489,15 @@ pub fn build(p: &Cavity, dt: f64, stats_every: u64) -> SimResult<Simulation> {
                     seg(c00, c10, DVec2::ZERO),
                     seg(c01, c11, lid),
                 ],
-                spacing: p.wall_spacing_dx * dx,
-                volume: p.wall_spacing_dx * dx * dx,
-                density: p.rho0,
+                spacing: t.spacing_dx * dx,
+                volume: t.spacing_dx * dx * dx,
+                density: rho0,
             })?;
-            sim.add_plugin(&LennardJonesPlugin {
-                law: p.lennard_jones(),
-            })?;
+            if let Some(law) = p.lennard_jones() {
+                sim.add_plugin(&LennardJonesPlugin { law })?;
+            }
         }
-        CavityBoundary::NoSlipGhosts => {
+        Treatment::VirtualTypeII(t) => {
             sim.add_plugin(&NoSlipWallPlugin {
                 lo,
                 hi,
@@ -519,38 +505,18 @@ pub fn build(p: &Cavity, dt: f64, stats_every: u64) -> SimResult<Simulation> {
                 layers: p.layers(),
                 velocity: [DVec2::ZERO, DVec2::ZERO, lid, DVec2::ZERO],
                 fluid,
-                // The guard's strength follows the flow, D = U^2: enough to stop a particle
-                // approaching at U (the potential inside r0/2 is about 340 D), without the
-                // kicks that the paper's fixed D = 1e-2 m^2/s^2 (10^4 U^2 at Re = 1) would give.
-                repulsion: (p.ghost_lj_r0_dx > 0.0)
-                    .then(|| LennardJones::paper(p.ghost_lj_r0_dx * dx, u * u)),
-                extrapolation: p.ghost_extrapolation,
+                repulsion: p.lennard_jones(),
+                extrapolation: match t.values {
+                    treatment::GhostValues::Mirrored => WallExtrapolation::Mirror,
+                    _ => WallExtrapolation::Adami,
+                },
             })?;
         }
+        _ => unreachable!("checked: Lennard-Jones walls or no-slip ghosts"),
     }
-    sim.add_plugin(&NeighbourPlugin {
-        kernel: p.kernel(),
-        static_particles: false,
-        skin: 0.2,
-    })?;
-    sim.add_plugin(&plugin)?;
-    if p.background_pressure > 0.0 {
-        // After the fluid plugin: it follows the equation of state in the State stage.
-        sim.add_system(
-            Stage::State,
-            AddBackgroundPressure {
-                pressure: p.background_pressure * p.rho0 * p.sound_speed().powi(2),
-            },
-        );
-    }
-    if p.density == DensityModel::Summation {
-        // After the fluid plugin: replaces the continuity equation's result in the stage.
-        sim.add_system(Stage::Density, SummationDensity::default());
-    }
-    // Renormalising a summation density would only smooth it: the filter goes with continuity.
-    if p.shepard_every > 0 && p.density == DensityModel::Continuity {
-        sim.add_system(Stage::Density, ShepardFilter::new(p.shepard_every));
-    }
+    // Renormalising a summation density would only smooth it: the filter goes with continuity
+    // (the settings refuse it otherwise).
+    p.fluid.add_to(&mut sim, &plugin, &ctx)?;
     sim.add_system(
         Stage::Diagnostics,
         CavityStats {
@@ -795,8 +761,8 @@ impl VelocityField {
             vol.push(m.0 / r.0);
         }
         // One interpolation kernel for both treatments, h = h_dx dx (the paper's 1.25 dx), so
-        // that a run's wider kernel (ghost_h_dx) does not also smooth what it is judged by.
-        let kernel = Kernel::new(p.kernel, p.h_dx * p.dx());
+        // that a run's wider kernel (the ghosts' 1.5 dx) does not also smooth what it is judged by.
+        let kernel = Kernel::new(p.fluid.kernel, FIGURE_H_DX * p.dx());
         let grid = CellGrid::build(&x, kernel.support());
         VelocityField {
             x,
@@ -1140,14 +1106,16 @@ mod tests {
             .clone();
         p.re = 100.0;
         assert!((p.lid_speed() - 0.1).abs() < 1e-15);
-        assert!((p.sound_speed() - 0.1 / p.mach).abs() < 1e-12);
+        let mach = 0.1;
+        assert_eq!(p.fluid.stiffness, Stiffness::Mach(mach));
+        assert!((p.sound_speed() - 0.1 / mach).abs() < 1e-12);
         assert!((p.reference_time() - 0.01).abs() < 1e-15);
         p.re = 0.01;
         // c0 = nu / (L mach^2): L / c0 is mach^2 of the viscous time.
         let c0 = p.sound_speed();
-        let expect = p.nu / (p.side * p.mach * p.mach);
+        let expect = p.fluid.nu / (p.side * mach * mach);
         assert!((c0 - expect).abs() < 1e-12 * expect);
-        assert!(c0 > (p.nu * p.lid_speed() / p.side).sqrt() / p.mach);
+        assert!(c0 > (p.fluid.nu * p.lid_speed() / p.side).sqrt() / mach);
         assert!((p.reference_time() - 0.1).abs() < 1e-12);
     }
 }

@@ -58,14 +58,14 @@ fn csv_row(run: &RunLog<Cavity>, j: &Judged) -> String {
     format!(
         "{},{},{},{},{},{},{},{},{},{},{:.5},{:.3},{},{:.4e},{:.4e},{:.3},{:.4e},{:.4},{:.4},{:.5},{:.4},{:.4},{:.4},{:.4},{},{}",
         p.n,
-        p.boundary.name(),
+        p.walls().name(),
         p.re,
-        p.kernel.name(),
+        p.fluid.kernel.name(),
         p.h_over_dx(),
-        p.integrator.resolve(p.boundary).name(),
+        p.integrator().name(),
         p.step_cfl(),
-        p.lj_r0_dx,
-        p.lj_strength,
+        p.lennard_jones_wall().map_or(0.0, |l| l.r0_dx),
+        p.lennard_jones().map_or(0.0, |l| l.strength),
         j.steady_at.is_some(),
         t,
         t / p.reference_time(),
@@ -106,7 +106,7 @@ fn print_figures(run: &RunLog<Cavity>, j: &Judged) {
     if let Some(b) = j.dt_bound_min {
         println!(
             "  time step      {}, dt = {:.3e} s at the end; smallest bound met {:.3e} s (c0 = {:.4e} m/s, U = {:.4e} m/s)",
-            p.integrator.resolve(p.boundary).name(),
+            p.integrator().name(),
             run.clock.dt,
             b,
             p.sound_speed(),
@@ -198,13 +198,7 @@ fn stream_lines(p: &Cavity, f: &CavityFigures) -> Vec<Segment> {
 
 /// A run in words, for titles and legends.
 fn label(p: &Cavity) -> String {
-    format!(
-        "{}, {} x {}, Re = {}",
-        p.boundary.describe(),
-        p.n,
-        p.n,
-        p.re
-    )
+    format!("{}, {} x {}, Re = {}", p.walls().describe(), p.n, p.n, p.re)
 }
 
 /// streamlines.png: the fluid particles coloured by speed / U, with the stream lines.
@@ -313,7 +307,7 @@ fn run_one(
     csv: &mut String,
     study: &Study,
 ) -> Result<Done, Failure> {
-    let name = format!("{}-{}-re{}", p.boundary.name(), p.n, p.re);
+    let name = format!("{}-{}-re{}", p.walls().name(), p.n, p.re);
     let run = study.run(&scene.with(p.clone()), &name)?.log;
     let j = judge(&run);
     let row = csv_row(&run, &j);
@@ -382,7 +376,7 @@ pub(super) fn sweep(scene: &Scene<Cavity>, study: &Study) -> Result<(), Failure>
     for boundary in CavityBoundary::ALL {
         let runs: Vec<&Done> = by_re
             .iter()
-            .filter(|d| d.params.boundary == boundary)
+            .filter(|d| d.params.walls() == boundary)
             .collect();
         series.push(Series {
             name: format!("{}: x / L", boundary.describe()),
@@ -436,7 +430,7 @@ pub(super) fn sweep(scene: &Scene<Cavity>, study: &Study) -> Result<(), Failure>
         .iter()
         .filter(|d| d.steady && d.diverged.is_none())
         .map(|d| ParetoPoint {
-            boundary: d.params.boundary.name().to_string(),
+            boundary: d.params.walls().name().to_string(),
             h_dx: d.params.h_over_dx(),
             cfl: Some(d.params.step_cfl()),
             n: d.params.n,

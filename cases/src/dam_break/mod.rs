@@ -1,11 +1,13 @@
 //! Case 5 of the paper (section 4.5): the collapse of a water column in a tank (SPHysics'
 //! Case1): a 4 m x 4 m tank, a column `column_width` wide and `column_height` high against the
-//! left wall, released at t = 0. Two wall treatments:
-//! - geometric: the paper's own code. Walls are reflection planes (no wall particles), so the
-//!   support is cut at every wall; CSPM corrects the density and the pressure gradient there,
-//!   and the free surface is marked and held at P = 0. Fixed dt, explicit Euler.
-//! - dynamic: the paper's SPHysics run. Two staggered layers of dynamic boundary particles;
-//!   variable dt, symplectic stepping, delta-SPH.
+//! left wall, released at t = 0. Two wall treatments (`boundary`):
+//! - `geometric`: the paper's own code. Walls are reflection planes (no wall particles); the
+//!   paper cuts the support at every wall and lets CSPM correct the density and the pressure
+//!   gradient there, with the free surface held at P = 0; by default here mirror images complete
+//!   the support instead. `auto` stepping: explicit Euler at the scene's fixed dt.
+//! - `dynamic`: the paper's SPHysics run. Two staggered rows of dynamic boundary particles (or
+//!   mDBC, `density: ghost_node`); `auto` stepping: symplectic, at 0.2 of the stability bound, at
+//!   most 1 ms. The paper's SPHysics run had dx = 3 cm (`--set dx=0.03`).
 //!
 //! The reference is Martin & Moyce (1952): the surge front Z = x/a against T = t sqrt(2 g / a)
 //! for a column of width a and height 2a.
@@ -17,21 +19,21 @@ pub use report::{density_name, resolution_charts, Geometry, ResolutionPoint};
 use crate::case::{Case, Check, Scene};
 use crate::failure::Failure;
 use crate::report::{Outputs, RunLog};
+use crate::settings::{FluidContext, FluidSettings, TimeStep};
 use crate::study::Study;
+use crate::treatment::Treatment;
 use serde::{Deserialize, Serialize};
 use sph_engine::log::{FrameRequest, Results};
 use sph_engine::prelude::*;
-use sph_systems::dynamic_boundary::{BoundaryDensityModel, DynamicBoundaryPlugin};
-use sph_systems::fluid::{
-    DensityRates, FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel,
-    TimeStepping,
-};
-use sph_systems::free_surface::{FreeSurfacePlugin, SurfacePressure};
+use sph_systems::dynamic_boundary::DynamicBoundaryPlugin;
+use sph_systems::fluid::{FluidParams, Integrator};
 use sph_systems::geometric_reflection::GeometricReflectionPlugin;
 use sph_systems::motion::Motion;
 use sph_systems::walls::Segment;
-use sph_systems::{NeighbourPlugin, NeighbourState};
+use sph_systems::NeighbourState;
 
+/// The two treatments the dam break builds (others are refused, see [`DamBreak::check`]), as
+/// the resolution study tells its runs apart.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum Boundary {
@@ -39,137 +41,29 @@ pub enum Boundary {
     Dynamic,
 }
 
-/// How stiff the weakly-compressible fluid is.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(rename_all = "snake_case")]
-pub enum Stiffness {
-    /// The Tait constant B in Pa (the paper: 0.85e5), c0 = sqrt(7 B / rho0).
-    TaitB(f64),
-    /// The speed of sound in m/s.
-    SoundSpeed(f64),
-    /// The usual rule: c0 = 10 sqrt(2 g H), ten times the speed of a fall from the column top.
-    TenTimesMaxSpeed,
-}
-
-impl Stiffness {
-    /// The speed of sound for reference density `rho0`; `fall_speed` is sqrt(2 g H) of the
-    /// scene's water (asked for only by `ten_times_max_speed`).
-    pub fn sound_speed(self, rho0: f64, fall_speed: impl FnOnce() -> f64) -> f64 {
-        match self {
-            Stiffness::TaitB(b) => (7.0 * b / rho0).sqrt(),
-            Stiffness::SoundSpeed(c) => c,
-            Stiffness::TenTimesMaxSpeed => 10.0 * fall_speed(),
+impl Boundary {
+    pub fn of(t: &Treatment) -> Option<Boundary> {
+        match t {
+            Treatment::Geometric(_) => Some(Boundary::Geometric),
+            Treatment::Dynamic(_) => Some(Boundary::Dynamic),
+            _ => None,
         }
-    }
-}
-
-/// The fluid and wall settings the dam break and the free-form scenes check the same way.
-pub(crate) struct CommonSettings {
-    pub stiffness: Stiffness,
-    pub nu: f64,
-    pub artificial_viscosity: f64,
-    pub density_diffusion: f64,
-    pub restitution: f64,
-    pub layers: usize,
-    pub free_surface_threshold: f64,
-}
-
-impl CommonSettings {
-    pub(crate) fn validate(&self) -> Result<(), (&'static str, String)> {
-        match self.stiffness {
-            Stiffness::TaitB(b) => positive("stiffness", b)?,
-            Stiffness::SoundSpeed(c) => positive("stiffness", c)?,
-            Stiffness::TenTimesMaxSpeed => {}
-        }
-        for (f, v) in [
-            ("nu", self.nu),
-            ("artificial_viscosity", self.artificial_viscosity),
-            ("density_diffusion", self.density_diffusion),
-        ] {
-            if !(v >= 0.0 && v.is_finite()) {
-                return Err((f, format!("must be zero or positive, got {v}")));
-            }
-        }
-        if !(0.0..=1.0).contains(&self.restitution) {
-            return Err((
-                "restitution",
-                format!("must be in [0, 1] (1: elastic), got {}", self.restitution),
-            ));
-        }
-        if self.layers == 0 || self.layers > 8 {
-            return Err(("layers", format!("must be 1 to 8, got {}", self.layers)));
-        }
-        if !(self.free_surface_threshold > 0.0 && self.free_surface_threshold < 3.0) {
-            return Err((
-                "free_surface_threshold",
-                format!(
-                    "must lie between 0 and 3 (2 is a full 2D support), got {}",
-                    self.free_surface_threshold
-                ),
-            ));
-        }
-        Ok(())
     }
 }
 
 /// Where the fluid particles of the column sit.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum Lattice {
     /// At ((i + 1/2) dx, (j + 1/2) dx): the particles' volumes fill the column exactly.
+    #[default]
     Centred,
     /// At (i dx, j dx) from wall to wall inclusive, as the paper's code: 36 x 71 = 2556
     /// particles at dx = 2.86 cm (their volumes cover 1.03 m x 2.03 m).
     Paper,
 }
 
-/// The settings of the geometric-reflection treatment (the paper's own code).
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct GeometricSettings {
-    pub dx: f64,
-    pub lattice: Lattice,
-    /// Coefficient of restitution CR of the reflections (1: elastic).
-    pub restitution: f64,
-    /// Mirror images of the fluid across the walls complete the kernel support there (not in
-    /// the paper: without them the support is cut at every wall and only CSPM corrects for it).
-    pub wall_images: bool,
-    /// CSPM on density (every step) and on the pressure gradient (the paper's), instead of
-    /// continuity and the symmetric pressure gradient.
-    pub cspm: bool,
-    /// The pressure of the marked free-surface particles: zero (the paper's), no_tension
-    /// (P >= 0) or keep.
-    pub surface_pressure: SurfacePressure,
-    pub integrator: Integrator,
-    /// The fixed step (the scene's dt) must stay below cfl x the stability bound.
-    pub cfl: f64,
-}
-
-/// The settings of the dynamic-boundary treatment (the paper's SPHysics run).
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct DynamicSettings {
-    pub dx: f64,
-    /// Rows of boundary particles (2: the staggered layout of SPHysics).
-    pub layers: usize,
-    pub integrator: Integrator,
-    /// The step is cfl x the stability bound, at most dt_max (s).
-    pub cfl: f64,
-    pub dt_max: f64,
-    /// Factor on the artificial viscosity between fluid and boundary particles (DualSPHysics'
-    /// ViscoBoundFactor; 1, its default, when absent from a scene).
-    #[serde(default = "one")]
-    pub wall_viscosity: f64,
-    /// The boundary particles' density: `continuity` (DBC, the paper's SPHysics run) or
-    /// `ghost_node` (mDBC: from the fluid at their mirror images across the wall line).
-    #[serde(default)]
-    pub density: BoundaryDensityModel,
-}
-
-pub(crate) fn one() -> f64 {
-    1.0
-}
-
+/// The dam break's scene parameters.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct DamBreak {
@@ -177,22 +71,13 @@ pub struct DamBreak {
     pub tank_height: f64,
     pub column_width: f64,
     pub column_height: f64,
-    pub boundary: Boundary,
-    pub geometric: GeometricSettings,
-    pub dynamic: DynamicSettings,
-    pub kernel: KernelKind,
-    /// Kernel support in particle spacings (k h; cubic spline h = 1.3 dx gives 2.6).
-    pub support_dx: f64,
-    pub rho0: f64,
-    pub stiffness: Stiffness,
-    pub gravity: f64,
-    pub nu: f64,
-    /// Monaghan's artificial viscosity alpha (0: none).
-    pub artificial_viscosity: f64,
-    /// delta-SPH density diffusion (0.1 is usual; 0: none; with CSPM density it is not used).
-    pub density_diffusion: f64,
-    /// Free-surface marking: div r below this (2 inside a full support).
-    pub free_surface_threshold: f64,
+    /// Particle spacing, m (the paper's own code 2.86 cm, its SPHysics run 3 cm).
+    pub dx: f64,
+    #[serde(default)]
+    pub lattice: Lattice,
+    /// `geometric(...)` or `dynamic(...)`.
+    pub boundary: Treatment,
+    pub fluid: FluidSettings,
     /// Times at which to keep snapshots of the particles (the paper's Fig. 14: 0.4 and 0.8 s).
     pub snapshot_times: Vec<f64>,
     /// `--sweep`: the spacings (m) of the resolution study, both treatments at each.
@@ -204,11 +89,11 @@ fn default_sweep_dx() -> Vec<f64> {
     vec![0.02, 0.0143, 0.01]
 }
 
-pub(crate) fn positive(field: &'static str, v: f64) -> Result<(), (&'static str, String)> {
+fn positive(field: &str, v: f64) -> Result<(), (String, String)> {
     if v > 0.0 && v.is_finite() {
         Ok(())
     } else {
-        Err((field, format!("must be positive, got {v}")))
+        Err((field.into(), format!("must be positive, got {v}")))
     }
 }
 
@@ -222,7 +107,7 @@ impl Case for DamBreak {
         Some(include_str!("../../dam-break.ron"))
     }
     fn validate(&self) -> Result<(), (String, String)> {
-        self.check().map_err(|(f, m)| (f.to_string(), m))
+        self.check()
     }
     fn build(scene: &Scene<Self>) -> SimResult<Simulation> {
         build(&scene.case, scene.dt, scene.stats_every)
@@ -245,129 +130,160 @@ impl Case for DamBreak {
 }
 
 impl DamBreak {
-    pub fn check(&self) -> Result<(), (&'static str, String)> {
+    /// Values that cannot work; errors name the field.
+    pub fn check(&self) -> Result<(), (String, String)> {
         for (f, v) in [
             ("tank_width", self.tank_width),
             ("tank_height", self.tank_height),
             ("column_width", self.column_width),
             ("column_height", self.column_height),
-            ("rho0", self.rho0),
-            ("gravity", self.gravity),
-            ("geometric.dx", self.geometric.dx),
-            ("dynamic.dx", self.dynamic.dx),
-            ("dynamic.dt_max", self.dynamic.dt_max),
+            ("dx", self.dx),
         ] {
             positive(f, v)?;
         }
-        let w = self.dynamic.wall_viscosity;
-        if !(w >= 0.0 && w.is_finite()) {
-            return Err((
-                "dynamic.wall_viscosity",
-                format!("must be zero or positive, got {w}"),
+        if Boundary::of(&self.boundary).is_none() {
+            return Err(self.boundary.refused(
+                "dam break",
+                "geometric(...) or dynamic(...)",
+                "its walls are the tank's reflection planes or rows of boundary particles",
             ));
         }
+        self.boundary.check()?;
+        self.fluid.check()?;
         if self.column_width > self.tank_width || self.column_height > self.tank_height {
             return Err((
-                "column_width",
+                "column_width".into(),
                 format!(
                     "the column ({} m x {} m) must fit in the tank ({} m x {} m)",
                     self.column_width, self.column_height, self.tank_width, self.tank_height
                 ),
             ));
         }
-        let n = (self.column_width / self.dx()).round() * (self.column_height / self.dx()).round();
+        let n = (self.column_width / self.dx).round() * (self.column_height / self.dx).round();
         if !(1.0..=4e6).contains(&n) {
             return Err((
-                "dx",
+                "dx".into(),
                 format!("gives {n} fluid particles; a column needs at least one and at most 4e6"),
             ));
         }
-        if !(self.support_dx >= 1.0 && self.support_dx <= 6.0) {
-            return Err((
-                "support_dx",
-                format!("must be between 1 and 6 spacings, got {}", self.support_dx),
-            ));
-        }
-        CommonSettings {
-            stiffness: self.stiffness,
-            nu: self.nu,
-            artificial_viscosity: self.artificial_viscosity,
-            density_diffusion: self.density_diffusion,
-            restitution: self.geometric.restitution,
-            layers: self.dynamic.layers,
-            free_surface_threshold: self.free_surface_threshold,
-        }
-        .validate()?;
-        for (f, c) in [
-            ("geometric.cfl", self.geometric.cfl),
-            ("dynamic.cfl", self.dynamic.cfl),
-        ] {
-            if !(c > 0.0 && c <= 1.0) {
-                return Err((f, format!("must be in (0, 1], got {c}")));
-            }
-        }
         for (i, &dx) in self.sweep_dx.iter().enumerate() {
             if self.sweep_dx[..i].contains(&dx) {
-                return Err(("sweep_dx", format!("{dx} m is listed twice")));
+                return Err(("sweep_dx".into(), format!("{dx} m is listed twice")));
             }
             let n = (self.column_width / dx).round() * (self.column_height / dx).round();
             if !(dx > 0.0 && (1.0..=4e6).contains(&n)) {
                 return Err((
-                    "sweep_dx",
+                    "sweep_dx".into(),
                     format!("{dx} m gives {n} fluid particles; each must give from 1 to 4e6"),
                 ));
             }
         }
         if let Some(t) = self.snapshot_times.iter().find(|t| !(**t >= 0.0)) {
             return Err((
-                "snapshot_times",
+                "snapshot_times".into(),
                 format!("times must be zero or positive, got {t}"),
             ));
         }
         Ok(())
     }
 
-    /// The particle spacing of the chosen treatment.
+    /// The particle spacing.
     pub fn dx(&self) -> f64 {
-        match self.boundary {
-            Boundary::Geometric => self.geometric.dx,
-            Boundary::Dynamic => self.dynamic.dx,
+        self.dx
+    }
+
+    /// |g|, m/s^2.
+    pub fn g(&self) -> f64 {
+        self.fluid.gravity().length()
+    }
+
+    /// The scene with geometric or dynamic walls: its own settings of that treatment if it has
+    /// them, else the treatment's defaults.
+    pub fn with_walls(&self, b: Boundary) -> DamBreak {
+        let boundary = match (b, &self.boundary) {
+            (Boundary::Geometric, t @ Treatment::Geometric(_))
+            | (Boundary::Dynamic, t @ Treatment::Dynamic(_)) => t.clone(),
+            (Boundary::Geometric, _) => Treatment::Geometric(Default::default()),
+            (Boundary::Dynamic, _) => Treatment::Dynamic(Default::default()),
+        };
+        DamBreak {
+            boundary,
+            ..self.clone()
+        }
+    }
+
+    /// The geometric walls' settings, if the scene has geometric walls.
+    pub fn geometric_mut(&mut self) -> Option<&mut crate::treatment::Geometric> {
+        match &mut self.boundary {
+            Treatment::Geometric(g) => Some(g),
+            _ => None,
+        }
+    }
+
+    /// The dynamic walls' settings, if the scene has dynamic walls.
+    pub fn dynamic_mut(&mut self) -> Option<&mut crate::treatment::Dynamic> {
+        match &mut self.boundary {
+            Treatment::Dynamic(d) => Some(d),
+            _ => None,
+        }
+    }
+
+    /// Which of the two treatments the scene uses.
+    pub fn walls(&self) -> Boundary {
+        Boundary::of(&self.boundary).expect("checked: geometric or dynamic")
+    }
+
+    /// What the fluid settings need to know of the scene; the `auto` choices are those of the
+    /// paper's two codes: Euler at a fixed step with the geometric walls, symplectic at 0.2 of
+    /// the bound (at most 1 ms) with the dynamic ones.
+    pub fn context(&self, dt: f64, stats_every: u64, fused: bool) -> FluidContext {
+        let (auto_integrator, auto_time_step) = match self.walls() {
+            Boundary::Geometric => (Integrator::Euler, TimeStep::Fixed { cfl: 0.4 }),
+            Boundary::Dynamic => (
+                Integrator::Symplectic,
+                TimeStep::Adaptive {
+                    cfl: 0.2,
+                    dt_max: Some(1e-3),
+                },
+            ),
+        };
+        let top = self.column().iter().fold(0.0f64, |m, x| m.max(x.y));
+        // The paper's lattice runs from wall to wall: its top row is the surface.
+        let surface = top
+            + match self.lattice {
+                Lattice::Paper => 0.0,
+                Lattice::Centred => 0.5 * self.dx,
+            };
+        FluidContext {
+            dx: self.dx,
+            domain: (DVec2::ZERO, DVec2::new(self.tank_width, self.tank_height)),
+            height: self.column_height,
+            surface,
+            flow_speed: (2.0 * self.g() * self.column_height).sqrt(),
+            dt,
+            auto_integrator,
+            auto_time_step,
+            stats_every,
+            fused_continuity: fused,
+        }
+    }
+
+    /// The factor on the artificial viscosity at the walls.
+    fn wall_viscosity(&self) -> f64 {
+        match &self.boundary {
+            Treatment::Dynamic(d) => d.wall_viscosity,
+            _ => 1.0,
         }
     }
 
     pub fn sound_speed(&self) -> f64 {
-        self.stiffness.sound_speed(self.rho0, || {
-            (2.0 * self.gravity * self.column_height).sqrt()
-        })
+        self.fluid.sound_speed(&self.context(1.0, 1, true))
     }
 
-    pub fn fluid(&self) -> FluidParams {
-        let geometric = self.boundary == Boundary::Geometric;
-        FluidParams {
-            rho0: self.rho0,
-            sound_speed: self.sound_speed(),
-            gamma: 7,
-            nu: self.nu,
-            artificial_viscosity: self.artificial_viscosity,
-            wall_viscosity: if geometric {
-                1.0
-            } else {
-                self.dynamic.wall_viscosity
-            },
-            density_diffusion: if geometric && self.geometric.cspm {
-                0.0
-            } else {
-                self.density_diffusion
-            },
-            gravity: DVec2::new(0.0, -self.gravity),
-            pressure: PressureModel::Absolute,
-            pressure_gradient: if geometric && self.geometric.cspm {
-                PressureGradient::Cspm
-            } else {
-                PressureGradient::Symmetric
-            },
-            surface: self.column_height,
-        }
+    /// The fluid's physical parameters.
+    pub fn fluid_params(&self) -> FluidParams {
+        self.fluid
+            .params(&self.context(1.0, 1, true), self.wall_viscosity())
     }
 
     /// The tank's corners, counter-clockwise from the bottom left.
@@ -398,15 +314,12 @@ impl DamBreak {
 
     /// The fluid particles' positions.
     pub fn column(&self) -> Vec<DVec2> {
-        let dx = self.dx();
-        let paper =
-            self.boundary == Boundary::Geometric && self.geometric.lattice == Lattice::Paper;
+        let dx = self.dx;
         let nx = (self.column_width / dx).round() as usize;
         let ny = (self.column_height / dx).round() as usize;
-        let (nx, ny, shift) = if paper {
-            (nx + 1, ny + 1, 0.0)
-        } else {
-            (nx, ny, 0.5)
+        let (nx, ny, shift) = match self.lattice {
+            Lattice::Paper => (nx + 1, ny + 1, 0.0),
+            Lattice::Centred => (nx, ny, 0.5),
         };
         let mut out = Vec::with_capacity(nx * ny);
         for j in 0..ny {
@@ -419,7 +332,7 @@ impl DamBreak {
 }
 
 /// Build the dam break. `dt` is the fixed step (geometric); the dynamic treatment steps by the
-/// CFL bound up to `dynamic.dt_max`.
+/// CFL bound up to 1 ms (`auto`).
 pub fn build(p: &DamBreak, dt: f64, stats_every: u64) -> SimResult<Simulation> {
     build_with(p, dt, stats_every, true)
 }
@@ -429,90 +342,37 @@ pub fn build(p: &DamBreak, dt: f64, stats_every: u64) -> SimResult<Simulation> {
 pub fn build_with(p: &DamBreak, dt: f64, stats_every: u64, fused: bool) -> SimResult<Simulation> {
     p.check().map_err(|(f, m)| SimError::config(f, m))?;
     let mut sim = Simulation::new();
-    let fluid = p.fluid();
-    let dx = p.dx();
-    let kernel = Kernel::with_support(p.kernel, p.support_dx * dx);
-    let geometric = p.boundary == Boundary::Geometric;
-    let (integrator, adaptive, cfl) = if geometric {
-        (p.geometric.integrator, false, p.geometric.cfl)
-    } else {
-        (p.dynamic.integrator, true, p.dynamic.cfl)
-    };
-    sim.clock_mut().dt = if adaptive { p.dynamic.dt_max } else { dt };
-    let plugin = FluidPlugin {
-        params: fluid,
-        integrator,
-        stepping: TimeStepping {
-            cfl,
-            adaptive,
-            dt: sim.clock().dt,
-        },
-        domain: (DVec2::ZERO, DVec2::new(p.tank_width, p.tank_height)),
-        cspm_density_every: if geometric && p.geometric.cspm { 1 } else { 0 },
-        density_rates: if fused {
-            DensityRates::Fused
-        } else {
-            DensityRates::Separate
-        },
-    };
+    let ctx = p.context(dt, stats_every, fused);
+    let plugin = p.fluid.plugin(&ctx, p.wall_viscosity());
+    let dx = p.dx;
     // Hydrostatic start: the EOS pressure is rho0 g (H - y) at t = 0 (the paper's absolute
     // pressure has its hydrostatic part). The masses rho dx^2 keep every volume dx^2, so that a
     // density summation (CSPM) gives back the same stratified density.
-    let top = p.column().iter().fold(0.0f64, |m, x| m.max(x.y));
-    let surface = top
-        + if geometric && p.geometric.lattice == Lattice::Paper {
-            0.0
-        } else {
-            0.5 * dx
-        };
-    let hydro = FluidParams { surface, ..fluid };
-    // The free surface is marked in every run (it is in the log); the geometric treatment may
-    // also impose a pressure on it.
-    let with_surface = true;
-    let surface_pressure = if geometric {
-        p.geometric.surface_pressure
-    } else {
-        SurfacePressure::Keep
-    };
     for x in p.column() {
-        let rho = hydro.hydrostatic_density(x.y);
+        let rho = p.fluid.initial_density(&plugin.params, ctx.surface - x.y);
         let e = plugin.spawn(&mut sim.world, x, DVec2::ZERO, rho, rho * dx * dx);
         sim.world.insert_one(e, Origin(x)).expect("just spawned");
-        if with_surface {
-            sim.world
-                .insert_one(e, FreeSurfacePlugin::component())
-                .expect("just spawned");
+        if let Some(c) = p.fluid.surface_component() {
+            sim.world.insert_one(e, c).expect("just spawned");
         }
     }
-    if geometric {
-        sim.add_plugin(&GeometricReflectionPlugin {
+    match &p.boundary {
+        Treatment::Geometric(g) => sim.add_plugin(&GeometricReflectionPlugin {
             walls: p.closed_tank(),
-            restitution: p.geometric.restitution,
-            images: p.geometric.wall_images,
-        })?;
-    } else {
-        sim.add_plugin(&DynamicBoundaryPlugin {
+            restitution: g.restitution,
+            images: g.images,
+        })?,
+        Treatment::Dynamic(d) => sim.add_plugin(&DynamicBoundaryPlugin {
             walls: p.open_tank(),
             dx,
-            layers: p.dynamic.layers,
-            rho0: p.rho0,
+            layers: d.layers,
+            rho0: p.fluid.rho0,
             motion: Motion::Fixed,
-            density: p.dynamic.density,
-        })?;
+            density: d.density,
+        })?,
+        _ => unreachable!("checked: geometric or dynamic"),
     }
-    sim.add_plugin(&NeighbourPlugin {
-        kernel,
-        static_particles: false,
-        skin: 0.2,
-    })?;
-    sim.add_plugin(&plugin)?;
-    if with_surface {
-        sim.add_plugin(&FreeSurfacePlugin {
-            threshold: p.free_surface_threshold,
-            pressure: surface_pressure,
-            every: stats_every,
-        })?;
-    }
+    p.fluid.add_to(&mut sim, &plugin, &ctx)?;
     sim.add_system(
         Stage::Diagnostics,
         DamBreakStats {
@@ -560,7 +420,7 @@ pub fn figures(p: &DamBreak, world: &World, ns: Option<&NeighbourState>) -> DamB
         let (x, s) = (xp.0, v.0.length());
         f.mass += m.0;
         f.kinetic += 0.5 * m.0 * s * s;
-        f.potential += m.0 * p.gravity * x.y;
+        f.potential += m.0 * p.g() * x.y;
         f.max_speed = f.max_speed.max(s);
         if x.x < 0.0 || x.x > p.tank_width || x.y < 0.0 || x.y > p.tank_height || !x.is_finite() {
             f.outside += 1;
@@ -687,7 +547,7 @@ impl System for DamBreakStats {
 pub fn martin_moyce_variables(p: &DamBreak, t: f64, x: f64) -> (f64, f64) {
     let a = p.column_width;
     let n = (p.column_height / a).sqrt();
-    (n * t * (p.gravity / a).sqrt(), x / a)
+    (n * t * (p.g() / a).sqrt(), x / a)
 }
 
 /// Linear interpolation of a time series (t ascending) at `t`; None outside its range.
@@ -726,5 +586,5 @@ pub fn front_against_martin_moyce(
 
 /// The shallow-water (Ritter 1892) front, an upper bound: x = a + 2 sqrt(g H) t.
 pub fn ritter_front(p: &DamBreak, t: f64) -> f64 {
-    p.column_width + 2.0 * (p.gravity * p.column_height).sqrt() * t
+    p.column_width + 2.0 * (p.g() * p.column_height).sqrt() * t
 }

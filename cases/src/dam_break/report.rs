@@ -12,10 +12,13 @@ use crate::csv_table::Table;
 use crate::failure::Failure;
 use crate::plot::{self, Axes, FieldPlot, Series, SeriesStyle};
 use crate::report::{Outputs, RunLog};
+use crate::settings::{DensityModel, FreeSurfaceSettings, TimeStep};
 use crate::study::Study;
+use crate::treatment::{Dynamic, Geometric, Treatment};
 use sph_engine::components::count_kinds;
 use sph_engine::prelude::*;
 use sph_systems::dynamic_boundary::BoundaryDensityModel;
+use sph_systems::fluid::PressureGradient;
 use sph_systems::free_surface::SurfacePressure;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -110,7 +113,7 @@ fn figures(f: &Finished) -> Figures {
 fn potential_floor(p: &DamBreak) -> f64 {
     let area = p.column_width * p.column_height;
     let depth = area / p.tank_width;
-    p.rho0 * area * p.gravity * 0.5 * depth
+    p.fluid.rho0 * area * p.g() * 0.5 * depth
 }
 
 fn print_figures(f: &Finished) {
@@ -146,14 +149,14 @@ fn csv_row(f: &Finished) -> String {
     format!(
         "{},{:?},{},{},{},{},{},{},{},{},{},{},{},{:.4},{:.3},{:.4e},{},{},{},{},{:.3e},{},{:.4}",
         f.label,
-        f.params.boundary,
+        f.params.walls(),
         f.params.dx(),
         f.params.column_width,
         f.params.column_height,
         f.params.tank_width,
         f.params.tank_height,
-        f.params.gravity,
-        density_name(f.params.dynamic.density),
+        f.params.g(),
+        density_name(wall_density(&f.params)),
         r.error
             .as_ref()
             .map_or(String::new(), |e| format!("\"{e}\"").replace(',', ";")),
@@ -236,7 +239,7 @@ fn plots(runs: &[Finished], out: &mut Outputs) -> Result<(), Failure> {
             style: SeriesStyle::Markers,
         });
     }
-    let t_wall = (p0.tank_width - p0.column_width) / (2.0 * (p0.gravity * p0.column_height).sqrt());
+    let t_wall = (p0.tank_width - p0.column_width) / (2.0 * (p0.g() * p0.column_height).sqrt());
     let ritter: Vec<(f64, f64)> = [0.0, t_wall]
         .iter()
         .map(|&t| martin_moyce_variables(p0, t, ritter_front(p0, t)))
@@ -328,7 +331,7 @@ fn snapshots(runs: &[Finished], out: &mut Outputs) -> Result<(), Failure> {
         .map(|(title, pts)| FieldPlot {
             title: title.clone(),
             points: pts,
-            range: Some((0.0, p.rho0 * p.gravity * p.column_height)),
+            range: Some((0.0, p.fluid.rho0 * p.g() * p.column_height)),
             marker_size: marker,
             diverging: false,
             colorbar_label: "pressure (Pa)".into(),
@@ -353,35 +356,42 @@ pub(super) fn report_run(run: &RunLog<DamBreak>, out: &mut Outputs) -> Result<()
 /// study (with the two runs at the scene's dx, first in the list).
 type Planned = (String, DamBreak, Scene<DamBreak>, bool);
 
+fn geometric_of(p: &mut DamBreak) -> &mut Geometric {
+    p.geometric_mut().expect("a scene with geometric walls")
+}
+
+fn dynamic_of(p: &mut DamBreak) -> &mut Dynamic {
+    p.dynamic_mut().expect("a scene with dynamic walls")
+}
+
 /// The runs of `--sweep`: both treatments as the scene gives them, then where they fail, then
 /// the resolution study.
 fn study(base: &DamBreak, scene: &Scene<DamBreak>) -> Vec<Planned> {
-    let geometric = DamBreak {
-        boundary: Boundary::Geometric,
-        ..base.clone()
-    };
-    let dynamic = DamBreak {
-        boundary: Boundary::Dynamic,
-        ..base.clone()
-    };
+    let geometric = base.with_walls(Boundary::Geometric);
+    let dynamic = base.with_walls(Boundary::Dynamic);
     let mut v: Vec<Planned> = vec![
         ("geometric".into(), geometric.clone(), scene.clone(), true),
         ("dynamic".into(), dynamic.clone(), scene.clone(), true),
     ];
     let mut cr = geometric.clone();
-    cr.geometric.restitution = 0.5;
+    geometric_of(&mut cr).restitution = 0.5;
     v.push(("geometric CR=0.5".into(), cr, scene.clone(), false));
     // The paper's own recipe: CSPM density and pressure gradient, P = 0 on the free surface,
-    // the support cut at every wall.
+    // the support cut at every wall, the particles from wall to wall.
     let mut paper = geometric.clone();
-    paper.geometric.cspm = true;
-    paper.geometric.surface_pressure = SurfacePressure::Zero;
-    paper.geometric.wall_images = false;
-    paper.geometric.lattice = Lattice::Paper;
+    paper.fluid.density = DensityModel::Cspm;
+    paper.fluid.pressure_gradient = PressureGradient::Cspm;
+    paper.fluid.density_diffusion = 0.0;
+    paper.fluid.free_surface = Some(FreeSurfaceSettings {
+        threshold: base.fluid.free_surface.map_or(1.5, |f| f.threshold),
+        pressure: SurfacePressure::Zero,
+    });
+    geometric_of(&mut paper).images = false;
+    paper.lattice = Lattice::Paper;
     v.push(("paper recipe".into(), paper.clone(), scene.clone(), false));
     let mut paper_images = paper;
-    paper_images.geometric.wall_images = true;
-    paper_images.geometric.lattice = Lattice::Centred;
+    geometric_of(&mut paper_images).images = true;
+    paper_images.lattice = Lattice::Centred;
     v.push((
         "paper recipe + images".into(),
         paper_images,
@@ -390,7 +400,7 @@ fn study(base: &DamBreak, scene: &Scene<DamBreak>) -> Vec<Planned> {
     ));
     // dt = 5e-4 s is above cfl x bound for the default CFL number; CFL 1 lets it run.
     let mut big = geometric.clone();
-    big.geometric.cfl = 1.0;
+    big.fluid.time_step = TimeStep::Fixed { cfl: 1.0 };
     v.push((
         "geometric dt=5e-4".into(),
         big,
@@ -403,44 +413,47 @@ fn study(base: &DamBreak, scene: &Scene<DamBreak>) -> Vec<Planned> {
         false,
     ));
     let mut one = dynamic.clone();
-    one.dynamic.layers = 1;
+    dynamic_of(&mut one).layers = 1;
     v.push(("dynamic 1 layer".into(), one, scene.clone(), false));
     let mut no_av = geometric.clone();
-    no_av.artificial_viscosity = 0.0;
+    no_av.fluid.artificial_viscosity = 0.0;
     v.push(("geometric no AV".into(), no_av, scene.clone(), false));
     let mut no_av = dynamic.clone();
-    no_av.artificial_viscosity = 0.0;
+    no_av.fluid.artificial_viscosity = 0.0;
     v.push(("dynamic no AV".into(), no_av, scene.clone(), false));
     // The modified dynamic walls (mDBC): density from the ghost nodes, with and without the
     // walls' viscosity (without it they are free-slip, as the geometric walls).
     let mut mdbc = dynamic.clone();
-    mdbc.dynamic.density = BoundaryDensityModel::GhostNode;
+    dynamic_of(&mut mdbc).density = BoundaryDensityModel::GhostNode;
     v.push(("dynamic mDBC".into(), mdbc.clone(), scene.clone(), false));
-    mdbc.dynamic.wall_viscosity = 0.0;
+    dynamic_of(&mut mdbc).wall_viscosity = 0.0;
     v.push(("dynamic mDBC W=0".into(), mdbc, scene.clone(), false));
     // The resolution study: both treatments at each of `sweep_dx`. The geometric walls' fixed
     // step is divided by the whole number k that keeps its CFL margin (dt / dx no larger than
     // at the scene's dx), and frames and stats every k times as many steps, so that they fall
     // at the same times as the scene's.
     for &dx in &base.sweep_dx {
-        let mut g = geometric.clone();
-        g.geometric.dx = dx;
-        let k = ((base.geometric.dx / dx) * (1.0 - 1e-9)).ceil().max(1.0) as u64;
+        // (A spacing the scene already runs is not run twice.)
+        if dx == base.dx {
+            continue;
+        }
+        let g = DamBreak {
+            dx,
+            ..geometric.clone()
+        };
+        let k = ((base.dx / dx) * (1.0 - 1e-9)).ceil().max(1.0) as u64;
         let finer = Scene {
             dt: scene.dt / k as f64,
             frame_every: scene.frame_every * k,
             stats_every: scene.stats_every * k,
             ..scene.clone()
         };
-        // (A spacing the scene already runs is not run twice.)
-        if dx != base.geometric.dx {
-            v.push((format!("geometric dx={dx}"), g, finer, true));
-        }
-        let mut d = dynamic.clone();
-        d.dynamic.dx = dx;
-        if dx != base.dynamic.dx {
-            v.push((format!("dynamic dx={dx}"), d, scene.clone(), true));
-        }
+        v.push((format!("geometric dx={dx}"), g, finer, true));
+        let d = DamBreak {
+            dx,
+            ..dynamic.clone()
+        };
+        v.push((format!("dynamic dx={dx}"), d, scene.clone(), true));
     }
     v
 }
@@ -496,12 +509,12 @@ pub(super) fn sweep(scene: &Scene<DamBreak>, study: &Study) -> Result<(), Failur
         .filter(|(r, l)| l.2 && r.run.diverged().is_none())
         .filter_map(|(r, _)| {
             Some(ResolutionPoint {
-                boundary: r.params.boundary,
+                boundary: r.params.walls(),
                 dx: r.params.dx(),
                 front_04: figures(r).front_04?,
                 wall_s: r.run.record.wall_s,
                 geometry: Geometry::of(&r.params),
-                wall_density: r.params.dynamic.density,
+                wall_density: wall_density(&r.params),
                 source: format!("run `{}`", r.label),
             })
         })
@@ -539,11 +552,17 @@ pub(super) fn bench(scene: &Scene<DamBreak>, steps: u64) -> Vec<Scene<DamBreak>>
         .into_iter()
         .map(|refine| {
             let mut p = scene.case.clone();
-            p.geometric.dx /= refine as f64;
-            p.dynamic.dx /= refine as f64;
+            p.dx /= refine as f64;
             let mut sc = scene.clone();
             sc.dt = scene.dt / refine as f64;
-            p.dynamic.dt_max = sc.dt;
+            // The dynamic walls' adaptive step: at most the scene's step at this size, which
+            // it then takes.
+            if p.walls() == Boundary::Dynamic {
+                p.fluid.time_step = TimeStep::Adaptive {
+                    cfl: 0.2,
+                    dt_max: None,
+                };
+            }
             sc.case = p;
             sc.t_end = sc.dt * steps as f64;
             sc
@@ -558,8 +577,7 @@ pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failu
     let mut base = crate::builtin::<DamBreak>();
     let dx = if quick { 0.08 } else { 0.04 };
     let mut p = base.case.clone();
-    p.geometric.dx = dx;
-    p.dynamic.dx = dx;
+    p.dx = dx;
     base.t_end = 0.42;
     let run = study
         .run(&base.with(p), &format!("validate-dam-break-{dx}"))?
@@ -654,7 +672,7 @@ impl Geometry {
         Geometry {
             column: (p.column_width, p.column_height),
             tank: (p.tank_width, p.tank_height),
-            gravity: p.gravity,
+            gravity: p.g(),
         }
     }
 }
@@ -816,12 +834,21 @@ pub fn density_name(d: BoundaryDensityModel) -> &'static str {
 }
 
 fn label_of(p: &DamBreak) -> String {
-    match p.boundary {
-        Boundary::Geometric => format!("geometric CR={}", p.geometric.restitution),
-        Boundary::Dynamic => match p.dynamic.density {
-            BoundaryDensityModel::Continuity => format!("dynamic {} layers", p.dynamic.layers),
-            BoundaryDensityModel::GhostNode => format!("dynamic mDBC {} layers", p.dynamic.layers),
+    match &p.boundary {
+        Treatment::Geometric(g) => format!("geometric CR={}", g.restitution),
+        Treatment::Dynamic(d) => match d.density {
+            BoundaryDensityModel::Continuity => format!("dynamic {} layers", d.layers),
+            BoundaryDensityModel::GhostNode => format!("dynamic mDBC {} layers", d.layers),
         },
+        t => t.label(),
+    }
+}
+
+/// The dynamic walls' density model (continuity for geometric walls: the column's default).
+fn wall_density(p: &DamBreak) -> BoundaryDensityModel {
+    match &p.boundary {
+        Treatment::Dynamic(d) => d.density,
+        _ => BoundaryDensityModel::Continuity,
     }
 }
 
@@ -916,12 +943,7 @@ mod tests {
     use super::*;
 
     fn builtin() -> (Scene<DamBreak>, DamBreak) {
-        let (scene, _) = crate::Registry::builtin().load("dam-break", &[]).unwrap();
-        let scene = scene
-            .as_any()
-            .downcast_ref::<Scene<DamBreak>>()
-            .unwrap()
-            .clone();
+        let scene = crate::builtin::<DamBreak>();
         let p = scene.case.clone();
         (scene, p)
     }
@@ -932,29 +954,26 @@ mod tests {
     #[test]
     fn resolution_runs_keep_the_cfl_margin_and_the_output_times() {
         let (scene, mut p) = builtin();
-        p.sweep_dx = vec![0.02, 0.0143, 0.01, p.dynamic.dx];
+        p.sweep_dx = vec![0.02, 0.0143, 0.01, p.dx];
         let plan = study(&p, &scene);
         let res: Vec<&Planned> = plan.iter().filter(|r| r.3).collect();
-        // The scene's two runs, then each spacing with both treatments, less the dynamic run
-        // at the dynamic treatment's own spacing (already the second run).
-        assert_eq!(res.len(), 2 + 2 * 4 - 1);
+        // The scene's two runs, then each spacing with both treatments, less the scene's own
+        // spacing (already the first two runs).
+        assert_eq!(res.len(), 2 + 2 * 3);
         assert_eq!(
             (res[0].0.as_str(), res[1].0.as_str()),
             ("geometric", "dynamic")
         );
         for (label, q, sc, _) in &res[2..] {
             assert_eq!(
-                q.boundary == Boundary::Geometric,
+                q.walls() == Boundary::Geometric,
                 label.starts_with("geometric")
             );
             assert!(p.sweep_dx.contains(&q.dx()), "{label}");
-            if q.boundary == Boundary::Geometric {
+            if q.walls() == Boundary::Geometric {
                 let k = scene.dt / sc.dt;
                 assert_eq!(k, k.round(), "{label}: a whole refinement of dt");
-                assert!(
-                    sc.dt / q.dx() <= scene.dt / p.geometric.dx * (1.0 + 1e-12),
-                    "{label}"
-                );
+                assert!(sc.dt / q.dx() <= scene.dt / p.dx * (1.0 + 1e-12), "{label}");
                 assert_eq!(
                     sc.frame_every as f64 * sc.dt,
                     scene.frame_every as f64 * scene.dt

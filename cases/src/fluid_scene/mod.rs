@@ -1,30 +1,24 @@
 //! A free-form fluid scene: fluid blocks and walls of any shape, written in the scene file
 //! rather than in Rust. The built-in cases fix their geometry; this one takes it from the user:
 //! rectangles filled with particles on a lattice, polylines as walls (the fluid on their left,
-//! i.e. counter-clockwise around a tank), one wall treatment for all of them.
-//!
-//! The systems are those of the dam break: geometric reflection planes (optionally with mirror
-//! images completing the support) or dynamic boundary particles, a weakly-compressible fluid
-//! with artificial viscosity and delta-SPH, free-surface marking.
+//! i.e. counter-clockwise around a tank), one wall treatment for all of them (`boundary`:
+//! geometric reflection planes, optionally with mirror images completing the support, or
+//! dynamic boundary particles), the fluid of the `fluid` settings.
 
 mod report;
 
 use crate::case::{Case, Scene};
-use crate::dam_break::{Boundary, CommonSettings, Stiffness};
 use crate::failure::Failure;
 use crate::report::{Outputs, RunLog};
+use crate::settings::{FluidContext, FluidSettings, TimeStep};
+use crate::treatment::Treatment;
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
-use sph_systems::dynamic_boundary::{BoundaryDensityModel, DynamicBoundaryPlugin};
-use sph_systems::fluid::{
-    DensityRates, FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel,
-    TimeStepping,
-};
-use sph_systems::free_surface::{FreeSurfacePlugin, SurfacePressure};
+use sph_systems::dynamic_boundary::DynamicBoundaryPlugin;
+use sph_systems::fluid::{FluidParams, Integrator};
 use sph_systems::geometric_reflection::GeometricReflectionPlugin;
 use sph_systems::motion::Motion;
 use sph_systems::walls::Segment;
-use sph_systems::NeighbourPlugin;
 
 /// A rectangle of fluid, filled at ((i + 1/2) dx, (j + 1/2) dx) from `min`, so that the
 /// particles' volumes tile it exactly (its sides should be whole multiples of dx).
@@ -73,59 +67,20 @@ pub struct FluidScene {
     pub dx: f64,
     pub blocks: Vec<Block>,
     pub walls: Vec<Wall>,
-    /// geometric: reflection planes (paper eq. 10), no wall particles; dynamic: rows of
-    /// dynamic boundary particles outside the wall lines.
-    pub boundary: Boundary,
-    /// Geometric walls: the coefficient of restitution CR (1: elastic).
-    pub restitution: f64,
-    /// Geometric walls: mirror the fluid across the walls to complete the kernel support.
-    pub wall_images: bool,
-    /// Dynamic walls: rows of boundary particles (2: staggered, as SPHysics).
-    pub layers: usize,
-    /// Dynamic walls: factor on the artificial viscosity between fluid and boundary particles
-    /// (DualSPHysics' ViscoBoundFactor; 1, its default, when absent).
-    #[serde(default = "crate::dam_break::one")]
-    pub wall_viscosity: f64,
-    /// Dynamic walls: the boundary particles' density, `continuity` (DBC) or `ghost_node`
-    /// (mDBC: from the fluid at their mirror images across the wall line).
-    #[serde(default)]
-    pub wall_density: BoundaryDensityModel,
+    /// `geometric(...)`: reflection planes (paper eq. 10), no wall particles; `dynamic(...)`:
+    /// rows of dynamic boundary particles outside the wall lines.
+    pub boundary: Treatment,
     /// The region particles must stay in, ((x_min, y_min), (x_max, y_max)); a particle leaving
     /// it is counted (`outside`) and one far outside stops the run. Default: the bounding box
     /// of the walls and blocks.
     #[serde(default)]
     pub domain: Option<((f64, f64), (f64, f64))>,
-    pub kernel: KernelKind,
-    /// Kernel support in particle spacings (k h).
-    pub support_dx: f64,
-    pub rho0: f64,
-    /// `ten_times_max_speed` takes the height of the fluid above its lowest point.
-    pub stiffness: Stiffness,
-    /// m/s^2, a vector: tilt it for a tilted tank.
-    pub gravity: (f64, f64),
-    pub nu: f64,
-    pub artificial_viscosity: f64,
-    pub density_diffusion: f64,
-    pub integrator: Integrator,
-    /// false: the scene's dt, checked against cfl x the stability bound at every step;
-    /// true: cfl x the bound, at most the scene's dt.
-    pub adaptive: bool,
-    pub cfl: f64,
-    /// Free-surface marking (div r below this; 2 inside a full support) and the pressure rule
-    /// on the marked particles.
-    pub free_surface_threshold: f64,
-    pub surface_pressure: SurfacePressure,
-    /// Start from hydrostatic density (p = rho0 |g| depth below the top of each block, along
-    /// g) rather than rho0 everywhere.
-    #[serde(default = "yes")]
-    pub hydrostatic: bool,
+    /// The fluid (`ten_times_max_speed` takes the height of the fluid above its lowest point;
+    /// a hydrostatic start puts p = rho0 |g| depth below the top of each block, along g).
+    pub fluid: FluidSettings,
     /// Wave gauges (none when absent).
     #[serde(default)]
     pub gauges: Vec<Gauge>,
-}
-
-fn yes() -> bool {
-    true
 }
 
 fn v2(p: (f64, f64)) -> DVec2 {
@@ -167,7 +122,6 @@ impl FluidScene {
     /// Check the scene; errors name the field (`blocks[1].max`, `walls[0].points[2]`).
     pub fn check(&self) -> Result<(), Invalid> {
         positive("dx", self.dx)?;
-        positive("rho0", self.rho0)?;
         if self.blocks.is_empty() {
             return Err((
                 "blocks".into(),
@@ -205,14 +159,16 @@ impl FluidScene {
         if self.walls.is_empty() {
             return Err(("walls".into(), "a scene needs at least one wall".into()));
         }
-        if self.wall_density != BoundaryDensityModel::Continuity
-            && self.boundary != Boundary::Dynamic
-        {
-            return Err((
-                "wall_density".into(),
-                "ghost-node walls are dynamic boundary particles: set `boundary: dynamic`".into(),
+        let dynamic = matches!(self.boundary, Treatment::Dynamic(_));
+        if !(dynamic || matches!(self.boundary, Treatment::Geometric(_))) {
+            return Err(self.boundary.refused(
+                "free-form scenes",
+                "geometric(...) or dynamic(...)",
+                "its walls are polylines of any angle",
             ));
         }
+        self.boundary.check()?;
+        self.fluid.check()?;
         for (i, w) in self.walls.iter().enumerate() {
             if w.points.len() < 2 {
                 return Err((
@@ -228,7 +184,7 @@ impl FluidScene {
             w.motion
                 .validate()
                 .map_err(|(f, m)| (format!("walls[{i}].motion.{f}"), m))?;
-            if !w.motion.is_fixed() && self.boundary != Boundary::Dynamic {
+            if !w.motion.is_fixed() && !dynamic {
                 return Err((
                     format!("walls[{i}].motion"),
                     "a moving wall needs `boundary: dynamic` (reflection planes are fixed)".into(),
@@ -273,33 +229,6 @@ impl FluidScene {
                 }
             }
         }
-        if !(self.support_dx >= 1.0 && self.support_dx <= 6.0) {
-            return Err((
-                "support_dx".into(),
-                format!("must be between 1 and 6 spacings, got {}", self.support_dx),
-            ));
-        }
-        if !v2(self.gravity).is_finite() {
-            return Err(("gravity".into(), "must be finite".into()));
-        }
-        let w = self.wall_viscosity;
-        if !(w >= 0.0 && w.is_finite()) {
-            return Err((
-                "wall_viscosity".into(),
-                format!("must be zero or positive, got {w}"),
-            ));
-        }
-        CommonSettings {
-            stiffness: self.stiffness,
-            nu: self.nu,
-            artificial_viscosity: self.artificial_viscosity,
-            density_diffusion: self.density_diffusion,
-            restitution: self.restitution,
-            layers: self.layers,
-            free_surface_threshold: self.free_surface_threshold,
-        }
-        .validate()
-        .map_err(|(f, m)| (f.to_string(), m))?;
         let (lo, hi) = self.domain();
         for (i, g) in self.gauges.iter().enumerate() {
             if !(g.x >= lo.x && g.x <= hi.x) {
@@ -317,10 +246,6 @@ impl FluidScene {
                     format!("must be positive, got {}", g.half_width),
                 ));
             }
-        }
-        let cfl = self.cfl;
-        if !(cfl > 0.0 && cfl <= 1.0) {
-            return Err(("cfl".into(), format!("must be in (0, 1], got {cfl}")));
         }
         self.check_overlaps()?;
         if self.particles().is_empty() {
@@ -446,7 +371,7 @@ impl FluidScene {
     /// Height of the fluid along -g from its lowest to its highest particle (for the sound
     /// speed rule), m.
     fn fluid_height(&self) -> f64 {
-        let up = -v2(self.gravity).normalize_or_zero();
+        let up = -self.fluid.gravity().normalize_or_zero();
         let heights = self.particles().into_iter().map(|(_, x)| x.dot(up));
         let (lo, hi) = heights.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), y| {
             (l.min(y), h.max(y))
@@ -454,26 +379,68 @@ impl FluidScene {
         (hi - lo + self.dx).max(self.dx)
     }
 
-    pub fn sound_speed(&self) -> f64 {
-        self.stiffness.sound_speed(self.rho0, || {
-            (2.0 * v2(self.gravity).length() * self.fluid_height()).sqrt()
-        })
+    /// What the fluid settings need to know of the scene; `auto` steps as the dam break
+    /// does: Euler at the fixed dt with geometric walls, symplectic at 0.2 of the bound (at most
+    /// the scene's dt) with dynamic ones.
+    pub fn context(&self, dt: f64, stats_every: u64) -> FluidContext {
+        let (auto_integrator, auto_time_step) = match self.boundary {
+            Treatment::Dynamic(_) => (
+                Integrator::Symplectic,
+                TimeStep::Adaptive {
+                    cfl: 0.2,
+                    dt_max: None,
+                },
+            ),
+            _ => (Integrator::Euler, TimeStep::Fixed { cfl: 0.4 }),
+        };
+        let height = self.fluid_height();
+        FluidContext {
+            dx: self.dx,
+            domain: self.domain(),
+            height,
+            surface: self.top(),
+            flow_speed: (2.0 * self.fluid.gravity().length() * height).sqrt(),
+            dt,
+            auto_integrator,
+            auto_time_step,
+            stats_every,
+            fused_continuity: true,
+        }
     }
 
-    pub fn fluid(&self) -> FluidParams {
-        FluidParams {
-            rho0: self.rho0,
-            sound_speed: self.sound_speed(),
-            gamma: 7,
-            nu: self.nu,
-            artificial_viscosity: self.artificial_viscosity,
-            wall_viscosity: self.wall_viscosity,
-            density_diffusion: self.density_diffusion,
-            gravity: v2(self.gravity),
-            pressure: PressureModel::Absolute,
-            pressure_gradient: PressureGradient::Symmetric,
-            surface: 0.0,
+    /// The highest point of the fluid's volumes along -g (the modified pressure's surface), m.
+    fn top(&self) -> f64 {
+        let up = -self.fluid.gravity().normalize_or_zero();
+        (0..self.blocks.len())
+            .map(|i| self.block_top(i, up))
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// The highest corner of block i's particle volumes along `up`.
+    fn block_top(&self, i: usize, up: DVec2) -> f64 {
+        let (lo, hi) = self.filled(i);
+        [lo, hi, DVec2::new(lo.x, hi.y), DVec2::new(hi.x, lo.y)]
+            .into_iter()
+            .map(|c| c.dot(up))
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// The factor on the artificial viscosity at the walls.
+    fn wall_viscosity(&self) -> f64 {
+        match &self.boundary {
+            Treatment::Dynamic(d) => d.wall_viscosity,
+            _ => 1.0,
         }
+    }
+
+    pub fn sound_speed(&self) -> f64 {
+        self.fluid.sound_speed(&self.context(1.0, 1))
+    }
+
+    /// The fluid's physical parameters.
+    pub fn fluid_params(&self) -> FluidParams {
+        self.fluid
+            .params(&self.context(1.0, 1), self.wall_viscosity())
     }
 }
 
@@ -481,58 +448,36 @@ impl FluidScene {
 pub fn build(p: &FluidScene, dt: f64, stats_every: u64) -> SimResult<Simulation> {
     p.check().map_err(|(f, m)| SimError::config(&f, m))?;
     let mut sim = Simulation::new();
-    let fluid = p.fluid();
+    let ctx = p.context(dt, stats_every);
+    let plugin = p.fluid.plugin(&ctx, p.wall_viscosity());
+    let fluid = plugin.params;
     let dx = p.dx;
-    let kernel = Kernel::with_support(p.kernel, p.support_dx * dx);
-    let (adaptive, cfl) = (p.adaptive, p.cfl);
-    sim.clock_mut().dt = dt;
-    let domain = p.domain();
-    let plugin = FluidPlugin {
-        params: fluid,
-        integrator: p.integrator,
-        stepping: TimeStepping {
-            cfl,
-            adaptive,
-            dt: sim.clock().dt,
-        },
-        domain,
-        cspm_density_every: 0,
-        density_rates: DensityRates::Fused,
-    };
     let up = -fluid.gravity.normalize_or_zero();
     for (i, x) in p.particles() {
         let b = &p.blocks[i];
-        let rho = if p.hydrostatic {
-            // Depth along g below the highest corner of the block's particle volumes.
-            let (lo, hi) = p.filled(i);
-            let top = [lo, hi, DVec2::new(lo.x, hi.y), DVec2::new(hi.x, lo.y)]
-                .into_iter()
-                .map(|c| c.dot(up))
-                .fold(f64::NEG_INFINITY, f64::max);
-            let depth = (top - x.dot(up)).max(0.0);
-            fluid.density_for(fluid.rho0 * fluid.gravity.length() * depth)
-        } else {
-            fluid.rho0
-        };
+        // Depth along g below the highest corner of the block's particle volumes.
+        let depth = (p.block_top(i, up) - x.dot(up)).max(0.0);
+        let rho = p.fluid.initial_density(&fluid, depth);
         let e = plugin.spawn(&mut sim.world, x, v2(b.velocity), rho, rho * dx * dx);
-        sim.world
-            .insert(e, (Origin(x), FreeSurfacePlugin::component()))
-            .expect("just spawned");
+        sim.world.insert_one(e, Origin(x)).expect("just spawned");
+        if let Some(c) = p.fluid.surface_component() {
+            sim.world.insert_one(e, c).expect("just spawned");
+        }
     }
-    match p.boundary {
-        Boundary::Geometric => sim.add_plugin(&GeometricReflectionPlugin {
+    match &p.boundary {
+        Treatment::Geometric(g) => sim.add_plugin(&GeometricReflectionPlugin {
             walls: p.segments().into_iter().map(|(_, s)| s).collect(),
-            restitution: p.restitution,
-            images: p.wall_images,
+            restitution: g.restitution,
+            images: g.images,
         })?,
-        Boundary::Dynamic => {
+        Treatment::Dynamic(d) => {
             let plugin = |walls, motion| DynamicBoundaryPlugin {
                 walls,
                 dx,
-                layers: p.layers,
-                rho0: p.rho0,
+                layers: d.layers,
+                rho0: p.fluid.rho0,
                 motion,
-                density: p.wall_density,
+                density: d.density,
             };
             // The fixed walls as one plugin (consecutive pieces joined at their corners, as
             // before walls could move), then one per moving wall.
@@ -552,22 +497,13 @@ pub fn build(p: &FluidScene, dt: f64, stats_every: u64) -> SimResult<Simulation>
                 }
             }
         }
+        _ => unreachable!("checked: geometric or dynamic"),
     }
-    sim.add_plugin(&NeighbourPlugin {
-        kernel,
-        static_particles: false,
-        skin: 0.2,
-    })?;
-    sim.add_plugin(&plugin)?;
-    sim.add_plugin(&FreeSurfacePlugin {
-        threshold: p.free_surface_threshold,
-        pressure: p.surface_pressure,
-        every: stats_every,
-    })?;
+    p.fluid.add_to(&mut sim, &plugin, &ctx)?;
     sim.add_system(
         Stage::Diagnostics,
         SceneStats {
-            domain,
+            domain: ctx.domain,
             gravity: fluid.gravity,
             every: stats_every.max(1),
             outside_max: 0,

@@ -31,7 +31,7 @@ pub(super) fn report_run(run: &RunLog<FluidScene>, out: &mut Outputs) -> Result<
         .expect("writing to a String");
     }
     out.text("energy.csv", &csv)?;
-    let fluid = p.fluid();
+    let fluid = p.fluid_params();
     let end = figures(&run.world, p.domain(), fluid.gravity);
     let start_energy = stats
         .first()

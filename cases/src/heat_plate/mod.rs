@@ -13,6 +13,7 @@ use crate::case::{Case, Check, Scene};
 use crate::failure::Failure;
 use crate::report::{Outputs, RunLog};
 use crate::study::Study;
+use crate::treatment::{GhostValues, Treatment, VirtualTypeI, VirtualTypeII};
 use serde::{Deserialize, Serialize};
 use sph_engine::log::{CloudField, Results};
 use sph_engine::prelude::*;
@@ -44,6 +45,18 @@ impl HeatBoundary {
             HeatBoundary::MirroredTypeII => "mirrored type II ghost layers",
         }
     }
+
+    /// The treatment as the heat plate's studies run it: the paper's contour particles, two
+    /// per spacing, or ghost layers with antisymmetric (mirrored) temperatures.
+    pub fn treatment(self) -> Treatment {
+        match self {
+            HeatBoundary::VirtualTypeI => Treatment::VirtualTypeI(VirtualTypeI::default()),
+            HeatBoundary::MirroredTypeII => Treatment::VirtualTypeII(VirtualTypeII {
+                values: GhostValues::Mirrored,
+                ..VirtualTypeII::default()
+            }),
+        }
+    }
 }
 
 /// The heat plate's scene parameters.
@@ -53,7 +66,10 @@ pub struct HeatPlate {
     pub n_p: usize,
     pub kernel: KernelKind,
     pub support_dx: f64,
-    pub boundary: HeatBoundary,
+    /// `virtual_type_i(spacing_dx: 0.5)` (the paper's: contour particles with the edge
+    /// temperatures) or `virtual_type_ii(values: mirrored)` (ghost layers, T_g = 2 T_wall -
+    /// T_image).
+    pub boundary: Treatment,
     pub diffusivity: f64,
     pub t_bottom: f64,
     pub t_walls: f64,
@@ -71,7 +87,16 @@ impl Case for HeatPlate {
         Some(include_str!("../../heat-plate.ron"))
     }
     fn validate(&self) -> Result<(), (String, String)> {
-        self.check().map_err(|(f, m)| (f.to_string(), m))
+        self.check().map_err(|(f, m)| (f.to_string(), m))?;
+        self.boundary.check()?;
+        if self.walls_checked().is_none() {
+            return Err(self.boundary.refused(
+                "heat plate",
+                "virtual_type_i(...) without repulsion, or virtual_type_ii(values: mirrored)",
+                "the plate's walls carry temperatures, not forces",
+            ));
+        }
+        Ok(())
     }
     fn build(scene: &Scene<Self>) -> SimResult<Simulation> {
         build(&scene.case, scene.dt, scene.stats_every)
@@ -142,6 +167,26 @@ impl HeatPlate {
         1.0 / self.n_p as f64
     }
 
+    fn walls_checked(&self) -> Option<HeatBoundary> {
+        match &self.boundary {
+            Treatment::VirtualTypeI(t) if t.lennard_jones.is_none() => {
+                Some(HeatBoundary::VirtualTypeI)
+            }
+            Treatment::VirtualTypeII(t)
+                if t.values == GhostValues::Mirrored && t.lennard_jones.is_none() =>
+            {
+                Some(HeatBoundary::MirroredTypeII)
+            }
+            _ => None,
+        }
+    }
+
+    /// Which of the two treatments the plate uses.
+    pub fn walls(&self) -> HeatBoundary {
+        self.walls_checked()
+            .expect("checked: contour particles or mirrored ghosts")
+    }
+
     pub fn kernel(&self) -> Kernel {
         Kernel::with_support(self.kernel, self.support_dx * self.dx())
     }
@@ -181,7 +226,7 @@ pub fn exact(p: &HeatPlate, x: f64, y: f64) -> f64 {
 /// Build the plate: particles, boundary plugin, neighbour search (once: particles never move),
 /// heat conduction with a steady-state stop, and the error diagnostics.
 pub fn build(p: &HeatPlate, dt: f64, stats_every: u64) -> SimResult<Simulation> {
-    p.check().map_err(|(f, m)| SimError::config(f, m))?;
+    p.validate().map_err(|(f, m)| SimError::config(f, m))?;
     let mut sim = Simulation::new();
     sim.clock_mut().dt = dt;
     let dx = p.dx();
@@ -202,8 +247,8 @@ pub fn build(p: &HeatPlate, dt: f64, stats_every: u64) -> SimResult<Simulation> 
             ));
         }
     }
-    match p.boundary {
-        HeatBoundary::VirtualTypeI => {
+    match &p.boundary {
+        Treatment::VirtualTypeI(t) => {
             let c = |x: f64, y: f64| DVec2::new(x, y);
             let seg = |a, b, t| ContourSegment {
                 a,
@@ -219,21 +264,24 @@ pub fn build(p: &HeatPlate, dt: f64, stats_every: u64) -> SimResult<Simulation> 
                     seg(c(0.0, 1.0), c(1.0, 1.0), p.t_walls),
                     seg(c(0.0, 0.0), c(1.0, 0.0), p.t_bottom),
                 ],
-                spacing: dx / 2.0,
+                spacing: t.spacing_dx * dx,
                 volume: dx * dx,
                 density,
             })?;
         }
-        HeatBoundary::MirroredTypeII => {
+        Treatment::VirtualTypeII(t) => {
             sim.add_plugin(&MirroredThermalLayers {
                 lo: DVec2::ZERO,
                 hi: DVec2::ONE,
                 dx,
-                layers: (p.support_dx - 1e-9).ceil() as usize,
+                layers: t
+                    .layers
+                    .unwrap_or_else(|| (p.support_dx - 1e-9).ceil() as usize),
                 wall_temperature: [p.t_bottom, p.t_walls, p.t_walls, p.t_walls],
                 density,
             })?;
         }
+        _ => unreachable!("checked: contour particles or mirrored ghosts"),
     }
     sim.add_plugin(&NeighbourPlugin {
         kernel,

@@ -33,7 +33,7 @@ fn csv_row(run: &RunLog<HeatPlate>, f: &Figures) -> String {
         "{},{},{},{},{},{:.5},{:.4},{:.4e},{:.4e},{:.5},{:.5},{:.5},{:.5}",
         p.n_p,
         p.kernel.name(),
-        p.boundary.name(),
+        p.walls().name(),
         run.counts().0,
         r.steps,
         f.steady_at.unwrap_or(f64::NAN),
@@ -82,7 +82,7 @@ pub(super) fn report_run(run: &RunLog<HeatPlate>, out: &mut Outputs) -> Result<(
                 p.n_p,
                 p.n_p,
                 p.kernel.name(),
-                p.boundary.name()
+                p.walls().name()
             ),
             points: &t_pts,
             range: Some((p.t_walls.min(p.t_bottom), p.t_walls.max(p.t_bottom))),
@@ -142,7 +142,7 @@ pub(super) fn sweep(scene: &Scene<HeatPlate>, study: &Study) -> Result<(), Failu
                 let p = HeatPlate {
                     n_p,
                     kernel,
-                    boundary,
+                    boundary: boundary.treatment(),
                     ..scene.case.clone()
                 };
                 let name = format!("{}-{}-{n_p}", boundary.name(), kernel.name());
@@ -238,7 +238,7 @@ pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failu
     let n_p = if quick { 20 } else { 50 };
     let p = HeatPlate {
         n_p,
-        boundary: HeatBoundary::MirroredTypeII,
+        boundary: HeatBoundary::MirroredTypeII.treatment(),
         ..base.case.clone()
     };
     let run = study

@@ -9,47 +9,29 @@ mod report;
 use crate::case::{Case, Check, Scene};
 use crate::failure::Failure;
 use crate::report::{Outputs, RunLog};
+use crate::settings::{FluidContext, FluidSettings, IntegratorChoice, TimeStep};
 use crate::study::Study;
+use crate::treatment::{self, Treatment};
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
-use sph_systems::fluid::{
-    DensityRates, FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel,
-    TimeStepping,
-};
+use sph_systems::fluid::{FluidParams, Integrator, PressureModel};
 use sph_systems::virtual_type_ii::{GhostValues, Side, VirtualTypeIIPlugin};
-use sph_systems::NeighbourPlugin;
 
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum InitialDensity {
-    /// rho0 everywhere: the fluid starts out of equilibrium and settles under gravity.
-    Uniform,
-    /// rho0 (1 + rho0 g (H - y) / B)^(1/gamma): the EOS pressure is hydrostatic from the start.
-    Hydrostatic,
-}
+pub use crate::settings::InitialDensity;
 
+/// Still water's scene parameters.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct StillWater {
+    /// Fluid particles across and up; the depth is H = ny dx.
     pub nx: usize,
     pub ny: usize,
+    /// Particle spacing, m.
     pub dx: f64,
-    pub support_dx: f64,
-    pub kernel: KernelKind,
-    pub layers: usize,
-    pub rho0: f64,
-    pub sound_speed: f64,
-    pub nu: f64,
-    pub gravity: f64,
-    pub pressure: PressureModel,
-    pub pressure_gradient: PressureGradient,
-    pub initial_density: InitialDensity,
-    pub walls: GhostValues,
-    pub density_diffusion: f64,
-    pub artificial_viscosity: f64,
-    pub integrator: Integrator,
-    pub cfl: f64,
-    pub adaptive_dt: bool,
+    /// `virtual_type_ii(values: imposed | mirrored, layers: Some(3))`: ghost layers on all four
+    /// sides (above the free surface too, as the paper).
+    pub boundary: Treatment,
+    pub fluid: FluidSettings,
 }
 
 impl Case for StillWater {
@@ -62,7 +44,7 @@ impl Case for StillWater {
         Some(include_str!("../../still-water.ron"))
     }
     fn validate(&self) -> Result<(), (String, String)> {
-        self.check().map_err(|(f, m)| (f.to_string(), m))
+        self.check()
     }
     fn build(scene: &Scene<Self>) -> SimResult<Simulation> {
         build(&scene.case, scene.dt, scene.stats_every)
@@ -82,10 +64,11 @@ impl Case for StillWater {
 }
 
 impl StillWater {
-    pub fn check(&self) -> Result<(), (&'static str, String)> {
+    /// Values that cannot work; errors name the field.
+    pub fn check(&self) -> Result<(), (String, String)> {
         if self.nx < 4 || self.ny < 4 || self.nx * self.ny > 4_000_000 {
             return Err((
-                "nx",
+                "nx".into(),
                 format!(
                     "nx and ny must be at least 4 (and nx ny at most 4e6), got {} x {}",
                     self.nx, self.ny
@@ -93,42 +76,40 @@ impl StillWater {
             ));
         }
         if !(self.dx > 0.0 && self.dx.is_finite()) {
-            return Err(("dx", format!("must be positive, got {}", self.dx)));
+            return Err(("dx".into(), format!("must be positive, got {}", self.dx)));
         }
-        if !(self.support_dx >= 1.0 && self.support_dx <= 6.0) {
+        self.boundary.check()?;
+        self.fluid.check()?;
+        let Treatment::VirtualTypeII(ghosts) = &self.boundary else {
+            return Err(self.boundary.refused(
+                "still water",
+                "virtual_type_ii(values: imposed | mirrored)",
+                "its walls are ghost layers around the tank",
+            ));
+        };
+        if ghosts.values == treatment::GhostValues::Adami || ghosts.lennard_jones.is_some() {
             return Err((
-                "support_dx",
-                format!("must be between 1 and 6 spacings, got {}", self.support_dx),
+                "boundary".into(),
+                "still water's ghosts take `values: imposed` or `mirrored`, without repulsion"
+                    .into(),
             ));
         }
-        if (self.layers as f64) < self.support_dx - 1e-9 {
+        if (self.layers() as f64) < self.fluid.support_dx - 1e-9 {
             return Err((
-                "layers",
+                "boundary.virtual_type_ii.layers".into(),
                 format!(
                     "{} layers of {} m do not cover the support radius {} m: wall particles would see a truncated kernel",
-                    self.layers,
+                    self.layers(),
                     self.dx,
-                    self.support_dx * self.dx
+                    self.fluid.support_dx * self.dx
                 ),
             ));
         }
-        for (f, v) in [("rho0", self.rho0), ("sound_speed", self.sound_speed)] {
-            if !(v > 0.0 && v.is_finite()) {
-                return Err((f, format!("must be positive, got {v}")));
-            }
-        }
-        for (f, v) in [
-            ("nu", self.nu),
-            ("gravity", self.gravity),
-            ("density_diffusion", self.density_diffusion),
-            ("artificial_viscosity", self.artificial_viscosity),
-        ] {
-            if !(v >= 0.0 && v.is_finite()) {
-                return Err((f, format!("must be zero or positive, got {v}")));
-            }
-        }
-        if !(self.cfl > 0.0 && self.cfl <= 1.0) {
-            return Err(("cfl", format!("must be in (0, 1], got {}", self.cfl)));
+        if self.fluid.free_surface.is_some() {
+            return Err((
+                "fluid.free_surface".into(),
+                "still water marks no free surface (its top layer of ghosts is the surface): set None".into(),
+            ));
         }
         Ok(())
     }
@@ -141,20 +122,59 @@ impl StillWater {
         self.nx as f64 * self.dx
     }
 
-    pub fn fluid(&self) -> FluidParams {
-        FluidParams {
-            rho0: self.rho0,
-            sound_speed: self.sound_speed,
-            gamma: 7,
-            nu: self.nu,
-            artificial_viscosity: self.artificial_viscosity,
-            wall_viscosity: 1.0,
-            density_diffusion: self.density_diffusion,
-            gravity: DVec2::new(0.0, -self.gravity),
-            pressure: self.pressure,
-            pressure_gradient: self.pressure_gradient,
-            surface: self.depth(),
+    /// |g|, m/s^2.
+    pub fn g(&self) -> f64 {
+        self.fluid.gravity().length()
+    }
+
+    /// Ghost layers: as the treatment gives them, or enough to cover the support.
+    pub fn layers(&self) -> usize {
+        match &self.boundary {
+            Treatment::VirtualTypeII(t) => t
+                .layers
+                .unwrap_or_else(|| (self.fluid.support_dx - 1e-9).ceil() as usize),
+            _ => 0,
         }
+    }
+
+    /// Where the ghosts' values come from (imposed: the paper's type II).
+    pub fn ghost_values(&self) -> GhostValues {
+        match &self.boundary {
+            Treatment::VirtualTypeII(t) if t.values == treatment::GhostValues::Mirrored => {
+                GhostValues::Mirrored
+            }
+            _ => GhostValues::Imposed,
+        }
+    }
+
+    /// The scene with ghosts of these values.
+    pub fn with_ghosts(&self, values: treatment::GhostValues) -> StillWater {
+        let mut p = self.clone();
+        if let Treatment::VirtualTypeII(t) = &mut p.boundary {
+            t.values = values;
+        }
+        p
+    }
+
+    /// What the fluid settings need to know of the scene (`auto`: the paper's Euler at the
+    /// fixed dt, checked against 0.4 of the bound).
+    pub fn context(&self, dt: f64, stats_every: u64) -> FluidContext {
+        FluidContext {
+            dx: self.dx,
+            domain: (DVec2::ZERO, DVec2::new(self.width(), self.depth())),
+            height: self.depth(),
+            surface: self.depth(),
+            flow_speed: (2.0 * self.g() * self.depth()).sqrt(),
+            dt,
+            auto_integrator: Integrator::Euler,
+            auto_time_step: TimeStep::Fixed { cfl: 0.4 },
+            stats_every,
+            fused_continuity: true,
+        }
+    }
+
+    pub fn fluid_params(&self) -> FluidParams {
+        self.fluid.params(&self.context(1.0, 1), 1.0)
     }
 }
 
@@ -164,70 +184,34 @@ impl StillWater {
 /// mirrored (MLS) ghost pressures, delta-SPH 0.1, artificial viscosity 0.1, symplectic stepping.
 /// All start from the hydrostatic density, so (a) and (b) differ in the pressure model only.
 pub fn study(base: &StillWater) -> Vec<(&'static str, StillWater)> {
-    let ordinary = StillWater {
-        pressure: PressureModel::Absolute,
-        initial_density: InitialDensity::Hydrostatic,
-        walls: GhostValues::Imposed,
-        density_diffusion: 0.0,
-        integrator: Integrator::Euler,
-        ..base.clone()
-    };
-    vec![
-        (
-            "a",
-            StillWater {
-                pressure: PressureModel::Modified,
-                ..ordinary.clone()
-            },
-        ),
-        ("b", ordinary.clone()),
-        (
-            "b2",
-            StillWater {
-                integrator: Integrator::Symplectic,
-                ..ordinary.clone()
-            },
-        ),
-        (
-            "c",
-            StillWater {
-                walls: GhostValues::Mirrored,
-                density_diffusion: 0.1,
-                artificial_viscosity: 0.1,
-                integrator: Integrator::Symplectic,
-                ..ordinary
-            },
-        ),
-    ]
+    let mut ordinary = base.with_ghosts(treatment::GhostValues::Imposed);
+    ordinary.fluid.pressure = PressureModel::Absolute;
+    ordinary.fluid.initial_density = InitialDensity::Hydrostatic;
+    ordinary.fluid.density_diffusion = 0.0;
+    ordinary.fluid.integrator = IntegratorChoice::Euler;
+    let mut a = ordinary.clone();
+    a.fluid.pressure = PressureModel::Modified;
+    let mut b2 = ordinary.clone();
+    b2.fluid.integrator = IntegratorChoice::Symplectic;
+    let mut c = ordinary.with_ghosts(treatment::GhostValues::Mirrored);
+    c.fluid.density_diffusion = 0.1;
+    c.fluid.artificial_viscosity = 0.1;
+    c.fluid.integrator = IntegratorChoice::Symplectic;
+    vec![("a", a), ("b", ordinary), ("b2", b2), ("c", c)]
 }
 
 /// Build the tank; the figures go to the stats every `stats_every` steps.
 pub fn build(p: &StillWater, dt: f64, stats_every: u64) -> SimResult<Simulation> {
     p.check().map_err(|(f, m)| SimError::config(f, m))?;
     let mut sim = Simulation::new();
-    sim.clock_mut().dt = dt;
-    let fluid = p.fluid();
-    let kernel = Kernel::with_support(p.kernel, p.support_dx * p.dx);
-    let (lo, hi) = (DVec2::ZERO, DVec2::new(p.width(), p.depth()));
-    let plugin = FluidPlugin {
-        params: fluid,
-        integrator: p.integrator,
-        stepping: TimeStepping {
-            cfl: p.cfl,
-            adaptive: p.adaptive_dt,
-            dt: sim.clock().dt,
-        },
-        domain: (lo, hi),
-        cspm_density_every: 0,
-        density_rates: DensityRates::Fused,
-    };
+    let ctx = p.context(dt, stats_every);
+    let plugin = p.fluid.plugin(&ctx, 1.0);
+    let fluid = plugin.params;
+    let (lo, hi) = ctx.domain;
     for j in 0..p.ny {
         for i in 0..p.nx {
             let x = DVec2::new((i as f64 + 0.5) * p.dx, (j as f64 + 0.5) * p.dx);
-            let rho = match p.initial_density {
-                InitialDensity::Uniform => p.rho0,
-                InitialDensity::Hydrostatic => fluid.hydrostatic_density(x.y),
-            };
+            let rho = p.fluid.initial_density(&fluid, p.depth() - x.y);
             let e = plugin.spawn(&mut sim.world, x, DVec2::ZERO, rho, rho * p.dx * p.dx);
             sim.world.insert_one(e, Origin(x)).expect("just spawned");
         }
@@ -236,17 +220,12 @@ pub fn build(p: &StillWater, dt: f64, stats_every: u64) -> SimResult<Simulation>
         lo,
         hi,
         dx: p.dx,
-        layers: p.layers,
+        layers: p.layers(),
         sides: [Side::Wall, Side::Wall, Side::FreeSurface, Side::Wall],
-        values: p.walls,
+        values: p.ghost_values(),
         fluid,
     })?;
-    sim.add_plugin(&NeighbourPlugin {
-        kernel,
-        static_particles: false,
-        skin: 0.2,
-    })?;
-    sim.add_plugin(&plugin)?;
+    p.fluid.add_to(&mut sim, &plugin, &ctx)?;
     sim.add_system(
         Stage::Diagnostics,
         StillWaterStats {
@@ -274,15 +253,15 @@ pub struct StillWaterFigures {
 
 /// The absolute (gauge) pressure of a fluid particle: the modified model stores P_mod.
 pub fn absolute_pressure(p: &StillWater, y: f64, stored: f64) -> f64 {
-    let f = p.fluid();
-    match p.pressure {
+    let f = p.fluid_params();
+    match p.fluid.pressure {
         PressureModel::Absolute => stored,
         PressureModel::Modified => stored + f.eos(f.hydrostatic_density(y)),
     }
 }
 
 pub fn figures(p: &StillWater, world: &World) -> StillWaterFigures {
-    let rho_g = p.rho0 * p.gravity;
+    let rho_g = p.fluid.rho0 * p.g();
     let mut fig = StillWaterFigures::default();
     let (mut sq, mut n) = (0.0, 0usize);
     let (mut bottom_p, mut bottom_ref) = (0.0, 0.0);

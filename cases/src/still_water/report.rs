@@ -39,15 +39,15 @@ fn csv_row(f: &Finished) -> String {
     let r = &f.run.record;
     let fig = figures(p, &f.run.world);
     let kinds = count_kinds(&f.run.world);
-    let rho_g_h = p.rho0 * p.gravity * p.depth();
+    let rho_g_h = p.fluid.rho0 * p.g() * p.depth();
     format!(
         "{},{},{:?},{:?},{:?},{},{},{},{},{:.4},{:.3},{:.4e},{:.4e},{:.4e},{:.4e},{:.4e},{:.4e},{:.4e},{:.4e},{:.4e}",
         f.label,
         r.diverged_at_step.map_or(String::new(), |s| s.to_string()),
-        p.pressure,
-        p.initial_density,
-        p.walls,
-        p.density_diffusion,
+        p.fluid.pressure,
+        p.fluid.initial_density,
+        p.ghost_values(),
+        p.fluid.density_diffusion,
         kinds[1],
         kinds[3],
         r.steps,
@@ -57,7 +57,7 @@ fn csv_row(f: &Finished) -> String {
         fig.max_displacement,
         fig.max_displacement / p.dx,
         fig.max_speed,
-        fig.max_speed / (p.gravity * p.depth()).sqrt(),
+        fig.max_speed / (p.g() * p.depth()).sqrt(),
         fig.p_bottom_rel_error,
         fig.p_rms_error,
         fig.p_rms_error / rho_g_h,
@@ -69,14 +69,14 @@ fn csv_row(f: &Finished) -> String {
 fn print_figures(f: &Finished) {
     let p = f.run.params();
     let fig = figures(p, &f.run.world);
-    let rho_g_h = p.rho0 * p.gravity * p.depth();
+    let rho_g_h = p.fluid.rho0 * p.g() * p.depth();
     println!(
         "  [{}] max displacement {:.3e} m ({:.3e} dx), max speed {:.3e} m/s ({:.3e} sqrt(gH)), bottom pressure {:+.3} %, RMS pressure error {:.3e} Pa ({:.3} % of rho g H)",
         f.label,
         fig.max_displacement,
         fig.max_displacement / p.dx,
         fig.max_speed,
-        fig.max_speed / (p.gravity * p.depth()).sqrt(),
+        fig.max_speed / (p.g() * p.depth()).sqrt(),
         100.0 * fig.p_bottom_rel_error,
         fig.p_rms_error,
         100.0 * fig.p_rms_error / rho_g_h
@@ -100,7 +100,7 @@ fn plots(runs: &[Finished], out: &mut Outputs) -> Result<(), Failure> {
             points: h.iter().map(|&(t, d, _)| (t, d / dx)).collect(),
             style: SeriesStyle::Line,
         });
-        let sgh = (p.gravity * p.depth()).sqrt();
+        let sgh = (p.g() * p.depth()).sqrt();
         drift.push(Series {
             name: format!("{}: largest speed / sqrt(gH)", f.label),
             points: h.iter().map(|&(t, _, s)| (t, s / sgh)).collect(),
@@ -131,7 +131,10 @@ fn plots(runs: &[Finished], out: &mut Outputs) -> Result<(), Failure> {
     let p0 = runs[0].run.params();
     let mut series = vec![Series {
         name: "hydrostatics, rho g (H - y)".into(),
-        points: vec![(p0.rho0 * p0.gravity * p0.depth(), 0.0), (0.0, p0.depth())],
+        points: vec![
+            (p0.fluid.rho0 * p0.g() * p0.depth(), 0.0),
+            (0.0, p0.depth()),
+        ],
         style: SeriesStyle::Line,
     }];
     // A diverged run's pressures span orders of magnitude and would hide the others.
@@ -242,14 +245,13 @@ pub(super) fn bench(scene: &Scene<StillWater>, steps: u64) -> Vec<Scene<StillWat
 /// particles must stay at rest and the pressure must be rho0 g (H - y).
 pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failure> {
     let mut base = crate::builtin::<StillWater>();
-    let mut p = base.case.clone();
     // The ordinary formulation made stable (the study's run (c)): it moves, so its figures
     // say something; the modified pressure holds every particle at rest to the last bit.
-    p.pressure = PressureModel::Absolute;
-    p.walls = GhostValues::Mirrored;
-    p.density_diffusion = 0.1;
-    p.artificial_viscosity = 0.1;
-    p.integrator = sph_systems::fluid::Integrator::Symplectic;
+    let mut p = super::study(&base.case)
+        .into_iter()
+        .find(|(tag, _)| *tag == "c")
+        .expect("the study's run (c)")
+        .1;
     if quick {
         p.nx = 20;
         p.ny = 20;
@@ -260,7 +262,7 @@ pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failu
     let run = study.run(&base.with(p), "validate-still-water")?.log;
     let fig = figures(run.params(), &run.world);
     let p = run.params();
-    let rho_g_h = p.rho0 * p.gravity * p.depth();
+    let rho_g_h = p.fluid.rho0 * p.g() * p.depth();
     Ok(vec![
         Check {
             case: "still-water".into(),
@@ -291,26 +293,30 @@ pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failu
 
 /// The run in words, for legends and the CSV's label column.
 fn label_of(p: &StillWater) -> String {
-    let pressure = match p.pressure {
+    let pressure = match p.fluid.pressure {
         PressureModel::Modified => "modified pressure",
         PressureModel::Absolute => "absolute pressure",
     };
-    let init = match p.initial_density {
+    let init = match p.fluid.initial_density {
         InitialDensity::Uniform => "uniform start",
         InitialDensity::Hydrostatic => "hydrostatic start",
     };
-    let walls = match p.walls {
+    let walls = match p.ghost_values() {
         GhostValues::Imposed => "imposed ghosts",
         GhostValues::Mirrored => "mirrored ghosts",
     };
-    let diffusion = if p.density_diffusion > 0.0 {
-        format!("delta-SPH {}", p.density_diffusion)
+    let diffusion = if p.fluid.density_diffusion > 0.0 {
+        format!("delta-SPH {}", p.fluid.density_diffusion)
     } else {
         "no density diffusion".into()
     };
     // No commas: the label is a CSV column.
     format!(
         "{pressure} / {init} / {walls} / {diffusion} / {}",
-        p.integrator.name().replace('_', " ")
+        p.fluid
+            .integrator
+            .resolve(sph_systems::fluid::Integrator::Euler)
+            .name()
+            .replace('_', " ")
     )
 }
