@@ -95,6 +95,10 @@ fn list(registry: &Registry) {
         println!("  {how:<14} {}", e.about);
     }
     println!("Examples of scene files are in cases/examples/.");
+    println!("Boundary treatments (a scene's `boundary`; a case refuses one it cannot build yet):");
+    for (name, about) in sph_cases::treatment::TREATMENTS {
+        println!("  {name:<16} {about}");
+    }
 }
 
 fn main() -> ExitCode {

@@ -3,21 +3,21 @@
 //! A square cavity of side L filled with n x n fluid particles on the lattice ((i + 1/2) dx,
 //! (j + 1/2) dx), dx = L / n, at rest at t = 0; the lid (y = L) moves at U = Re nu / L in +x.
 //! Two wall treatments (`boundary`):
-//! - `lennard_jones` (the paper's): virtual type I particles on the contour, `wall_spacing_dx`
-//!   dx apart (0.5: the paper's 80 per wall at n = 40), the lid's carrying U; they repel fluid
-//!   particles closer than r0 with the Lennard-Jones force (n1 = 12, n2 = 4, strength D) and enter
-//!   the viscous term with their velocity (no slip). Each stands for a strip of the wall of
-//!   length `wall_spacing_dx` dx and thickness dx.
-//! - `no_slip_ghosts`: layers of fixed ghost particles on the lattice outside the walls with
-//!   Adami et al.'s (2012) extrapolated values: v_g = 2 v_wall - (Shepard average of the fluid
-//!   velocity around the ghost), and the fluid's Shepard-averaged pressure (or, with
-//!   `ghost_extrapolation: mirror`, the fluid's values at the ghost's mirror image). The kernel
-//!   is then complete up to the wall, and the wall pressure keeps the fluid in. These runs use
-//!   their own, wider kernel (`ghost_h_dx`, 1.5), semi-implicit Euler (`integrator: auto`) and
-//!   CFL factor (`ghost_cfl`, 0.8).
+//! - `virtual_type_i(spacing_dx: 0.5, lennard_jones: Some(...))` (the paper's): particles on the
+//!   contour, `spacing_dx` dx apart (0.5: the paper's 80 per wall at n = 40), the lid's carrying
+//!   U; they repel fluid particles closer than r0 with the Lennard-Jones force (n1 = 12, n2 = 4,
+//!   strength D) and enter the viscous term with their velocity (no slip). Each stands for a
+//!   strip of the wall of length `spacing_dx` dx and thickness dx.
+//! - `virtual_type_ii(values: adami | mirrored)`: layers of fixed ghost particles on the lattice
+//!   outside the walls with Adami et al.'s (2012) extrapolated values: v_g = 2 v_wall - (Shepard
+//!   average of the fluid velocity around the ghost), and the fluid's Shepard-averaged pressure
+//!   (or, with `mirrored`, the fluid's values at the ghost's mirror image). The kernel is then
+//!   complete up to the wall, and the wall pressure keeps the fluid in. The studies run them with
+//!   a wider kernel (h = 1.5 dx) and summation density ([`with_treatment`]); `auto` stepping is
+//!   semi-implicit Euler at 0.8 of the bound.
 //!
 //! "Radius of the domain of influence 1.25 dx" (the paper): read as the smoothing length,
-//! h = 1.25 dx (`h_dx`). Read as the support radius of the Gaussian truncated at 3h, it would
+//! h = 1.25 dx (`support_dx: 3.75` for the Gaussian). Read as the support radius of the Gaussian truncated at 3h, it would
 //! give h = 0.42 dx and only the 4 nearest lattice neighbours inside the support, too few for
 //! any SPH sum (the density of a lattice particle would be 70 % of rho0); h = 1.25 dx is also the
 //! usual choice in the SPH literature (h/dx of 1.2 to 1.33), and the Gaussian then reaches 3h =

@@ -477,7 +477,11 @@ pub(super) fn bench(scene: &Scene<Cavity>, steps: u64) -> Vec<Scene<Cavity>> {
 
 /// `sph validate`: the no-slip ghost walls at Re = 100 against Ghia et al. (the better
 /// treatment: the paper's Lennard-Jones walls are not within a tolerance worth checking at a
-/// reduced size), to steady state.
+/// reduced size), to steady state. Measured (`sph validate [--quick]`): 20 x 20: largest
+/// centreline deviation 0.085 U, vortex centre 0.025 L from Ghia's; 40 x 40: 0.014 U, 0.011 L
+/// (the Lennard-Jones walls at 40 x 40: 0.053 U, docs/validation/cavity.md). The tolerances
+/// keep a margin of 20 to 80 % over those at each size; the error halves and more from 20 to
+/// 40 particles a side, so a broken treatment shows.
 pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failure> {
     let base = crate::builtin::<Cavity>();
     let n = if quick { 20 } else { 40 };
@@ -493,7 +497,7 @@ pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failu
     let f = &j.figures;
     let g = ghia_vortex();
     let err = f.errors.u_max.max(f.errors.v_max);
-    let tol = if quick { 0.1 } else { 0.05 };
+    let (tol, centre_tol) = if quick { (0.1, 0.035) } else { (0.025, 0.02) };
     let centre = (f.vortex - g).length();
     Ok(vec![
         Check {
@@ -509,8 +513,8 @@ pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failu
             figure: "primary vortex centre, distance from Ghia's (/ L)".into(),
             reference: format!("({:.4}, {:.4})", g.x, g.y),
             value: centre,
-            tolerance: "<= 0.03".into(),
-            pass: centre <= 0.03,
+            tolerance: format!("<= {centre_tol}"),
+            pass: centre <= centre_tol,
         },
         Check {
             case: "cavity".into(),

@@ -231,8 +231,13 @@ pub(super) fn bench(scene: &Scene<HeatPlate>) -> Vec<Scene<HeatPlate>> {
 }
 
 /// `sph validate`: the plate with mirrored ghost layers to steady state, against the series
-/// solution. The tolerances are the measured errors of that run with a margin of about 50 %
-/// (the errors are deterministic: a change of the method moves them by more than that).
+/// solution. Measured (`sph validate [--quick]`): 20 x 20: RMS 0.0143 degC, interior max
+/// 0.0093 degC, steady at 0.457 s; 50 x 50: 0.0061, 0.0068 degC, 0.455 s. The tolerances keep
+/// a margin of about 40 % over those (the runs are deterministic); the paper's type I line at
+/// 50 x 50 errs by 1.34 degC RMS and 3.11 degC inside, a hundred times more, so a treatment
+/// that lost its mirrored values could not pass. The steady-state time is the paper's 0.431 s
+/// within 0.05 s: this stopping rule (max |dT/dt| < 0.1 degC/s) reaches it at 0.455 s at every
+/// size, 6 % later than the paper's run.
 pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failure> {
     let base = crate::builtin::<HeatPlate>();
     let n_p = if quick { 20 } else { 50 };
@@ -245,9 +250,7 @@ pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failu
         .run(&base.with(p), &format!("validate-heat-plate-{n_p}"))?
         .log;
     let f = figures(&run);
-    // Measured: n_p = 20: rms 0.0153, interior max 0.0164, steady at 0.450 s; n_p = 50: rms
-    // 0.0061, interior max 0.0068, steady at 0.455 s.
-    let (rms_tol, interior_tol) = if quick { (0.025, 0.025) } else { (0.01, 0.01) };
+    let (rms_tol, interior_tol) = if quick { (0.02, 0.015) } else { (0.01, 0.01) };
     let steady = f.steady_at.unwrap_or(f64::NAN);
     Ok(vec![
         Check {

@@ -241,8 +241,13 @@ pub(super) fn bench(scene: &Scene<StillWater>, steps: u64) -> Vec<Scene<StillWat
         .collect()
 }
 
-/// `sph validate`: the paper's tank with its modified pressure, against hydrostatics: the
-/// particles must stay at rest and the pressure must be rho0 g (H - y).
+/// `sph validate`: the tank with the ordinary formulation made stable (the study's run (c)),
+/// against hydrostatics: the particles must stay at rest and the pressure must be rho0 g (H -
+/// y). Measured (`sph validate [--quick]`): 20 x 20 to 0.5 s: bottom pressure +0.21 %, RMS error
+/// 0.083 % of rho0 g H, largest displacement 4e-4 dx; 50 x 50 to 2 s: +0.22 %, 0.062 %, 1.7e-3
+/// dx. The tolerances (1 %, 0.5 %, 0.05 dx) leave a margin of 5 to 30 times; the same tank
+/// without the stabilisation (runs (b), (b2)) leaves hydrostatics by far more
+/// (docs/validation/still-water.md).
 pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failure> {
     let mut base = crate::builtin::<StillWater>();
     // The ordinary formulation made stable (the study's run (c)): it moves, so its figures
@@ -269,24 +274,24 @@ pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failu
             figure: "bottom-row pressure against rho0 g (H - y), relative".into(),
             reference: "0 (hydrostatics)".into(),
             value: fig.p_bottom_rel_error,
-            tolerance: "|value| <= 0.05".into(),
-            pass: fig.p_bottom_rel_error.abs() <= 0.05,
+            tolerance: "|value| <= 0.01".into(),
+            pass: fig.p_bottom_rel_error.abs() <= 0.01,
         },
         Check {
             case: "still-water".into(),
             figure: "RMS pressure error / (rho0 g H)".into(),
             reference: "0 (hydrostatics)".into(),
             value: fig.p_rms_error / rho_g_h,
-            tolerance: "<= 0.05".into(),
-            pass: fig.p_rms_error / rho_g_h <= 0.05,
+            tolerance: "<= 0.005".into(),
+            pass: fig.p_rms_error / rho_g_h <= 0.005,
         },
         Check {
             case: "still-water".into(),
             figure: "largest displacement / dx".into(),
             reference: "0 (at rest)".into(),
             value: fig.max_displacement / p.dx,
-            tolerance: "<= 0.5".into(),
-            pass: fig.max_displacement / p.dx <= 0.5,
+            tolerance: "<= 0.05".into(),
+            pass: fig.max_displacement / p.dx <= 0.05,
         },
     ])
 }
