@@ -67,7 +67,7 @@ macro_rules! logged_vec2 {
                 out.push(self.0.y);
             }
             fn read(values: &[f64]) -> Self {
-                $t(glam::DVec2::new(values[0], values[1]))
+                $t($crate::prelude::DVec2::new(values[0], values[1]))
             }
         }
     };

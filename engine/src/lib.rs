@@ -18,25 +18,28 @@
 //! assert_eq!(sim.clock().step, 1);
 //! ```
 
+pub mod cell_grid;
 pub mod components;
 pub mod error;
 pub mod frame;
 pub mod kernels;
 pub mod log;
-pub mod neighbours;
 pub mod registry;
 pub mod resources;
 pub mod scene;
 pub mod schedule;
 pub mod simulation;
 
+// old path, kept until cases/ and tools/ move
+pub use cell_grid as neighbours;
+
 /// The names most code needs.
 pub mod prelude {
+    pub use crate::cell_grid::{CellGrid, NeighbourList};
     pub use crate::components::*;
     pub use crate::error::{SimError, SimResult};
     pub use crate::frame::ParticleFrame;
     pub use crate::kernels::{Kernel, KernelKind};
-    pub use crate::neighbours::{CellGrid, NeighbourList};
     pub use crate::registry::{ComponentRegistry, Snapshot};
     pub use crate::resources::Resources;
     pub use crate::schedule::{system, Stage, System};

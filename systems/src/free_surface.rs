@@ -5,14 +5,14 @@
 //!
 //! falls below a threshold (about 2 inside a full 2D support, about 1 on a flat surface;
 //! Lee et al. 2008 use 1.5). Walls as planes cut the support too but are no free surface: the
-//! sum runs over the wall images where there are some ([`crate::wall_images`]); without them a
+//! sum runs over the wall images where there are some ([`crate::boundary::wall_images`]); without them a
 //! particle at a plane wall is marked. Where the scene asks, P = 0 (the paper's dam break) or
 //! P >= 0 is imposed on the marked particles.
 
 use crate::neighbours::NeighbourState;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use sph_engine::neighbours::CHUNK;
+use sph_engine::cell_grid::CHUNK;
 use sph_engine::prelude::*;
 
 /// What the marking does to the pressure of a marked particle.

@@ -9,7 +9,7 @@
 
 use crate::neighbours::NeighbourState;
 use rayon::prelude::*;
-use sph_engine::neighbours::CHUNK;
+use sph_engine::cell_grid::CHUNK;
 use sph_engine::prelude::*;
 
 /// Laplacian weights in compressed rows, for the particles whose temperature evolves.

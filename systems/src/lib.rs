@@ -2,31 +2,35 @@
 //!
 //! The physics systems and boundary plugins of the SPH engine. Each module holds one concept:
 //! a system (something that runs in a stage each step) and the plugin that sets it up.
+//!
+//! - the neighbour search ([`neighbours`]), the wall images it carries ([`images`]) and the
+//!   driver every pair loop runs through ([`pair_sum`]);
+//! - the physics: the fluid ([`fluid`]), heat conduction ([`heat`]), free-surface detection,
+//!   density corrections and the background pressure;
+//! - the boundary treatments ([`boundary`]);
+//! - a small linear-algebra module ([`linalg`]).
 
 pub mod background_pressure;
-pub mod dynamic_boundary;
+pub mod boundary;
 pub mod fluid;
 pub mod free_surface;
-pub mod geometric_reflection;
-pub mod ghost_node_density;
 pub mod heat;
-pub mod lennard_jones;
-pub mod mirrored_thermal;
-pub mod motion;
+pub mod images;
+pub mod linalg;
 pub mod neighbours;
-pub mod no_slip_walls;
-pub mod periodic;
 pub mod shepard;
 pub mod summation_density;
-pub mod virtual_type_i;
-pub mod virtual_type_ii;
-pub mod wall_images;
-pub mod walls;
 
+// old path, kept until cases/ and tools/ move
+pub use boundary::{
+    dynamic_boundary, geometric_reflection, ghost_node_density, lennard_jones, mirrored_thermal,
+    motion, no_slip_walls, periodic, virtual_type_i, virtual_type_ii, wall_images, walls,
+};
+
+pub use boundary::lennard_jones::{LennardJones, LennardJonesPlugin};
+pub use boundary::mirrored_thermal::MirroredThermalLayers;
+pub use boundary::no_slip_walls::NoSlipWallPlugin;
+pub use boundary::virtual_type_i::{ContourSegment, VirtualTypeIPlugin};
 pub use heat::HeatPlugin;
-pub use lennard_jones::{LennardJones, LennardJonesPlugin};
-pub use mirrored_thermal::MirroredThermalLayers;
 pub use neighbours::{NeighbourPlugin, NeighbourState};
-pub use no_slip_walls::NoSlipWallPlugin;
 pub use shepard::ShepardFilter;
-pub use virtual_type_i::{ContourSegment, VirtualTypeIPlugin};

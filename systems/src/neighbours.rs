@@ -1,8 +1,8 @@
 //! The Neighbours stage: number the particles (the frame) and build their neighbour lists.
 
 use rayon::prelude::*;
+use sph_engine::cell_grid::{CellGrid, NeighbourList, Periodicity};
 use sph_engine::frame::ParticleFrame;
-use sph_engine::neighbours::{CellGrid, NeighbourList, Periodicity};
 use sph_engine::prelude::*;
 
 /// The frame and neighbour lists of the current step, shared by every pair loop.
@@ -17,8 +17,8 @@ pub struct NeighbourState {
     /// The kernel the pair factors are evaluated with.
     pub kernel: Kernel,
     /// Mirror images across wall planes, per particle (empty without such walls); rebuilt
-    /// each step by [`crate::wall_images::WallImageBuilder`].
-    pub images: crate::wall_images::ImagePairs,
+    /// each step by [`crate::boundary::wall_images::WallImageBuilder`].
+    pub images: crate::images::ImagePairs,
     /// Periodic directions (none for most scenes): pair differences use the minimum image.
     pub periodicity: Periodicity,
     /// The kernel support (the lists may hold pairs beyond it: the skin).

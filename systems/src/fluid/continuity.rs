@@ -9,7 +9,7 @@
 use super::params::FluidParams;
 use crate::neighbours::NeighbourState;
 use rayon::prelude::*;
-use sph_engine::neighbours::CHUNK;
+use sph_engine::cell_grid::CHUNK;
 use sph_engine::prelude::*;
 
 /// The continuity terms of one pair, shared by this system and the momentum loop (which can

@@ -16,7 +16,7 @@
 use super::momentum::cspm_gradient;
 use crate::neighbours::NeighbourState;
 use rayon::prelude::*;
-use sph_engine::neighbours::CHUNK;
+use sph_engine::cell_grid::CHUNK;
 use sph_engine::prelude::*;
 
 pub struct CspmDensity {

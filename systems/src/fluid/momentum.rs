@@ -9,7 +9,7 @@ use super::lanes::{Mask, L2};
 use super::params::{FluidParams, PressureGradient};
 use crate::neighbours::NeighbourState;
 use rayon::prelude::*;
-use sph_engine::neighbours::CHUNK;
+use sph_engine::cell_grid::CHUNK;
 use sph_engine::prelude::*;
 
 /// max_a |h v_ab . x_ab / (r^2 + eta^2)| of the last momentum pass, for the CFL condition.
@@ -315,7 +315,7 @@ fn row_sums_lanes<const WALL_FACTOR: bool, const DIFFUSION: bool, const CUBIC: b
     if let [p] = chunks.remainder() {
         acc.pair2::<WALL_FACTOR, DIFFUSION, CUBIC>(input(p), LaneInput::null(ctx.na));
     }
-    let image = |im: &crate::wall_images::Image| {
+    let image = |im: &crate::images::Image| {
         let b = &nb[im.b as usize];
         LaneInput::new(b, im.delta, im.f, im.velocity(b.v))
     };

@@ -6,63 +6,16 @@
 //! of the fluid itself holds the fluid off the wall. Geometric reflection keeps the particles
 //! inside; the images make the sums at the wall right.
 //!
-//! Built each step (BoundaryPre) into [`NeighbourState::images`]; every pair loop adds the
-//! image terms of its row after the real ones (no image: nothing to add).
+//! Built each step (BoundaryPre) into [`NeighbourState::images`] ([`crate::images`]); the pair
+//! loops that take images add the image terms of a row after the real ones
+//! ([`crate::pair_sum`] says which do).
 
+use crate::boundary::walls::{NearWalls, Segment, Walls};
+use crate::images::{Image, ImagePairs};
 use crate::neighbours::NeighbourState;
-use crate::walls::{NearWalls, Segment, Walls};
 use rayon::prelude::*;
-use sph_engine::neighbours::CHUNK;
+use sph_engine::cell_grid::CHUNK;
 use sph_engine::prelude::*;
-
-/// One image neighbour of a particle.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Image {
-    /// The particle imaged (frame index).
-    pub b: u32,
-    /// x_a - x_b' (from the image to the particle).
-    pub delta: DVec2,
-    /// F = (dW/dr)/r at |delta| (W, which only the CSPM density needs, it takes from |delta|).
-    pub f: f64,
-    /// The reflection (row-major 2x2) that maps b's velocity to its image's.
-    pub reflect: [f64; 4],
-}
-
-impl Image {
-    /// The image's velocity for b's velocity `v`.
-    #[inline]
-    pub fn velocity(&self, v: DVec2) -> DVec2 {
-        let r = &self.reflect;
-        DVec2::new(r[0] * v.x + r[1] * v.y, r[2] * v.x + r[3] * v.y)
-    }
-}
-
-/// Image neighbours per particle, in frame order (CSR). Empty when no walls make images.
-#[derive(Clone, Debug, Default)]
-pub struct ImagePairs {
-    pub offsets: Vec<u32>,
-    pub items: Vec<Image>,
-}
-
-impl ImagePairs {
-    /// The images seen by particle `a` (none if the table is empty).
-    #[inline]
-    pub fn of(&self, a: usize) -> &[Image] {
-        if a + 1 < self.offsets.len() {
-            &self.items[self.offsets[a] as usize..self.offsets[a + 1] as usize]
-        } else {
-            &[]
-        }
-    }
-
-    pub fn len(&self) -> usize {
-        self.items.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.items.is_empty()
-    }
-}
 
 /// The reflection matrix I - 2 n n^T.
 fn reflection(n: DVec2) -> [f64; 4] {

@@ -1,4 +1,4 @@
-//! Neighbour search: a cell-linked list built by counting sort, queried in parallel.
+//! The cell grid: a cell-linked list built by counting sort, and the neighbour lists it gives.
 //!
 //! Cells are at least the search radius wide (squares on an open grid), so every neighbour of a
 //! particle lies in its own cell or one of the eight around it. After a stable counting sort by

@@ -20,13 +20,14 @@
 //! of the Tait part).
 
 use crate::background_pressure::BackgroundPressure;
+use crate::boundary::ghost_lattice::{GhostLattice, LatticeGhost};
+use crate::boundary::lennard_jones::{LennardJones, LennardJonesPlugin, Repulsive};
+use crate::boundary::mls::mls_weights;
 use crate::fluid::FluidParams;
-use crate::lennard_jones::{LennardJones, LennardJonesPlugin, Repulsive};
 use crate::neighbours::NeighbourState;
-use crate::virtual_type_ii::mls_weights;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use sph_engine::neighbours::CHUNK;
+use sph_engine::cell_grid::CHUNK;
 use sph_engine::prelude::*;
 
 /// Where a ghost takes the fluid's values from.
@@ -70,33 +71,26 @@ pub struct NoSlipWallPlugin {
 }
 
 impl NoSlipWallPlugin {
+    /// The lattice the ghosts are placed on.
+    pub fn lattice(&self) -> GhostLattice {
+        GhostLattice {
+            lo: self.lo,
+            hi: self.hi,
+            dx: self.dx,
+            layers: self.layers,
+        }
+    }
+
     /// (position, wall velocity) of every ghost.
     pub fn ghosts(&self) -> Vec<(DVec2, DVec2)> {
-        let nx = ((self.hi.x - self.lo.x) / self.dx).round() as i64;
-        let ny = ((self.hi.y - self.lo.y) / self.dx).round() as i64;
-        let l = self.layers as i64;
-        let [bottom, right, top, left] = self.velocity;
-        let mut out = Vec::new();
-        for j in -l..ny + l {
-            for i in -l..nx + l {
-                if (0..nx).contains(&i) && (0..ny).contains(&j) {
-                    continue;
-                }
-                let p =
-                    self.lo + DVec2::new((i as f64 + 0.5) * self.dx, (j as f64 + 0.5) * self.dx);
-                let v = if i < 0 {
-                    left
-                } else if i >= nx {
-                    right
-                } else if j >= ny {
-                    top
-                } else {
-                    bottom
-                };
-                out.push((p, v));
-            }
-        }
-        out
+        let lattice = self.lattice();
+        // A corner ghost belongs to its side wall.
+        let wall = |g: &LatticeGhost| g.beyond_x.or(g.beyond_y).expect("a ghost is beyond a side");
+        lattice
+            .ghosts()
+            .iter()
+            .map(|g| (g.position, self.velocity[wall(g) as usize]))
+            .collect()
     }
 }
 
@@ -105,12 +99,7 @@ impl Plugin for NoSlipWallPlugin {
         "no_slip_walls"
     }
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
-        if self.layers == 0 || !(self.dx > 0.0) {
-            return Err(SimError::config(
-                "layers",
-                "no-slip walls need layers >= 1 and dx > 0",
-            ));
-        }
+        self.lattice().check("no-slip walls")?;
         sim.registry_mut().register::<WallVelocity>();
         let rho0 = self.fluid.rho0;
         let first_layer = |p: DVec2| {

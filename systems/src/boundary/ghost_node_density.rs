@@ -12,11 +12,11 @@
 //! Shepard average at the ghost node is taken; with no fluid near, rho0. As for the continuity
 //! walls, the density never falls below rho0, so that the walls cannot pull fluid.
 
-use crate::motion::{Motions, PrescribedMotion};
+use crate::boundary::mls::{mls_extrapolation_weights, near_terms};
+use crate::boundary::motion::{Motions, PrescribedMotion};
 use crate::neighbours::NeighbourState;
-use crate::virtual_type_ii::{mls_extrapolation_weights, near_terms};
 use rayon::prelude::*;
-use sph_engine::neighbours::CHUNK;
+use sph_engine::cell_grid::CHUNK;
 use sph_engine::prelude::*;
 
 /// Where a modified dynamic boundary particle's ghost node rests (it moves rigidly with the

@@ -2,7 +2,7 @@
 //! particles in the domain). Positions wrap after each step and the neighbour search sees across
 //! the seam through wrapped cell indices: no particle is copied, however wide the domain.
 
-use sph_engine::neighbours::Periodicity;
+use sph_engine::cell_grid::Periodicity;
 use sph_engine::prelude::*;
 
 /// Wraps every position into the periodic domain (BoundaryPost).

@@ -8,7 +8,7 @@
 //! as far as it then was from the nearest wall (its clearance): particles in the bulk are tested
 //! once in hundreds of steps, and the result is the same as testing every particle every step.
 
-use crate::walls::{Segment, Walls};
+use crate::boundary::walls::{Segment, Walls};
 use sph_engine::prelude::*;
 
 /// The most reflections of one particle in one step; beyond it the particle is put back where
@@ -20,7 +20,7 @@ pub struct GeometricReflectionPlugin {
     /// Coefficient of restitution CR in [0, 1] (1: elastic, the paper's).
     pub restitution: f64,
     /// Complete the kernel support at the walls with mirror images of the fluid
-    /// ([`crate::wall_images`]); without them the support is cut at every wall, as in the paper.
+    /// ([`crate::boundary::wall_images`]); without them the support is cut at every wall, as in the paper.
     pub images: bool,
 }
 
@@ -39,7 +39,7 @@ impl Plugin for GeometricReflectionPlugin {
         if self.images {
             sim.add_system(
                 Stage::BoundaryPre,
-                crate::wall_images::WallImageBuilder::new(),
+                crate::boundary::wall_images::WallImageBuilder::new(),
             );
         }
         sim.add_system(Stage::BoundaryForces, PathStart);

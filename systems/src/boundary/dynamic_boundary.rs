@@ -4,15 +4,15 @@
 //! their density, and their pressure pushes it back through the ordinary momentum equation.
 //!
 //! `density`: by continuity (DBC, the paper's), or from the fluid at each particle's ghost node
-//! (mDBC, [`crate::ghost_node_density`]).
+//! (mDBC, [`crate::boundary::ghost_node_density`]).
 //!
 //! Layout: `layers` staggered rows along each wall segment, row j at (j + 1) dx/2 outside the
 //! wall line and shifted by dx/2 along it from row j - 1, so that the fluid lattice (first row at
 //! dx/2 inside) continues into the wall and the wall surface lies on the segment.
 
-use crate::ghost_node_density::{GhostNode, GhostNodeDensity};
-use crate::motion::{Motion, Motions, PrescribedMotion};
-use crate::walls::Segment;
+use crate::boundary::ghost_node_density::{GhostNode, GhostNodeDensity};
+use crate::boundary::motion::{Motion, Motions, PrescribedMotion};
+use crate::boundary::walls::Segment;
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
 
@@ -169,7 +169,7 @@ impl Plugin for DynamicBoundaryPlugin {
     }
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
         self.validate()?;
-        crate::walls::Walls::new(self.walls.clone())?;
+        crate::boundary::walls::Walls::new(self.walls.clone())?;
         let mass = self.rho0 * self.dx * self.dx;
         let particle = |x| {
             (

@@ -4,6 +4,7 @@
 //! profile is then odd about T_wall, so a kernel sum sees a full support with the right wall
 //! value, and the Laplacian is consistent up to the wall (no truncation error).
 
+use crate::boundary::ghost_lattice::{GhostLattice, LatticeGhost};
 use crate::neighbours::NeighbourState;
 use rstar::primitives::GeomWithData;
 use rstar::RTree;
@@ -51,57 +52,41 @@ pub struct MirroredThermalLayers {
 }
 
 impl MirroredThermalLayers {
+    /// The lattice the ghosts are placed on.
+    pub fn lattice(&self) -> GhostLattice {
+        GhostLattice {
+            lo: self.lo,
+            hi: self.hi,
+            dx: self.dx,
+            layers: self.layers,
+        }
+    }
+
     /// Ghost position and its mirror rule.
     pub fn ghosts(&self) -> Vec<(DVec2, TemperatureMirror)> {
-        let nx = ((self.hi.x - self.lo.x) / self.dx).round() as i64;
-        let ny = ((self.hi.y - self.lo.y) / self.dx).round() as i64;
-        let l = self.layers as i64;
-        let [bottom, right, top, left] = self.wall_temperature;
-        let mut out = Vec::new();
-        for j in -l..ny + l {
-            for i in -l..nx + l {
-                let inside_x = (0..nx).contains(&i);
-                let inside_y = (0..ny).contains(&j);
-                if inside_x && inside_y {
-                    continue;
-                }
-                let p =
-                    self.lo + DVec2::new((i as f64 + 0.5) * self.dx, (j as f64 + 0.5) * self.dx);
-                let mut image = p;
-                let mut walls = Vec::new();
-                if i < 0 {
-                    image.x = 2.0 * self.lo.x - p.x;
-                    walls.push(left);
-                } else if i >= nx {
-                    image.x = 2.0 * self.hi.x - p.x;
-                    walls.push(right);
-                }
-                if j < 0 {
-                    image.y = 2.0 * self.lo.y - p.y;
-                    walls.push(bottom);
-                } else if j >= ny {
-                    image.y = 2.0 * self.hi.y - p.y;
-                    walls.push(top);
-                }
-                let rule = if walls.len() == 1 {
-                    TemperatureMirror {
-                        image,
-                        offset: 2.0 * walls[0],
-                        sign: -1.0,
-                    }
-                } else {
-                    // Reflect across wall 1 then wall 2: 2 w2 - 2 w1 + T; the other order gives
-                    // the opposite offset; their mean is 0.
-                    TemperatureMirror {
-                        image,
-                        offset: 0.0,
-                        sign: 1.0,
-                    }
-                };
-                out.push((p, rule));
+        let lattice = self.lattice();
+        let rule = |g: &LatticeGhost| {
+            let image = lattice.image(g);
+            match (g.beyond_x, g.beyond_y) {
+                (Some(side), None) | (None, Some(side)) => TemperatureMirror {
+                    image,
+                    offset: 2.0 * self.wall_temperature[side as usize],
+                    sign: -1.0,
+                },
+                // Reflect across wall 1 then wall 2: 2 w2 - 2 w1 + T; the other order gives
+                // the opposite offset; their mean is 0.
+                _ => TemperatureMirror {
+                    image,
+                    offset: 0.0,
+                    sign: 1.0,
+                },
             }
-        }
-        out
+        };
+        lattice
+            .ghosts()
+            .iter()
+            .map(|g| (g.position, rule(g)))
+            .collect()
     }
 }
 
@@ -190,12 +175,7 @@ impl Plugin for MirroredThermalLayers {
         "mirrored_type_ii"
     }
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
-        if self.layers == 0 || !(self.dx > 0.0) {
-            return Err(SimError::config(
-                "layers",
-                "mirrored layers need layers >= 1 and dx > 0",
-            ));
-        }
+        self.lattice().check("mirrored layers")?;
         sim.registry_mut().register::<TemperatureMirror>();
         let mass = Mass(self.dx * self.dx * self.density);
         for (p, rule) in self.ghosts() {

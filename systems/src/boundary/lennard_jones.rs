@@ -15,7 +15,7 @@
 
 use crate::neighbours::NeighbourState;
 use rayon::prelude::*;
-use sph_engine::neighbours::CHUNK;
+use sph_engine::cell_grid::CHUNK;
 use sph_engine::prelude::*;
 
 /// Marks a particle other than a virtual type I particle as a source of the repulsion (e.g.

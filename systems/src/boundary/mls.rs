@@ -1,0 +1,118 @@
+//! First-order moving least squares at a point: the weights with which the fluid around a
+//! point x gives a field's value there (or the linear fit about x evaluated elsewhere),
+//!
+//!   f(x) = e1 . M^-1 sum_j V_j W_j f_j (1, d_j),  M = sum_j V_j W_j (1, d_j)(1, d_j)^T,
+//!
+//! with d_j = x_j - x. It reproduces linear fields exactly (a hydrostatic pressure, a shear
+//! flow), where a Shepard average is biased wherever the support is cut by the free surface or
+//! a wall. Mirrored ghosts take their values from it at their mirror images, no-slip ghosts at
+//! theirs, modified dynamic boundary particles from their ghost nodes.
+
+use crate::linalg::Inverse3;
+use crate::neighbours::NeighbourState;
+use sph_engine::prelude::*;
+
+/// One fluid particle's part in a fit: (frame index j, weight, d). [`near_terms`] writes
+/// d = x - x_j and no weight; the weights functions turn that into (j, w_j, x_j - x).
+pub(crate) type Term = (usize, f64, DVec2);
+
+/// The least det(M) / (M00 M11 M22) for which a fit is interpolated: below it the fluid
+/// particles are too few or all on a line.
+const INTERPOLATION_MIN_DET: f64 = 1e-8;
+
+/// The least det(M) / (M00 M11 M22) for which a fit is extrapolated. The ratio is 1 for a full
+/// support, 0.7 / 0.49 at a node half a spacing inside a flat / right-angled fluid edge, 0.23
+/// at a node on a free surface and 0.03 half a spacing above it (cubic spline, h = 1.3 dx, a
+/// square lattice): extrapolated only from nodes within the fluid or on its surface; beyond,
+/// the fit is a guess from one side (a density 2.7 rho0 at a splash against a wall with the
+/// 1e-8 of interpolation, the dam break diverging).
+const EXTRAPOLATION_MIN_DET: f64 = 0.1;
+
+/// Appends to `terms` the weights (fluid frame index j, w_j, x_j - x) with which first-order
+/// moving least squares interpolates the fluid at the point `x`: f(x) = sum_j w_j f_j, exact
+/// for linear fields. Where the moment matrix is singular (too few fluid particles, all on a
+/// line) the weights are Shepard's; with no fluid particle near, none are appended.
+pub(crate) fn mls_weights(
+    ns: &NeighbourState,
+    kernel: &Kernel,
+    x: DVec2,
+    (fluid, mass, rho): (&[bool], &[Mass], &[Density]),
+    terms: &mut Vec<Term>,
+) {
+    let start = terms.len();
+    near_terms(ns, x, fluid, terms);
+    let terms = &mut terms[start..];
+    kernel_terms(kernel, (mass, rho), terms);
+    fit_weights(terms, |m| {
+        Inverse3::new(m, INTERPOLATION_MIN_DET).map(|inv| inv.first_row())
+    });
+}
+
+/// As [`mls_weights`], but the linear fit about `x` is evaluated at `at`: f(at) = f(x) +
+/// (at - x) . grad f(x), both from the fluid around `x` (the extrapolation of modified dynamic
+/// boundaries from their ghost nodes). Where the fit is poorly conditioned
+/// ([`EXTRAPOLATION_MIN_DET`]), Shepard's average at `x`. `terms` holds the fluid particles
+/// within the support of `x`, (j, 0, x - x_j), in index order: [`near_terms`] finds them.
+pub(crate) fn mls_extrapolation_weights(
+    kernel: &Kernel,
+    (x, at): (DVec2, DVec2),
+    (mass, rho): (&[Mass], &[Density]),
+    terms: &mut [Term],
+) {
+    kernel_terms(kernel, (mass, rho), terms);
+    let d = at - x;
+    fit_weights(terms, |m| {
+        Inverse3::new(m, EXTRAPOLATION_MIN_DET).map(|inv| inv.solve([1.0, d.x, d.y]))
+    });
+}
+
+/// Appends to `terms` the fluid particles within the support of `x`, (j, 0, x - x_j), in
+/// index order.
+pub(crate) fn near_terms(ns: &NeighbourState, x: DVec2, fluid: &[bool], terms: &mut Vec<Term>) {
+    let start = terms.len();
+    ns.for_each_near(x, |j, d| {
+        if fluid[j] {
+            terms.push((j, 0.0, d));
+        }
+    });
+    // Sum in index order, not in the grid's cell order: the result must not depend on when
+    // the grid was built (a resumed run builds it at another step).
+    terms[start..].sort_unstable_by_key(|t| t.0);
+}
+
+/// Turns the terms (j, 0, x - x_j) of [`near_terms`] into (j, V_j W_j, x_j - x).
+fn kernel_terms(kernel: &Kernel, (mass, rho): (&[Mass], &[Density]), terms: &mut [Term]) {
+    for t in terms.iter_mut() {
+        let (j, d) = (t.0, t.2);
+        *t = (j, kernel.w(d.length()) * mass[j].0 / rho[j].0, -d);
+    }
+}
+
+/// Turns the terms (j, V_j W_j, x_j - x) of a fit about x into its weights, with the
+/// coefficients `coefficients(M)` gives (None: Shepard's weights instead).
+fn fit_weights(terms: &mut [Term], coefficients: impl Fn(&[[f64; 3]; 3]) -> Option<[f64; 3]>) {
+    let mut m = [[0.0f64; 3]; 3];
+    let mut sum = 0.0;
+    for &(_, w, d) in terms.iter() {
+        let e = [1.0, d.x, d.y];
+        for r in 0..3 {
+            for c in 0..3 {
+                m[r][c] += w * e[r] * e[c];
+            }
+        }
+        sum += w;
+    }
+    match coefficients(&m) {
+        Some(row) => {
+            for t in terms.iter_mut() {
+                t.1 *= row[0] + row[1] * t.2.x + row[2] * t.2.y;
+            }
+        }
+        None if sum > 0.0 => {
+            for t in terms.iter_mut() {
+                t.1 /= sum;
+            }
+        }
+        None => {}
+    }
+}

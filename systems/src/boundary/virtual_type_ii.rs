@@ -1,0 +1,292 @@
+//! Virtual particles of type II for fluids: fixed layers on the lattice outside a rectangular
+//! contour, with properties either imposed (the paper's) or mirrored from the fluid.
+//!
+//! - `Imposed`: values set once, at spawn: zero modified pressure, or the hydrostatic pressure
+//!   rho0 g (H - y) under a free surface at H; zero velocity.
+//! - `Mirrored` (fixed ghosts, after Marrone et al. 2011): each step the fluid's pressure, velocity
+//!   and density are interpolated (Shepard) at the ghost's mirror image inside the domain. Across a
+//!   wall the pressure is continued hydrostatically, P_g = P_i + rho_i g . (x_g - x_i), and the
+//!   velocity is reversed (no slip); across a free surface the pressure is reversed (P = 0 at the
+//!   surface) and the velocity kept.
+
+use crate::boundary::ghost_lattice::GhostLattice;
+use crate::boundary::mls::mls_weights;
+use crate::fluid::{FluidParams, PressureModel};
+use crate::neighbours::NeighbourState;
+use serde::{Deserialize, Serialize};
+use sph_engine::prelude::*;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GhostValues {
+    Imposed,
+    Mirrored,
+}
+
+/// What lies beyond one side of the rectangle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    /// A solid wall (no slip).
+    Wall,
+    /// An open free surface (P = 0 on it).
+    FreeSurface,
+    /// No ghost layers on this side.
+    Open,
+}
+
+/// How a ghost takes its values from its image: P_g = pressure_sign P_i + hydrostatic rho_i
+/// g . (x_g - x_i), v_g = velocity_sign v_i.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GhostMirror {
+    pub image: DVec2,
+    pub pressure_sign: f64,
+    pub hydrostatic: f64,
+    pub velocity_sign: f64,
+}
+
+impl Logged for GhostMirror {
+    const NAME: &'static str = "ghost_mirror";
+    const FIELDS: &'static [&'static str] = &[
+        "ghost_mirror.image.x",
+        "ghost_mirror.image.y",
+        "ghost_mirror.pressure_sign",
+        "ghost_mirror.hydrostatic",
+        "ghost_mirror.velocity_sign",
+    ];
+    fn write(&self, out: &mut Vec<f64>) {
+        out.extend([
+            self.image.x,
+            self.image.y,
+            self.pressure_sign,
+            self.hydrostatic,
+            self.velocity_sign,
+        ]);
+    }
+    fn read(v: &[f64]) -> Self {
+        GhostMirror {
+            image: DVec2::new(v[0], v[1]),
+            pressure_sign: v[2],
+            hydrostatic: v[3],
+            velocity_sign: v[4],
+        }
+    }
+}
+
+pub struct VirtualTypeIIPlugin {
+    pub lo: DVec2,
+    pub hi: DVec2,
+    pub dx: f64,
+    pub layers: usize,
+    /// Bottom, right, top, left.
+    pub sides: [Side; 4],
+    pub values: GhostValues,
+    pub fluid: FluidParams,
+}
+
+impl VirtualTypeIIPlugin {
+    /// The lattice the ghosts are placed on.
+    pub fn lattice(&self) -> GhostLattice {
+        GhostLattice {
+            lo: self.lo,
+            hi: self.hi,
+            dx: self.dx,
+            layers: self.layers,
+        }
+    }
+
+    /// Ghost positions and their mirror rules (none beyond the sides marked `Open`).
+    pub fn ghosts(&self) -> Vec<(DVec2, GhostMirror)> {
+        let lattice = self.lattice();
+        let mut out = Vec::new();
+        'ghosts: for g in lattice.ghosts() {
+            let mut rule = GhostMirror {
+                image: lattice.image(&g),
+                pressure_sign: 1.0,
+                hydrostatic: 1.0,
+                velocity_sign: 1.0,
+            };
+            for side in g.sides() {
+                match self.sides[side as usize] {
+                    Side::Wall => rule.velocity_sign *= -1.0,
+                    Side::FreeSurface => {
+                        rule.pressure_sign *= -1.0;
+                        rule.hydrostatic = 0.0;
+                    }
+                    Side::Open => continue 'ghosts,
+                }
+            }
+            out.push((g.position, rule));
+        }
+        out
+    }
+
+    /// Imposed values at `p`: (pressure, density).
+    fn imposed(&self, p: DVec2) -> (f64, f64) {
+        let f = &self.fluid;
+        match f.pressure {
+            PressureModel::Modified => (0.0, f.hydrostatic_density(p.y)),
+            PressureModel::Absolute => {
+                let pr = f.rho0 * f.gravity.length() * (f.surface - p.y).max(0.0);
+                (pr, f.density_for(pr))
+            }
+        }
+    }
+}
+
+impl Plugin for VirtualTypeIIPlugin {
+    fn name(&self) -> &str {
+        "virtual_type_ii"
+    }
+    fn build(&self, sim: &mut Simulation) -> SimResult<()> {
+        self.lattice().check("type II layers")?;
+        let mirrored = self.values == GhostValues::Mirrored;
+        if mirrored {
+            sim.registry_mut().register::<GhostMirror>();
+        }
+        for (p, rule) in self.ghosts() {
+            let (pr, rho) = self.imposed(p);
+            let mut b = hecs::EntityBuilder::new();
+            b.add(VirtualTypeII)
+                .add(Position(p))
+                .add(Velocity(DVec2::ZERO))
+                .add(Mass(rho * self.dx * self.dx))
+                .add(Density(rho))
+                .add(Pressure(pr));
+            if mirrored {
+                b.add(rule);
+            }
+            sim.world.spawn(b.build());
+        }
+        if mirrored {
+            sim.add_system(
+                Stage::BoundaryPre,
+                MirrorGhosts {
+                    pressure_pass: false,
+                },
+            );
+            sim.add_system(
+                Stage::State,
+                MirrorGhosts {
+                    pressure_pass: true,
+                },
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Shepard interpolation weights of the fluid around each ghost's image, for this pass.
+struct GhostImages {
+    version: u64,
+    /// (ghost frame index, rule, range into `terms`)
+    ghosts: Vec<(usize, GhostMirror, std::ops::Range<usize>)>,
+    /// (fluid frame index, interpolation weight, x_b - x_image)
+    terms: Vec<(usize, f64, DVec2)>,
+}
+
+/// Sets ghost velocities (BoundaryPre, before continuity) or pressures and densities (State,
+/// after the equation of state) from their images.
+pub struct MirrorGhosts {
+    pressure_pass: bool,
+}
+
+fn build_images(world: &World, ns: &NeighbourState, kernel: &Kernel) -> GhostImages {
+    let frame = &ns.frame;
+    let rules = frame.gather(
+        world,
+        GhostMirror {
+            image: DVec2::NAN,
+            pressure_sign: 0.0,
+            hydrostatic: 0.0,
+            velocity_sign: 0.0,
+        },
+    );
+    let is_ghost = frame.mask::<GhostMirror>(world);
+    let fluid = frame.mask::<Fluid>(world);
+    let mass = frame.gather(world, Mass(0.0));
+    let rho = frame.gather(world, Density(1.0));
+    let mut ghosts = Vec::new();
+    let mut terms = Vec::new();
+    for g in (0..frame.len()).filter(|&i| is_ghost[i]) {
+        let rule = rules[g];
+        let start = terms.len();
+        mls_weights(ns, kernel, rule.image, (&fluid, &mass, &rho), &mut terms);
+        ghosts.push((g, rule, start..terms.len()));
+    }
+    GhostImages {
+        version: ns.version,
+        ghosts,
+        terms,
+    }
+}
+
+impl System for MirrorGhosts {
+    fn name(&self) -> &str {
+        if self.pressure_pass {
+            "mirror_ghost_pressures"
+        } else {
+            "mirror_ghost_velocities"
+        }
+    }
+    fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        self.run(world, res)
+    }
+    fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        let ns = res.expect::<NeighbourState>();
+        let kernel = *res.expect::<Kernel>();
+        let f = *res.expect::<FluidParams>();
+        let fresh = res
+            .get::<GhostImages>()
+            .is_some_and(|g| g.version == ns.version);
+        if !fresh {
+            let images = build_images(world, ns, &kernel);
+            res.insert(images);
+        }
+        let ns = res.expect::<NeighbourState>();
+        let img = res.expect::<GhostImages>();
+        let frame = &ns.frame;
+        if !self.pressure_pass {
+            let mut v = frame.gather(world, Velocity(DVec2::ZERO));
+            for (g, rule, range) in &img.ghosts {
+                let vi: DVec2 = img.terms[range.clone()]
+                    .iter()
+                    .map(|&(j, w, _)| v[j].0 * w)
+                    .sum();
+                v[*g] = Velocity(vi * rule.velocity_sign);
+            }
+            frame.scatter(world, &v);
+        } else {
+            // The fluid's pressure from its density, as the equation of state gives it: the
+            // ghosts do not depend on whether that system has run yet in this pass.
+            let mut rho = frame.gather(world, Density(f.rho0));
+            let mut p: Vec<Pressure> = (0..frame.len())
+                .map(|i| Pressure(f.pressure_of(rho[i].0, frame.positions[i].y)))
+                .collect();
+            for (g, rule, range) in &img.ghosts {
+                let terms = &img.terms[range.clone()];
+                let (pi, ri) = if terms.is_empty() {
+                    (0.0, f.rho0)
+                } else {
+                    terms.iter().fold((0.0, 0.0), |(sp, sr), &(j, w, _)| {
+                        (sp + w * p[j].0, sr + w * rho[j].0)
+                    })
+                };
+                let hydro = if f.pressure == PressureModel::Absolute {
+                    rule.hydrostatic
+                } else {
+                    0.0
+                };
+                let pg = rule.pressure_sign * pi
+                    + hydro * ri * f.gravity.dot(frame.positions[*g] - rule.image);
+                p[*g] = Pressure(pg);
+                rho[*g] = Density(match f.pressure {
+                    PressureModel::Absolute => f.density_for(pg),
+                    PressureModel::Modified => ri,
+                });
+            }
+            frame.scatter(world, &p);
+            frame.scatter(world, &rho);
+        }
+        Ok(())
+    }
+}
