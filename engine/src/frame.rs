@@ -137,6 +137,28 @@ impl ParticleFrame {
         });
     }
 
+    /// Like [`ParticleFrame::scatter`], with particle i's value `f(&values[i])`: for a loop
+    /// whose rows write several components in one record.
+    pub fn scatter_by<T: hecs::Component + Copy, V>(
+        &self,
+        world: &World,
+        values: &[V],
+        f: impl Fn(&V) -> T,
+    ) {
+        assert_eq!(
+            values.len(),
+            self.len,
+            "scatter needs one value per particle"
+        );
+        self.for_each_span(world, |s, arch| {
+            if let Some(mut col) = arch.get::<&mut T>() {
+                for (c, v) in col.iter_mut().zip(&values[s.start..s.start + s.len]) {
+                    *c = f(v);
+                }
+            }
+        });
+    }
+
     /// Which particles carry component T.
     pub fn mask<T: hecs::Component>(&self, world: &World) -> Vec<bool> {
         let mut out = vec![false; self.len];

@@ -9,10 +9,10 @@
 //! particle at a plane wall is marked. Where the scene asks, P = 0 (the paper's dam break) or
 //! P >= 0 is imposed on the marked particles.
 
-use crate::neighbours::NeighbourState;
-use rayon::prelude::*;
+use crate::images::Image;
+use crate::neighbours::{NeighbourState, Pair};
+use crate::pair_sum::{Initial, PairLoop, PairSum, Pairs};
 use serde::{Deserialize, Serialize};
-use sph_engine::cell_grid::CHUNK;
 use sph_engine::prelude::*;
 
 /// What the marking does to the pressure of a marked particle.
@@ -70,7 +70,7 @@ impl Plugin for FreeSurfacePlugin {
                 } else {
                     1
                 },
-                state: Vec::new(),
+                state: PairLoop::default(),
             },
         );
         Ok(())
@@ -81,7 +81,7 @@ struct FreeSurfaceDetection {
     threshold: f64,
     pressure: SurfacePressure,
     every: u64,
-    state: Vec<FreeSurface>,
+    state: PairLoop<FreeSurface>,
 }
 
 impl System for FreeSurfaceDetection {
@@ -109,37 +109,20 @@ impl FreeSurfaceDetection {
     fn mark(&mut self, world: &mut World, res: &mut Resources) {
         let ns = res.expect::<NeighbourState>();
         let frame = &ns.frame;
-        let rows = frame.mask::<FreeSurface>(world);
         let rho = frame.gather(world, Density(1.0));
         let mass = frame.gather(world, Mass(0.0));
         let vol: Vec<f64> = rho.iter().zip(&mass).map(|(r, m)| m.0 / r.0).collect();
-        let threshold = self.threshold;
-        self.state.clear();
-        self.state.resize(frame.len(), FreeSurface::default());
-        self.state
-            .par_chunks_mut(CHUNK)
-            .enumerate()
-            .for_each(|(c, out)| {
-                for (k, o) in out.iter_mut().enumerate() {
-                    let a = c * CHUNK + k;
-                    if !rows[a] {
-                        continue;
-                    }
-                    let mut div = 0.0;
-                    for (b, fr) in ns.pairs(a) {
-                        div -= vol[b] * ns.delta(a, b).length_squared() * fr;
-                    }
-                    for im in ns.images.of(a) {
-                        div -= vol[im.b as usize] * im.delta.length_squared() * im.f;
-                    }
-                    *o = FreeSurface {
-                        divergence: div,
-                        on_surface: div < threshold,
-                    };
-                }
-            });
-        frame.scatter(world, &self.state);
-        let marked = self.state.iter().filter(|s| s.on_surface).count();
+        let sum = PositionDivergence {
+            vol: &vol,
+            threshold: self.threshold,
+        };
+        let state = self.state.run::<FreeSurface, _>(
+            world,
+            ns,
+            Initial::Value(FreeSurface::default()),
+            &sum,
+        );
+        let marked = state.iter().filter(|s| s.on_surface).count();
         if self.pressure != SurfacePressure::Keep {
             let floor_only = self.pressure == SurfacePressure::NoTension;
             for (p, s) in world.query_mut::<(&mut Pressure, &FreeSurface)>() {
@@ -150,5 +133,33 @@ impl FreeSurfaceDetection {
         }
         res.expect_mut::<Stats>()
             .set("free_surface_particles", marked as f64);
+    }
+}
+
+/// div r_a = -sum_b V_b r_ab^2 F_ab over a's neighbours and wall images, and the mark.
+struct PositionDivergence<'a> {
+    vol: &'a [f64],
+    threshold: f64,
+}
+
+impl PairSum for PositionDivergence<'_> {
+    type Row = f64;
+    type Out = FreeSurface;
+    const PAIRS: Pairs = Pairs::Gradients;
+    const IMAGES: bool = true;
+    fn start(&self, _a: usize) -> f64 {
+        0.0
+    }
+    fn pair(&self, div: &mut f64, p: &Pair) {
+        *div -= self.vol[p.b] * p.x_ab.length_squared() * p.f;
+    }
+    fn image(&self, div: &mut f64, im: &Image) {
+        *div -= self.vol[im.b as usize] * im.delta.length_squared() * im.f;
+    }
+    fn finish(&self, div: f64, out: &mut FreeSurface) {
+        *out = FreeSurface {
+            divergence: div,
+            on_surface: div < self.threshold,
+        };
     }
 }

@@ -5,11 +5,13 @@
 //!
 //! Rates are computed for the particles that carry a [`TemperatureRate`] (those whose
 //! temperature evolves); boundary particles carry a temperature only and act as neighbours.
-//! The weights depend on positions alone, so for particles that never move they are built once.
+//! Where geometric walls make images of the particles, an image carries its source's
+//! temperature: no heat flows through such a wall (it is insulated). The weights depend on
+//! positions alone, so for particles that never move they are built once.
 
-use crate::neighbours::NeighbourState;
-use rayon::prelude::*;
-use sph_engine::cell_grid::CHUNK;
+use crate::images::Image;
+use crate::neighbours::{NeighbourState, Pair};
+use crate::pair_sum::{for_each_row, sum_rows, PairSum, Pairs};
 use sph_engine::prelude::*;
 
 /// Laplacian weights in compressed rows, for the particles whose temperature evolves.
@@ -51,66 +53,126 @@ impl HeatConduction {
     fn build_weights(&self, world: &World, ns: &NeighbourState) -> SimResult<Weights> {
         let frame = &ns.frame;
         let evolving = frame.mask::<TemperatureRate>(world);
-        let thermal = frame.gather(
-            world,
-            Thermal {
-                diffusivity: f64::NAN,
-            },
-        );
         let mass = frame.gather(world, Mass(f64::NAN));
         let rho = frame.gather(world, Density(f64::NAN));
-        let has_t = frame.mask::<Temperature>(world);
-        let rows: Vec<u32> = (0..frame.len() as u32)
-            .filter(|&i| evolving[i as usize])
-            .collect();
-        let mut offsets = vec![0u32];
-        let mut cols = Vec::new();
-        let mut w = Vec::new();
-        let mut max_diag: f64 = 0.0;
-        let mut diags = Vec::with_capacity(rows.len());
-        for &a in &rows {
-            let a = a as usize;
-            let alpha = thermal[a].diffusivity;
-            if !(alpha.is_finite() && alpha >= 0.0) {
-                return Err(SimError::config(
-                    "thermal.diffusivity",
-                    format!(
-                        "particle {a} evolves a temperature but has no valid Thermal diffusivity"
-                    ),
-                ));
-            }
-            let mut diag = 0.0;
-            for &b in ns.list.of(a) {
-                let b = b as usize;
-                if !has_t[b] {
-                    continue;
-                }
-                let v = mass[b].0 / rho[b].0;
-                if !(v.is_finite() && v > 0.0) {
-                    return Err(SimError::config(
-                        "mass/density",
-                        format!("particle {b} takes part in heat conduction without a positive volume m/rho"),
-                    ));
-                }
-                let r = ns.delta(a, b).length();
-                let wab = -2.0 * alpha * v * self.kernel.f_over_r(r);
-                cols.push(b as u32);
-                w.push(wab);
-                diag += wab;
-            }
-            max_diag = max_diag.max(diag);
-            diags.push(diag);
-            offsets.push(cols.len() as u32);
-        }
-        Ok(Weights {
+        let stencil = Stencil {
+            diffusivity: &frame.gather(
+                world,
+                Thermal {
+                    diffusivity: f64::NAN,
+                },
+            ),
+            has_t: &frame.mask::<Temperature>(world),
+            vol: &mass
+                .iter()
+                .zip(&rho)
+                .map(|(m, r)| m.0 / r.0)
+                .collect::<Vec<_>>(),
+            kernel: &self.kernel,
+        };
+        let mut stencils: Vec<StencilRow> =
+            (0..frame.len()).map(|_| StencilRow::default()).collect();
+        sum_rows(ns, &evolving, &stencil, &mut stencils);
+        let mut w = Weights {
             version: ns.version,
-            rows,
-            offsets,
-            cols,
-            w,
-            diag: diags,
-            max_diag,
-        })
+            rows: Vec::new(),
+            offsets: vec![0],
+            cols: Vec::new(),
+            w: Vec::new(),
+            diag: Vec::new(),
+            max_diag: 0.0,
+        };
+        for (a, row) in stencils
+            .into_iter()
+            .enumerate()
+            .filter(|&(a, _)| evolving[a])
+        {
+            if let Some(e) = row.error {
+                return Err(e);
+            }
+            let diag = row.w.iter().fold(0.0, |d, w| d + w);
+            w.rows.push(a as u32);
+            w.cols.extend(row.cols);
+            w.w.extend(row.w);
+            w.offsets.push(w.cols.len() as u32);
+            w.max_diag = w.max_diag.max(diag);
+            w.diag.push(diag);
+        }
+        Ok(w)
+    }
+}
+
+/// The Laplacian weights w_ab = -2 alpha_a V_b F_ab of each evolving particle's row: its
+/// neighbours with a temperature, then its wall images (an image carries its source's
+/// temperature, so no heat flows through the wall).
+struct Stencil<'a> {
+    diffusivity: &'a [Thermal],
+    has_t: &'a [bool],
+    /// V = m / rho of every particle.
+    vol: &'a [f64],
+    kernel: &'a Kernel,
+}
+
+/// One row's weights, or why it has none.
+#[derive(Default)]
+struct StencilRow {
+    alpha: f64,
+    cols: Vec<u32>,
+    w: Vec<f64>,
+    error: Option<SimError>,
+}
+
+impl StencilRow {
+    fn push(&mut self, b: usize, vol: f64, r: f64, kernel: &Kernel) {
+        if self.error.is_some() {
+            return;
+        }
+        if !(vol.is_finite() && vol > 0.0) {
+            self.error = Some(SimError::config(
+                "mass/density",
+                format!(
+                    "particle {b} takes part in heat conduction without a positive volume m/rho"
+                ),
+            ));
+            return;
+        }
+        self.cols.push(b as u32);
+        self.w.push(-2.0 * self.alpha * vol * kernel.f_over_r(r));
+    }
+}
+
+impl PairSum for Stencil<'_> {
+    type Row = StencilRow;
+    type Out = StencilRow;
+    const PAIRS: Pairs = Pairs::Distances;
+    const IMAGES: bool = true;
+    fn start(&self, a: usize) -> StencilRow {
+        let alpha = self.diffusivity[a].diffusivity;
+        let error = (!(alpha.is_finite() && alpha >= 0.0)).then(|| {
+            SimError::config(
+                "thermal.diffusivity",
+                format!("particle {a} evolves a temperature but has no valid Thermal diffusivity"),
+            )
+        });
+        StencilRow {
+            alpha,
+            error,
+            ..StencilRow::default()
+        }
+    }
+    fn pair(&self, row: &mut StencilRow, p: &Pair) {
+        if self.has_t[p.b] {
+            row.push(p.b, self.vol[p.b], p.r, self.kernel);
+        }
+    }
+    fn image(&self, row: &mut StencilRow, im: &Image) {
+        let b = im.b as usize;
+        if self.has_t[b] {
+            row.push(b, self.vol[b], im.delta.length(), self.kernel);
+        }
+    }
+    fn finish(&self, row: StencilRow, out: &mut StencilRow) {
+        *out = row;
     }
 }
 
@@ -156,17 +218,11 @@ impl System for HeatConduction {
             .gather_into(world, &mut self.temps, Temperature(0.0));
         let temps = &self.temps;
         let mut row_rates = vec![0.0; wts.rows.len()];
-        row_rates
-            .par_chunks_mut(CHUNK)
-            .enumerate()
-            .for_each(|(c, out)| {
-                for (k, r) in out.iter_mut().enumerate() {
-                    let row = c * CHUNK + k;
-                    let ta = temps[wts.rows[row] as usize].0;
-                    let (s, e) = (wts.offsets[row] as usize, wts.offsets[row + 1] as usize);
-                    *r = weighted_sum(&wts.cols[s..e], &wts.w[s..e], temps) - wts.diag[row] * ta;
-                }
-            });
+        for_each_row(&mut row_rates, |row, r, _: &mut ()| {
+            let ta = temps[wts.rows[row] as usize].0;
+            let (s, e) = (wts.offsets[row] as usize, wts.offsets[row + 1] as usize);
+            *r = weighted_sum(&wts.cols[s..e], &wts.w[s..e], temps) - wts.diag[row] * ta;
+        });
         let max_rate = row_rates.iter().fold(0.0f64, |m, r| {
             if r.is_nan() || m.is_nan() {
                 f64::NAN

@@ -1,7 +1,7 @@
 //! The image neighbours of each particle: mirror images of fluid particles across wall planes
-//! ([`crate::boundary::wall_images`] builds them each step), which pair loops add to a row
-//! after its real neighbours ([`crate::pair_sum`]). The table is empty in scenes without such
-//! walls.
+//! ([`crate::boundary::wall_images`] builds them each step), which the pair sums add to a row
+//! after its real neighbours ([`crate::pair_sum`] says which sums do). The table is empty in
+//! scenes without such walls.
 
 use sph_engine::prelude::*;
 

@@ -18,6 +18,7 @@ pub mod heat;
 pub mod images;
 pub mod linalg;
 pub mod neighbours;
+pub mod pair_sum;
 pub mod shepard;
 pub mod summation_density;
 

@@ -12,11 +12,10 @@
 //! Shepard average at the ghost node is taken; with no fluid near, rho0. As for the continuity
 //! walls, the density never falls below rho0, so that the walls cannot pull fluid.
 
-use crate::boundary::mls::{mls_extrapolation_weights, near_terms};
+use crate::boundary::mls::{mls_extrapolation_weights, near_terms, Term};
 use crate::boundary::motion::{Motions, PrescribedMotion};
 use crate::neighbours::NeighbourState;
-use rayon::prelude::*;
-use sph_engine::cell_grid::CHUNK;
+use crate::pair_sum::for_each_row;
 use sph_engine::prelude::*;
 
 /// Where a modified dynamic boundary particle's ghost node rests (it moves rigidly with the
@@ -102,48 +101,34 @@ impl System for GhostNodeDensity {
         }
         let cache = &self.cache;
         let r2 = ns.radius * ns.radius;
-        // Each particle's fit is its own, in index order: in parallel, deterministic.
-        let values: Vec<f64> = (0..targets.len())
-            .into_par_iter()
-            .step_by(CHUNK)
-            .flat_map_iter(|start| {
-                let mut terms = Vec::new();
-                let (fluid, mass, rho) = (&fluid, &mass, &rho);
-                (start..(start + CHUNK).min(targets.len()))
-                    .map(|k| {
-                        let g = targets[k];
-                        let (x_g, _) = at(g);
-                        terms.clear();
-                        match &cache.ranges[k] {
-                            Some(range) => {
-                                let x = ns.periodicity.wrap(x_g);
-                                for &j in &cache.items[range.clone()] {
-                                    let d = ns.periodicity.delta(x, frame.positions[j as usize]);
-                                    if d.length_squared() < r2 {
-                                        terms.push((j as usize, 0.0, d));
-                                    }
-                                }
-                            }
-                            None => near_terms(ns, x_g, fluid, &mut terms),
+        // Each particle's fit is its own: in parallel, deterministic.
+        let mut values = vec![rho0; targets.len()];
+        for_each_row(&mut values, |k, out, terms: &mut Vec<Term>| {
+            let g = targets[k];
+            let (x_g, _) = at(g);
+            terms.clear();
+            match &cache.ranges[k] {
+                Some(range) => {
+                    let x = ns.periodicity.wrap(x_g);
+                    for &j in &cache.items[range.clone()] {
+                        let d = ns.periodicity.delta(x, frame.positions[j as usize]);
+                        if d.length_squared() < r2 {
+                            terms.push((j as usize, 0.0, d));
                         }
-                        if terms.is_empty() {
-                            return rho0;
-                        }
-                        // The particle as seen from the node (the minimum image where an
-                        // axis is periodic).
-                        let d = ns.periodicity.delta(frame.positions[g], x_g);
-                        mls_extrapolation_weights(&kernel, (x_g, x_g + d), (mass, rho), &mut terms);
-                        let fit: f64 = terms.iter().map(|&(j, w, _)| w * rho[j].0).sum();
-                        // Never below rho0; a NaN is kept for the divergence check to name.
-                        if fit < rho0 {
-                            rho0
-                        } else {
-                            fit
-                        }
-                    })
-                    .collect::<Vec<_>>()
-            })
-            .collect();
+                    }
+                }
+                None => near_terms(ns, x_g, &fluid, terms),
+            }
+            if terms.is_empty() {
+                return;
+            }
+            // The particle as seen from the node (the minimum image where an axis is periodic).
+            let d = ns.periodicity.delta(frame.positions[g], x_g);
+            mls_extrapolation_weights(&kernel, (x_g, x_g + d), (&mass, &rho), terms);
+            let fit: f64 = terms.iter().map(|&(j, w, _)| w * rho[j].0).sum();
+            // Never below rho0; a NaN is kept for the divergence check to name.
+            *out = if fit < rho0 { rho0 } else { fit };
+        });
         for (&g, &r) in targets.iter().zip(&values) {
             rho[g] = Density(r);
         }

@@ -13,9 +13,9 @@
 //! with that velocity (no slip), and with its mass in the continuity equation. They have no
 //! `Acceleration` and no `DensityRate`, so nothing integrates them.
 
-use crate::neighbours::NeighbourState;
-use rayon::prelude::*;
-use sph_engine::cell_grid::CHUNK;
+use crate::images::Image;
+use crate::neighbours::{NeighbourState, Pair};
+use crate::pair_sum::{Initial, PairLoop, PairSum, Pairs};
 use sph_engine::prelude::*;
 
 /// Marks a particle other than a virtual type I particle as a source of the repulsion (e.g.
@@ -97,7 +97,7 @@ impl LennardJones {
 pub struct LennardJonesForce {
     pub law: LennardJones,
     acc: Vec<Acceleration>,
-    out: Vec<Acceleration>,
+    out: PairLoop<Acceleration>,
 }
 
 impl LennardJonesForce {
@@ -105,7 +105,7 @@ impl LennardJonesForce {
         LennardJonesForce {
             law,
             acc: Vec::new(),
-            out: Vec::new(),
+            out: PairLoop::default(),
         }
     }
 }
@@ -132,42 +132,48 @@ impl System for LennardJonesForce {
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         let ns = res.expect::<NeighbourState>();
         let frame = &ns.frame;
-        let rows = frame.mask::<Fluid>(world);
         let mut wall = frame.mask::<VirtualTypeI>(world);
         for (w, r) in wall.iter_mut().zip(frame.mask::<Repulsive>(world)) {
             *w |= r;
         }
         frame.gather_into(world, &mut self.acc, Acceleration(DVec2::ZERO));
-        let law = self.law;
-        let acc = &self.acc;
-        self.out.clear();
-        self.out.resize(frame.len(), Acceleration(DVec2::ZERO));
+        let sum = Repulsion {
+            law: self.law,
+            wall: &wall,
+            acc: &self.acc,
+        };
         self.out
-            .par_chunks_mut(CHUNK)
-            .enumerate()
-            .for_each(|(c, out)| {
-                for (k, o) in out.iter_mut().enumerate() {
-                    let a = c * CHUNK + k;
-                    let mut f = acc[a].0;
-                    if rows[a] {
-                        // The wall test first: most neighbours are fluid, and a bool is
-                        // cheaper than a distance (the pairs kept are those of `neighbours`).
-                        for &b in ns.list.of(a) {
-                            let b = b as usize;
-                            if !wall[b] {
-                                continue;
-                            }
-                            let d = ns.delta(a, b);
-                            if ns.in_support(d.length_squared()) {
-                                f += law.acceleration(d);
-                            }
-                        }
-                    }
-                    *o = Acceleration(f);
-                }
-            });
-        frame.scatter(world, &self.out);
+            .run::<Fluid, _>(world, ns, Initial::Current(Acceleration(DVec2::ZERO)), &sum);
         Ok(())
+    }
+}
+
+/// Each fluid particle's acceleration plus the repulsion of its wall neighbours.
+struct Repulsion<'a> {
+    law: LennardJones,
+    wall: &'a [bool],
+    acc: &'a [Acceleration],
+}
+
+impl PairSum for Repulsion<'_> {
+    type Row = DVec2;
+    type Out = Acceleration;
+    // The wall test first: most neighbours are fluid, and a bool is cheaper than a distance.
+    const PAIRS: Pairs = Pairs::Selected;
+    // The force acts between fluid and wall particles; the images stand for fluid.
+    const IMAGES: bool = false;
+    fn start(&self, a: usize) -> DVec2 {
+        self.acc[a].0
+    }
+    fn selects(&self, b: usize) -> bool {
+        self.wall[b]
+    }
+    fn pair(&self, f: &mut DVec2, p: &Pair) {
+        *f += self.law.acceleration(p.x_ab);
+    }
+    fn image(&self, _f: &mut DVec2, _im: &Image) {}
+    fn finish(&self, f: DVec2, out: &mut Acceleration) {
+        *out = Acceleration(f);
     }
 }
 

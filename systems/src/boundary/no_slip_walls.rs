@@ -22,12 +22,12 @@
 use crate::background_pressure::BackgroundPressure;
 use crate::boundary::ghost_lattice::{GhostLattice, LatticeGhost};
 use crate::boundary::lennard_jones::{LennardJones, LennardJonesPlugin, Repulsive};
-use crate::boundary::mls::mls_weights;
+use crate::boundary::mls::{mls_weights, Term};
 use crate::fluid::FluidParams;
-use crate::neighbours::NeighbourState;
-use rayon::prelude::*;
+use crate::images::Image;
+use crate::neighbours::{NeighbourState, Pair};
+use crate::pair_sum::{for_each_row, sum_rows, PairSum, Pairs};
 use serde::{Deserialize, Serialize};
-use sph_engine::cell_grid::CHUNK;
 use sph_engine::prelude::*;
 
 /// Where a ghost takes the fluid's values from.
@@ -211,53 +211,45 @@ impl System for GhostValues {
                 }
             })
             .collect();
-        let ghosts: Vec<usize> = (0..frame.len()).filter(|&g| is_ghost[g]).collect();
-        let (mass, vol_rho) = match self.extrapolation {
-            WallExtrapolation::Adami => (Vec::new(), Vec::new()),
-            WallExtrapolation::Mirror => (frame.gather(world, Mass(0.0)), rho.clone()),
-        };
-        // Each ghost's sums are its own, in its row's order: in parallel, deterministic.
-        let values: Vec<(DVec2, f64)> = ghosts
-            .par_chunks(CHUNK)
-            .flat_map_iter(|chunk| {
-                let (mut buf, mut terms) = (Vec::new(), Vec::new());
-                chunk
-                    .iter()
-                    .map(|&g| {
-                        let vw = wall_v[g].0;
-                        if self.extrapolation == WallExtrapolation::Mirror {
-                            terms.clear();
-                            let x = self.image(frame.positions[g]);
-                            mls_weights(ns, &kernel, x, (&fluid, &mass, &vol_rho), &mut terms);
-                            if terms.is_empty() {
-                                return (vw, 0.0);
-                            }
-                            let (sv, sp) = terms
-                                .iter()
-                                .fold((DVec2::ZERO, 0.0), |(sv, sp), &(j, w, _)| {
-                                    (sv + v[j].0 * w, sp + p_fluid[j] * w)
-                                });
-                            return (2.0 * vw - sv, sp);
-                        }
-                        let (mut sv, mut sp, mut sw) = (DVec2::ZERO, 0.0, 0.0);
-                        for q in ns.distances_into(g, &mut buf).iter() {
-                            if fluid[q.b] {
-                                let w = kernel.w(q.r);
-                                sv += v[q.b].0 * w;
-                                sp += p_fluid[q.b] * w;
-                                sw += w;
-                            }
-                        }
-                        if sw > 0.0 {
-                            (2.0 * vw - sv / sw, sp / sw)
-                        } else {
-                            (vw, 0.0)
-                        }
-                    })
-                    .collect::<Vec<_>>()
-            })
-            .collect();
-        for (&g, &(vg, pg)) in ghosts.iter().zip(&values) {
+        // (velocity, pressure) of each ghost: its own sums, in its row's order (in parallel,
+        // deterministic).
+        let mut values = vec![(DVec2::ZERO, 0.0); frame.len()];
+        match self.extrapolation {
+            WallExtrapolation::Adami => {
+                let sum = AdamiAverage {
+                    fluid: &fluid,
+                    v: &v,
+                    p_fluid: &p_fluid,
+                    wall_v: &wall_v,
+                    kernel: &kernel,
+                };
+                sum_rows(ns, &is_ghost, &sum, &mut values);
+            }
+            WallExtrapolation::Mirror => {
+                let mass = frame.gather(world, Mass(0.0));
+                for_each_row(&mut values, |g, out, terms: &mut Vec<Term>| {
+                    if !is_ghost[g] {
+                        return;
+                    }
+                    let vw = wall_v[g].0;
+                    terms.clear();
+                    let x = self.image(frame.positions[g]);
+                    mls_weights(ns, &kernel, x, (&fluid, &mass, &rho), terms);
+                    *out = if terms.is_empty() {
+                        (vw, 0.0)
+                    } else {
+                        let (sv, sp) = terms
+                            .iter()
+                            .fold((DVec2::ZERO, 0.0), |(sv, sp), &(j, w, _)| {
+                                (sv + v[j].0 * w, sp + p_fluid[j] * w)
+                            });
+                        (2.0 * vw - sv, sp)
+                    };
+                });
+            }
+        }
+        let ghosts = (0..frame.len()).filter(|&g| is_ghost[g]);
+        for (g, (vg, pg)) in ghosts.map(|g| (g, values[g])) {
             v[g] = Velocity(vg);
             p[g] = Pressure(pg + pb);
             rho[g] = Density(f.density_for(pg));
@@ -266,5 +258,64 @@ impl System for GhostValues {
         frame.scatter(world, &p);
         frame.scatter(world, &rho);
         Ok(())
+    }
+}
+
+/// Adami's average of the fluid around a ghost: v_g = 2 v_w - v~, P_g = P~ (Shepard averages
+/// over the ghost's fluid neighbours); v_w and zero pressure with no fluid near.
+struct AdamiAverage<'a> {
+    fluid: &'a [bool],
+    v: &'a [Velocity],
+    p_fluid: &'a [f64],
+    wall_v: &'a [WallVelocity],
+    kernel: &'a Kernel,
+}
+
+/// sum W v, sum W P and sum W over the fluid, and the ghost's wall velocity.
+struct AdamiRow {
+    vw: DVec2,
+    sv: DVec2,
+    sp: f64,
+    sw: f64,
+}
+
+impl AdamiAverage<'_> {
+    #[inline(always)]
+    fn add(&self, row: &mut AdamiRow, b: usize, r: f64, v_b: DVec2) {
+        if self.fluid[b] {
+            let w = self.kernel.w(r);
+            row.sv += v_b * w;
+            row.sp += self.p_fluid[b] * w;
+            row.sw += w;
+        }
+    }
+}
+
+impl PairSum for AdamiAverage<'_> {
+    type Row = AdamiRow;
+    type Out = (DVec2, f64);
+    const PAIRS: Pairs = Pairs::Distances;
+    const IMAGES: bool = true;
+    fn start(&self, g: usize) -> AdamiRow {
+        AdamiRow {
+            vw: self.wall_v[g].0,
+            sv: DVec2::ZERO,
+            sp: 0.0,
+            sw: 0.0,
+        }
+    }
+    fn pair(&self, row: &mut AdamiRow, p: &Pair) {
+        self.add(row, p.b, p.r, self.v[p.b].0);
+    }
+    fn image(&self, row: &mut AdamiRow, im: &Image) {
+        let b = im.b as usize;
+        self.add(row, b, im.delta.length(), im.velocity(self.v[b].0));
+    }
+    fn finish(&self, row: AdamiRow, out: &mut (DVec2, f64)) {
+        *out = if row.sw > 0.0 {
+            (2.0 * row.vw - row.sv / row.sw, row.sp / row.sw)
+        } else {
+            (row.vw, 0.0)
+        };
     }
 }

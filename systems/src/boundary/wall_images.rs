@@ -13,8 +13,7 @@
 use crate::boundary::walls::{NearWalls, Segment, Walls};
 use crate::images::{Image, ImagePairs};
 use crate::neighbours::NeighbourState;
-use rayon::prelude::*;
-use sph_engine::cell_grid::CHUNK;
+use crate::pair_sum::collect_rows;
 use sph_engine::prelude::*;
 
 /// The reflection matrix I - 2 n n^T.
@@ -272,40 +271,16 @@ fn find_candidates(
     planes: &[Plane],
     fluid: &[bool],
 ) -> Candidates {
-    let n = ns.frame.len();
-    let parts: Vec<(Vec<u32>, Vec<Candidate>)> = (0..n)
-        .into_par_iter()
-        .step_by(CHUNK)
-        .map(|start| {
-            let (mut counts, mut items, mut near) = (Vec::new(), Vec::new(), Vec::new());
-            for (a, &is_fluid) in fluid
-                .iter()
-                .enumerate()
-                .take((start + CHUNK).min(n))
-                .skip(start)
-            {
-                let before = items.len();
-                if is_fluid {
-                    candidates_of(a, ns, (walls, planes), &mut near, &mut items);
-                }
-                counts.push((items.len() - before) as u32);
-            }
-            (counts, items)
-        })
-        .collect();
-    let mut c = Candidates {
-        builds: Some(ns.builds),
-        offsets: vec![0],
-        items: Vec::new(),
-    };
-    for (counts, items) in parts {
-        for k in counts {
-            let last = *c.offsets.last().expect("starts with 0");
-            c.offsets.push(last + k);
+    let (offsets, items) = collect_rows(ns.frame.len(), |a, near, items| {
+        if fluid[a] {
+            candidates_of(a, ns, (walls, planes), near, items);
         }
-        c.items.extend(items);
+    });
+    Candidates {
+        builds: Some(ns.builds),
+        offsets,
+        items,
     }
-    c
 }
 
 impl System for WallImageBuilder {
@@ -337,39 +312,13 @@ impl System for WallImageBuilder {
             self.candidates = find_candidates(ns, &walls, planes, &fluid);
         }
         let candidates = &self.candidates;
-        let parts: Vec<(Vec<u32>, Vec<Image>)> = (0..n)
-            .into_par_iter()
-            .step_by(CHUNK)
-            .map(|start| {
-                let (mut counts, mut items, mut near) = (Vec::new(), Vec::new(), Vec::new());
-                let end = (start + CHUNK).min(n);
-                for (a, &is_fluid) in fluid.iter().enumerate().take(end).skip(start) {
-                    let before = items.len();
-                    if is_fluid {
-                        images_of(
-                            a,
-                            ns,
-                            &kernel,
-                            (&walls, index, planes),
-                            candidates.of(a),
-                            &mut near,
-                            &mut items,
-                        );
-                    }
-                    counts.push((items.len() - before) as u32);
-                }
-                (counts, items)
-            })
-            .collect();
-        let mut table = ImagePairs::default();
-        table.offsets.push(0);
-        for (counts, items) in parts {
-            for c in counts {
-                let last = *table.offsets.last().expect("starts with 0");
-                table.offsets.push(last + c);
+        let (offsets, items) = collect_rows(n, |a, near, items| {
+            if fluid[a] {
+                let walls = (&walls, index, planes.as_slice());
+                images_of(a, ns, &kernel, walls, candidates.of(a), near, items);
             }
-            table.items.extend(items);
-        }
+        });
+        let table = ImagePairs { offsets, items };
         let count = table.len();
         res.expect_mut::<NeighbourState>().images = table;
         res.expect_mut::<Stats>().set("wall_images", count as f64);

@@ -7,9 +7,9 @@
 //! the full density would smear the hydrostatic stratification and drive a spurious flow.
 
 use super::params::FluidParams;
-use crate::neighbours::NeighbourState;
-use rayon::prelude::*;
-use sph_engine::cell_grid::CHUNK;
+use crate::images::Image;
+use crate::neighbours::{NeighbourState, Pair};
+use crate::pair_sum::{Initial, PairLoop, PairSum, Pairs};
 use sph_engine::prelude::*;
 
 /// The continuity terms of one pair, shared by this system and the momentum loop (which can
@@ -76,7 +76,7 @@ pub struct Continuity {
     vel: Vec<Velocity>,
     rho: Vec<Density>,
     mass: Vec<Mass>,
-    out: Vec<DensityRate>,
+    rates: PairLoop<DensityRate>,
 }
 
 impl System for Continuity {
@@ -91,51 +91,81 @@ impl System for Continuity {
         frame.gather_into(world, &mut self.vel, Velocity(DVec2::ZERO));
         frame.gather_into(world, &mut self.rho, Density(f.rho0));
         frame.gather_into(world, &mut self.mass, Mass(0.0));
-        let rows = frame.mask::<DensityRate>(world);
-        let fluid = frame.mask::<Fluid>(world);
-        let (vel, rho, mass) = (&self.vel, &self.rho, &self.mass);
-        let terms = RateTerms::new(&f, &kernel);
-        let eta2 = FluidParams::eta2(kernel.h);
-        self.out.clear();
-        self.out.resize(frame.len(), DensityRate(0.0));
-        self.out
-            .par_chunks_mut(CHUNK)
-            .enumerate()
-            .for_each(|(c, out)| {
-                let mut buf = Vec::new();
-                for (k, o) in out.iter_mut().enumerate() {
-                    let a = c * CHUNK + k;
-                    if !rows[a] {
-                        continue;
-                    }
-                    let mut d = 0.0;
-                    let mut diff = 0.0;
-                    // Real neighbours, then wall images (mirrored velocity).
-                    let real = ns
-                        .pairs_into(a, &mut buf)
-                        .iter()
-                        .map(|p| (p.b, p.x_ab, p.f, vel[p.b].0));
-                    let images = ns.images.of(a).iter().map(|im| {
-                        let bi = im.b as usize;
-                        (bi, im.delta, im.f, im.velocity(vel[bi].0))
-                    });
-                    for (bi, x_ab, fr, v_b) in real.chain(images) {
-                        let r2 = x_ab.length_squared();
-                        let (dd, df) = terms.pair(
-                            (mass[bi].0, mass[bi].0 / rho[bi].0),
-                            (rho[a].0, rho[bi].0),
-                            vel[a].0 - v_b,
-                            x_ab,
-                            (fr, r2, 1.0 / (r2 + eta2)),
-                            (fluid[a], fluid[bi]),
-                        );
-                        d += dd;
-                        diff += df;
-                    }
-                    *o = DensityRate(terms.rate(d, diff));
-                }
-            });
-        frame.scatter(world, &self.out);
+        let sum = ContinuitySum {
+            vel: &self.vel,
+            rho: &self.rho,
+            mass: &self.mass,
+            fluid: &frame.mask::<Fluid>(world),
+            terms: RateTerms::new(&f, &kernel),
+            eta2: FluidParams::eta2(kernel.h),
+        };
+        self.rates
+            .run::<DensityRate, _>(world, ns, Initial::Value(DensityRate(0.0)), &sum);
         Ok(())
+    }
+}
+
+/// drho_a/dt over a's neighbours and wall images (their velocities mirrored).
+struct ContinuitySum<'a> {
+    vel: &'a [Velocity],
+    rho: &'a [Density],
+    mass: &'a [Mass],
+    fluid: &'a [bool],
+    terms: RateTerms,
+    eta2: f64,
+}
+
+/// Particle a's data, and its two sums.
+struct RateRow {
+    v: DVec2,
+    rho: f64,
+    fluid: bool,
+    d: f64,
+    diff: f64,
+}
+
+impl ContinuitySum<'_> {
+    #[inline(always)]
+    fn add(&self, row: &mut RateRow, b: usize, x_ab: DVec2, fr: f64, v_b: DVec2) {
+        let (m_b, rho_b) = (self.mass[b].0, self.rho[b].0);
+        let r2 = x_ab.length_squared();
+        let (d, diff) = self.terms.pair(
+            (m_b, m_b / rho_b),
+            (row.rho, rho_b),
+            row.v - v_b,
+            x_ab,
+            (fr, r2, 1.0 / (r2 + self.eta2)),
+            (row.fluid, self.fluid[b]),
+        );
+        row.d += d;
+        row.diff += diff;
+    }
+}
+
+impl PairSum for ContinuitySum<'_> {
+    type Row = RateRow;
+    type Out = DensityRate;
+    const PAIRS: Pairs = Pairs::Gradients;
+    const IMAGES: bool = true;
+    fn start(&self, a: usize) -> RateRow {
+        RateRow {
+            v: self.vel[a].0,
+            rho: self.rho[a].0,
+            fluid: self.fluid[a],
+            d: 0.0,
+            diff: 0.0,
+        }
+    }
+    #[inline(always)]
+    fn pair(&self, row: &mut RateRow, p: &Pair) {
+        self.add(row, p.b, p.x_ab, p.f, self.vel[p.b].0);
+    }
+    #[inline(always)]
+    fn image(&self, row: &mut RateRow, im: &Image) {
+        let b = im.b as usize;
+        self.add(row, b, im.delta, im.f, im.velocity(self.vel[b].0));
+    }
+    fn finish(&self, row: RateRow, out: &mut DensityRate) {
+        *out = DensityRate(self.terms.rate(row.d, row.diff));
     }
 }

@@ -14,9 +14,9 @@
 //! CSPM is `PressureGradient::Cspm` in the momentum system.
 
 use super::momentum::cspm_gradient;
-use crate::neighbours::NeighbourState;
-use rayon::prelude::*;
-use sph_engine::cell_grid::CHUNK;
+use crate::images::Image;
+use crate::neighbours::{NeighbourState, Pair};
+use crate::pair_sum::{Initial, PairLoop, PairSum, Pairs};
 use sph_engine::prelude::*;
 
 pub struct CspmDensity {
@@ -24,7 +24,7 @@ pub struct CspmDensity {
     pub every: u64,
     rho: Vec<Density>,
     mass: Vec<Mass>,
-    out: Vec<Density>,
+    out: PairLoop<Density>,
 }
 
 impl CspmDensity {
@@ -33,7 +33,7 @@ impl CspmDensity {
             every: every.max(1),
             rho: Vec::new(),
             mass: Vec::new(),
-            out: Vec::new(),
+            out: PairLoop::default(),
         }
     }
 }
@@ -50,57 +50,83 @@ impl System for CspmDensity {
             return Ok(());
         }
         let ns = res.expect::<NeighbourState>();
-        let w0 = res.expect::<Kernel>().w(0.0);
         let frame = &ns.frame;
         frame.gather_into(world, &mut self.rho, Density(1.0));
         frame.gather_into(world, &mut self.mass, Mass(0.0));
-        let rows = frame.mask::<Fluid>(world);
-        let (rho, mass) = (&self.rho, &self.mass);
-        self.out.clear();
-        self.out.extend_from_slice(rho);
+        let sum = CspmSum {
+            rho: &self.rho,
+            mass: &self.mass,
+            kernel: &ns.kernel,
+            w0: res.expect::<Kernel>().w(0.0),
+        };
         self.out
-            .par_chunks_mut(CHUNK)
-            .enumerate()
-            .for_each(|(c, out)| {
-                for (k, o) in out.iter_mut().enumerate() {
-                    let a = c * CHUNK + k;
-                    if !rows[a] {
-                        continue;
-                    }
-                    let rho_a = rho[a].0;
-                    // The particle itself: W(0), no offset, no gradient term.
-                    let mut num = mass[a].0 * w0;
-                    let mut den = mass[a].0 / rho_a * w0;
-                    let mut m1 = DVec2::ZERO;
-                    let mut g = DVec2::ZERO;
-                    let mut l = [0.0f64; 3];
-                    let real = ns
-                        .pair_rows(a)
-                        .map(|p| (p.b, p.x_ab, ns.kernel.w(p.r), p.f));
-                    let images = ns.images.of(a).iter().map(|im| {
-                        (
-                            im.b as usize,
-                            im.delta,
-                            ns.kernel.w(im.delta.length()),
-                            im.f,
-                        )
-                    });
-                    for (b, x_ab, w, fr) in real.chain(images) {
-                        let vol = mass[b].0 / rho[b].0;
-                        num += mass[b].0 * w;
-                        den += vol * w;
-                        m1 -= x_ab * (vol * w);
-                        g += x_ab * (fr * vol * (rho[b].0 - rho_a));
-                        let s = -vol * fr;
-                        l[0] += s * x_ab.x * x_ab.x;
-                        l[1] += s * x_ab.x * x_ab.y;
-                        l[2] += s * x_ab.y * x_ab.y;
-                    }
-                    let grad = cspm_gradient(g, l);
-                    *o = Density((num - grad.dot(m1)) / den);
-                }
-            });
-        frame.scatter(world, &self.out);
+            .run::<Fluid, _>(world, ns, Initial::Current(Density(1.0)), &sum);
         Ok(())
+    }
+}
+
+/// The corrected density of a fluid particle from its neighbours and wall images.
+struct CspmSum<'a> {
+    rho: &'a [Density],
+    mass: &'a [Mass],
+    kernel: &'a Kernel,
+    /// W(0), with the resources' kernel.
+    w0: f64,
+}
+
+/// The sums of one row: sum m W, sum V W, the first moment sum V (x_b - x_a) W, the gradient
+/// sum g and the moment matrix L (xx, xy, yy).
+struct CspmRow {
+    rho_a: f64,
+    num: f64,
+    den: f64,
+    m1: DVec2,
+    g: DVec2,
+    l: [f64; 3],
+}
+
+impl CspmSum<'_> {
+    #[inline(always)]
+    fn add(&self, row: &mut CspmRow, b: usize, x_ab: DVec2, w: f64, fr: f64) {
+        let (m_b, rho_b) = (self.mass[b].0, self.rho[b].0);
+        let vol = m_b / rho_b;
+        row.num += m_b * w;
+        row.den += vol * w;
+        row.m1 -= x_ab * (vol * w);
+        row.g += x_ab * (fr * vol * (rho_b - row.rho_a));
+        let s = -vol * fr;
+        row.l[0] += s * x_ab.x * x_ab.x;
+        row.l[1] += s * x_ab.x * x_ab.y;
+        row.l[2] += s * x_ab.y * x_ab.y;
+    }
+}
+
+impl PairSum for CspmSum<'_> {
+    type Row = CspmRow;
+    type Out = Density;
+    const PAIRS: Pairs = Pairs::Gradients;
+    const IMAGES: bool = true;
+    fn start(&self, a: usize) -> CspmRow {
+        let (m_a, rho_a) = (self.mass[a].0, self.rho[a].0);
+        // The particle itself: W(0), no offset, no gradient term.
+        CspmRow {
+            rho_a,
+            num: m_a * self.w0,
+            den: m_a / rho_a * self.w0,
+            m1: DVec2::ZERO,
+            g: DVec2::ZERO,
+            l: [0.0; 3],
+        }
+    }
+    fn pair(&self, row: &mut CspmRow, p: &Pair) {
+        self.add(row, p.b, p.x_ab, self.kernel.w(p.r), p.f);
+    }
+    fn image(&self, row: &mut CspmRow, im: &Image) {
+        let w = self.kernel.w(im.delta.length());
+        self.add(row, im.b as usize, im.delta, w, im.f);
+    }
+    fn finish(&self, row: CspmRow, out: &mut Density) {
+        let grad = cspm_gradient(row.g, row.l);
+        *out = Density((row.num - grad.dot(row.m1)) / row.den);
     }
 }

@@ -7,9 +7,9 @@
 use super::continuity::RateTerms;
 use super::lanes::{Mask, L2};
 use super::params::{FluidParams, PressureGradient};
-use crate::neighbours::NeighbourState;
-use rayon::prelude::*;
-use sph_engine::cell_grid::CHUNK;
+use crate::images::Image;
+use crate::neighbours::{NeighbourState, Pair};
+use crate::pair_sum::for_each_row;
 use sph_engine::prelude::*;
 
 /// max_a |h v_ab . x_ab / (r^2 + eta^2)| of the last momentum pass, for the CFL condition.
@@ -23,13 +23,11 @@ pub struct Momentum {
     /// [`Continuity`](super::continuity::Continuity) system, so the results are bit-identical,
     /// one pass over the pairs cheaper. The rates are then written in the Forces stage.
     pub with_continuity: bool,
-    rate_out: Vec<DensityRate>,
     vel: Vec<Velocity>,
     rho: Vec<Density>,
     p: Vec<Pressure>,
     mass: Vec<Mass>,
-    out: Vec<Acceleration>,
-    mu: Vec<f64>,
+    out: Vec<RowOut>,
     nb: Vec<NeighbourData>,
 }
 
@@ -40,6 +38,15 @@ impl Momentum {
             ..Default::default()
         }
     }
+}
+
+/// What a row writes.
+#[derive(Clone, Copy, Debug, Default)]
+struct RowOut {
+    acc: Acceleration,
+    /// max_b |mu_ab|, for the time-step bound.
+    mu: f64,
+    rate: DensityRate,
 }
 
 /// A particle's data as the momentum loop reads it from a neighbour.
@@ -102,105 +109,86 @@ impl System for Momentum {
         let wall_factor = f.wall_viscosity != 1.0;
         let cspm = f.pressure_gradient == PressureGradient::Cspm;
         self.out.clear();
-        self.out.resize(frame.len(), Acceleration(DVec2::ZERO));
-        self.mu.clear();
-        self.mu.resize(frame.len(), 0.0);
-        self.rate_out.clear();
-        self.rate_out.resize(frame.len(), DensityRate(0.0));
-        self.out
-            .par_chunks_mut(CHUNK)
-            .zip(self.mu.par_chunks_mut(CHUNK))
-            .zip(self.rate_out.par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each(|(c, ((out, mu_out), rate_out))| {
-                // This task's pair scratch (see NeighbourState::pairs_into).
-                let mut buf = Vec::new();
-                let outs = out
-                    .iter_mut()
-                    .zip(mu_out.iter_mut())
-                    .zip(rate_out.iter_mut());
-                for (k, ((o, m_o), r_o)) in outs.enumerate() {
-                    let a = c * CHUNK + k;
-                    let (want_acc, want_rate) = (rows[a], rate_rows[a]);
-                    if !(want_acc || want_rate) {
-                        continue;
-                    }
-                    let na = nb[a];
-                    let inv_rho_a = 1.0 / na.rho;
-                    let ctx = PairContext {
-                        na: &na,
-                        inv_rho_a,
-                        want_rate,
-                        want_acc,
-                        terms: &terms,
-                        eta2,
-                        h,
-                        av,
-                        av_wall,
-                        two_nu,
-                    };
-                    // Fluid rows of the dam break and free-form scenes go through the SIMD lanes
-                    // (`row_sums_lanes`); the others through the scalar loop. A scaled viscosity
-                    // at the walls gets its own copy of either, so that the usual case (factor 1)
-                    // does not pay for the choice at every pair.
-                    let lanes = want_acc && want_rate && av > 0.0;
-                    let acc = match (f.pressure_gradient, wall_factor) {
-                        (PressureGradient::Symmetric, w) if lanes => {
-                            let cubic = kernel.kind == KernelKind::Cubic;
-                            let diffusion = terms.diffusion > 0.0;
-                            macro_rules! lanes {
+        self.out.resize(frame.len(), RowOut::default());
+        // (The scratch: this task's pair list, see NeighbourState::pairs_into.)
+        for_each_row(&mut self.out, |a, o, buf: &mut Vec<Pair>| {
+            let (want_acc, want_rate) = (rows[a], rate_rows[a]);
+            if !(want_acc || want_rate) {
+                return;
+            }
+            let na = nb[a];
+            let inv_rho_a = 1.0 / na.rho;
+            let ctx = PairContext {
+                na: &na,
+                inv_rho_a,
+                want_rate,
+                want_acc,
+                terms: &terms,
+                eta2,
+                h,
+                av,
+                av_wall,
+                two_nu,
+            };
+            // Fluid rows of the dam break and free-form scenes go through the SIMD lanes
+            // (`row_sums_lanes`); the others through the scalar loop. A scaled viscosity
+            // at the walls gets its own copy of either, so that the usual case (factor 1)
+            // does not pay for the choice at every pair.
+            let lanes = want_acc && want_rate && av > 0.0;
+            let acc = match (f.pressure_gradient, wall_factor) {
+                (PressureGradient::Symmetric, w) if lanes => {
+                    let cubic = kernel.kind == KernelKind::Cubic;
+                    let diffusion = terms.diffusion > 0.0;
+                    macro_rules! lanes {
                                 ($($w:literal, $d:literal, $c:literal);*) => {
                                     match (w, diffusion, cubic) {
                                         $(($w, $d, $c) => row_sums_lanes::<$w, $d, $c>(
-                                            &ctx, ns, a, nb, &mut buf,
+                                            &ctx, ns, a, nb, buf,
                                         ),)*
                                     }
                                 };
                             }
-                            lanes!(false, false, false; false, false, true; false, true, false;
+                    lanes!(false, false, false; false, false, true; false, true, false;
                                 false, true, true; true, false, false; true, false, true;
                                 true, true, false; true, true, true)
-                        }
-                        (PressureGradient::Symmetric, false) => {
-                            row_sums::<SYMMETRIC, false>(&ctx, ns, a, nb, &mut buf)
-                        }
-                        (PressureGradient::Symmetric, true) => {
-                            row_sums::<SYMMETRIC, true>(&ctx, ns, a, nb, &mut buf)
-                        }
-                        (PressureGradient::Difference, false) => {
-                            row_sums::<DIFFERENCE, false>(&ctx, ns, a, nb, &mut buf)
-                        }
-                        (PressureGradient::Difference, true) => {
-                            row_sums::<DIFFERENCE, true>(&ctx, ns, a, nb, &mut buf)
-                        }
-                        (PressureGradient::Cspm, false) => {
-                            row_sums::<CSPM, false>(&ctx, ns, a, nb, &mut buf)
-                        }
-                        (PressureGradient::Cspm, true) => {
-                            row_sums::<CSPM, true>(&ctx, ns, a, nb, &mut buf)
-                        }
-                    };
-                    let Sums {
-                        mut acc_p,
-                        acc_v,
-                        mu_max,
-                        g,
-                        l,
-                        d,
-                        diff,
-                    } = acc;
-                    if cspm {
-                        acc_p -= cspm_gradient(g, l) * inv_rho_a;
-                    }
-                    *o = Acceleration(acc_p + acc_v);
-                    *m_o = mu_max;
-                    *r_o = DensityRate(terms.rate(d, diff));
                 }
-            });
-        let mu_max = self.mu.iter().fold(0.0f64, |m, &x| m.max(x));
-        frame.scatter(world, &self.out);
+                (PressureGradient::Symmetric, false) => {
+                    row_sums::<SYMMETRIC, false>(&ctx, ns, a, nb, buf)
+                }
+                (PressureGradient::Symmetric, true) => {
+                    row_sums::<SYMMETRIC, true>(&ctx, ns, a, nb, buf)
+                }
+                (PressureGradient::Difference, false) => {
+                    row_sums::<DIFFERENCE, false>(&ctx, ns, a, nb, buf)
+                }
+                (PressureGradient::Difference, true) => {
+                    row_sums::<DIFFERENCE, true>(&ctx, ns, a, nb, buf)
+                }
+                (PressureGradient::Cspm, false) => row_sums::<CSPM, false>(&ctx, ns, a, nb, buf),
+                (PressureGradient::Cspm, true) => row_sums::<CSPM, true>(&ctx, ns, a, nb, buf),
+            };
+            let Sums {
+                mut acc_p,
+                acc_v,
+                mu_max,
+                g,
+                l,
+                d,
+                diff,
+            } = acc;
+            if cspm {
+                acc_p -= cspm_gradient(g, l) * inv_rho_a;
+            }
+            *o = RowOut {
+                acc: Acceleration(acc_p + acc_v),
+                mu: mu_max,
+                rate: DensityRate(terms.rate(d, diff)),
+            };
+        });
+        let mu_max = self.out.iter().fold(0.0f64, |m, r| m.max(r.mu));
+        frame.scatter_by(world, &self.out, |r| r.acc);
         if self.with_continuity {
-            frame.scatter(world, &self.rate_out);
+            frame.scatter_by(world, &self.out, |r| r.rate);
         }
         res.insert(MaxViscousRate(mu_max));
         Ok(())
@@ -222,7 +210,7 @@ fn row_sums<const FORM: u8, const WALL_FACTOR: bool>(
     ns: &NeighbourState,
     a: usize,
     nb: &[NeighbourData],
-    buf: &mut Vec<crate::neighbours::Pair>,
+    buf: &mut Vec<Pair>,
 ) -> Sums {
     let mut acc = Sums::default();
     for p in ns.pairs_into(a, buf) {
@@ -294,7 +282,7 @@ fn row_sums_lanes<const WALL_FACTOR: bool, const DIFFUSION: bool, const CUBIC: b
     ns: &NeighbourState,
     a: usize,
     nb: &[NeighbourData],
-    buf: &mut Vec<crate::neighbours::Pair>,
+    buf: &mut Vec<Pair>,
 ) -> Sums {
     let mut acc = LaneSums::new(ctx, &ns.kernel);
     // The cubic spline's F is computed in the lanes from r^2 (no pass of scalar square roots
@@ -304,7 +292,7 @@ fn row_sums_lanes<const WALL_FACTOR: bool, const DIFFUSION: bool, const CUBIC: b
     } else {
         ns.pairs_into(a, buf)
     };
-    let input = |p: &crate::neighbours::Pair| {
+    let input = |p: &Pair| {
         let b = &nb[p.b];
         LaneInput::new(b, p.x_ab, p.f, b.v)
     };
@@ -315,7 +303,7 @@ fn row_sums_lanes<const WALL_FACTOR: bool, const DIFFUSION: bool, const CUBIC: b
     if let [p] = chunks.remainder() {
         acc.pair2::<WALL_FACTOR, DIFFUSION, CUBIC>(input(p), LaneInput::null(ctx.na));
     }
-    let image = |im: &crate::images::Image| {
+    let image = |im: &Image| {
         let b = &nb[im.b as usize];
         LaneInput::new(b, im.delta, im.f, im.velocity(b.v))
     };
