@@ -7,11 +7,12 @@ use std::path::PathBuf;
 pub enum SimError {
     /// The state became non-physical (NaN, a particle far outside the domain, a density out of
     /// bounds, a time step above the stability bound).
-    #[error("diverged at step {step} (t = {time:.6} s), particle {particle}: {reason}")]
+    #[error("diverged at step {step} (t = {time:.6} s), particle id {particle}: {reason}")]
     Diverged {
         step: u64,
         time: f64,
-        particle: usize,
+        /// The particle's id ([`ParticleId`](crate::components::ParticleId)).
+        particle: u64,
         reason: String,
     },
     /// A setting that cannot work, named by its field.

@@ -3,9 +3,12 @@
 //! Pair loops need all interacting particles in one contiguous index space. The frame numbers
 //! the particles archetype by archetype, row by row (the world's storage order), and copies
 //! columns in and out of that numbering slice by slice, so a gather costs about a memcpy.
-//! Index i of the frame is how errors and logs name particle i.
+//!
+//! The frame also holds the particles' ids ([`ParticleId`]) and their order: sums over a
+//! particle's neighbours run in the order of the ids ([`ParticleFrame::sort_row`]), so that
+//! they do not depend on where a particle is stored, and errors name a particle by its id.
 
-use crate::components::Position;
+use crate::components::{ParticleId, Position};
 use glam::DVec2;
 use hecs::{ArchetypesGeneration, World};
 
@@ -24,6 +27,36 @@ pub struct ParticleFrame {
     generation: ArchetypesGeneration,
     /// Positions in frame order, as of the last [`ParticleFrame::refresh_positions`].
     pub positions: Vec<DVec2>,
+    /// Each particle's id ([`ParticleId`]; `u64::MAX` for a particle without one), frame order.
+    pub ids: Vec<u64>,
+    /// The order of the ids, where it is not the frame order itself (it is in the usual case:
+    /// ids are numbered in storage order at the start).
+    id_order: Option<IdOrder>,
+}
+
+/// The particles in the order of their ids (particles without one last, by index).
+#[derive(Clone, Debug)]
+struct IdOrder {
+    /// Frame indices, by id.
+    by_id: Vec<u32>,
+    /// Each particle's place in `by_id`.
+    rank: Vec<u32>,
+}
+
+impl IdOrder {
+    /// None when the ids rise with the frame index.
+    fn of(ids: &[u64]) -> Option<Self> {
+        if ids.windows(2).all(|w| w[0] < w[1]) {
+            return None;
+        }
+        let mut by_id: Vec<u32> = (0..ids.len() as u32).collect();
+        by_id.sort_unstable_by_key(|&i| (ids[i as usize], i));
+        let mut rank = vec![0u32; ids.len()];
+        for (k, &i) in by_id.iter().enumerate() {
+            rank[i as usize] = k as u32;
+        }
+        Some(IdOrder { by_id, rank })
+    }
 }
 
 impl ParticleFrame {
@@ -46,9 +79,46 @@ impl ParticleFrame {
             len,
             generation: world.archetypes_generation(),
             positions: Vec::new(),
+            ids: Vec::new(),
+            id_order: None,
         };
         f.refresh_positions(world);
+        f.ids = f
+            .gather(world, ParticleId(u64::MAX))
+            .iter()
+            .map(|id| id.0)
+            .collect();
+        f.id_order = IdOrder::of(&f.ids);
         f
+    }
+
+    /// Particle i's id (`u64::MAX` if it has none).
+    pub fn id(&self, i: usize) -> u64 {
+        self.ids[i]
+    }
+
+    /// Sorts a list of frame indices (a neighbour row) by the particles' ids.
+    pub fn sort_row(&self, row: &mut [u32]) {
+        match &self.id_order {
+            None => row.sort_unstable(),
+            Some(o) => row.sort_unstable_by_key(|&b| o.rank[b as usize]),
+        }
+    }
+
+    /// Sorts `items` by the ids of the particles `index` names.
+    pub fn sort_by_id<T>(&self, items: &mut [T], index: impl Fn(&T) -> usize) {
+        match &self.id_order {
+            None => items.sort_unstable_by_key(index),
+            Some(o) => items.sort_unstable_by_key(|t| o.rank[index(t)]),
+        }
+    }
+
+    /// The frame indices in the order of the particles' ids.
+    pub fn by_id(&self) -> impl Iterator<Item = usize> + Clone + '_ {
+        (0..self.len).map(move |k| match &self.id_order {
+            None => k,
+            Some(o) => o.by_id[k] as usize,
+        })
     }
 
     /// Whether the numbering still matches the world (no archetype or row count changed).
@@ -210,5 +280,33 @@ mod tests {
         assert!(f.is_current(&w));
         w.spawn((Position(DVec2::ZERO), Temperature(0.0)));
         assert!(!f.is_current(&w));
+    }
+
+    /// Rows sort by id, not by storage: a particle moved to another archetype keeps its place.
+    #[test]
+    fn rows_sort_by_id() {
+        let mut w = World::new();
+        let e: Vec<hecs::Entity> = (0..4u64)
+            .map(|i| w.spawn((Position(DVec2::new(i as f64, 0.0)), ParticleId(i))))
+            .collect();
+        let f = ParticleFrame::build(&w);
+        let mut row = vec![3, 1, 2, 0];
+        f.sort_row(&mut row);
+        assert_eq!(row, vec![0, 1, 2, 3]);
+        // Particle 1 moves to a second archetype (particle 3 takes its row): frame order 0, 3,
+        // 2, 1.
+        w.insert_one(e[1], Temperature(1.0)).unwrap();
+        let f = ParticleFrame::build(&w);
+        assert_eq!(f.ids, vec![0, 3, 2, 1]);
+        let mut row = vec![0, 1, 2, 3];
+        f.sort_row(&mut row);
+        assert_eq!(
+            row.iter().map(|&i| f.id(i as usize)).collect::<Vec<_>>(),
+            [0, 1, 2, 3]
+        );
+        assert_eq!(f.by_id().collect::<Vec<_>>(), [0, 3, 2, 1]);
+        let mut items = vec![(2usize, 'c'), (3, 'a'), (0, 'x')];
+        f.sort_by_id(&mut items, |t| t.0);
+        assert_eq!(items, vec![(0, 'x'), (3, 'a'), (2, 'c')]);
     }
 }

@@ -69,6 +69,7 @@ impl HeatConduction {
                 .map(|(m, r)| m.0 / r.0)
                 .collect::<Vec<_>>(),
             kernel: &self.kernel,
+            ids: &frame.ids,
         };
         let mut stencils: Vec<StencilRow> =
             (0..frame.len()).map(|_| StencilRow::default()).collect();
@@ -110,6 +111,7 @@ struct Stencil<'a> {
     has_t: &'a [bool],
     /// V = m / rho of every particle.
     vol: &'a [f64],
+    ids: &'a [u64],
     kernel: &'a Kernel,
 }
 
@@ -123,7 +125,7 @@ struct StencilRow {
 }
 
 impl StencilRow {
-    fn push(&mut self, b: usize, vol: f64, r: f64, kernel: &Kernel) {
+    fn push(&mut self, (b, id): (usize, u64), vol: f64, r: f64, kernel: &Kernel) {
         if self.error.is_some() {
             return;
         }
@@ -131,7 +133,7 @@ impl StencilRow {
             self.error = Some(SimError::config(
                 "mass/density",
                 format!(
-                    "particle {b} takes part in heat conduction without a positive volume m/rho"
+                    "particle id {id} takes part in heat conduction without a positive volume m/rho"
                 ),
             ));
             return;
@@ -151,7 +153,10 @@ impl PairSum for Stencil<'_> {
         let error = (!(alpha.is_finite() && alpha >= 0.0)).then(|| {
             SimError::config(
                 "thermal.diffusivity",
-                format!("particle {a} evolves a temperature but has no valid Thermal diffusivity"),
+                format!(
+                    "particle id {} evolves a temperature but has no valid Thermal diffusivity",
+                    self.ids[a]
+                ),
             )
         });
         StencilRow {
@@ -162,13 +167,18 @@ impl PairSum for Stencil<'_> {
     }
     fn pair(&self, row: &mut StencilRow, p: &Pair) {
         if self.has_t[p.b] {
-            row.push(p.b, self.vol[p.b], p.r, self.kernel);
+            row.push((p.b, self.ids[p.b]), self.vol[p.b], p.r, self.kernel);
         }
     }
     fn image(&self, row: &mut StencilRow, im: &Image) {
         let b = im.b as usize;
         if self.has_t[b] {
-            row.push(b, self.vol[b], im.delta.length(), self.kernel);
+            row.push(
+                (b, self.ids[b]),
+                self.vol[b],
+                im.delta.length(),
+                self.kernel,
+            );
         }
     }
     fn finish(&self, row: StencilRow, out: &mut StencilRow) {
@@ -230,13 +240,25 @@ impl System for HeatConduction {
                 m.max(r.abs())
             }
         });
+        // The particle a NaN rate is first seen at, by id, for the divergence message.
+        let nan_at = max_rate.is_nan().then(|| {
+            let row = |i: usize| wts.rows.binary_search(&(i as u32)).ok();
+            let nan = |i: &usize| row(*i).is_some_and(|k| row_rates[k].is_nan());
+            ns.frame
+                .by_id()
+                .find(nan)
+                .map_or(u64::MAX, |i| ns.frame.id(i))
+        });
         self.rates.clear();
         self.rates.resize(ns.frame.len(), TemperatureRate(0.0));
         for (&i, &r) in wts.rows.iter().zip(&row_rates) {
             self.rates[i as usize] = TemperatureRate(r);
         }
         ns.frame.scatter(world, &self.rates);
-        res.insert(MaxTemperatureRate(max_rate));
+        res.insert(MaxTemperatureRate {
+            rate: max_rate,
+            nan_at,
+        });
         Ok(())
     }
 }
@@ -263,7 +285,11 @@ fn weighted_sum(cols: &[u32], w: &[f64], temps: &[Temperature]) -> f64 {
 
 /// Largest |dT/dt| of the last heat step (NaN if any rate is NaN), degrees C per second.
 #[derive(Clone, Copy, Debug)]
-pub struct MaxTemperatureRate(pub f64);
+pub struct MaxTemperatureRate {
+    pub rate: f64,
+    /// The id of the particle whose rate is NaN (the smallest such), if one is.
+    pub nan_at: Option<u64>,
+}
 
 /// Explicit Euler for temperatures: T += dt dT/dt on the particles that carry a rate.
 pub struct EulerTemperature;
@@ -296,17 +322,17 @@ impl System for SteadyState {
         "steady_state"
     }
     fn run(&mut self, _world: &mut World, res: &mut Resources) -> SimResult<()> {
-        let max = res
+        let (max, nan_at) = res
             .get::<MaxTemperatureRate>()
-            .map_or(f64::INFINITY, |m| m.0);
+            .map_or((f64::INFINITY, None), |m| (m.rate, m.nan_at));
         let clock = *res.expect::<Clock>();
         res.expect_mut::<Stats>().set("max_dTdt", max);
         if max.is_nan() {
             return Err(SimError::Diverged {
                 step: clock.step,
                 time: clock.time,
-                particle: 0,
-                reason: "a temperature rate is NaN".into(),
+                particle: nan_at.unwrap_or(u64::MAX),
+                reason: "its temperature rate is NaN".into(),
             });
         }
         if max < self.tolerance && !res.contains::<SteadyAt>() {

@@ -9,7 +9,7 @@ use sph_engine::prelude::*;
 pub struct NeighbourState {
     pub frame: ParticleFrame,
     /// Candidate lists: every pair closer than the support plus the Verlet skin at the last
-    /// rebuild, each row sorted by index. Pair loops go through [`NeighbourState::pairs`], which
+    /// rebuild, each row sorted by the particles' ids. Pair loops go through [`NeighbourState::pairs`], which
     /// keeps the pairs within the support.
     pub list: NeighbourList,
     /// The cell grid the lists came from, for queries at arbitrary points (probes, ghost images).
@@ -58,7 +58,7 @@ impl NeighbourState {
         r2 > 0.0 && r2 < self.radius * self.radius
     }
 
-    /// The pairs of `a` within the support (0 < r < support), in index order of b. The
+    /// The pairs of `a` within the support (0 < r < support), in the order of the rows (by id). The
     /// factors are evaluated here, in the loop that uses them: storing them per step cost more
     /// than the square roots (a pass writing every pair, and a second one dropping the skin).
     #[inline]
@@ -207,7 +207,7 @@ impl NeighbourState {
 /// Builds [`NeighbourState`]: once when particles never move; otherwise as a Verlet list. The
 /// lists hold every pair closer than support + skin and are rebuilt only when some particle has
 /// moved more than skin/2 since the last build (so no pair can have come within the support
-/// unseen). Each particle's list is sorted by index and the pairs beyond the support are
+/// unseen). Each particle's list is sorted by id and the pairs beyond the support are
 /// skipped: sums do not depend on when the list was built, so a run restored from a log
 /// continues bit for bit.
 pub struct NeighbourSearch {
@@ -245,7 +245,7 @@ impl NeighbourSearch {
                 .map_err(|m| SimError::config("periodicity", m))?
         };
         let mut list = grid.neighbour_list(&frame.positions, list_radius);
-        sort_rows(&mut list);
+        sort_rows(&mut list, &frame);
         let (version, builds) = res
             .get::<NeighbourState>()
             .map_or((0, 0), |s| (s.version + 1, s.builds + 1));
@@ -290,9 +290,9 @@ impl NeighbourSearch {
     }
 }
 
-/// Sort each particle's neighbours by index: the summation order then depends on the set of
-/// neighbours only.
-fn sort_rows(list: &mut NeighbourList) {
+/// Sort each particle's neighbours by their ids: the summation order then depends on the set
+/// of neighbours only, not on when the lists were built or where the particles are stored.
+fn sort_rows(list: &mut NeighbourList, frame: &ParticleFrame) {
     let offsets = &list.offsets;
     let mut rest: &mut [u32] = &mut list.indices;
     let mut rows: Vec<&mut [u32]> = Vec::with_capacity(offsets.len());
@@ -303,7 +303,7 @@ fn sort_rows(list: &mut NeighbourList) {
     }
     rows.par_iter_mut()
         .with_min_len(256)
-        .for_each(|r| r.sort_unstable());
+        .for_each(|r| frame.sort_row(r));
 }
 
 impl System for NeighbourSearch {

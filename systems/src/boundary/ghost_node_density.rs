@@ -41,7 +41,7 @@ impl GhostNodeDensity {
 }
 
 /// The fluid particles within support + skin of each fixed ghost node when the neighbour lists
-/// were last built (in index order), as the wall images keep theirs: until the next rebuild no
+/// were last built (in the order of their ids), as the wall images keep theirs: until the next rebuild no
 /// particle moves more than skin/2, so each pass tests only these instead of a grid query and a
 /// sort. Ghost nodes of moving walls are looked up in the grid every pass.
 #[derive(Default)]
@@ -165,7 +165,7 @@ fn find_candidates(
                 c.items.push(j);
             }
         });
-        c.items[start..].sort_unstable();
+        ns.frame.sort_row(&mut c.items[start..]);
         c.ranges.push(Some(start..c.items.len()));
     }
     c

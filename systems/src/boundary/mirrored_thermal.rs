@@ -134,9 +134,11 @@ impl MirrorTemperatures {
                 return Err(SimError::config(
                     "temperature_mirror",
                     format!(
-                        "ghost {g} at {:?}: no interior particle at its image {:?} (nearest is {d:e} m away); \
+                        "ghost (particle id {}) at {:?}: no interior particle at its image {:?} (nearest is {d:e} m away); \
                          mirrored layers need the interior on the same lattice",
-                        frame.positions[g], rule.image
+                        frame.id(g),
+                        frame.positions[g],
+                        rule.image
                     ),
                 ));
             }

@@ -52,7 +52,8 @@ pub(crate) fn mls_weights(
 /// (at - x) . grad f(x), both from the fluid around `x` (the extrapolation of modified dynamic
 /// boundaries from their ghost nodes). Where the fit is poorly conditioned
 /// ([`EXTRAPOLATION_MIN_DET`]), Shepard's average at `x`. `terms` holds the fluid particles
-/// within the support of `x`, (j, 0, x - x_j), in index order: [`near_terms`] finds them.
+/// within the support of `x`, (j, 0, x - x_j), in the order of their ids: [`near_terms`]
+/// finds them.
 pub(crate) fn mls_extrapolation_weights(
     kernel: &Kernel,
     (x, at): (DVec2, DVec2),
@@ -66,8 +67,8 @@ pub(crate) fn mls_extrapolation_weights(
     });
 }
 
-/// Appends to `terms` the fluid particles within the support of `x`, (j, 0, x - x_j), in
-/// index order.
+/// Appends to `terms` the fluid particles within the support of `x`, (j, 0, x - x_j), in the
+/// order of their ids.
 pub(crate) fn near_terms(ns: &NeighbourState, x: DVec2, fluid: &[bool], terms: &mut Vec<Term>) {
     let start = terms.len();
     ns.for_each_near(x, |j, d| {
@@ -75,9 +76,10 @@ pub(crate) fn near_terms(ns: &NeighbourState, x: DVec2, fluid: &[bool], terms: &
             terms.push((j, 0.0, d));
         }
     });
-    // Sum in index order, not in the grid's cell order: the result must not depend on when
-    // the grid was built (a resumed run builds it at another step).
-    terms[start..].sort_unstable_by_key(|t| t.0);
+    // Sum in the order of the ids, not in the grid's cell order: the result must not depend on
+    // when the grid was built (a resumed run builds it at another step) or on where the
+    // particles are stored.
+    ns.frame.sort_by_id(&mut terms[start..], |t| t.0);
 }
 
 /// Turns the terms (j, 0, x - x_j) of [`near_terms`] into (j, V_j W_j, x_j - x).

@@ -1,5 +1,6 @@
 //! Divergence checks (Diagnostics): a non-finite state, a particle far outside the domain, or a
-//! density ratio outside [0.5, 2] stops the run, naming the step, the time and the particle.
+//! density ratio outside [0.5, 2] stops the run, naming the step, the time and the particle (by
+//! its id; where several are wrong, the one with the smallest id of the first kind found).
 
 use super::params::FluidParams;
 use crate::neighbours::NeighbourState;
@@ -23,8 +24,7 @@ impl System for DivergenceCheck {
             return Ok(());
         };
         // The usual case, every particle sound, in one pass over the columns without copying
-        // them; only when something is wrong are they gathered in frame order to name the
-        // particle as before.
+        // them; only when something is wrong are they gathered to name the particle.
         let (lo, hi) = (self.lo - self.margin, self.hi + self.margin);
         let sound = world
             .query::<(&Position, Option<&Velocity>, Option<&Density>, &DensityRate)>()
@@ -47,12 +47,12 @@ impl System for DivergenceCheck {
         let fail = |i: usize, reason: String| SimError::Diverged {
             step: clock.step,
             time: clock.time,
-            particle: i,
+            particle: frame.id(i),
             reason,
         };
         // A NaN spreads to every neighbour within a step; the particle whose position went bad
         // is the one nearest the cause, so positions are scanned first, then velocities.
-        let active = (0..frame.len()).filter(|&i| evolving[i]);
+        let active = frame.by_id().filter(|&i| evolving[i]);
         if let Some(i) = active.clone().find(|&i| !x[i].0.is_finite()) {
             return Err(fail(
                 i,
@@ -88,5 +88,51 @@ impl System for DivergenceCheck {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::neighbours::NeighbourSearch;
+
+    /// The check names the particle by its id, not by where it is stored: here the particle
+    /// with id 1 is stored last (it carries one more component).
+    #[test]
+    fn names_the_particle_by_its_id() {
+        let mut world = World::new();
+        for i in 0..4u64 {
+            let e = world.spawn((
+                Position(DVec2::new(0.1 * i as f64, 0.5)),
+                Velocity(DVec2::ZERO),
+                Density(1000.0),
+                DensityRate(0.0),
+                ParticleId(i),
+            ));
+            if i == 1 {
+                world.insert_one(e, Fluid).unwrap();
+                world.get::<&mut Velocity>(e).unwrap().0.x = f64::NAN;
+            }
+        }
+        let mut res = Resources::default();
+        res.insert(Stats::default());
+        res.insert(Clock::default());
+        res.insert(FluidParams::default());
+        let kernel = Kernel::with_support(KernelKind::Cubic, 0.15);
+        NeighbourSearch::new(kernel, true, 0.0)
+            .start(&mut world, &mut res)
+            .unwrap();
+        assert_eq!(res.expect::<NeighbourState>().frame.ids, vec![0, 2, 3, 1]);
+        let mut check = DivergenceCheck {
+            lo: DVec2::ZERO,
+            hi: DVec2::ONE,
+            margin: 0.5,
+        };
+        let err = check.run(&mut world, &mut res).unwrap_err();
+        assert!(
+            matches!(err, SimError::Diverged { particle: 1, .. }),
+            "{err}"
+        );
+        assert!(err.to_string().contains("particle id 1:"), "{err}");
     }
 }

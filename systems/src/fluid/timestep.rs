@@ -25,7 +25,8 @@ pub struct TimeStepControl {
 }
 
 impl TimeStepControl {
-    /// The bound and the particle (frame index) that sets the force bound.
+    /// The bound and the particle (frame index) that sets the force bound (the first by id of
+    /// those with the largest acceleration, or the first with a NaN one).
     fn bound(&self, world: &World, res: &Resources) -> (f64, usize) {
         let f = res.expect::<FluidParams>();
         let h = res.expect::<Kernel>().h;
@@ -34,8 +35,8 @@ impl TimeStepControl {
         let mut who = 0usize;
         if let Some(ns) = res.get::<NeighbourState>() {
             let acc = ns.frame.gather(world, Acceleration(DVec2::ZERO));
-            for (i, a) in acc.iter().enumerate() {
-                let m = a.0.length();
+            for i in ns.frame.by_id() {
+                let m = acc[i].0.length();
                 if m > a_max || m.is_nan() {
                     a_max = m;
                     who = i;
@@ -99,11 +100,15 @@ impl System for TimeStepControl {
             min_bound,
         });
         res.expect_mut::<Stats>().set("dt_bound", allowed);
+        let id = res
+            .get::<NeighbourState>()
+            .and_then(|ns| ns.frame.ids.get(who).copied())
+            .unwrap_or(u64::MAX);
         if allowed.is_nan() {
             return Err(SimError::Diverged {
                 step: clock.step,
                 time: clock.time,
-                particle: who,
+                particle: id,
                 reason: "its acceleration is NaN".into(),
             });
         }
@@ -122,7 +127,7 @@ impl System for TimeStepControl {
             return Err(SimError::Diverged {
                 step: clock.step,
                 time: clock.time,
-                particle: who,
+                particle: id,
                 reason: format!(
                     "the fixed time step {:.3e} s is above the CFL bound {allowed:.3e} s \
                      (CFL {} x min(sqrt(h/|a|), h/(c0 + max mu), 0.125 h^2/nu); the particle at \
