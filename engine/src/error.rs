@@ -15,6 +15,10 @@ pub enum SimError {
         particle: u64,
         reason: String,
     },
+    /// A plugin or system added to a scene that lacks what it needs (another plugin, a
+    /// resource, an order): see [`crate::requirements`].
+    #[error("{who} needs {needs}")]
+    Requirement { who: String, needs: String },
     /// A setting that cannot work, named by its field.
     #[error("invalid setting `{field}`: {message}")]
     Config { field: String, message: String },

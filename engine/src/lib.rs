@@ -25,6 +25,7 @@ pub mod frame;
 pub mod kernels;
 pub mod log;
 pub mod registry;
+pub mod requirements;
 pub mod resources;
 pub mod scene;
 pub mod schedule;
@@ -41,6 +42,7 @@ pub mod prelude {
     pub use crate::frame::ParticleFrame;
     pub use crate::kernels::{Kernel, KernelKind};
     pub use crate::registry::{ComponentRegistry, Snapshot};
+    pub use crate::requirements::Requirement;
     pub use crate::resources::Resources;
     pub use crate::schedule::{system, Stage, System};
     pub use crate::simulation::{

@@ -1,6 +1,7 @@
 //! Stages and the schedule: the order in which systems run within one time step.
 
 use crate::error::SimResult;
+use crate::requirements::Requirement;
 use crate::resources::Resources;
 use hecs::World;
 use serde::{Deserialize, Serialize};
@@ -49,6 +50,12 @@ impl Stage {
 pub trait System: Send {
     /// A short name, shown by `sph run --verbose` and in errors.
     fn name(&self) -> &str;
+    /// What the system needs of the scene, checked at the start when it is added with
+    /// [`Simulation::add_system`](crate::simulation::Simulation::add_system) (see
+    /// [`crate::requirements`]); a system added by a plugin may leave this to the plugin.
+    fn requires(&self) -> Vec<Requirement> {
+        Vec::new()
+    }
     /// Called once before the first step (or the first step after a restore).
     fn start(&mut self, _world: &mut World, _res: &mut Resources) -> SimResult<()> {
         Ok(())

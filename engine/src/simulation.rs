@@ -3,6 +3,7 @@
 use crate::components::{ParticleId, Position};
 use crate::error::{SimError, SimResult};
 use crate::registry::ComponentRegistry;
+use crate::requirements::{Declared, Requirement};
 use crate::resources::Resources;
 use crate::schedule::{Schedule, Stage, System};
 use hecs::World;
@@ -100,6 +101,11 @@ pub fn number_particles(world: &mut World, ids: &mut ParticleIds) -> usize {
 pub trait Plugin {
     fn name(&self) -> &str;
     fn build(&self, sim: &mut Simulation) -> SimResult<()>;
+    /// What the plugin needs of the scene (other plugins, resources, an order), checked by
+    /// [`Simulation::start`]; see [`crate::requirements`].
+    fn requires(&self) -> Vec<Requirement> {
+        Vec::new()
+    }
 }
 
 /// How a run ended.
@@ -117,6 +123,9 @@ pub struct Simulation {
     pub schedule: Schedule,
     started: bool,
     plugins: Vec<String>,
+    /// The plugins whose `build` is running (innermost last): they own the systems added.
+    building: Vec<String>,
+    requirements: Vec<Declared>,
 }
 
 impl Default for Simulation {
@@ -140,12 +149,43 @@ impl Simulation {
             schedule: Schedule::default(),
             started: false,
             plugins: Vec::new(),
+            building: Vec::new(),
+            requirements: Vec::new(),
         }
     }
 
+    /// Builds the plugin into the scene and records its requirements (checked at the start).
     pub fn add_plugin(&mut self, plugin: &dyn Plugin) -> SimResult<()> {
-        self.plugins.push(plugin.name().to_string());
-        plugin.build(self)
+        let name = plugin.name().to_string();
+        self.declare(format!("plugin `{name}`"), plugin.requires());
+        self.plugins.push(name.clone());
+        self.building.push(name);
+        let built = plugin.build(self);
+        self.building.pop();
+        built
+    }
+
+    fn declare(&mut self, who: String, needs: Vec<Requirement>) {
+        let plugins_before = self.plugins.len();
+        self.requirements
+            .extend(needs.into_iter().map(|needs| Declared {
+                who: who.clone(),
+                needs,
+                plugins_before,
+            }));
+    }
+
+    /// Every requirement of the plugins and systems added, or the first one the scene lacks.
+    pub fn check_requirements(&self) -> SimResult<()> {
+        for r in &self.requirements {
+            if let Some(needs) = r.unmet(&self.plugins, &self.resources) {
+                return Err(SimError::Requirement {
+                    who: r.who.clone(),
+                    needs,
+                });
+            }
+        }
+        Ok(())
     }
 
     /// Names of the plugins added, in order.
@@ -153,7 +193,14 @@ impl Simulation {
         &self.plugins
     }
 
+    /// Adds a system to a stage (after the systems already in it) and records its
+    /// requirements (checked at the start).
     pub fn add_system(&mut self, stage: Stage, system: impl System + 'static) {
+        let who = match self.building.last() {
+            Some(plugin) => format!("system `{}` (of plugin `{plugin}`)", system.name()),
+            None => format!("system `{}`", system.name()),
+        };
+        self.declare(who, system.requires());
         self.schedule.add(stage, system);
     }
 
@@ -184,10 +231,11 @@ impl Simulation {
         self.started = false;
     }
 
-    /// Number the particles that have no id yet, then run every system's `start` (once;
-    /// `step` calls it if needed).
+    /// Check the requirements of the plugins and systems added, number the particles that
+    /// have no id yet, then run every system's `start` (once; `step` calls it if needed).
     pub fn start(&mut self) -> SimResult<()> {
         if !self.started {
+            self.check_requirements()?;
             self.started = true;
             number_particles(&mut self.world, self.resources.expect_mut::<ParticleIds>());
             self.schedule.start(&mut self.world, &mut self.resources)?;

@@ -9,10 +9,11 @@
 //! uniform lattice), and where particles bunch it pushes them apart. (Morris et al. 1997 use
 //! P = c^2 rho, i.e. P_b = c^2 rho0, for their low-Re flows.)
 //!
-//! Add it after the fluid plugin: it must run after the equation of state within the stage. It
+//! Add it after the fluid plugin (the start checks it): it must run after the equation of state
+//! within the stage. It
 //! writes P_Tait(rho) + P_b itself (not P += P_b), so running it twice in a pass is harmless.
 
-use crate::fluid::FluidParams;
+use crate::fluid::{FluidParams, FluidPlugin};
 use sph_engine::prelude::*;
 
 /// The background pressure P_b, Pa (a resource, for the systems that form wall pressures).
@@ -26,6 +27,10 @@ pub struct AddBackgroundPressure {
 impl System for AddBackgroundPressure {
     fn name(&self) -> &str {
         "background_pressure"
+    }
+    fn requires(&self) -> Vec<Requirement> {
+        // It must follow the equation of state in the State stage.
+        vec![Requirement::After(FluidPlugin::NAME)]
     }
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         if !(self.pressure >= 0.0 && self.pressure.is_finite()) {
@@ -46,5 +51,33 @@ impl System for AddBackgroundPressure {
             p.0 = f.pressure_of(rho.0, x.0.y) + pb;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::neighbours::NeighbourPlugin;
+
+    /// Added before the fluid plugin, it would run before the equation of state and its
+    /// pressure be overwritten: the scene is refused at the start.
+    #[test]
+    fn added_before_the_fluid_it_is_refused() {
+        let mut sim = Simulation::new();
+        sim.add_plugin(&NeighbourPlugin {
+            kernel: Kernel::with_support(KernelKind::Cubic, 0.05),
+            static_particles: false,
+            skin: 0.2,
+        })
+        .unwrap();
+        sim.add_system(Stage::State, AddBackgroundPressure { pressure: 1.0 });
+        sim.add_plugin(&FluidPlugin::default()).unwrap();
+        let err = sim.start().unwrap_err();
+        assert!(
+            err.to_string().starts_with(
+                "system `background_pressure` needs to be added after the plugin `fluid`"
+            ),
+            "{err}"
+        );
     }
 }

@@ -9,8 +9,9 @@
 //! particle at a plane wall is marked. Where the scene asks, P = 0 (the paper's dam break) or
 //! P >= 0 is imposed on the marked particles.
 
+use crate::fluid::FluidPlugin;
 use crate::images::Image;
-use crate::neighbours::{NeighbourState, Pair};
+use crate::neighbours::{NeighbourPlugin, NeighbourState, Pair};
 use crate::pair_sum::{Initial, PairLoop, PairSum, Pairs};
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
@@ -49,6 +50,14 @@ impl FreeSurfacePlugin {
 impl Plugin for FreeSurfacePlugin {
     fn name(&self) -> &str {
         "free_surface"
+    }
+    fn requires(&self) -> Vec<Requirement> {
+        let mut needs = vec![Requirement::Plugin(NeighbourPlugin::NAME)];
+        if self.pressure != SurfacePressure::Keep {
+            // The pressure condition must follow the equation of state in the State stage.
+            needs.push(Requirement::After(FluidPlugin::NAME));
+        }
+        needs
     }
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
         if !(self.threshold > 0.0 && self.threshold < 3.0) {

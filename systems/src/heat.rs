@@ -10,7 +10,7 @@
 //! positions alone, so for particles that never move they are built once.
 
 use crate::images::Image;
-use crate::neighbours::{NeighbourState, Pair};
+use crate::neighbours::{NeighbourPlugin, NeighbourState, Pair};
 use crate::pair_sum::{for_each_row, sum_rows, PairSum, Pairs};
 use sph_engine::prelude::*;
 
@@ -356,6 +356,9 @@ pub struct HeatPlugin {
 impl Plugin for HeatPlugin {
     fn name(&self) -> &str {
         "heat_conduction"
+    }
+    fn requires(&self) -> Vec<Requirement> {
+        vec![Requirement::Plugin(NeighbourPlugin::NAME)]
     }
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
         sim.add_system(Stage::Forces, HeatConduction::new(self.kernel));

@@ -344,9 +344,14 @@ pub struct NeighbourPlugin {
     pub skin: f64,
 }
 
+impl NeighbourPlugin {
+    /// The plugin's name, for the requirements of the plugins that need it.
+    pub const NAME: &'static str = "neighbours";
+}
+
 impl Plugin for NeighbourPlugin {
     fn name(&self) -> &str {
-        "neighbours"
+        Self::NAME
     }
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
         sim.resources.insert(self.kernel);

@@ -12,7 +12,7 @@
 //! state at the step start, so that the step starts from the filtered density.
 
 use crate::images::Image;
-use crate::neighbours::{NeighbourState, Pair};
+use crate::neighbours::{NeighbourPlugin, NeighbourState, Pair};
 use crate::pair_sum::{Initial, PairLoop, PairSum, Pairs};
 use sph_engine::prelude::*;
 
@@ -38,6 +38,9 @@ impl ShepardFilter {
 impl System for ShepardFilter {
     fn name(&self) -> &str {
         "shepard_density"
+    }
+    fn requires(&self) -> Vec<Requirement> {
+        vec![Requirement::Plugin(NeighbourPlugin::NAME)]
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         let step = res.expect::<Clock>().step;

@@ -4,15 +4,16 @@
 //! zero, so that the integrator keeps that value.
 //!
 //! It replaces the continuity equation's result: add it after the fluid plugin, whose continuity
-//! system runs first in the stage. Unlike continuity it accumulates no error where the velocity
+//! system runs first in the stage (the start checks it). Unlike continuity it accumulates no error where the velocity
 //! is singular (the corners under a moving lid, where the velocity jumps by U over one spacing
 //! and continuity would drain the density of the corner particles within a few hundred steps),
 //! and a uniform lattice with complete boundary layers gets rho0 to the accuracy of the lattice
 //! sum. It needs a complete kernel support (ghost layers, or the images of geometric walls), as
 //! at a free surface it would give too low a density.
 
+use crate::fluid::FluidPlugin;
 use crate::images::Image;
-use crate::neighbours::{NeighbourState, Pair};
+use crate::neighbours::{NeighbourPlugin, NeighbourState, Pair};
 use crate::pair_sum::{Initial, PairLoop, PairSum, Pairs};
 use sph_engine::prelude::*;
 
@@ -26,6 +27,13 @@ pub struct SummationDensity {
 impl System for SummationDensity {
     fn name(&self) -> &str {
         "summation_density"
+    }
+    fn requires(&self) -> Vec<Requirement> {
+        // It replaces the continuity equation's result in the Density stage.
+        vec![
+            Requirement::Plugin(NeighbourPlugin::NAME),
+            Requirement::After(FluidPlugin::NAME),
+        ]
     }
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         self.run(world, res)

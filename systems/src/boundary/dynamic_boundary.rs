@@ -13,6 +13,8 @@
 use crate::boundary::ghost_node_density::{GhostNode, GhostNodeDensity};
 use crate::boundary::motion::{Motion, Motions, PrescribedMotion};
 use crate::boundary::walls::Segment;
+use crate::fluid::FluidPlugin;
+use crate::neighbours::NeighbourPlugin;
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
 
@@ -166,6 +168,15 @@ fn without_repeats(points: Vec<(DVec2, DVec2)>, tol: f64) -> Vec<(DVec2, DVec2)>
 impl Plugin for DynamicBoundaryPlugin {
     fn name(&self) -> &str {
         "dynamic_boundary"
+    }
+    fn requires(&self) -> Vec<Requirement> {
+        // The particles' density rates come from the fluid's continuity equation; ghost nodes
+        // are fitted from the fluid around them.
+        let mut needs = vec![Requirement::Plugin(FluidPlugin::NAME)];
+        if self.density == BoundaryDensityModel::GhostNode {
+            needs.push(Requirement::Plugin(NeighbourPlugin::NAME));
+        }
+        needs
     }
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
         self.validate()?;

@@ -9,6 +9,7 @@
 //! once in hundreds of steps, and the result is the same as testing every particle every step.
 
 use crate::boundary::walls::{Segment, Walls};
+use crate::neighbours::NeighbourPlugin;
 use sph_engine::prelude::*;
 
 /// The most reflections of one particle in one step; beyond it the particle is put back where
@@ -27,6 +28,14 @@ pub struct GeometricReflectionPlugin {
 impl Plugin for GeometricReflectionPlugin {
     fn name(&self) -> &str {
         "geometric_reflection"
+    }
+    fn requires(&self) -> Vec<Requirement> {
+        // The images are made from the neighbour lists.
+        if self.images {
+            vec![Requirement::Plugin(NeighbourPlugin::NAME)]
+        } else {
+            Vec::new()
+        }
     }
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
         if !(0.0..=1.0).contains(&self.restitution) {

@@ -14,7 +14,7 @@
 //! `Acceleration` and no `DensityRate`, so nothing integrates them.
 
 use crate::images::Image;
-use crate::neighbours::{NeighbourState, Pair};
+use crate::neighbours::{NeighbourPlugin, NeighbourState, Pair};
 use crate::pair_sum::{Initial, PairLoop, PairSum, Pairs};
 use sph_engine::prelude::*;
 
@@ -186,6 +186,9 @@ pub struct LennardJonesPlugin {
 impl Plugin for LennardJonesPlugin {
     fn name(&self) -> &str {
         "lennard_jones"
+    }
+    fn requires(&self) -> Vec<Requirement> {
+        vec![Requirement::Plugin(NeighbourPlugin::NAME)]
     }
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
         self.law.check()?;

@@ -5,7 +5,7 @@
 //! value, and the Laplacian is consistent up to the wall (no truncation error).
 
 use crate::boundary::ghost_lattice::{GhostLattice, LatticeGhost};
-use crate::neighbours::NeighbourState;
+use crate::neighbours::{NeighbourPlugin, NeighbourState};
 use rstar::primitives::GeomWithData;
 use rstar::RTree;
 use sph_engine::prelude::*;
@@ -175,6 +175,10 @@ impl System for MirrorTemperatures {
 impl Plugin for MirroredThermalLayers {
     fn name(&self) -> &str {
         "mirrored_type_ii"
+    }
+    fn requires(&self) -> Vec<Requirement> {
+        // The ghosts find their images through the neighbour frame.
+        vec![Requirement::Plugin(NeighbourPlugin::NAME)]
     }
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
         self.lattice().check("mirrored layers")?;

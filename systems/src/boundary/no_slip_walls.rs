@@ -25,7 +25,7 @@ use crate::boundary::lennard_jones::{LennardJones, LennardJonesPlugin, Repulsive
 use crate::boundary::mls::{mls_weights, Term};
 use crate::fluid::FluidParams;
 use crate::images::Image;
-use crate::neighbours::{NeighbourState, Pair};
+use crate::neighbours::{NeighbourPlugin, NeighbourState, Pair};
 use crate::pair_sum::{for_each_row, sum_rows, PairSum, Pairs};
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
@@ -97,6 +97,14 @@ impl NoSlipWallPlugin {
 impl Plugin for NoSlipWallPlugin {
     fn name(&self) -> &str {
         "no_slip_walls"
+    }
+    fn requires(&self) -> Vec<Requirement> {
+        vec![
+            Requirement::Plugin(NeighbourPlugin::NAME),
+            Requirement::resource::<FluidParams>(
+                "the fluid's parameters (`FluidParams`, from the fluid plugin)",
+            ),
+        ]
     }
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
         self.lattice().check("no-slip walls")?;

@@ -12,7 +12,7 @@
 use crate::boundary::ghost_lattice::GhostLattice;
 use crate::boundary::mls::mls_weights;
 use crate::fluid::{FluidParams, PressureModel};
-use crate::neighbours::NeighbourState;
+use crate::neighbours::{NeighbourPlugin, NeighbourState};
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
 
@@ -136,6 +136,18 @@ impl VirtualTypeIIPlugin {
 impl Plugin for VirtualTypeIIPlugin {
     fn name(&self) -> &str {
         "virtual_type_ii"
+    }
+    fn requires(&self) -> Vec<Requirement> {
+        match self.values {
+            GhostValues::Imposed => Vec::new(),
+            // Mirrored ghosts interpolate the fluid at their images each pass.
+            GhostValues::Mirrored => vec![
+                Requirement::Plugin(NeighbourPlugin::NAME),
+                Requirement::resource::<FluidParams>(
+                    "the fluid's parameters (`FluidParams`, from the fluid plugin)",
+                ),
+            ],
+        }
     }
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
         self.lattice().check("type II layers")?;

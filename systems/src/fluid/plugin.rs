@@ -57,7 +57,7 @@ impl Default for TimeStepping {
 /// The weakly-compressible fluid: its systems (continuity, equation of state, momentum, gravity,
 /// the integrator, the divergence check, the time-step control) and its particles' components.
 ///
-/// Needs a neighbour search (`NeighbourPlugin`). Compose it with [`FluidPlugin::default`] and the
+/// Needs a neighbour search (`NeighbourPlugin`, added in any order; the start checks it). Compose it with [`FluidPlugin::default`] and the
 /// builder methods, setting only what differs from water in a 1 m box:
 ///
 /// ```
@@ -205,9 +205,20 @@ impl FluidPlugin {
     }
 }
 
+impl FluidPlugin {
+    /// The plugin's name, for the requirements of the plugins that need it.
+    pub const NAME: &'static str = "fluid";
+}
+
 impl Plugin for FluidPlugin {
     fn name(&self) -> &str {
-        "fluid"
+        Self::NAME
+    }
+    fn requires(&self) -> Vec<Requirement> {
+        // Its pair loops read the neighbour lists.
+        vec![Requirement::Plugin(
+            crate::neighbours::NeighbourPlugin::NAME,
+        )]
     }
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
         let f = &self.params;
@@ -283,5 +294,43 @@ impl Plugin for FluidPlugin {
             },
         );
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::neighbours::NeighbourPlugin;
+
+    fn water() -> Simulation {
+        let mut sim = Simulation::new();
+        let fluid = FluidPlugin::default();
+        for i in 0..4 {
+            let x = DVec2::new(0.3 + 0.02 * i as f64, 0.5);
+            fluid.spawn(&mut sim.world, x, DVec2::ZERO, 1000.0, 0.4);
+        }
+        sim
+    }
+
+    /// A scene with the fluid but no neighbour search is refused at the start, naming both
+    /// (it used to panic on the missing neighbour state in the first step).
+    #[test]
+    fn the_fluid_without_a_neighbour_search_is_refused_by_name() {
+        let mut sim = water();
+        sim.add_plugin(&FluidPlugin::default()).unwrap();
+        let err = sim.step().unwrap_err();
+        assert!(matches!(err, SimError::Requirement { .. }), "{err}");
+        assert_eq!(
+            err.to_string(),
+            "plugin `fluid` needs the plugin `neighbours`, which the scene does not add"
+        );
+        // Added after the fluid, the search is found: the order does not matter.
+        sim.add_plugin(&NeighbourPlugin {
+            kernel: Kernel::with_support(KernelKind::Cubic, 0.05),
+            static_particles: false,
+            skin: 0.2,
+        })
+        .unwrap();
+        sim.step().unwrap();
     }
 }
