@@ -140,17 +140,17 @@ impl System for Momentum {
                     let cubic = kernel.kind == KernelKind::Cubic;
                     let diffusion = terms.diffusion > 0.0;
                     macro_rules! lanes {
-                                ($($w:literal, $d:literal, $c:literal);*) => {
-                                    match (w, diffusion, cubic) {
-                                        $(($w, $d, $c) => row_sums_lanes::<$w, $d, $c>(
-                                            &ctx, ns, a, nb, buf,
-                                        ),)*
-                                    }
-                                };
+                        ($($w:literal, $d:literal, $c:literal);*) => {
+                            match (w, diffusion, cubic) {
+                                $(($w, $d, $c) => row_sums_lanes::<$w, $d, $c>(
+                                    &ctx, ns, a, nb, buf,
+                                ),)*
                             }
+                        };
+                    }
                     lanes!(false, false, false; false, false, true; false, true, false;
-                                false, true, true; true, false, false; true, false, true;
-                                true, true, false; true, true, true)
+                        false, true, true; true, false, false; true, false, true;
+                        true, true, false; true, true, true)
                 }
                 (PressureGradient::Symmetric, false) => {
                     row_sums::<SYMMETRIC, false>(&ctx, ns, a, nb, buf)
