@@ -7,13 +7,18 @@ use std::path::PathBuf;
 pub enum SimError {
     /// The state became non-physical (NaN, a particle far outside the domain, a density out of
     /// bounds, a time step above the stability bound).
-    #[error("diverged at step {step} (t = {time:.6} s), particle {particle}: {reason}")]
+    #[error("diverged at step {step} (t = {time:.6} s), particle id {particle}: {reason}")]
     Diverged {
         step: u64,
         time: f64,
-        particle: usize,
+        /// The particle's id ([`ParticleId`](crate::components::ParticleId)).
+        particle: u64,
         reason: String,
     },
+    /// A plugin or system added to a scene that lacks what it needs (another plugin, a
+    /// resource, an order): see [`crate::requirements`].
+    #[error("{who} needs {needs}")]
+    Requirement { who: String, needs: String },
     /// A setting that cannot work, named by its field.
     #[error("invalid setting `{field}`: {message}")]
     Config { field: String, message: String },

@@ -6,63 +6,15 @@
 //! of the fluid itself holds the fluid off the wall. Geometric reflection keeps the particles
 //! inside; the images make the sums at the wall right.
 //!
-//! Built each step (BoundaryPre) into [`NeighbourState::images`]; every pair loop adds the
-//! image terms of its row after the real ones (no image: nothing to add).
+//! Built each step (BoundaryPre) into [`NeighbourState::images`] ([`crate::images`]); the pair
+//! loops that take images add the image terms of a row after the real ones
+//! ([`crate::pair_sum`] says which do).
 
+use crate::boundary::walls::{NearWalls, Segment, Walls};
+use crate::images::{Image, ImagePairs};
 use crate::neighbours::NeighbourState;
-use crate::walls::{NearWalls, Segment, Walls};
-use rayon::prelude::*;
-use sph_engine::neighbours::CHUNK;
+use crate::pair_sum::collect_rows;
 use sph_engine::prelude::*;
-
-/// One image neighbour of a particle.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Image {
-    /// The particle imaged (frame index).
-    pub b: u32,
-    /// x_a - x_b' (from the image to the particle).
-    pub delta: DVec2,
-    /// F = (dW/dr)/r at |delta| (W, which only the CSPM density needs, it takes from |delta|).
-    pub f: f64,
-    /// The reflection (row-major 2x2) that maps b's velocity to its image's.
-    pub reflect: [f64; 4],
-}
-
-impl Image {
-    /// The image's velocity for b's velocity `v`.
-    #[inline]
-    pub fn velocity(&self, v: DVec2) -> DVec2 {
-        let r = &self.reflect;
-        DVec2::new(r[0] * v.x + r[1] * v.y, r[2] * v.x + r[3] * v.y)
-    }
-}
-
-/// Image neighbours per particle, in frame order (CSR). Empty when no walls make images.
-#[derive(Clone, Debug, Default)]
-pub struct ImagePairs {
-    pub offsets: Vec<u32>,
-    pub items: Vec<Image>,
-}
-
-impl ImagePairs {
-    /// The images seen by particle `a` (none if the table is empty).
-    #[inline]
-    pub fn of(&self, a: usize) -> &[Image] {
-        if a + 1 < self.offsets.len() {
-            &self.items[self.offsets[a] as usize..self.offsets[a + 1] as usize]
-        } else {
-            &[]
-        }
-    }
-
-    pub fn len(&self) -> usize {
-        self.items.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.items.is_empty()
-    }
-}
 
 /// The reflection matrix I - 2 n n^T.
 fn reflection(n: DVec2) -> [f64; 4] {
@@ -319,40 +271,16 @@ fn find_candidates(
     planes: &[Plane],
     fluid: &[bool],
 ) -> Candidates {
-    let n = ns.frame.len();
-    let parts: Vec<(Vec<u32>, Vec<Candidate>)> = (0..n)
-        .into_par_iter()
-        .step_by(CHUNK)
-        .map(|start| {
-            let (mut counts, mut items, mut near) = (Vec::new(), Vec::new(), Vec::new());
-            for (a, &is_fluid) in fluid
-                .iter()
-                .enumerate()
-                .take((start + CHUNK).min(n))
-                .skip(start)
-            {
-                let before = items.len();
-                if is_fluid {
-                    candidates_of(a, ns, (walls, planes), &mut near, &mut items);
-                }
-                counts.push((items.len() - before) as u32);
-            }
-            (counts, items)
-        })
-        .collect();
-    let mut c = Candidates {
-        builds: Some(ns.builds),
-        offsets: vec![0],
-        items: Vec::new(),
-    };
-    for (counts, items) in parts {
-        for k in counts {
-            let last = *c.offsets.last().expect("starts with 0");
-            c.offsets.push(last + k);
+    let (offsets, items) = collect_rows(ns.frame.len(), |a, near, items| {
+        if fluid[a] {
+            candidates_of(a, ns, (walls, planes), near, items);
         }
-        c.items.extend(items);
+    });
+    Candidates {
+        builds: Some(ns.builds),
+        offsets,
+        items,
     }
-    c
 }
 
 impl System for WallImageBuilder {
@@ -384,39 +312,13 @@ impl System for WallImageBuilder {
             self.candidates = find_candidates(ns, &walls, planes, &fluid);
         }
         let candidates = &self.candidates;
-        let parts: Vec<(Vec<u32>, Vec<Image>)> = (0..n)
-            .into_par_iter()
-            .step_by(CHUNK)
-            .map(|start| {
-                let (mut counts, mut items, mut near) = (Vec::new(), Vec::new(), Vec::new());
-                let end = (start + CHUNK).min(n);
-                for (a, &is_fluid) in fluid.iter().enumerate().take(end).skip(start) {
-                    let before = items.len();
-                    if is_fluid {
-                        images_of(
-                            a,
-                            ns,
-                            &kernel,
-                            (&walls, index, planes),
-                            candidates.of(a),
-                            &mut near,
-                            &mut items,
-                        );
-                    }
-                    counts.push((items.len() - before) as u32);
-                }
-                (counts, items)
-            })
-            .collect();
-        let mut table = ImagePairs::default();
-        table.offsets.push(0);
-        for (counts, items) in parts {
-            for c in counts {
-                let last = *table.offsets.last().expect("starts with 0");
-                table.offsets.push(last + c);
+        let (offsets, items) = collect_rows(n, |a, near, items| {
+            if fluid[a] {
+                let walls = (&walls, index, planes.as_slice());
+                images_of(a, ns, &kernel, walls, candidates.of(a), near, items);
             }
-            table.items.extend(items);
-        }
+        });
+        let table = ImagePairs { offsets, items };
         let count = table.len();
         res.expect_mut::<NeighbourState>().images = table;
         res.expect_mut::<Stats>().set("wall_images", count as f64);

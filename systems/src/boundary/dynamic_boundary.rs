@@ -4,15 +4,17 @@
 //! their density, and their pressure pushes it back through the ordinary momentum equation.
 //!
 //! `density`: by continuity (DBC, the paper's), or from the fluid at each particle's ghost node
-//! (mDBC, [`crate::ghost_node_density`]).
+//! (mDBC, [`crate::boundary::ghost_node_density`]).
 //!
 //! Layout: `layers` staggered rows along each wall segment, row j at (j + 1) dx/2 outside the
 //! wall line and shifted by dx/2 along it from row j - 1, so that the fluid lattice (first row at
 //! dx/2 inside) continues into the wall and the wall surface lies on the segment.
 
-use crate::ghost_node_density::{GhostNode, GhostNodeDensity};
-use crate::motion::{Motion, Motions, PrescribedMotion};
-use crate::walls::Segment;
+use crate::boundary::ghost_node_density::{GhostNode, GhostNodeDensity};
+use crate::boundary::motion::{Motion, Motions, PrescribedMotion};
+use crate::boundary::walls::Segment;
+use crate::fluid::FluidPlugin;
+use crate::neighbours::NeighbourPlugin;
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
 
@@ -167,9 +169,18 @@ impl Plugin for DynamicBoundaryPlugin {
     fn name(&self) -> &str {
         "dynamic_boundary"
     }
+    fn requires(&self) -> Vec<Requirement> {
+        // The particles' density rates come from the fluid's continuity equation; ghost nodes
+        // are fitted from the fluid around them.
+        let mut needs = vec![Requirement::Plugin(FluidPlugin::NAME)];
+        if self.density == BoundaryDensityModel::GhostNode {
+            needs.push(Requirement::Plugin(NeighbourPlugin::NAME));
+        }
+        needs
+    }
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
         self.validate()?;
-        crate::walls::Walls::new(self.walls.clone())?;
+        crate::boundary::walls::Walls::new(self.walls.clone())?;
         let mass = self.rho0 * self.dx * self.dx;
         let particle = |x| {
             (
