@@ -12,7 +12,7 @@ use sph_cases::treatment::{GhostValues, Treatment};
 use sph_cases::Scene;
 use sph_engine::log::{Recorder, RecorderOptions};
 use sph_engine::prelude::*;
-use sph_systems::no_slip_walls::WallVelocity;
+use sph_systems::boundary::no_slip_walls::WallVelocity;
 
 /// The built-in scene's cavity, resized, at another Re, with one of the two treatments.
 fn cavity(n: usize, re: f64, boundary: CavityBoundary) -> Cavity {

@@ -159,7 +159,7 @@ fn the_obstacle_example_holds_its_water() {
 /// dynamic walls; each error names its field.
 #[test]
 fn bad_motions_and_gauges_are_refused() {
-    use sph_systems::motion::Motion;
+    use sph_systems::boundary::motion::Motion;
     let (_, base) = example("piston-wavemaker.ron", &[]);
     assert!(base.check().is_ok(), "{:?}", base.check());
     let mut p = base.clone();
@@ -192,13 +192,15 @@ fn bad_motions_and_gauges_are_refused() {
 /// fluid leaves the flume or gets under the beach, mass exact.
 #[test]
 fn a_clipped_block_fills_water_over_a_beach() {
-    use sph_systems::motion::Motion;
+    use sph_systems::boundary::motion::Motion;
     let (scene, p) = example("waves-on-a-beach.ron", &[]);
     assert!(p.blocks[0].clip);
     assert!(p.check().is_ok(), "{:?}", p.check());
     let particles = p.particles();
-    let beach =
-        sph_systems::walls::Segment::new(glam::DVec2::new(1.0, 0.0), glam::DVec2::new(2.0, 0.2));
+    let beach = sph_systems::boundary::walls::Segment::new(
+        glam::DVec2::new(1.0, 0.0),
+        glam::DVec2::new(2.0, 0.2),
+    );
     for (_, x) in &particles {
         assert!(beach.side(*x) >= 0.0, "{x:?} under the beach");
         for (_, s) in p.segments() {

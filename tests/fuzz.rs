@@ -188,7 +188,7 @@ fn mutated_logs_never_panic() {
     let dir = temp_dir("fuzz-log");
     let base = small_log(&dir.join("run.mcap"));
     let mut registry = ComponentRegistry::default();
-    registry.register::<sph_systems::mirrored_thermal::TemperatureMirror>();
+    registry.register::<sph_systems::boundary::mirrored_thermal::TemperatureMirror>();
     let alphabet: Vec<u8> = (0..=255).collect();
     let mut rng = Rng(7);
     let (cases, secs) = budget();

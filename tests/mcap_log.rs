@@ -57,7 +57,7 @@ fn round_trip_is_bit_for_bit() {
     );
     // The last frame, loaded into a world, equals the final state (plugin components included).
     let mut registry = ComponentRegistry::default();
-    registry.register::<sph_systems::mirrored_thermal::TemperatureMirror>();
+    registry.register::<sph_systems::boundary::mirrored_thermal::TemperatureMirror>();
     let (world, clock) = log.load_world(&registry, frames.len() - 1).unwrap();
     assert_eq!(clock.step, 220);
     assert!(registry.snapshot(&world).bit_equal(&last));

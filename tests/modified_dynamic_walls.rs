@@ -5,7 +5,7 @@
 
 use sph_cases::dam_break::{build, Boundary, DamBreak};
 use sph_engine::prelude::*;
-use sph_systems::dynamic_boundary::BoundaryDensityModel;
+use sph_systems::boundary::dynamic_boundary::BoundaryDensityModel;
 
 /// A pool 1 m wide and 0.5 m deep at rest in a 1 m x 1 m tank of dynamic walls, dx = 5 cm.
 fn pool(density: BoundaryDensityModel) -> DamBreak {

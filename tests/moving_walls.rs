@@ -8,8 +8,8 @@ mod common;
 use common::fluid_example as example;
 use sph_cases::fluid_scene;
 use sph_engine::prelude::*;
+use sph_systems::boundary::motion::Motion;
 use sph_systems::fluid::Integrator;
-use sph_systems::motion::Motion;
 
 /// The dam-break example with dynamic walls at dx = 8 cm, tank and water moving at `u`, stepped
 /// `steps` times at a fixed dt; the fluid's positions and velocities in world order.

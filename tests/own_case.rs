@@ -11,10 +11,10 @@ use sph_cases::settings::{FluidContext, FluidSettings, TimeStep};
 use sph_cases::{Case, Failure, Outputs, Registry, RunLog, Scene};
 use sph_engine::log::{decode_raw_frame, LogReader};
 use sph_engine::prelude::*;
-use sph_systems::dynamic_boundary::{BoundaryDensityModel, DynamicBoundaryPlugin};
+use sph_systems::boundary::dynamic_boundary::{BoundaryDensityModel, DynamicBoundaryPlugin};
+use sph_systems::boundary::motion::Motion;
+use sph_systems::boundary::walls::Segment;
 use sph_systems::fluid::Integrator;
-use sph_systems::motion::Motion;
-use sph_systems::walls::Segment;
 
 /// A square of water let go in the corner of a closed box: the "sloshing corner".
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

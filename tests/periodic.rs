@@ -1,12 +1,12 @@
 //! Periodic boundaries: a uniform flow in a periodic channel stays uniform, and the neighbour
 //! search across the seam counts the same pairs as an explicitly tiled domain.
 
-use sph_engine::neighbours::{CellGrid, Periodic, Periodicity};
+use sph_engine::cell_grid::{CellGrid, Periodic, Periodicity};
 use sph_engine::prelude::*;
+use sph_systems::boundary::periodic::PeriodicPlugin;
 use sph_systems::fluid::{
     FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel, TimeStepping,
 };
-use sph_systems::periodic::PeriodicPlugin;
 use sph_systems::{NeighbourPlugin, NeighbourState};
 
 const DX: f64 = 0.02;

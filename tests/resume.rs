@@ -91,7 +91,7 @@ fn a_dam_break_resumed_from_a_frame_continues_bit_for_bit() {
     use sph_cases::dam_break::{build, Boundary};
     let scene = sph_cases::load::<sph_cases::dam_break::DamBreak>("dam-break", &[]).unwrap();
     let base = scene.case.clone();
-    use sph_systems::dynamic_boundary::BoundaryDensityModel as D;
+    use sph_systems::boundary::dynamic_boundary::BoundaryDensityModel as D;
     for (boundary, density) in [
         (Boundary::Geometric, D::Continuity),
         (Boundary::Dynamic, D::Continuity),
@@ -129,7 +129,7 @@ fn a_wavemaker_resumed_from_a_frame_continues_bit_for_bit() {
     );
     // With ghost-node walls, whose nodes move with the piston.
     if let sph_cases::treatment::Treatment::Dynamic(d) = &mut p.boundary {
-        d.density = sph_systems::dynamic_boundary::BoundaryDensityModel::GhostNode;
+        d.density = sph_systems::boundary::dynamic_boundary::BoundaryDensityModel::GhostNode;
     }
     resumes_bit_for_bit(
         "wavemaker-ghost-nodes",

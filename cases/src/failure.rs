@@ -47,7 +47,7 @@ impl From<sph_engine::error::SimError> for Failure {
         use sph_engine::error::SimError;
         let code = match e {
             SimError::Diverged { .. } => 3,
-            SimError::Config { .. } => 2,
+            SimError::Config { .. } | SimError::Requirement { .. } => 2,
             _ => 1,
         };
         Failure {

@@ -13,7 +13,7 @@
 //! [`Treatment::refused`] for one that cannot serve a scene yet).
 
 use serde::{Deserialize, Serialize};
-use sph_systems::dynamic_boundary::BoundaryDensityModel;
+use sph_systems::boundary::dynamic_boundary::BoundaryDensityModel;
 
 /// A boundary treatment and its settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -32,9 +32,6 @@ pub mod scene;
 pub mod schedule;
 pub mod simulation;
 
-// old path, kept until cases/ and tools/ move
-pub use cell_grid as neighbours;
-
 /// The names most code needs.
 pub mod prelude {
     pub use crate::cell_grid::{CellGrid, NeighbourList};

@@ -22,12 +22,6 @@ pub mod pair_sum;
 pub mod shepard;
 pub mod summation_density;
 
-// old path, kept until cases/ and tools/ move
-pub use boundary::{
-    dynamic_boundary, geometric_reflection, ghost_node_density, lennard_jones, mirrored_thermal,
-    motion, no_slip_walls, periodic, virtual_type_i, virtual_type_ii, wall_images, walls,
-};
-
 pub use boundary::lennard_jones::{LennardJones, LennardJonesPlugin};
 pub use boundary::mirrored_thermal::MirroredThermalLayers;
 pub use boundary::no_slip_walls::NoSlipWallPlugin;

@@ -1,7 +1,8 @@
 //! `sph bench`: particle-steps per second of a case at growing particle counts.
 
+use crate::progress::Bar;
 use clap::Args;
-use sph_cases::runner::{execute, Quiet, RunOutcome};
+use sph_cases::runner::{execute, RunOutcome};
 use sph_cases::{AnyScene, Failure, Registry};
 
 #[derive(Args, Clone)]
@@ -34,7 +35,11 @@ fn print_row(o: &RunOutcome) {
 fn measure(sc: &dyn AnyScene) -> Result<(), Failure> {
     let mut sim = sc.build()?;
     sim.start()?;
-    let o = execute(sim, sc.t_end(), &Quiet)?;
+    // No bar, but Ctrl-C and SIGTERM stop the run as they stop `sph run`.
+    let o = execute(sim, sc.t_end(), &Bar::new(false))?;
+    if o.interrupted() {
+        return Err(Failure::interrupted());
+    }
     if let Some(e) = &o.error {
         return Err(Failure::other(format!("the benchmark run diverged: {e}")));
     }

@@ -38,12 +38,13 @@ use crate::settings::{DensityModel, FluidContext, FluidSettings, Stiffness, Time
 use crate::study::Study;
 use crate::treatment::{self, LennardJonesWall, Treatment, VirtualTypeI, VirtualTypeII};
 use serde::{Deserialize, Serialize};
+use sph_engine::cell_grid::CellGrid;
 use sph_engine::log::{CloudField, LoggedStats, Results};
-use sph_engine::neighbours::CellGrid;
 use sph_engine::prelude::*;
+use sph_systems::boundary::lennard_jones::{LennardJones, LennardJonesPlugin};
+use sph_systems::boundary::no_slip_walls::WallExtrapolation;
 use sph_systems::fluid::{FluidParams, Integrator};
-use sph_systems::lennard_jones::{LennardJones, LennardJonesPlugin};
-use sph_systems::no_slip_walls::WallExtrapolation;
+use sph_systems::linalg::Inverse3;
 use sph_systems::{ContourSegment, NoSlipWallPlugin, VirtualTypeIPlugin};
 use std::collections::VecDeque;
 
@@ -801,27 +802,14 @@ impl VelocityField {
             sw += w;
             sv += self.v[j as usize] * w;
         }
-        match solve3(&m, &rhs) {
+        // The value of the linear fit at the point (the first component of M^-1 rhs), unless M
+        // is (nearly) singular.
+        match Inverse3::new(&m, 1e-8).map(|i| i.first_component(&rhs)) {
             Some(v) => v,
             None if sw > 0.0 => sv / sw,
             None => DVec2::ZERO,
         }
     }
-}
-
-/// The first component of M^-1 rhs (the value of the linear fit at the point), or None if M is
-/// (nearly) singular.
-fn solve3(m: &[[f64; 3]; 3], rhs: &[DVec2; 3]) -> Option<DVec2> {
-    let c00 = m[1][1] * m[2][2] - m[1][2] * m[2][1];
-    let c01 = m[1][2] * m[2][0] - m[1][0] * m[2][2];
-    let c02 = m[1][0] * m[2][1] - m[1][1] * m[2][0];
-    let det = m[0][0] * c00 + m[0][1] * c01 + m[0][2] * c02;
-    let scale = (m[0][0] * m[1][1] * m[2][2]).abs();
-    if !(det.abs() > 1e-8 * scale) {
-        return None;
-    }
-    // M is symmetric: the first row of the inverse is the first column of the cofactors / det.
-    Some((rhs[0] * c00 + rhs[1] * c01 + rhs[2] * c02) / det)
 }
 
 /// The stream function on an m x m grid of nodes over [0, L]^2 (spacing L / (m - 1)), from the

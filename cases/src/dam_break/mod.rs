@@ -25,11 +25,11 @@ use crate::treatment::Treatment;
 use serde::{Deserialize, Serialize};
 use sph_engine::log::{FrameRequest, Results};
 use sph_engine::prelude::*;
-use sph_systems::dynamic_boundary::DynamicBoundaryPlugin;
+use sph_systems::boundary::dynamic_boundary::DynamicBoundaryPlugin;
+use sph_systems::boundary::geometric_reflection::GeometricReflectionPlugin;
+use sph_systems::boundary::motion::Motion;
+use sph_systems::boundary::walls::Segment;
 use sph_systems::fluid::{FluidParams, Integrator};
-use sph_systems::geometric_reflection::GeometricReflectionPlugin;
-use sph_systems::motion::Motion;
-use sph_systems::walls::Segment;
 use sph_systems::NeighbourState;
 
 /// The two treatments the dam break builds (others are refused, see [`DamBreak::check`]), as

@@ -17,7 +17,7 @@ use crate::study::Study;
 use crate::treatment::{Dynamic, Geometric, Treatment};
 use sph_engine::components::count_kinds;
 use sph_engine::prelude::*;
-use sph_systems::dynamic_boundary::BoundaryDensityModel;
+use sph_systems::boundary::dynamic_boundary::BoundaryDensityModel;
 use sph_systems::fluid::PressureGradient;
 use sph_systems::free_surface::SurfacePressure;
 use std::fmt::Write as _;

@@ -14,11 +14,11 @@ use crate::settings::{FluidContext, FluidSettings, TimeStep};
 use crate::treatment::Treatment;
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
-use sph_systems::dynamic_boundary::DynamicBoundaryPlugin;
+use sph_systems::boundary::dynamic_boundary::DynamicBoundaryPlugin;
+use sph_systems::boundary::geometric_reflection::GeometricReflectionPlugin;
+use sph_systems::boundary::motion::Motion;
+use sph_systems::boundary::walls::Segment;
 use sph_systems::fluid::{FluidParams, Integrator};
-use sph_systems::geometric_reflection::GeometricReflectionPlugin;
-use sph_systems::motion::Motion;
-use sph_systems::walls::Segment;
 
 /// A rectangle of fluid, filled at ((i + 1/2) dx, (j + 1/2) dx) from `min`, so that the
 /// particles' volumes tile it exactly (its sides should be whole multiples of dx).

@@ -5,7 +5,7 @@
 //! - `virtual_type_i` (the paper's): virtual particles on the contour, two per spacing, carrying
 //!   the edge temperatures; each stands for the volume dx^2 of a plate particle.
 //! - `mirrored_type_ii`: ceil(k h / dx) layers of ghosts outside the contour with antisymmetric
-//!   temperatures T_g = 2 T_wall - T_image (see `sph_systems::mirrored_thermal`).
+//!   temperatures T_g = 2 T_wall - T_image (see `sph_systems::boundary::mirrored_thermal`).
 
 mod report;
 

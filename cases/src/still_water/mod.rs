@@ -14,8 +14,8 @@ use crate::study::Study;
 use crate::treatment::{self, Treatment};
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
+use sph_systems::boundary::virtual_type_ii::{GhostValues, Side, VirtualTypeIIPlugin};
 use sph_systems::fluid::{FluidParams, Integrator, PressureModel};
-use sph_systems::virtual_type_ii::{GhostValues, Side, VirtualTypeIIPlugin};
 
 pub use crate::settings::InitialDensity;
 

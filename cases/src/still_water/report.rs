@@ -9,8 +9,8 @@ use crate::plot::{self, Axes, Series, SeriesStyle};
 use crate::report::{Outputs, RunLog};
 use crate::study::Study;
 use sph_engine::components::count_kinds;
+use sph_systems::boundary::virtual_type_ii::GhostValues;
 use sph_systems::fluid::PressureModel;
-use sph_systems::virtual_type_ii::GhostValues;
 
 const CSV_HEADER: &str = "label,diverged_at_step,pressure,initial_density,walls,density_diffusion,fluid,virtual,steps,t_end_s,wall_s,particle_steps_per_s,max_displacement_m,max_displacement_dx,max_speed_m_s,max_speed_over_sqrt_gH,p_bottom_rel_error,p_rms_error_pa,p_rms_error_rel,kinetic_energy";
 
