@@ -113,7 +113,8 @@ class Frame:
     def kind_mask(self, kind: Union[str, int]) -> npt.NDArray[np.bool_]:
         """Boolean mask of the particles of one kind, by name (``"fluid"``) or code."""
         code = KIND_CODES[kind] if isinstance(kind, str) else int(kind)
-        return self.kinds == code
+        mask: npt.NDArray[np.bool_] = self.kinds == code
+        return mask
 
     def __repr__(self) -> str:
         names = ", ".join(self.fields)
@@ -392,7 +393,7 @@ class Log:
         if not pandas:
             return out
         try:
-            import pandas as pd
+            import pandas as pd  # type: ignore[import-untyped, unused-ignore]
         except ImportError:
             raise ImportError(
                 "log.stats(pandas=True) needs pandas, which is not installed: "
