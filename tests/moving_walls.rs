@@ -303,3 +303,57 @@ fn erfc(x: f64) -> f64 {
         2.0 - e
     }
 }
+
+/// The log shows a moving wall where its particles are: the piston's line is written again with
+/// every frame after it moved, and each piston particle is displaced from its rest position by
+/// the line's displacement (both placed by the same motion, so to rounding of 1e-12 m); the
+/// fixed walls of the dam-break example are written once, with the first frame. Checked to
+/// fail: without `MovingOutline` the piston's line is written once (1 message for 4 frames).
+#[test]
+fn the_log_shows_a_moving_wall_where_its_particles_are() {
+    use sph_cases::runner::{run_recorded, Quiet};
+    use sph_engine::log::{decode_raw_frame, LogReader};
+    let dir = common::temp_dir("moving-walls-log");
+    let (scene, _) = example("piston-wavemaker.ron", &[("t_end", "0.1")]);
+    let log = dir.join("piston.mcap");
+    run_recorded(&scene, &log, false, &Quiet).unwrap();
+    let r = LogReader::open(&log).unwrap();
+    let frames = r.frames();
+    assert!(frames.len() >= 3, "{} frames", frames.len());
+    assert_eq!(r.walls_messages().len(), frames.len());
+    for (k, f) in frames.iter().enumerate() {
+        let lines = r.walls_at(f.time);
+        let piston: Vec<_> = lines
+            .iter()
+            .map(|l| l.points_2d())
+            .filter(|p| p.len() == 2 && p[0].x == p[1].x)
+            .collect();
+        assert_eq!(piston.len(), 1, "frame {k}: {lines:?}");
+        let shift = piston[0][0].x; // the piston rests at x = 0
+        let raw = decode_raw_frame(r.frame_bytes(k).unwrap()).unwrap();
+        let mut moving = 0;
+        for g in raw.groups.iter() {
+            let (Some(rest), Some(x)) = (
+                g.columns.get("prescribed_motion"),
+                g.columns.get("position"),
+            ) else {
+                continue;
+            };
+            for (rest, x) in rest.chunks_exact(3).zip(x.chunks_exact(2)) {
+                assert!((x[0] - rest[0] - shift).abs() < 1e-12, "frame {k}");
+                moving += 1;
+            }
+        }
+        assert!(moving > 0);
+        if k > 0 {
+            assert!(shift > 0.0, "frame {k}: the piston has moved forward");
+        }
+    }
+    let (scene, _) = example("dam-break.ron", &[("t_end", "0.01"), ("dx", "0.1")]);
+    let log = dir.join("dam.mcap");
+    run_recorded(&scene, &log, false, &Quiet).unwrap();
+    let r = LogReader::open(&log).unwrap();
+    assert_eq!(r.walls_messages().len(), 1);
+    assert_eq!(r.walls_messages()[0].step, 0);
+    assert!(!r.walls_at(0.0).is_empty());
+}

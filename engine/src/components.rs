@@ -203,6 +203,14 @@ pub const KIND_NAMES: [&str; 6] = [
     "thermal",
 ];
 
+/// The [`kind_code`] of a logged group, from its component names (the same precedence: the
+/// first kind marker of [`KIND_NAMES`] it has).
+pub fn kind_code_of<S: AsRef<str>>(components: &[S]) -> u8 {
+    (1..KIND_NAMES.len())
+        .find(|&k| components.iter().any(|c| c.as_ref() == KIND_NAMES[k]))
+        .unwrap_or(0) as u8
+}
+
 /// Number of particles of each kind code (index = [`kind_code`]).
 pub fn count_kinds(world: &hecs::World) -> [usize; 6] {
     let mut n = [0usize; 6];

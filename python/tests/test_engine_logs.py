@@ -13,7 +13,7 @@ import pytest
 from mcap.reader import make_reader
 
 import sphlog
-from conftest import FORMAT1_LOG, inspect
+from conftest import FORMAT1_LOG, REPO, inspect, run_sph
 
 
 def kind_counts(frame: sphlog.Frame) -> dict:
@@ -195,22 +195,44 @@ def test_run_record(engine_log: Path) -> None:
 
 
 def test_walls(engine_log: Path) -> None:
-    """The walls channel, where the engine writes it (an empty list where it does not)."""
+    """The walls channel: written with the first frame; both scenes are closed boxes (the heat
+    plate's edges at 0 and 1 m, the dam break's 4 m x 4 m tank, its default treatment being
+    reflection planes all round)."""
     log = sphlog.open(engine_log)
-    walls = log.walls()
-    if sphlog.WALLS_TOPIC not in log.channels:
-        assert walls == [] and len(log.wall_times()) == 0
-        return
     assert log.channels[sphlog.WALLS_TOPIC].schema == "sph.Walls"
     assert log.wall_times()[0] == log.frame_times()[0]  # written with the first frame
+    walls = log.walls()
     for w in walls:
         assert set(w) == {"name", "points", "closed"}
         assert w["points"].ndim == 2 and w["points"].shape[1] == 2 and w["points"].dtype == np.float64
         assert isinstance(w["closed"], bool) and isinstance(w["name"], str)
-    if log.case == "dam-break":
-        assert walls, "the dam break has a tank"
-    # Asking at the last frame's time gives the same walls (moved, where they move).
+    side = 1.0 if log.case == "heat-plate" else 4.0
+    assert len(walls) == 1 and walls[0]["closed"]
+    corners = {tuple(p) for p in walls[0]["points"]}
+    assert corners == {(0.0, 0.0), (side, 0.0), (side, side), (0.0, side)}
+    # Fixed walls are written once; asking at the last frame's time gives the same.
+    assert len(log.wall_times()) == 1
     assert len(log.walls(time=log.frame_times()[-1])) == len(walls)
+
+
+def test_moving_walls_follow_the_piston(sph: Path, tmp_path: Path) -> None:
+    """A piston wavemaker's wall (resting at x = 0) is logged again with each frame after it
+    moved, where the piston's particles are: each is displaced from its rest position by the
+    wall line's x (the same motion places both, so to rounding)."""
+    scene = REPO / "cases" / "examples" / "piston-wavemaker.ron"
+    log = sphlog.open(run_sph(sph, ["run", str(scene), "--set", "t_end=0.1", "--quiet"], tmp_path))
+    times = log.wall_times()
+    assert len(times) == len(log) and (times == log.frame_times()).all()
+    for frame in log.frames():
+        walls = log.walls(frame.time)
+        piston = [w for w in walls if abs(w["points"][0, 0] - w["points"][1, 0]) < 1e-12]
+        assert len(piston) == 1, walls
+        x_wall = piston[0]["points"][0, 0]
+        moving = ~np.isnan(frame.fields["prescribed_motion"][:, 0])
+        rest = frame.fields["prescribed_motion"][moving, 0]
+        x = frame.fields["position"][moving, 0]
+        # Every piston particle is displaced from its rest position by the wall's displacement.
+        assert np.allclose(x - rest, x_wall - 0.0, rtol=0, atol=1e-12), (frame.step, x_wall)
 
 
 def test_format1_log(sph: Path) -> None:
@@ -232,3 +254,11 @@ def test_format1_log_without_binary() -> None:
     assert log.format == 1 and len(log) == 2
     assert (log.frame(0).ids == -1).all()
     assert kind_counts(log.frame(0)) == {"thermal": 64, "virtual_type_i": 64}
+
+
+def test_wall_path_closes_a_closed_wall(dam_log: Path) -> None:
+    tank = sphlog.open(dam_log).walls()[0]
+    path = sphlog.wall_path(tank)
+    assert len(path) == len(tank["points"]) + 1 and (path[-1] == path[0]).all()
+    open_wall = {"name": "w", "points": tank["points"], "closed": False}
+    assert (sphlog.wall_path(open_wall) == tank["points"]).all()

@@ -8,6 +8,8 @@
 
 mod bench;
 mod compare;
+mod export;
+mod frame_table;
 mod inspect;
 mod progress;
 mod replay;
@@ -54,6 +56,9 @@ enum Command {
     Compare(compare::CompareArgs),
     /// Draw a logged frame (PNG) or all frames (GIF).
     Replay(replay::ReplayArgs),
+    /// Write a log's frames for other tools: `--format vtk` (a ParaView series: .vtu, .vtp,
+    /// .pvd) or `--format csv` (one CSV per frame).
+    Export(export::ExportArgs),
     /// Draw a case's chart from the CSV outputs of several runs (a study run in pieces):
     /// `sph chart cavity A.csv B.csv`, `sph chart dam-break A.csv`.
     Chart(ChartArgs),
@@ -136,6 +141,7 @@ fn main() -> ExitCode {
             }
         }),
         Command::Replay(args) => replay::replay(&registry, args),
+        Command::Export(args) => export::export(args),
         Command::Chart(args) => chart(&registry, args),
     });
     match result {

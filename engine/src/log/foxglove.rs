@@ -109,3 +109,64 @@ pub fn point_cloud(world: &World, field: CloudField, t: f64) -> Vec<u8> {
     });
     serde_json::to_vec(&msg).expect("point clouds serialise")
 }
+
+pub const SCENE_UPDATE_TOPIC: &str = "/walls";
+
+/// A `foxglove.SceneUpdate` JSON Schema reduced to what [`wall_scene`] writes (Foxglove and
+/// Lichtblick know the message by its schema name).
+pub const SCENE_UPDATE_SCHEMA: &str = r#"{
+  "title": "foxglove.SceneUpdate",
+  "description": "The walls as line primitives of one scene entity (a subset of foxglove.SceneUpdate).",
+  "type": "object",
+  "properties": {
+    "deletions": {"type": "array"},
+    "entities": {"type": "array", "items": {"title": "foxglove.SceneEntity", "type": "object", "properties": {
+      "timestamp": {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}},
+      "frame_id": {"type": "string"}, "id": {"type": "string"},
+      "lifetime": {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}},
+      "frame_locked": {"type": "boolean"},
+      "lines": {"type": "array", "items": {"title": "foxglove.LinePrimitive", "type": "object"}}}}}
+  }
+}"#;
+
+/// The walls as one Foxglove scene entity (`walls`, frame `world`), a line strip (a loop where
+/// closed) per wall; each message replaces the one before, so moving walls move in the 3D panel.
+pub fn wall_scene(walls: &[super::WallLine], t: f64) -> Vec<u8> {
+    let ns = (t.max(0.0) * 1e9).round() as u64;
+    let stamp = serde_json::json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000});
+    let lines: Vec<serde_json::Value> = walls
+        .iter()
+        .map(|w| {
+            let points: Vec<serde_json::Value> = w
+                .points_2d()
+                .iter()
+                .map(|p| serde_json::json!({"x": p.x, "y": p.y, "z": 0.0}))
+                .collect();
+            serde_json::json!({
+                "type": if w.closed { 1 } else { 0 },
+                "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}},
+                "thickness": 2.0,
+                "scale_invariant": true,
+                "points": points,
+                "color": {"r": 0.1, "g": 0.1, "b": 0.1, "a": 1.0},
+                "colors": [],
+                "indices": [],
+            })
+        })
+        .collect();
+    let msg = serde_json::json!({
+        "deletions": [],
+        "entities": [{
+            "timestamp": stamp,
+            "frame_id": "world",
+            "id": "walls",
+            "lifetime": {"sec": 0, "nsec": 0},
+            "frame_locked": false,
+            "metadata": [],
+            "arrows": [], "cubes": [], "spheres": [], "cylinders": [],
+            "lines": lines,
+            "triangles": [], "texts": [], "models": [],
+        }],
+    });
+    serde_json::to_vec(&msg).expect("scene updates serialise")
+}

@@ -5,6 +5,7 @@
 
 use super::run_record::{RunRecord, RUN_TOPIC};
 use super::schema::*;
+use super::walls::{WallLine, WallsMessage, WALLS_TOPIC};
 use crate::error::{SimError, SimResult};
 use crate::registry::{ComponentRegistry, Snapshot};
 use crate::simulation::Clock;
@@ -37,6 +38,8 @@ pub struct LogReader {
     stats: Vec<serde_json::Value>,
     /// The `/sph/run` record, if the run got to write it (absent in a killed run's log).
     run: Option<RunRecord>,
+    /// The `/sph/walls` messages, in order (none in a log of a scene without walls).
+    walls: Vec<WallsMessage>,
     /// Every channel seen, by topic: its schema and encodings, and how many messages it holds.
     pub channels: BTreeMap<String, ChannelInfo>,
     /// Why reading stopped before the end of the file, if it did (a truncated log).
@@ -66,6 +69,7 @@ impl LogReader {
         let mut frames = Vec::new();
         let mut stats = Vec::new();
         let mut run = None;
+        let mut walls = Vec::new();
         let mut channels: BTreeMap<String, ChannelInfo> = BTreeMap::new();
         // Schemas and channels by id, as the file declares them.
         let mut schema_of: BTreeMap<u16, (String, String)> = BTreeMap::new();
@@ -73,7 +77,8 @@ impl LogReader {
         let mut handle = |rec: mcap::records::Record<'_>,
                           frames: &mut Vec<(FrameInfo, Vec<u8>)>,
                           stats: &mut Vec<serde_json::Value>,
-                          run: &mut Option<RunRecord>|
+                          run: &mut Option<RunRecord>,
+                          walls: &mut Vec<WallsMessage>|
          -> Result<(), String> {
             use mcap::records::Record;
             match rec {
@@ -126,6 +131,11 @@ impl LogReader {
                             let r = serde_json::from_slice(&data)
                                 .map_err(|e| format!("the run record: {e}"))?;
                             *run = Some(r);
+                        }
+                        WALLS_TOPIC => {
+                            let w = serde_json::from_slice(&data)
+                                .map_err(|e| format!("walls message {}: {e}", walls.len()))?;
+                            walls.push(w);
                         }
                         _ => {}
                     }
@@ -185,7 +195,8 @@ impl LogReader {
                             for r in mcap::read::LinearReader::sans_magic(&plain) {
                                 match r {
                                     Ok(r) => {
-                                        if let Err(m) = handle(r, &mut frames, &mut stats, &mut run)
+                                        if let Err(m) =
+                                            handle(r, &mut frames, &mut stats, &mut run, &mut walls)
                                         {
                                             stop = Some(m);
                                             break;
@@ -206,7 +217,7 @@ impl LogReader {
                     }
                 }
                 other => {
-                    if let Err(m) = handle(other, &mut frames, &mut stats, &mut run) {
+                    if let Err(m) = handle(other, &mut frames, &mut stats, &mut run, &mut walls) {
                         truncated = Some(m);
                         break;
                     }
@@ -222,6 +233,7 @@ impl LogReader {
             frames,
             stats,
             run,
+            walls,
             channels,
             truncated,
         })
@@ -239,6 +251,20 @@ impl LogReader {
     /// The run record, if the run ended (normally, stopped, diverged or interrupted) and wrote it.
     pub fn run_record(&self) -> Option<&RunRecord> {
         self.run.as_ref()
+    }
+
+    /// Every `/sph/walls` message, in the order written.
+    pub fn walls_messages(&self) -> &[WallsMessage] {
+        &self.walls
+    }
+
+    /// Where the walls were at `time`: the last walls message at or before it (the first one
+    /// for a time before it); empty for a log without walls.
+    pub fn walls_at(&self, time: f64) -> &[WallLine] {
+        let later = self.walls.partition_point(|m| m.time <= time);
+        self.walls
+            .get(later.saturating_sub(1))
+            .map_or(&[], |m| m.walls.as_slice())
     }
 
     /// The scene as RON text, if the log holds it.

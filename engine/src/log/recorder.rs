@@ -4,9 +4,13 @@
 //! earlier log is never half overwritten, and a run killed outright leaves a `.part` file that the
 //! reader still opens up to its last complete chunk.
 
-use super::foxglove::{point_cloud, CloudField, POINT_CLOUD_SCHEMA, POINT_CLOUD_TOPIC};
+use super::foxglove::{
+    point_cloud, wall_scene, CloudField, POINT_CLOUD_SCHEMA, POINT_CLOUD_TOPIC,
+    SCENE_UPDATE_SCHEMA, SCENE_UPDATE_TOPIC,
+};
 use super::run_record::{FrameRequest, Results, RunRecord, RUN_SCHEMA, RUN_TOPIC};
 use super::schema::*;
+use super::walls::{WallOutline, WallsMessage, WALLS_SCHEMA, WALLS_TOPIC};
 use super::LOG_FORMAT;
 use crate::error::{SimError, SimResult};
 use crate::registry::ComponentRegistry;
@@ -41,7 +45,12 @@ pub struct Recorder {
     frame_channel: u16,
     stats_channel: u16,
     run_channel: u16,
+    walls_channel: u16,
     cloud_channel: Option<u16>,
+    /// The walls for Foxglove's 3D panel (with the point cloud).
+    scene_channel: Option<u16>,
+    /// The version of the [`WallOutline`] last written (none yet: 0, which no outline has).
+    walls_version: u64,
     last_frame_step: Option<u64>,
     last_stats_step: Option<u64>,
     frames: u64,
@@ -98,7 +107,13 @@ impl Recorder {
         let run_channel = writer
             .add_channel(rs, RUN_TOPIC, "json", &BTreeMap::new())
             .map_err(|e| log_err(&part, e))?;
-        let cloud_channel = match opts.point_cloud {
+        let ws = writer
+            .add_schema("sph.Walls", "jsonschema", WALLS_SCHEMA.as_bytes())
+            .map_err(|e| log_err(&part, e))?;
+        let walls_channel = writer
+            .add_channel(ws, WALLS_TOPIC, "json", &BTreeMap::new())
+            .map_err(|e| log_err(&part, e))?;
+        let (cloud_channel, scene_channel) = match opts.point_cloud {
             Some(_) => {
                 let cs = writer
                     .add_schema(
@@ -107,13 +122,22 @@ impl Recorder {
                         POINT_CLOUD_SCHEMA.as_bytes(),
                     )
                     .map_err(|e| log_err(&part, e))?;
-                Some(
-                    writer
-                        .add_channel(cs, POINT_CLOUD_TOPIC, "json", &BTreeMap::new())
-                        .map_err(|e| log_err(&part, e))?,
-                )
+                let cloud = writer
+                    .add_channel(cs, POINT_CLOUD_TOPIC, "json", &BTreeMap::new())
+                    .map_err(|e| log_err(&part, e))?;
+                let us = writer
+                    .add_schema(
+                        "foxglove.SceneUpdate",
+                        "jsonschema",
+                        SCENE_UPDATE_SCHEMA.as_bytes(),
+                    )
+                    .map_err(|e| log_err(&part, e))?;
+                let scene = writer
+                    .add_channel(us, SCENE_UPDATE_TOPIC, "json", &BTreeMap::new())
+                    .map_err(|e| log_err(&part, e))?;
+                (Some(cloud), Some(scene))
             }
-            None => None,
+            None => (None, None),
         };
         let mut meta = BTreeMap::new();
         meta.insert("name".to_string(), opts.scene_name.clone());
@@ -145,7 +169,10 @@ impl Recorder {
             frame_channel,
             stats_channel,
             run_channel,
+            walls_channel,
             cloud_channel,
+            scene_channel,
+            walls_version: 0,
             last_frame_step: None,
             last_stats_step: None,
             frames: 0,
@@ -188,6 +215,7 @@ impl Recorder {
             let cloud = point_cloud(world, field, clock.time);
             self.write(ch, &clock, &cloud)?;
         }
+        self.log_walls(res, &clock)?;
         // Close the chunk: each frame reaches the disk whole, so a killed run's log still
         // holds every frame written before the kill.
         if let Some(w) = self.writer.as_mut() {
@@ -195,6 +223,28 @@ impl Recorder {
         }
         self.last_frame_step = Some(clock.step);
         self.frames += 1;
+        Ok(())
+    }
+
+    /// The walls, when they are new or have moved since they were last written.
+    fn log_walls(&mut self, res: &Resources, clock: &Clock) -> SimResult<()> {
+        let Some(outline) = res.get::<WallOutline>() else {
+            return Ok(());
+        };
+        if outline.version() == self.walls_version {
+            return Ok(());
+        }
+        let msg = WallsMessage {
+            step: clock.step,
+            time: clock.time,
+            walls: outline.lines().to_vec(),
+        };
+        let bytes = serde_json::to_vec(&msg).expect("the walls serialise");
+        self.walls_version = outline.version();
+        self.write(self.walls_channel, clock, &bytes)?;
+        if let Some(ch) = self.scene_channel {
+            self.write(ch, clock, &wall_scene(&msg.walls, clock.time))?;
+        }
         Ok(())
     }
 

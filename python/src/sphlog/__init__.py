@@ -22,6 +22,7 @@ from ._log import (
     Group,
     Log,
     open,
+    wall_path,
 )
 from ._records import LogError, TruncatedLogWarning
 from .ron import RonError
@@ -30,6 +31,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "open",
+    "wall_path",
     "Log",
     "Frame",
     "Group",

@@ -436,6 +436,15 @@ class Log:
         return f"Log({str(self.path)!r}, case={self.case!r}, frames={len(self)}, {state})"
 
 
+def wall_path(wall: Dict[str, Any]) -> FloatArray:
+    """A wall's vertices as a path to draw, shape (m, 2): the first vertex repeated at the end
+    where the wall is closed (``plt.plot(*sphlog.wall_path(w).T)`` draws every side)."""
+    points: FloatArray = np.asarray(wall["points"], dtype=np.float64)
+    if wall.get("closed") and len(points) > 1:
+        points = np.vstack([points, points[:1]])
+    return points
+
+
 def _decode_frame(index: int, data: bytes) -> Frame:
     msg = json.loads(data)
     labels: Dict[str, List[str]] = {k: list(v) for k, v in msg["fields"].items()}

@@ -195,6 +195,12 @@ impl Plugin for DynamicBoundaryPlugin {
         };
         let layout = self.layout();
         let motion = (!self.motion.is_fixed()).then(|| Motions::add(sim, self.motion));
+        // The wall lines the rows stand for, in the log, moving with them.
+        for line in crate::boundary::walls::show_walls(sim, "walls", &self.walls) {
+            if let Some(motion) = motion {
+                crate::boundary::motion::MovingOutline::add(sim, line, motion)?;
+            }
+        }
         let ghost_nodes = self.density == BoundaryDensityModel::GhostNode;
         // One bundle per particle (hecs spawns flat tuples); the motion and the ghost node
         // added where the plugin has them.

@@ -45,6 +45,7 @@ impl Plugin for GeometricReflectionPlugin {
             ));
         }
         sim.resources.insert(Walls::new(self.walls.clone())?);
+        crate::boundary::walls::show_walls(sim, "walls", &self.walls);
         if self.images {
             sim.add_system(
                 Stage::BoundaryPre,

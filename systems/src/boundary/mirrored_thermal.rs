@@ -183,6 +183,11 @@ impl Plugin for MirroredThermalLayers {
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
         self.lattice().check("mirrored layers")?;
         sim.registry_mut().register::<TemperatureMirror>();
+        crate::boundary::walls::show_walls(
+            sim,
+            "walls",
+            &crate::boundary::walls::rect_walls(self.lo, self.hi, [true; 4]),
+        );
         let mass = Mass(self.dx * self.dx * self.density);
         for (p, rule) in self.ghosts() {
             sim.world.spawn((

@@ -8,6 +8,7 @@
 //! the continuity equation and the artificial viscosity, as it sees any neighbour's velocity.
 
 use serde::{Deserialize, Serialize};
+use sph_engine::log::WallOutline;
 use sph_engine::prelude::*;
 use std::f64::consts::PI;
 
@@ -194,6 +195,77 @@ impl Motions {
         let list = &mut sim.resources.expect_mut::<Motions>().0;
         list.push(motion);
         (list.len() - 1) as u32
+    }
+}
+
+/// A wall line of the scene's [`WallOutline`] that moves with `Motions[motion]`, its vertices
+/// resting at `rest`, so that the log shows the wall where its particles are.
+#[derive(Clone, Debug)]
+struct MovingLine {
+    line: usize,
+    rest: Vec<DVec2>,
+    motion: u32,
+}
+
+/// The moving lines of the outline (a resource, with the system that moves them).
+#[derive(Clone, Debug, Default)]
+pub struct MovingOutline(Vec<MovingLine>);
+
+impl MovingOutline {
+    /// Make line `line` of the scene's [`WallOutline`] follow motion `motion` (an index from
+    /// [`Motions::add`]) from where it is now. A sliding wall stays in place, so it is logged once.
+    pub fn add(sim: &mut Simulation, line: usize, motion: u32) -> SimResult<()> {
+        let rest = sim
+            .resources
+            .get::<WallOutline>()
+            .and_then(|o| o.lines().get(line))
+            .map(|l| l.points_2d())
+            .ok_or_else(|| {
+                SimError::config(
+                    "walls",
+                    format!("no wall line {line} in the scene's outline to move"),
+                )
+            })?;
+        if sim.resources.get::<MovingOutline>().is_none() {
+            sim.resources.insert(MovingOutline::default());
+            sim.add_system(Stage::Diagnostics, MoveOutline);
+        }
+        let list = &mut sim.resources.expect_mut::<MovingOutline>().0;
+        list.push(MovingLine { line, rest, motion });
+        Ok(())
+    }
+}
+
+/// Puts the moving wall lines where their motions have them at the clock's time (after the
+/// step, where the logged frame has the particles).
+pub struct MoveOutline;
+
+impl System for MoveOutline {
+    fn name(&self) -> &str {
+        "move_outline"
+    }
+    fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        self.run(world, res)
+    }
+    fn run(&mut self, _: &mut World, res: &mut Resources) -> SimResult<()> {
+        let t = res.expect::<Clock>().time;
+        let moved: Vec<(usize, Vec<DVec2>)> = {
+            let motions = &res.expect::<Motions>().0;
+            res.expect::<MovingOutline>()
+                .0
+                .iter()
+                .map(|m| {
+                    let motion = motions[m.motion as usize];
+                    let pts = m.rest.iter().map(|&p| motion.at(p, t).0).collect();
+                    (m.line, pts)
+                })
+                .collect()
+        };
+        let outline = res.expect_mut::<WallOutline>();
+        for (line, pts) in moved {
+            outline.set_points(line, &pts);
+        }
+        Ok(())
     }
 }
 

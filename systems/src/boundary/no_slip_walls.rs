@@ -109,6 +109,11 @@ impl Plugin for NoSlipWallPlugin {
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
         self.lattice().check("no-slip walls")?;
         sim.registry_mut().register::<WallVelocity>();
+        crate::boundary::walls::show_walls(
+            sim,
+            "walls",
+            &crate::boundary::walls::rect_walls(self.lo, self.hi, [true; 4]),
+        );
         let rho0 = self.fluid.rho0;
         let first_layer = |p: DVec2| {
             let out = (self.lo - p).max(p - self.hi).max(DVec2::ZERO);

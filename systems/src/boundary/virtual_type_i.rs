@@ -54,6 +54,12 @@ impl Plugin for VirtualTypeIPlugin {
                 "virtual type I spacing must be positive",
             ));
         }
+        let lines: Vec<_> = self
+            .segments
+            .iter()
+            .map(|s| crate::boundary::walls::Segment::new(s.a, s.b))
+            .collect();
+        crate::boundary::walls::show_walls(sim, "walls", &lines);
         let mass = Mass(self.volume * self.density);
         for (p, s) in self.points() {
             let seg = &self.segments[s];

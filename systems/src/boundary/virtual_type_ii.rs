@@ -155,6 +155,12 @@ impl Plugin for VirtualTypeIIPlugin {
         if mirrored {
             sim.registry_mut().register::<GhostMirror>();
         }
+        let walls = self.sides.map(|s| s == Side::Wall);
+        crate::boundary::walls::show_walls(
+            sim,
+            "walls",
+            &crate::boundary::walls::rect_walls(self.lo, self.hi, walls),
+        );
         for (p, rule) in self.ghosts() {
             let (pr, rho) = self.imposed(p);
             let mut b = hecs::EntityBuilder::new();

@@ -5,6 +5,7 @@
 use rstar::primitives::{GeomWithData, Line};
 use rstar::{RTree, AABB};
 use serde::{Deserialize, Serialize};
+use sph_engine::log::{WallLine, WallOutline};
 use sph_engine::prelude::*;
 
 /// A wall segment from `a` to `b`; the fluid is on its left (walk a -> b with the fluid on the
@@ -67,6 +68,127 @@ impl Segment {
         // The ends count as part of the wall, so a path through a corner is caught by one of them.
         (-1e-12..=1.0 + 1e-12).contains(&u).then_some(t)
     }
+}
+
+/// Show `segments` in the scene's [`WallOutline`] (the log's `/sph/walls`), chained into
+/// polylines where one segment ends where the next begins (closed where the chain comes back to
+/// its start); returns the indices of the lines added, named `name` (`name[k]` for several:
+/// numbered on where lines of that name are already shown).
+pub fn show_walls(sim: &mut Simulation, name: &str, segments: &[Segment]) -> Vec<usize> {
+    let chains = chain(segments);
+    if sim.resources.get::<WallOutline>().is_none() {
+        sim.resources.insert(WallOutline::default());
+    }
+    let outline = sim.resources.expect_mut::<WallOutline>();
+    // Names stay unique when several plugins show walls under the same name: the lines are
+    // numbered on from those already there.
+    let taken = outline
+        .lines()
+        .iter()
+        .filter(|l| l.name == name || l.name.starts_with(&format!("{name}[")))
+        .count();
+    let several = taken + chains.len() > 1;
+    if several {
+        // The line shown alone under `name` so far becomes the first of the numbered ones.
+        if let Some(i) = outline.lines().iter().position(|l| l.name == name) {
+            outline.rename(i, format!("{name}[0]"));
+        }
+    }
+    let mut added = Vec::with_capacity(chains.len());
+    for (k, mut c) in chains.into_iter().enumerate() {
+        let closed = c.len() > 2 && meets(c[0], *c.last().expect("two points or more"));
+        if closed {
+            c.pop();
+        }
+        let label = if several {
+            format!("{name}[{}]", taken + k)
+        } else {
+            name.to_string()
+        };
+        added.push(outline.push(WallLine::new(label, &c, closed)));
+    }
+    added
+}
+
+/// The segments joined into polylines: a segment extends a chain at either end, turned round
+/// if it meets it that way (a contour of wall particles has no side), and chains that meet are
+/// merged; a chain's vertices follow the first segment's direction.
+fn chain(segments: &[Segment]) -> Vec<Vec<DVec2>> {
+    let mut chains: Vec<std::collections::VecDeque<DVec2>> = Vec::new();
+    for s in segments {
+        let joined = chains.iter_mut().any(|c| {
+            if is_loop(c) {
+                return false;
+            }
+            let (first, last) = (c[0], c[c.len() - 1]);
+            let ends = [(last, s.a, s.b, true), (last, s.b, s.a, true)];
+            let starts = [(first, s.b, s.a, false), (first, s.a, s.b, false)];
+            for (end, near, far, back) in ends.into_iter().chain(starts) {
+                if meets(end, near) {
+                    if back {
+                        c.push_back(far);
+                    } else {
+                        c.push_front(far);
+                    }
+                    return true;
+                }
+            }
+            false
+        });
+        if !joined {
+            chains.push([s.a, s.b].into());
+        }
+    }
+    // Merge chains whose ends meet (segments listed out of order).
+    let mut merged = true;
+    while merged {
+        merged = false;
+        'pairs: for i in 0..chains.len() {
+            for j in 0..chains.len() {
+                if i == j || is_loop(&chains[i]) || is_loop(&chains[j]) {
+                    continue;
+                }
+                let (ci, cj) = (&chains[i], &chains[j]);
+                let (i_last, j_first, j_last) = (ci[ci.len() - 1], cj[0], cj[cj.len() - 1]);
+                let forward = meets(i_last, j_first);
+                if forward || meets(i_last, j_last) {
+                    let mut other = chains.remove(j);
+                    if !forward {
+                        other.make_contiguous().reverse();
+                    }
+                    let i = if j < i { i - 1 } else { i };
+                    other.pop_front();
+                    chains[i].extend(other);
+                    merged = true;
+                    break 'pairs;
+                }
+            }
+        }
+    }
+    chains.into_iter().map(Vec::from).collect()
+}
+
+/// A chain that has come back to its start.
+fn is_loop(c: &std::collections::VecDeque<DVec2>) -> bool {
+    c.len() > 2 && meets(c[0], c[c.len() - 1])
+}
+
+/// The sides of the rectangle `lo`..`hi` marked in `walls` (bottom, right, top, left), as
+/// segments counter-clockwise (the fluid inside), starting after the first side that is not a
+/// wall, so that an open-topped tank is one chain: left (down), bottom, right (up).
+pub fn rect_walls(lo: DVec2, hi: DVec2, walls: [bool; 4]) -> Vec<Segment> {
+    let c = [lo, DVec2::new(hi.x, lo.y), hi, DVec2::new(lo.x, hi.y)];
+    let first = walls.iter().position(|w| !w).map_or(0, |k| k + 1);
+    (first..first + 4)
+        .map(|k| k % 4)
+        .filter(|&k| walls[k])
+        .map(|k| Segment::new(c[k], c[(k + 1) % 4]))
+        .collect()
+}
+
+/// Two vertices are one where they agree to rounding (1e-9 of their size, at least 1e-12 m).
+fn meets(p: DVec2, q: DVec2) -> bool {
+    (p - q).length() <= 1e-9 * p.length().max(q.length()).max(1e-3)
 }
 
 type Indexed = GeomWithData<Line<[f64; 2]>, usize>;
@@ -214,6 +336,60 @@ impl NearWalls {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn segments_chain_into_named_lines() {
+        let mut sim = Simulation::new();
+        let c = [
+            DVec2::ZERO,
+            DVec2::new(2.0, 0.0),
+            DVec2::new(2.0, 1.0),
+            DVec2::new(0.0, 1.0),
+        ];
+        let closed: Vec<Segment> = (0..4).map(|i| Segment::new(c[i], c[(i + 1) % 4])).collect();
+        assert_eq!(show_walls(&mut sim, "tank", &closed), vec![0]);
+        // Segments out of order and turned either way (a contour of particles) join too.
+        let mixed = [
+            Segment::new(c[0], c[3]),
+            Segment::new(c[1], c[2]),
+            Segment::new(c[3], c[2]),
+            Segment::new(c[0], c[1]),
+        ];
+        assert_eq!(show_walls(&mut sim, "plate", &mixed), vec![1]);
+        // Two pieces that do not meet are two lines.
+        let apart = [Segment::new(c[3], c[0]), Segment::new(c[1], c[2])];
+        assert_eq!(show_walls(&mut sim, "sides", &apart), vec![2, 3]);
+        assert_eq!(show_walls(&mut sim, "tank", &apart[..1]), vec![4]);
+        let o = sim.resources.expect::<WallOutline>();
+        let l = o.lines();
+        assert_eq!(
+            (l[0].name.as_str(), l[0].closed, l[0].points.len()),
+            ("tank[0]", true, 4)
+        );
+        assert_eq!(l[4].name, "tank[1]");
+        assert_eq!(
+            (l[1].name.as_str(), l[1].closed, l[1].points.len()),
+            ("plate", true, 4)
+        );
+        assert_eq!(
+            (l[2].name.as_str(), l[2].closed, l[2].points.len()),
+            ("sides[0]", false, 2)
+        );
+        assert_eq!(l[3].points_2d(), vec![c[1], c[2]]);
+    }
+
+    #[test]
+    fn an_open_topped_box_is_one_line() {
+        let (lo, hi) = (DVec2::ZERO, DVec2::new(2.0, 1.0));
+        let mut sim = Simulation::new();
+        let open = rect_walls(lo, hi, [true, true, false, true]);
+        assert_eq!(show_walls(&mut sim, "tank", &open), vec![0]);
+        let line = &sim.resources.expect::<WallOutline>().lines()[0];
+        assert!(!line.closed);
+        let expect = [DVec2::new(0.0, 1.0), lo, DVec2::new(2.0, 0.0), hi];
+        assert_eq!(line.points_2d(), expect);
+        assert_eq!(rect_walls(lo, hi, [true; 4]).len(), 4);
+    }
 
     fn tank() -> Walls {
         let c = [
