@@ -3,7 +3,7 @@
 //! ```text
 //! virtual_type_i(spacing_dx: 0.5, lennard_jones: Some(r0_dx: 0.5, strength: Some(1e-2)))
 //! virtual_type_ii(values: imposed | mirrored | adami, layers: None, lennard_jones: None)
-//! repulsive(law: lennard_jones | monaghan_kos, r0_dx: 1.0, strength: None)
+//! repulsive(law: lennard_jones | monaghan_kos, r0_dx: 0.5, strength: None)
 //! dynamic(layers: 2, density: continuity | ghost_node, wall_viscosity: 1.0)
 //! geometric(restitution: 1.0, images: true)
 //! ```
@@ -121,10 +121,13 @@ pub struct Repulsive {
 }
 
 impl Default for Repulsive {
+    /// r0 = dx/2: the push starts where the fluid's first row starts (dx/2 from the walls), so
+    /// the water at rest starts without a kick (r0 = dx sends the first row off at ~1e6 m/s^2
+    /// with Lennard-Jones: measured, the sloped tank diverges at step 1).
     fn default() -> Self {
         Repulsive {
             law: RepulsiveLaw::LennardJones,
-            r0_dx: 1.0,
+            r0_dx: 0.5,
             strength: None,
         }
     }

@@ -2,8 +2,9 @@
 //! rather than in Rust. The built-in cases fix their geometry; this one takes it from the user:
 //! rectangles filled with particles on a lattice, polylines as walls (the fluid on their left,
 //! i.e. counter-clockwise around a tank), one wall treatment for all of them (`boundary`:
-//! geometric reflection planes, optionally with mirror images completing the support, or
-//! dynamic boundary particles), the fluid of the `fluid` settings.
+//! geometric reflection planes, optionally with mirror images completing the support; dynamic
+//! boundary particles; virtual type I particles on the walls, optionally with Lennard-Jones
+//! repulsion; repulsive walls that only push), the fluid of the `fluid` settings.
 
 mod report;
 
@@ -11,13 +12,18 @@ use crate::case::{Case, Scene};
 use crate::failure::Failure;
 use crate::report::{Outputs, RunLog};
 use crate::settings::{FluidContext, FluidSettings, TimeStep};
+use crate::treatment::RepulsiveLaw;
 use crate::treatment::Treatment;
 use serde::{Deserialize, Serialize};
+use sph_engine::log::WallOutline;
 use sph_engine::prelude::*;
 use sph_systems::boundary::dynamic_boundary::DynamicBoundaryPlugin;
 use sph_systems::boundary::geometric_reflection::GeometricReflectionPlugin;
+use sph_systems::boundary::lennard_jones::{LennardJones, LennardJonesPlugin};
 use sph_systems::boundary::motion::Motion;
-use sph_systems::boundary::walls::Segment;
+use sph_systems::boundary::repulsive_walls::{RepulsiveWallPlugin, WallForce};
+use sph_systems::boundary::virtual_type_i::{ContourSegment, VirtualTypeIPlugin};
+use sph_systems::boundary::walls::{Segment, Walls};
 use sph_systems::fluid::{FluidParams, Integrator};
 
 /// A rectangle of fluid, filled at ((i + 1/2) dx, (j + 1/2) dx) from `min`, so that the
@@ -68,7 +74,9 @@ pub struct FluidScene {
     pub blocks: Vec<Block>,
     pub walls: Vec<Wall>,
     /// `geometric(...)`: reflection planes (paper eq. 10), no wall particles; `dynamic(...)`:
-    /// rows of dynamic boundary particles outside the wall lines.
+    /// rows of dynamic boundary particles outside the wall lines; `virtual_type_i(...)`:
+    /// particles on the wall lines in the SPH sums (with `lennard_jones: Some(r0_dx: ..)` they
+    /// also repel); `repulsive(...)`: the lines only push the fluid (strength: g H by default).
     pub boundary: Treatment,
     /// The region particles must stay in, ((x_min, y_min), (x_max, y_max)); a particle leaving
     /// it is counted (`outside`) and one far outside stops the run. Default: the bounding box
@@ -160,11 +168,11 @@ impl FluidScene {
             return Err(("walls".into(), "a scene needs at least one wall".into()));
         }
         let dynamic = matches!(self.boundary, Treatment::Dynamic(_));
-        if !(dynamic || matches!(self.boundary, Treatment::Geometric(_))) {
+        if matches!(self.boundary, Treatment::VirtualTypeII(_)) {
             return Err(self.boundary.refused(
                 "free-form scenes",
-                "geometric(...) or dynamic(...)",
-                "its walls are polylines of any angle",
+                "geometric(...), dynamic(...), virtual_type_i(...) or repulsive(...)",
+                "ghost layers along walls of any angle are not built yet",
             ));
         }
         self.boundary.check()?;
@@ -187,7 +195,10 @@ impl FluidScene {
             if !w.motion.is_fixed() && !dynamic {
                 return Err((
                     format!("walls[{i}].motion"),
-                    "a moving wall needs `boundary: dynamic` (reflection planes are fixed)".into(),
+                    format!(
+                        "a moving wall needs `boundary: dynamic` (`{}` walls are fixed for now)",
+                        self.boundary.name()
+                    ),
                 ));
             }
             for (k, pair) in w.points.windows(2).enumerate() {
@@ -383,15 +394,16 @@ impl FluidScene {
     /// does: Euler at the fixed dt with geometric walls, symplectic at 0.2 of the bound (at most
     /// the scene's dt) with dynamic ones.
     pub fn context(&self, dt: f64, stats_every: u64) -> FluidContext {
+        // Walls made of particles or forces step by the bound, which sees their push.
         let (auto_integrator, auto_time_step) = match self.boundary {
-            Treatment::Dynamic(_) => (
+            Treatment::Geometric(_) => (Integrator::Euler, TimeStep::Fixed { cfl: 0.4 }),
+            _ => (
                 Integrator::Symplectic,
                 TimeStep::Adaptive {
                     cfl: 0.2,
                     dt_max: None,
                 },
             ),
-            _ => (Integrator::Euler, TimeStep::Fixed { cfl: 0.4 }),
         };
         let height = self.fluid_height();
         FluidContext {
@@ -423,6 +435,13 @@ impl FluidScene {
             .into_iter()
             .map(|c| c.dot(up))
             .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// The strength of a wall's push when the scene does not give one: g H, of the order of
+    /// the pressure force per unit mass on the fluid next to a wall at rest (g H / h) times the
+    /// push's range (about h), m^2/s^2.
+    fn wall_push_scale(&self) -> f64 {
+        self.fluid.gravity().length() * self.fluid_height()
     }
 
     /// The factor on the artificial viscosity at the walls.
@@ -497,7 +516,41 @@ pub fn build(p: &FluidScene, dt: f64, stats_every: u64) -> SimResult<Simulation>
                 }
             }
         }
-        _ => unreachable!("checked: geometric or dynamic"),
+        Treatment::VirtualTypeI(t) => {
+            let segments = p.segments();
+            let spacing = t.spacing_dx * dx;
+            sim.add_plugin(&VirtualTypeIPlugin {
+                segments: segments
+                    .iter()
+                    .map(|(_, s)| ContourSegment {
+                        a: s.a,
+                        b: s.b,
+                        temperature: None,
+                        velocity: None,
+                    })
+                    .collect(),
+                spacing,
+                // Each contour particle stands for a strip `spacing` long and dx deep.
+                volume: spacing * dx,
+                density: fluid.rho0,
+            })?;
+            if let Some(l) = t.lennard_jones {
+                let strength = l.strength.unwrap_or_else(|| p.wall_push_scale());
+                sim.add_plugin(&LennardJonesPlugin {
+                    law: LennardJones::paper(l.r0_dx * dx, strength),
+                })?;
+            }
+        }
+        Treatment::Repulsive(t) => sim.add_plugin(&RepulsiveWallPlugin {
+            walls: p.segments().into_iter().map(|(_, s)| s).collect(),
+            force: match t.law {
+                RepulsiveLaw::LennardJones => WallForce::PAPER,
+                RepulsiveLaw::MonaghanKos => WallForce::MonaghanKos,
+            },
+            r0: t.r0_dx * dx,
+            strength: t.strength.unwrap_or_else(|| p.wall_push_scale()),
+        })?,
+        Treatment::VirtualTypeII(_) => unreachable!("refused by check"),
     }
     p.fluid.add_to(&mut sim, &plugin, &ctx)?;
     sim.add_system(
@@ -507,6 +560,7 @@ pub fn build(p: &FluidScene, dt: f64, stats_every: u64) -> SimResult<Simulation>
             gravity: fluid.gravity,
             every: stats_every.max(1),
             outside_max: 0,
+            crossed_max: 0,
             gauges: p.gauges.iter().map(|g| (g.x, g.half_width)).collect(),
         },
     );
@@ -514,12 +568,15 @@ pub fn build(p: &FluidScene, dt: f64, stats_every: u64) -> SimResult<Simulation>
 }
 
 /// What the stats channel carries: energies, the fastest particle, the fluid outside the
-/// domain (now and the most at once, counted every step).
+/// domain (now and the most at once, counted every step), the fluid beyond a wall (`crossed`,
+/// and `crossed_max` the most at any stats step).
 pub struct SceneStats {
     domain: (DVec2, DVec2),
     gravity: DVec2,
     every: u64,
     outside_max: usize,
+    /// The most fluid particles found beyond a wall at a stats step.
+    crossed_max: usize,
     /// (x, half width) of each wave gauge.
     gauges: Vec<(f64, f64)>,
 }
@@ -560,6 +617,36 @@ pub fn figures(world: &World, domain: (DVec2, DVec2), gravity: DVec2) -> SceneFi
     f
 }
 
+/// Fluid particles on the far side of the walls where they are now (the scene's outline, moved
+/// with moving walls): those whose nearest wall segment (any of them, at a tie: a particle beyond
+/// a tank's corner is behind both) has them behind it.
+pub fn crossed(world: &World, outline: Option<&WallOutline>) -> usize {
+    let Some(outline) = outline else {
+        return 0;
+    };
+    let mut segments = Vec::new();
+    for line in outline.lines() {
+        let mut p = line.points_2d();
+        if line.closed && p.len() > 2 {
+            p.push(p[0]);
+        }
+        segments.extend(p.windows(2).map(|w| Segment::new(w[0], w[1])));
+    }
+    let Ok(walls) = Walls::new(segments) else {
+        return 0;
+    };
+    let mut near = Vec::new();
+    let mut n = 0;
+    for (x, _) in world.query::<(&Position, &Fluid)>().iter() {
+        let d = walls.clearance(x.0);
+        walls.within(x.0, d * (1.0 + 1e-9) + 1e-12, &mut near);
+        if near.iter().any(|&k| walls.segments[k].side(x.0) < 0.0) {
+            n += 1;
+        }
+    }
+    n
+}
+
 impl SceneStats {
     fn update(&mut self, world: &World, res: &mut Resources, all: bool) {
         let step = res.expect::<Clock>().step;
@@ -568,6 +655,11 @@ impl SceneStats {
         let s = res.expect_mut::<Stats>();
         s.set("outside_max", self.outside_max as f64);
         if all || step.is_multiple_of(self.every) {
+            let crossed = crossed(world, res.get::<WallOutline>());
+            self.crossed_max = self.crossed_max.max(crossed);
+            let s = res.expect_mut::<Stats>();
+            s.set("crossed", crossed as f64);
+            s.set("crossed_max", self.crossed_max as f64);
             s.set("outside", f.outside as f64);
             s.set("mass", f.mass);
             s.set("kinetic_energy", f.kinetic);

@@ -9,6 +9,7 @@
 //! | mirrored thermal layers | [`mirrored_thermal`] | ghost layers with antisymmetric temperatures |
 //! | no-slip walls (Adami) | [`no_slip_walls`] | ghost layers with extrapolated values |
 //! | Lennard-Jones repulsion | [`lennard_jones`] | particles that only push |
+//! | repulsive walls | [`repulsive_walls`] | lines that only push (Lennard-Jones, Monaghan-Kos) |
 //! | dynamic boundary (DBC, mDBC) | [`dynamic_boundary`], [`ghost_node_density`] | particles with the fluid's equations, fixed or moving |
 //! | geometric reflection | [`geometric_reflection`], [`wall_images`] | planes that reflect paths (and mirror the fluid) |
 //! | periodic sides | [`periodic`] | none: the domain wraps |
@@ -27,6 +28,7 @@ pub mod mls;
 pub mod motion;
 pub mod no_slip_walls;
 pub mod periodic;
+pub mod repulsive_walls;
 pub mod virtual_type_i;
 pub mod virtual_type_ii;
 pub mod wall_images;
