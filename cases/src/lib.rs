@@ -16,6 +16,7 @@ pub mod dam_break;
 pub mod failure;
 pub mod fluid_scene;
 pub mod heat_plate;
+pub mod matrix;
 pub mod plot;
 pub mod reference;
 pub mod registry;

@@ -378,6 +378,85 @@ fn nice_ticks(lo: f64, hi: f64, target: usize) -> (Vec<f64>, f64) {
 /// the axes fit all finite points (positive ones on a log axis) with 5% margins. Non-finite
 /// points are skipped (a line is broken there). Writes a 1000x800 PNG.
 pub fn line_chart(path: &Path, axes: &Axes, series: &[Series]) -> Result<()> {
+    write_png(path, (1000, 800), |root| draw_line_chart(root, axes, series))
+}
+
+/// Several line charts in one picture, two panels a row; a panel without data says so.
+pub fn line_chart_panels(path: &Path, panels: &[(Axes, Vec<Series>)]) -> Result<()> {
+    let cols = if panels.len() > 1 { 2 } else { 1 };
+    let rows = panels.len().div_ceil(cols).max(1);
+    write_png(path, (900 * cols as u32, 720 * rows as u32), |root| {
+        for (area, (axes, series)) in root.split_evenly((rows, cols)).iter().zip(panels) {
+            if series.iter().all(|s| s.points.is_empty()) {
+                area.draw(&Text::new(
+                    format!("{}: no run gave a figure", axes.title),
+                    (40, 340),
+                    font(24),
+                ))
+                .map_err(plot_err)?;
+            } else {
+                draw_line_chart(area, axes, series)?;
+            }
+        }
+        Ok(())
+    })
+}
+
+/// A grid of labelled cells (rows x columns), each coloured by its outcome (`ran` green,
+/// `leaked` orange, `diverged` red, anything else grey) with a note under the outcome.
+pub fn outcome_grid(
+    path: &Path,
+    title: &str,
+    columns: &[String],
+    rows: &[String],
+    cells: &[Vec<(String, String)>],
+) -> Result<()> {
+    let (left, top, cw, ch) = (260i32, 90i32, 230i32, 64i32);
+    let size = (
+        (left + cw * columns.len() as i32 + 20) as u32,
+        (top + ch * rows.len() as i32 + 20) as u32,
+    );
+    write_png(path, size, |root| {
+        root.draw(&Text::new(title.to_string(), (20, 15), font(26)))
+            .map_err(plot_err)?;
+        for (j, c) in columns.iter().enumerate() {
+            let x = left + cw * j as i32 + 10;
+            root.draw(&Text::new(c.clone(), (x, top - 30), font(20)))
+                .map_err(plot_err)?;
+        }
+        for (i, r) in rows.iter().enumerate() {
+            let y = top + ch * i as i32;
+            root.draw(&Text::new(r.clone(), (10, y + ch / 2 - 10), font(18)))
+                .map_err(plot_err)?;
+            for (j, (outcome, note)) in cells.get(i).into_iter().flatten().enumerate() {
+                let x = left + cw * j as i32;
+                let colour = match outcome.as_str() {
+                    "ran" => RGBColor(161, 217, 155),
+                    "leaked" => RGBColor(253, 174, 97),
+                    "diverged" => RGBColor(239, 101, 72),
+                    _ => RGBColor(217, 217, 217),
+                };
+                root.draw(&Rectangle::new(
+                    [(x + 2, y + 2), (x + cw - 2, y + ch - 2)],
+                    colour.filled(),
+                ))
+                .map_err(plot_err)?;
+                root.draw(&Text::new(outcome.clone(), (x + 10, y + 8), font(20)))
+                    .map_err(plot_err)?;
+                root.draw(&Text::new(note.clone(), (x + 10, y + 36), font(15)))
+                    .map_err(plot_err)?;
+            }
+        }
+        Ok(())
+    })
+}
+
+/// One line chart drawn into `root`.
+fn draw_line_chart(
+    root: &DrawingArea<BitMapBackend<'_>, Shift>,
+    axes: &Axes,
+    series: &[Series],
+) -> Result<()> {
     let keep = |&(x, y): &(f64, f64)| {
         x.is_finite() && y.is_finite() && (!axes.log_x || x > 0.0) && (!axes.log_y || y > 0.0)
     };
@@ -426,12 +505,12 @@ pub fn line_chart(path: &Path, axes: &Axes, series: &[Series]) -> Result<()> {
         x_fmt: axis_formatter(&xr, axes.log_x),
         y_fmt: axis_formatter(&yr, axes.log_y),
     };
-    write_png(path, (1000, 800), |root| match (axes.log_x, axes.log_y) {
+    match (axes.log_x, axes.log_y) {
         (false, false) => ctx.draw(root, xr, yr),
         (true, false) => ctx.draw(root, log_coord(xr), yr),
         (false, true) => ctx.draw(root, xr, log_coord(yr)),
         (true, true) => ctx.draw(root, log_coord(xr), log_coord(yr)),
-    })
+    }
 }
 
 type TickFormatter = Box<dyn Fn(&f64) -> String>;

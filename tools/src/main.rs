@@ -11,6 +11,7 @@ mod compare;
 mod export;
 mod frame_table;
 mod inspect;
+mod matrix;
 mod progress;
 mod replay;
 mod run;
@@ -47,6 +48,9 @@ enum Command {
     Resume(run::ResumeArgs),
     /// Run every case at a reduced size against its reference; one table, exit 1 if any fails.
     Validate(validate::ValidateArgs),
+    /// Every boundary treatment on every fluid case at two or three resolutions: matrix.csv
+    /// (accuracy, cost, outcome), matrix.png (accuracy against wall time), stability.png.
+    Matrix(matrix::MatrixArgs),
     /// Measure particle-steps per second and how cost grows with particle count.
     Bench(bench::BenchArgs),
     /// Show what a log holds: the scene, channels, frames, particles, stats.
@@ -132,6 +136,7 @@ fn main() -> ExitCode {
         Command::Resume(args) => run::resume(&registry, args),
         Command::Validate(args) => validate::validate(&registry, args),
         Command::Bench(args) => bench::bench(&registry, args),
+        Command::Matrix(args) => matrix::matrix(args),
         Command::Inspect(args) => inspect::inspect(&registry, args),
         Command::Compare(args) => compare::compare(args).and_then(|same| {
             if same {

@@ -440,7 +440,7 @@ impl FluidScene {
     /// The strength of a wall's push when the scene does not give one: g H, of the order of
     /// the pressure force per unit mass on the fluid next to a wall at rest (g H / h) times the
     /// push's range (about h), m^2/s^2.
-    fn wall_push_scale(&self) -> f64 {
+    pub fn wall_push_scale(&self) -> f64 {
         self.fluid.gravity().length() * self.fluid_height()
     }
 
@@ -483,75 +483,16 @@ pub fn build(p: &FluidScene, dt: f64, stats_every: u64) -> SimResult<Simulation>
             sim.world.insert_one(e, c).expect("just spawned");
         }
     }
-    match &p.boundary {
-        Treatment::Geometric(g) => sim.add_plugin(&GeometricReflectionPlugin {
-            walls: p.segments().into_iter().map(|(_, s)| s).collect(),
-            restitution: g.restitution,
-            images: g.images,
-        })?,
-        Treatment::Dynamic(d) => {
-            let plugin = |walls, motion| DynamicBoundaryPlugin {
-                walls,
-                dx,
-                layers: d.layers,
-                rho0: p.fluid.rho0,
-                motion,
-                density: d.density,
-            };
-            // The fixed walls as one plugin (consecutive pieces joined at their corners, as
-            // before walls could move), then one per moving wall.
-            let segments = p.segments();
-            let fixed: Vec<Segment> = segments
-                .iter()
-                .filter(|(i, _)| p.walls[*i].motion.is_fixed())
-                .map(|(_, s)| *s)
-                .collect();
-            if !fixed.is_empty() {
-                sim.add_plugin(&plugin(fixed, Motion::Fixed))?;
-            }
-            for (i, w) in p.walls.iter().enumerate() {
-                if !w.motion.is_fixed() {
-                    let own = segments.iter().filter(|(j, _)| *j == i).map(|(_, s)| *s);
-                    sim.add_plugin(&plugin(own.collect(), w.motion))?;
-                }
-            }
-        }
-        Treatment::VirtualTypeI(t) => {
-            let segments = p.segments();
-            let spacing = t.spacing_dx * dx;
-            sim.add_plugin(&VirtualTypeIPlugin {
-                segments: segments
-                    .iter()
-                    .map(|(_, s)| ContourSegment {
-                        a: s.a,
-                        b: s.b,
-                        temperature: None,
-                        velocity: None,
-                    })
-                    .collect(),
-                spacing,
-                // Each contour particle stands for a strip `spacing` long and dx deep.
-                volume: spacing * dx,
-                density: fluid.rho0,
-            })?;
-            if let Some(l) = t.lennard_jones {
-                let strength = l.strength.unwrap_or_else(|| p.wall_push_scale());
-                sim.add_plugin(&LennardJonesPlugin {
-                    law: LennardJones::paper(l.r0_dx * dx, strength),
-                })?;
-            }
-        }
-        Treatment::Repulsive(t) => sim.add_plugin(&RepulsiveWallPlugin {
-            walls: p.segments().into_iter().map(|(_, s)| s).collect(),
-            force: match t.law {
-                RepulsiveLaw::LennardJones => WallForce::PAPER,
-                RepulsiveLaw::MonaghanKos => WallForce::MonaghanKos,
-            },
-            r0: t.r0_dx * dx,
-            strength: t.strength.unwrap_or_else(|| p.wall_push_scale()),
-        })?,
-        Treatment::VirtualTypeII(_) => unreachable!("refused by check"),
-    }
+    let motions: Vec<Motion> = p.walls.iter().map(|w| w.motion).collect();
+    add_walls(
+        &mut sim,
+        &p.boundary,
+        &p.segments(),
+        &motions,
+        dx,
+        fluid.rho0,
+        p.wall_push_scale(),
+    )?;
     p.fluid.add_to(&mut sim, &plugin, &ctx)?;
     sim.add_system(
         Stage::Diagnostics,
@@ -565,6 +506,94 @@ pub fn build(p: &FluidScene, dt: f64, stats_every: u64) -> SimResult<Simulation>
         },
     );
     Ok(sim)
+}
+
+/// Add walls under `boundary`, for any fluid case: `segments` each with the index of its wall,
+/// `motions` by wall index (only dynamic walls move), `push_scale` the strength of a wall's push
+/// where the treatment does not give one (g H: see [`FluidScene::wall_push_scale`]). Type II
+/// ghost layers are not built here (they need walls of any angle: refused by the callers).
+pub fn add_walls(
+    sim: &mut Simulation,
+    boundary: &Treatment,
+    segments: &[(usize, Segment)],
+    motions: &[Motion],
+    dx: f64,
+    rho0: f64,
+    push_scale: f64,
+) -> SimResult<()> {
+    let lines = || segments.iter().map(|(_, s)| *s).collect::<Vec<Segment>>();
+    match boundary {
+        Treatment::Geometric(g) => sim.add_plugin(&GeometricReflectionPlugin {
+            walls: lines(),
+            restitution: g.restitution,
+            images: g.images,
+        }),
+        Treatment::Dynamic(d) => {
+            let plugin = |walls, motion| DynamicBoundaryPlugin {
+                walls,
+                dx,
+                layers: d.layers,
+                rho0,
+                motion,
+                density: d.density,
+            };
+            let moving = |i: usize| !motions.get(i).copied().unwrap_or_default().is_fixed();
+            // The fixed walls as one plugin (consecutive pieces joined at their corners, as
+            // before walls could move), then one per moving wall.
+            let fixed: Vec<Segment> = segments
+                .iter()
+                .filter(|(i, _)| !moving(*i))
+                .map(|(_, s)| *s)
+                .collect();
+            if !fixed.is_empty() {
+                sim.add_plugin(&plugin(fixed, Motion::Fixed))?;
+            }
+            for (i, m) in motions.iter().enumerate() {
+                if moving(i) {
+                    let own = segments.iter().filter(|(j, _)| *j == i).map(|(_, s)| *s);
+                    sim.add_plugin(&plugin(own.collect(), *m))?;
+                }
+            }
+            Ok(())
+        }
+        Treatment::VirtualTypeI(t) => {
+            let spacing = t.spacing_dx * dx;
+            sim.add_plugin(&VirtualTypeIPlugin {
+                segments: lines()
+                    .into_iter()
+                    .map(|s| ContourSegment {
+                        a: s.a,
+                        b: s.b,
+                        temperature: None,
+                        velocity: None,
+                    })
+                    .collect(),
+                spacing,
+                // Each contour particle stands for a strip `spacing` long and dx deep.
+                volume: spacing * dx,
+                density: rho0,
+            })?;
+            if let Some(l) = t.lennard_jones {
+                sim.add_plugin(&LennardJonesPlugin {
+                    law: LennardJones::paper(l.r0_dx * dx, l.strength.unwrap_or(push_scale)),
+                })?;
+            }
+            Ok(())
+        }
+        Treatment::Repulsive(t) => sim.add_plugin(&RepulsiveWallPlugin {
+            walls: lines(),
+            force: match t.law {
+                RepulsiveLaw::LennardJones => WallForce::PAPER,
+                RepulsiveLaw::MonaghanKos => WallForce::MonaghanKos,
+            },
+            r0: t.r0_dx * dx,
+            strength: t.strength.unwrap_or(push_scale),
+        }),
+        Treatment::VirtualTypeII(_) => Err(SimError::config(
+            "boundary",
+            "type II ghost layers along walls of any angle are not built yet",
+        )),
+    }
 }
 
 /// What the stats channel carries: energies, the fastest particle, the fluid outside the

@@ -14,7 +14,9 @@ use crate::study::Study;
 use crate::treatment::{self, Treatment};
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
+use sph_systems::boundary::motion::Motion;
 use sph_systems::boundary::virtual_type_ii::{GhostValues, Side, VirtualTypeIIPlugin};
+use sph_systems::boundary::walls::Segment;
 use sph_systems::fluid::{FluidParams, Integrator, PressureModel};
 
 pub use crate::settings::InitialDensity;
@@ -80,30 +82,25 @@ impl StillWater {
         }
         self.boundary.check()?;
         self.fluid.check()?;
-        let Treatment::VirtualTypeII(ghosts) = &self.boundary else {
-            return Err(self.boundary.refused(
-                "still water",
-                "virtual_type_ii(values: imposed | mirrored)",
-                "its walls are ghost layers around the tank",
-            ));
-        };
-        if ghosts.values == treatment::GhostValues::Adami || ghosts.lennard_jones.is_some() {
-            return Err((
-                "boundary".into(),
-                "still water's ghosts take `values: imposed` or `mirrored`, without repulsion"
-                    .into(),
-            ));
-        }
-        if (self.layers() as f64) < self.fluid.support_dx - 1e-9 {
-            return Err((
-                "boundary.virtual_type_ii.layers".into(),
-                format!(
-                    "{} layers of {} m do not cover the support radius {} m: wall particles would see a truncated kernel",
-                    self.layers(),
-                    self.dx,
-                    self.fluid.support_dx * self.dx
-                ),
-            ));
+        if let Treatment::VirtualTypeII(ghosts) = &self.boundary {
+            if ghosts.values == treatment::GhostValues::Adami || ghosts.lennard_jones.is_some() {
+                return Err((
+                    "boundary".into(),
+                    "still water's ghosts take `values: imposed` or `mirrored`, without repulsion"
+                        .into(),
+                ));
+            }
+            if (self.layers() as f64) < self.fluid.support_dx - 1e-9 {
+                return Err((
+                    "boundary.virtual_type_ii.layers".into(),
+                    format!(
+                        "{} layers of {} m do not cover the support radius {} m: wall particles would see a truncated kernel",
+                        self.layers(),
+                        self.dx,
+                        self.fluid.support_dx * self.dx
+                    ),
+                ));
+            }
         }
         if self.fluid.free_surface.is_some() {
             return Err((
@@ -156,25 +153,66 @@ impl StillWater {
         p
     }
 
+    /// The factor on the artificial viscosity at dynamic walls (1 for the others).
+    fn wall_viscosity(&self) -> f64 {
+        match &self.boundary {
+            Treatment::Dynamic(d) => d.wall_viscosity,
+            _ => 1.0,
+        }
+    }
+
+    /// Whether the walls are the paper's type II ghost layers round the tank (else walls of the
+    /// other treatments along the open tank's sides, as in a free-form scene).
+    pub fn ghost_layers(&self) -> bool {
+        matches!(self.boundary, Treatment::VirtualTypeII(_))
+    }
+
+    /// The open tank's walls for the treatments other than type II: left (down), bottom, right
+    /// (up), twice the depth high, the fluid on their left.
+    pub fn tank(&self) -> Vec<(usize, Segment)> {
+        let (w, h) = (self.width(), 2.0 * self.depth());
+        let c = [DVec2::new(0.0, h), DVec2::ZERO, DVec2::new(w, 0.0), DVec2::new(w, h)];
+        c.windows(2).map(|p| (0, Segment::new(p[0], p[1]))).collect()
+    }
+
     /// What the fluid settings need to know of the scene (`auto`: the paper's Euler at the
-    /// fixed dt, checked against 0.4 of the bound).
+    /// fixed dt, checked against 0.4 of the bound, with type II ghosts; with other walls, the
+    /// symplectic scheme at 0.2 of the bound, as free-form scenes step).
     pub fn context(&self, dt: f64, stats_every: u64) -> FluidContext {
         FluidContext {
             dx: self.dx,
-            domain: (DVec2::ZERO, DVec2::new(self.width(), self.depth())),
+            // With walls other than the ghost layers, room for their particles and the tank's
+            // height (the divergence check stops a particle leaving the domain).
+            domain: if self.ghost_layers() {
+                (DVec2::ZERO, DVec2::new(self.width(), self.depth()))
+            } else {
+                let m = DVec2::splat(10.0 * self.dx);
+                (-m, DVec2::new(self.width(), 2.0 * self.depth()) + m)
+            },
             height: self.depth(),
             surface: self.depth(),
             flow_speed: (2.0 * self.g() * self.depth()).sqrt(),
             dt,
-            auto_integrator: Integrator::Euler,
-            auto_time_step: TimeStep::Fixed { cfl: 0.4 },
+            auto_integrator: if self.ghost_layers() {
+                Integrator::Euler
+            } else {
+                Integrator::Symplectic
+            },
+            auto_time_step: if self.ghost_layers() {
+                TimeStep::Fixed { cfl: 0.4 }
+            } else {
+                TimeStep::Adaptive {
+                    cfl: 0.2,
+                    dt_max: None,
+                }
+            },
             stats_every,
             fused_continuity: true,
         }
     }
 
     pub fn fluid_params(&self) -> FluidParams {
-        self.fluid.params(&self.context(1.0, 1), 1.0)
+        self.fluid.params(&self.context(1.0, 1), self.wall_viscosity())
     }
 }
 
@@ -205,7 +243,7 @@ pub fn build(p: &StillWater, dt: f64, stats_every: u64) -> SimResult<Simulation>
     p.check().map_err(|(f, m)| SimError::config(f, m))?;
     let mut sim = Simulation::new();
     let ctx = p.context(dt, stats_every);
-    let plugin = p.fluid.plugin(&ctx, 1.0);
+    let plugin = p.fluid.plugin(&ctx, p.wall_viscosity());
     let fluid = plugin.params;
     let (lo, hi) = ctx.domain;
     for j in 0..p.ny {
@@ -216,15 +254,27 @@ pub fn build(p: &StillWater, dt: f64, stats_every: u64) -> SimResult<Simulation>
             sim.world.insert_one(e, Origin(x)).expect("just spawned");
         }
     }
-    sim.add_plugin(&VirtualTypeIIPlugin {
-        lo,
-        hi,
-        dx: p.dx,
-        layers: p.layers(),
-        sides: [Side::Wall, Side::Wall, Side::FreeSurface, Side::Wall],
-        values: p.ghost_values(),
-        fluid,
-    })?;
+    if p.ghost_layers() {
+        sim.add_plugin(&VirtualTypeIIPlugin {
+            lo,
+            hi,
+            dx: p.dx,
+            layers: p.layers(),
+            sides: [Side::Wall, Side::Wall, Side::FreeSurface, Side::Wall],
+            values: p.ghost_values(),
+            fluid,
+        })?;
+    } else {
+        crate::fluid_scene::add_walls(
+            &mut sim,
+            &p.boundary,
+            &p.tank(),
+            &[Motion::Fixed],
+            p.dx,
+            fluid.rho0,
+            p.g() * p.depth(),
+        )?;
+    }
     p.fluid.add_to(&mut sim, &plugin, &ctx)?;
     sim.add_system(
         Stage::Diagnostics,

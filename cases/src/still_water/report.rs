@@ -307,8 +307,9 @@ fn label_of(p: &StillWater) -> String {
         InitialDensity::Hydrostatic => "hydrostatic start",
     };
     let walls = match p.ghost_values() {
-        GhostValues::Imposed => "imposed ghosts",
-        GhostValues::Mirrored => "mirrored ghosts",
+        _ if !p.ghost_layers() => p.boundary.label().replace(',', " "),
+        GhostValues::Imposed => "imposed ghosts".into(),
+        GhostValues::Mirrored => "mirrored ghosts".into(),
     };
     let diffusion = if p.fluid.density_diffusion > 0.0 {
         format!("delta-SPH {}", p.fluid.density_diffusion)

@@ -1,0 +1,501 @@
+//! The treatment x case matrix: every boundary treatment on every fluid case at two or three
+//! resolutions, with the absolute pressure formulation (the modified pressure is exact at rest
+//! by construction) and, for the fluid cases other than the cavity, one integrator for all (the
+//! symplectic scheme at 0.2 of the stability bound), so that rows differ by their walls only.
+//! A treatment a case cannot build is a row with outcome `n/a` and the case's reason.
+//!
+//! Figures, per case: still water and the sloped tank, the RMS pressure error over rho0 g H at
+//! the end (and the largest drift over dx); the cavity, the largest centreline deviation from
+//! Ghia et al. over U; the dam break, the front at 0.4 s less the finest geometric run's.
+
+use crate::case::{Case, Scene};
+use crate::cavity::Cavity;
+use crate::dam_break::DamBreak;
+use crate::failure::Failure;
+use crate::fluid_scene::FluidScene;
+use crate::plot;
+use crate::runner::{run_recorded, Quiet, RunOutcome};
+use crate::settings::{IntegratorChoice, TimeStep};
+use crate::still_water::StillWater;
+use crate::treatment::{
+    Dynamic, Geometric, GhostValues, LennardJonesWall, Repulsive, RepulsiveLaw, Treatment,
+    VirtualTypeI, VirtualTypeII,
+};
+use sph_engine::log::LogReader;
+use sph_engine::prelude::*;
+use sph_systems::boundary::dynamic_boundary::BoundaryDensityModel;
+use sph_systems::fluid::{FluidParams, Integrator, PressureModel};
+use std::path::{Path, PathBuf};
+
+/// The cases of the matrix, in its order.
+pub const CASES: [&str; 4] = ["still-water", "cavity", "dam-break", "sloped-tank"];
+
+/// The sloped tank's scene (cases/examples/sloped-tank.ron), built in so the matrix runs from
+/// anywhere.
+const SLOPED_TANK: &str = include_str!("../examples/sloped-tank.ron");
+
+/// Every treatment of the matrix, by its label.
+pub fn treatments() -> Vec<Treatment> {
+    vec![
+        Treatment::Geometric(Geometric::default()),
+        Treatment::Dynamic(Dynamic::default()),
+        Treatment::Dynamic(Dynamic {
+            density: BoundaryDensityModel::GhostNode,
+            ..Dynamic::default()
+        }),
+        Treatment::VirtualTypeI(VirtualTypeI {
+            lennard_jones: Some(LennardJonesWall {
+                r0_dx: 0.5,
+                strength: None,
+            }),
+            ..VirtualTypeI::default()
+        }),
+        Treatment::VirtualTypeII(VirtualTypeII {
+            values: GhostValues::Mirrored,
+            ..VirtualTypeII::default()
+        }),
+        Treatment::Repulsive(Repulsive::default()),
+        Treatment::Repulsive(Repulsive {
+            law: RepulsiveLaw::MonaghanKos,
+            ..Repulsive::default()
+        }),
+    ]
+}
+
+/// What to run.
+#[derive(Clone, Debug)]
+pub struct MatrixOptions {
+    pub cases: Vec<String>,
+    /// Treatment labels ([`Treatment::label`]); empty: all.
+    pub treatments: Vec<String>,
+    /// Resolutions per case (at most those the case lists: 2 quick, 3 full).
+    pub levels: usize,
+    pub quick: bool,
+    pub out: PathBuf,
+}
+
+/// One run of the matrix (a row of matrix.csv).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    pub case: String,
+    pub treatment: String,
+    pub dx: f64,
+    pub particles: usize,
+    pub steps: u64,
+    pub wall_s: f64,
+    pub particle_steps_per_s: f64,
+    pub metric: String,
+    pub value: Option<f64>,
+    /// The largest drift of a fluid particle from where it started / dx (the cases at rest).
+    pub drift_dx: Option<f64>,
+    /// `ran`, `leaked`, `diverged` or `n/a`.
+    pub outcome: String,
+    pub reason: String,
+    pub leaks: Option<usize>,
+    pub stable_dt_ratio: Option<f64>,
+}
+
+/// The resolutions (the case's own resolution parameter) and end time of a case.
+fn plan(case: &str, quick: bool) -> (Vec<f64>, f64) {
+    match (case, quick) {
+        ("still-water", true) => (vec![20.0, 30.0], 1.0),
+        ("still-water", false) => (vec![20.0, 30.0, 45.0], 2.0),
+        ("cavity", true) => (vec![20.0, 30.0], 2.0),
+        ("cavity", false) => (vec![20.0, 30.0, 40.0], 2.0),
+        ("dam-break", true) => (vec![0.08, 0.057], 0.5),
+        ("dam-break", false) => (vec![0.057, 0.04, 0.0286], 0.5),
+        ("sloped-tank", true) => (vec![0.04, 0.03], 1.0),
+        (_, _) => (vec![0.04, 0.03, 0.02], 2.0),
+    }
+}
+
+/// The metric's name in matrix.csv.
+fn metric_of(case: &str) -> &'static str {
+    match case {
+        "still-water" | "sloped-tank" => "p_rms_over_rho_g_h",
+        "cavity" => "ghia_max_dev_over_u",
+        _ => "front_0.4s_minus_finest_geometric_m",
+    }
+}
+
+/// One integrator and the absolute pressure for the fluid cases, as the module says.
+fn common_fluid(f: &mut crate::settings::FluidSettings, same_integrator: bool) {
+    f.pressure = PressureModel::Absolute;
+    if same_integrator {
+        f.integrator = IntegratorChoice::from(Integrator::Symplectic);
+        f.time_step = TimeStep::Adaptive {
+            cfl: 0.2,
+            dt_max: None,
+        };
+    }
+}
+
+/// A scene of `case` with `t` at resolution `level`, or why it cannot be built.
+enum Built {
+    Scene(Box<dyn crate::registry::AnyScene>, f64),
+    Refused(String),
+}
+
+fn refused<C: Case>(scene: &Scene<C>) -> Option<String> {
+    scene
+        .case
+        .validate()
+        .err()
+        .map(|(field, why)| format!("{field}: {why}"))
+}
+
+fn build(case: &str, t: &Treatment, level: f64, t_end: f64) -> Result<Built, Failure> {
+    fn boxed<C: Case>(mut s: Scene<C>, t_end: f64, dx: f64) -> Built {
+        s.t_end = t_end;
+        match refused(&s) {
+            Some(why) => Built::Refused(why),
+            None => Built::Scene(Box::new(s), dx),
+        }
+    }
+    Ok(match case {
+        "still-water" => {
+            let mut s = crate::builtin::<StillWater>();
+            let side = s.case.nx as f64 * s.case.dx;
+            let n = level as usize;
+            (s.case.nx, s.case.ny, s.case.dx) = (n, n, side / n as f64);
+            s.case.boundary = t.clone();
+            common_fluid(&mut s.case.fluid, true);
+            let dx = s.case.dx;
+            boxed(s, t_end, dx)
+        }
+        "cavity" => {
+            let mut s = crate::builtin::<Cavity>();
+            s.case.n = level as usize;
+            s.case.boundary = t.clone();
+            let dx = s.case.side / s.case.n as f64;
+            boxed(s, t_end, dx)
+        }
+        "dam-break" => {
+            let mut s = crate::builtin::<DamBreak>();
+            s.case.dx = level;
+            s.case.boundary = t.clone();
+            common_fluid(&mut s.case.fluid, true);
+            boxed(s, t_end, level)
+        }
+        "sloped-tank" => {
+            let mut s = Scene::<FluidScene>::from_ron("sloped-tank.ron", SLOPED_TANK)
+                .map_err(|e| Failure::other(format!("the built-in sloped tank: {e}")))?;
+            s.case.dx = level;
+            s.case.boundary = t.clone();
+            common_fluid(&mut s.case.fluid, true);
+            boxed(s, t_end, level)
+        }
+        other => {
+            return Err(Failure::input(format!(
+                "--cases: no case `{other}` in the matrix (it has {})",
+                CASES.join(", ")
+            )))
+        }
+    })
+}
+
+/// RMS of the pressure's difference from rho0 g (H - y) over the fluid below its top row,
+/// over rho0 g H, and the largest drift from the start over dx.
+fn at_rest_figures(world: &World, rho0: f64, g: f64, top: f64, dx: f64) -> (f64, f64) {
+    let (mut sum, mut n, mut drift) = (0.0, 0usize, 0.0f64);
+    for (x, p, o, _) in world
+        .query::<(&Position, &Pressure, &Origin, &Fluid)>()
+        .iter()
+    {
+        drift = drift.max((x.0 - o.0).length());
+        // The top row's pressure is set by the surface's truncated support: left out.
+        if x.0.y < top - dx {
+            let e = (p.0 - rho0 * g * (top - x.0.y)) / (rho0 * g * top);
+            sum += e * e;
+            n += 1;
+        }
+    }
+    ((sum / n.max(1) as f64).sqrt(), drift / dx)
+}
+
+/// The last value of a stats key in the log, and its value at the stats record nearest `time`.
+fn stat(log: &LogReader, key: &str, time: Option<f64>) -> Option<f64> {
+    let values = log.stats().iter().filter_map(|s| {
+        let v = s.get(key)?.as_f64()?;
+        Some((s.get("time")?.as_f64()?, v))
+    });
+    match time {
+        None => values.last().map(|(_, v)| v),
+        Some(t) => values
+            .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
+            .map(|(_, v)| v),
+    }
+}
+
+/// Run one cell; the figures of the run.
+fn run_cell(
+    case: &str,
+    t: &Treatment,
+    level: f64,
+    t_end: f64,
+    logs: &Path,
+) -> Result<Row, Failure> {
+    let mut row = Row {
+        case: case.into(),
+        treatment: t.label(),
+        dx: f64::NAN,
+        particles: 0,
+        steps: 0,
+        wall_s: 0.0,
+        particle_steps_per_s: 0.0,
+        metric: metric_of(case).into(),
+        value: None,
+        drift_dx: None,
+        outcome: "n/a".into(),
+        reason: String::new(),
+        leaks: None,
+        stable_dt_ratio: None,
+    };
+    let (scene, dx) = match build(case, t, level, t_end)? {
+        Built::Refused(why) => {
+            row.reason = why;
+            return Ok(row);
+        }
+        Built::Scene(s, dx) => (s, dx),
+    };
+    row.dx = dx;
+    let file: String = format!("{case}-{}-{level}", t.label())
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() || c == '.' || c == '-' { c } else { '_' })
+        .collect();
+    let path = logs.join(format!("{file}.mcap"));
+    let outcome: RunOutcome = match run_recorded(scene.as_ref(), &path, false, &Quiet) {
+        Ok(o) => o,
+        // Refused at its start (a step above the bound, a missing requirement).
+        Err(f) if f.code == 2 => {
+            row.reason = f.message;
+            return Ok(row);
+        }
+        Err(f) => return Err(f),
+    };
+    let r = &outcome.record;
+    row.particles = r.active;
+    row.steps = r.steps;
+    row.wall_s = r.wall_s;
+    row.particle_steps_per_s = r.particle_steps_per_s();
+    let log = LogReader::open(&path)?;
+    let leaks = match case {
+        "cavity" => stat(&log, "leaked_max", None),
+        "sloped-tank" => stat(&log, "crossed_max", None),
+        "dam-break" => stat(&log, "outside_max", None),
+        _ => None,
+    };
+    row.leaks = leaks.map(|v| v as usize);
+    let world = &outcome.sim.world;
+    match case {
+        "still-water" | "sloped-tank" => {
+            let fluid = outcome.sim.resources.expect::<FluidParams>();
+            let top = match case {
+                "still-water" => level * dx,
+                _ => 0.5,
+            };
+            let (rms, drift) =
+                at_rest_figures(world, fluid.rho0, fluid.gravity.length(), top, dx);
+            row.value = Some(rms);
+            row.drift_dx = Some(drift);
+        }
+        "cavity" => {
+            let u = stat(&log, "ghia_u_max_dev", None);
+            let v = stat(&log, "ghia_v_max_dev", None);
+            row.value = u.zip(v).map(|(u, v)| u.max(v));
+        }
+        _ => row.value = stat(&log, "front", Some(0.4)),
+    }
+    row.outcome = if let Some(e) = &outcome.error {
+        row.reason = e.to_string();
+        "diverged".into()
+    } else if row.leaks.is_some_and(|n| n > 0) {
+        row.reason = format!("{} fluid particles beyond the walls at most", row.leaks.unwrap_or(0));
+        "leaked".into()
+    } else {
+        "ran".into()
+    };
+    Ok(row)
+}
+
+/// Run the matrix: every chosen treatment on every chosen case, coarse to fine; writes the logs
+/// into `out/runs/` and returns the rows (the dam break's front as a difference from its finest
+/// geometric run).
+pub fn run(opts: &MatrixOptions, on_row: &dyn Fn(&Row)) -> Result<Vec<Row>, Failure> {
+    let all = treatments();
+    for name in &opts.treatments {
+        if !all.iter().any(|t| &t.label() == name) {
+            let known: Vec<String> = all.iter().map(|t| t.label()).collect();
+            return Err(Failure::input(format!(
+                "--treatments: no treatment `{name}` (the matrix has {})",
+                known.join(", ")
+            )));
+        }
+    }
+    let chosen: Vec<&Treatment> = all
+        .iter()
+        .filter(|t| opts.treatments.is_empty() || opts.treatments.contains(&t.label()))
+        .collect();
+    let logs = opts.out.join("runs");
+    std::fs::create_dir_all(&logs)
+        .map_err(|e| Failure::other(format!("{}: {e}", logs.display())))?;
+    let mut rows = Vec::new();
+    for case in &opts.cases {
+        let (levels, t_end) = plan(case, opts.quick);
+        let levels = &levels[..opts.levels.clamp(1, levels.len())];
+        let first = rows.len();
+        for t in &chosen {
+            for &level in levels {
+                let row = run_cell(case, t, level, t_end, &logs)?;
+                on_row(&row);
+                let refused = row.outcome == "n/a";
+                rows.push(row);
+                if refused {
+                    break; // one row says why; the finer levels would say the same
+                }
+            }
+        }
+        if case == "dam-break" {
+            relative_fronts(&mut rows[first..]);
+        }
+    }
+    Ok(rows)
+}
+
+/// The dam break's fronts as differences from the finest geometric run's (left as they are,
+/// with the metric renamed, where there is none).
+fn relative_fronts(rows: &mut [Row]) {
+    let reference = rows
+        .iter()
+        .filter(|r| r.treatment == "geometric" && r.outcome == "ran" && r.value.is_some())
+        .min_by(|a, b| a.dx.total_cmp(&b.dx))
+        .and_then(|r| r.value);
+    for r in rows.iter_mut() {
+        match reference {
+            Some(f0) => r.value = r.value.map(|v| v - f0),
+            None => r.metric = "front_0.4s_m".into(),
+        }
+    }
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map(|v| format!("{v}")).unwrap_or_default()
+}
+
+/// matrix.csv: one row per run.
+pub fn csv(rows: &[Row]) -> String {
+    let mut s = String::from(
+        "case,treatment,dx,particles,steps,wall_s,particle_steps_per_s,metric,value,drift_dx,outcome,reason,leaks,stable_dt_ratio\n",
+    );
+    for r in rows {
+        let dx = if r.dx.is_finite() { format!("{}", r.dx) } else { String::new() };
+        s.push_str(&format!(
+            "{},{},{dx},{},{},{:.3},{:.4e},{},{},{},{},\"{}\",{},{}\n",
+            r.case,
+            r.treatment,
+            r.particles,
+            r.steps,
+            r.wall_s,
+            r.particle_steps_per_s,
+            r.metric,
+            opt(r.value),
+            opt(r.drift_dx),
+            r.outcome,
+            r.reason.replace('"', "'"),
+            r.leaks.map(|n| n.to_string()).unwrap_or_default(),
+            opt(r.stable_dt_ratio),
+        ));
+    }
+    s
+}
+
+/// matrix.png: a panel per case, |figure| against wall time, a line per treatment across its
+/// resolutions; stability.png: the case x treatment grid of outcomes.
+pub fn charts(
+    rows: &[Row],
+    cases: &[String],
+    matrix_png: &Path,
+    stability_png: &Path,
+) -> Result<(), Failure> {
+    let panels: Vec<(plot::Axes, Vec<plot::Series>)> = cases
+        .iter()
+        .map(|case| {
+            let mine: Vec<&Row> = rows.iter().filter(|r| &r.case == case).collect();
+            let mut labels: Vec<&str> = mine.iter().map(|r| r.treatment.as_str()).collect();
+            labels.dedup();
+            let series = labels
+                .iter()
+                .filter_map(|l| {
+                    let points: Vec<(f64, f64)> = mine
+                        .iter()
+                        .filter(|r| r.treatment == *l && r.outcome != "n/a")
+                        .filter_map(|r| r.value.map(|v| (r.wall_s, v.abs())))
+                        .collect();
+                    let diverged = mine
+                        .iter()
+                        .any(|r| r.treatment == *l && r.outcome == "diverged");
+                    (!points.is_empty()).then(|| plot::Series {
+                        name: if diverged {
+                            format!("{l} (diverged)")
+                        } else {
+                            l.to_string()
+                        },
+                        points,
+                        style: plot::SeriesStyle::LineMarkers,
+                    })
+                })
+                .collect();
+            let metric = mine.first().map_or("", |r| r.metric.as_str());
+            (
+                plot::Axes {
+                    title: format!("{case}: accuracy against cost"),
+                    x_label: "wall time (s)".into(),
+                    y_label: format!("|{metric}|"),
+                    log_x: true,
+                    log_y: true,
+                },
+                series,
+            )
+        })
+        .collect();
+    plot::line_chart_panels(matrix_png, &panels)
+        .map_err(|e| Failure::other(format!("matrix.png: {e}")))?;
+    let mut labels: Vec<String> = Vec::new();
+    for r in rows {
+        if !labels.contains(&r.treatment) {
+            labels.push(r.treatment.clone());
+        }
+    }
+    let cells: Vec<Vec<(String, String)>> = labels
+        .iter()
+        .map(|l| {
+            cases
+                .iter()
+                .map(|c| {
+                    let mine: Vec<&Row> =
+                        rows.iter().filter(|r| &r.case == c && &r.treatment == l).collect();
+                    // The worst outcome over the resolutions, and the largest stable step.
+                    let rank = |o: &str| ["ran", "leaked", "diverged", "n/a"].iter().position(|x| *x == o);
+                    let worst = mine
+                        .iter()
+                        .max_by_key(|r| rank(&r.outcome))
+                        .map_or("n/a".to_string(), |r| r.outcome.clone());
+                    let dt = mine
+                        .iter()
+                        .filter_map(|r| r.stable_dt_ratio)
+                        .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.min(v))));
+                    let note = dt.map(|d| format!("dt <= {d:.2} x bound")).unwrap_or_default();
+                    (worst, note)
+                })
+                .collect()
+        })
+        .collect();
+    plot::outcome_grid(
+        stability_png,
+        "Outcome of each treatment on each case (worst over the resolutions)",
+        cases,
+        &labels,
+        &cells,
+    )
+        .map_err(|e| Failure::other(format!("stability.png: {e}")))
+}

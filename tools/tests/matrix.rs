@@ -1,0 +1,100 @@
+//! `sph matrix`: the treatment x case table, its charts, its refusals. A reduced matrix (two
+//! cases, two treatments, the coarsest quick resolution) so that it runs in seconds.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn sph() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_sph"))
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sph-matrix-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+const COLUMNS: &str = "case,treatment,dx,particles,steps,wall_s,particle_steps_per_s,metric,value,drift_dx,outcome,reason,leaks,stable_dt_ratio";
+
+/// Still water takes any treatment now (type II ghosts round the tank, or the others along its
+/// open sides); the sloped tank refuses type II ghosts, and the row says why. The mirrored
+/// ghosts' RMS pressure error at 20 x 20 after 1 s must stay under 2 % of rho g H (measured
+/// 0.03 %; the imposed ghosts of the paper, 1.2 %, would pass too: the bound is there to catch
+/// a broken figure, not to rank treatments); the dynamic walls' figure is only checked to be
+/// there (measured 12 %: their water is still settling).
+#[test]
+fn a_reduced_matrix_writes_its_table_and_charts() {
+    let out = temp_dir("reduced");
+    let o = out.to_str().unwrap();
+    let args = [
+        "matrix",
+        "--quick",
+        "--levels",
+        "1",
+        "--cases",
+        "still-water,sloped-tank",
+        "--treatments",
+        "dynamic,virtual_type_ii(mirrored)",
+        "--out",
+        o,
+    ];
+    let run = sph().args(args).output().unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let csv = std::fs::read_to_string(out.join("matrix.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some(COLUMNS));
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| {
+            // The reason is quoted and may hold commas: split it off first.
+            let (head, tail) = l.split_once(",\"").expect("a quoted reason");
+            let (reason, rest) = tail.split_once("\",").expect("the reason's end");
+            let mut cells: Vec<String> = head.split(',').map(String::from).collect();
+            cells.push(reason.into());
+            cells.extend(rest.split(',').map(String::from));
+            cells
+        })
+        .collect();
+    assert_eq!(rows.len(), 4, "{csv}");
+    let find = |case: &str, t: &str| {
+        rows.iter()
+            .find(|r| r[0] == case && r[1] == t)
+            .unwrap_or_else(|| panic!("no row {case} {t}: {csv}"))
+    };
+    for t in ["dynamic", "virtual_type_ii(mirrored)"] {
+        let r = find("still-water", t);
+        assert_eq!(r[10], "ran", "{r:?}");
+        let rms: f64 = r[8].parse().unwrap();
+        assert!(rms > 0.0 && rms.is_finite(), "{r:?}");
+    }
+    let mirrored: f64 = find("still-water", "virtual_type_ii(mirrored)")[8].parse().unwrap();
+    assert!(mirrored < 0.02, "still water, mirrored ghosts: RMS {mirrored}");
+    let r = find("sloped-tank", "virtual_type_ii(mirrored)");
+    assert_eq!(r[10], "n/a");
+    assert!(r[11].contains("virtual_type_ii"), "{r:?}");
+    assert_eq!(find("sloped-tank", "dynamic")[10], "ran");
+    for f in ["matrix.png", "stability.png"] {
+        assert!(std::fs::metadata(out.join(f)).unwrap().len() > 1000, "{f}");
+    }
+    // Again without --force: refused before anything runs (exit 2), the table kept.
+    let again = sph().args(args).output().unwrap();
+    assert_eq!(again.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
+    assert_eq!(std::fs::read_to_string(out.join("matrix.csv")).unwrap(), csv);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn unknown_cases_and_treatments_are_named() {
+    let out = temp_dir("bad");
+    let o = out.to_str().unwrap();
+    for (flag, value) in [("--cases", "heat-plate"), ("--treatments", "ghosts")] {
+        let run = sph()
+            .args(["matrix", "--quick", flag, value, "--out", o])
+            .output()
+            .unwrap();
+        assert_eq!(run.status.code(), Some(2), "{flag}");
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert!(err.contains(flag) && err.contains(value), "{err}");
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
