@@ -6,6 +6,7 @@
 //! |---|---|---|
 //! | virtual particles of type I | [`virtual_type_i`] | particles on the contour with imposed values |
 //! | virtual particles of type II | [`virtual_type_ii`] | ghost layers, values imposed or mirrored |
+//! | ghost layers along any walls | [`ghost_layers`] | type II ghost rows outside segments, corners filled |
 //! | mirrored thermal layers | [`mirrored_thermal`] | ghost layers with antisymmetric temperatures |
 //! | no-slip walls (Adami) | [`no_slip_walls`] | ghost layers with extrapolated values |
 //! | Lennard-Jones repulsion | [`lennard_jones`] | particles that only push |
@@ -20,6 +21,7 @@
 pub mod dynamic_boundary;
 pub mod geometric_reflection;
 pub mod ghost_lattice;
+pub mod ghost_layers;
 pub mod ghost_node_density;
 pub mod lennard_jones;
 pub mod mirrored_thermal;

@@ -122,16 +122,55 @@ impl VirtualTypeIIPlugin {
 
     /// Imposed values at `p`: (pressure, density).
     fn imposed(&self, p: DVec2) -> (f64, f64) {
-        let f = &self.fluid;
-        match f.pressure {
-            PressureModel::Modified => (0.0, f.hydrostatic_density(p.y)),
-            PressureModel::Absolute => {
-                let pr = f.rho0 * f.gravity.length() * (f.surface - p.y).max(0.0);
-                (pr, f.density_for(pr))
-            }
+        imposed_values(&self.fluid, p)
+    }
+}
+
+/// The imposed values of a ghost at `p`: (pressure, density): zero modified pressure on the
+/// hydrostatic density, or the absolute hydrostatic pressure rho0 g (H - y) under the free
+/// surface at H (`f.surface`) and its density.
+pub(crate) fn imposed_values(f: &FluidParams, p: DVec2) -> (f64, f64) {
+    match f.pressure {
+        PressureModel::Modified => (0.0, f.hydrostatic_density(p.y)),
+        PressureModel::Absolute => {
+            let pr = f.rho0 * f.gravity.length() * (f.surface - p.y).max(0.0);
+            (pr, f.density_for(pr))
         }
     }
 }
+
+/// Present once the mirroring systems are installed: every ghost with a [`GhostMirror`] is
+/// mirrored by them, whichever plugin spawned it, so a second plugin must not add them again.
+struct MirrorGhostsInstalled;
+
+/// Registers [`GhostMirror`] and adds the two mirroring passes, once per simulation.
+pub(crate) fn install_mirror_ghosts(sim: &mut Simulation) {
+    sim.registry_mut().register::<GhostMirror>();
+    if sim.resources.get::<MirrorGhostsInstalled>().is_some() {
+        return;
+    }
+    sim.resources.insert(MirrorGhostsInstalled);
+    sim.add_system(
+        Stage::BoundaryPre,
+        MirrorGhosts {
+            pressure_pass: false,
+        },
+    );
+    sim.add_system(
+        Stage::State,
+        MirrorGhosts {
+            pressure_pass: true,
+        },
+    );
+}
+
+/// The unit normal of the wall a free-slip ghost mirrors across (towards the fluid): its
+/// velocity is the image's with the normal component reversed, v_g = v_i - 2 (v_i . n) n
+/// (after `velocity_sign`, which such ghosts keep at 1). Ghosts without it take
+/// `velocity_sign` v_i.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GhostNormal(pub DVec2);
+sph_engine::logged_vec2!(GhostNormal, "ghost_normal");
 
 impl Plugin for VirtualTypeIIPlugin {
     fn name(&self) -> &str {
@@ -176,18 +215,7 @@ impl Plugin for VirtualTypeIIPlugin {
             sim.world.spawn(b.build());
         }
         if mirrored {
-            sim.add_system(
-                Stage::BoundaryPre,
-                MirrorGhosts {
-                    pressure_pass: false,
-                },
-            );
-            sim.add_system(
-                Stage::State,
-                MirrorGhosts {
-                    pressure_pass: true,
-                },
-            );
+            install_mirror_ghosts(sim);
         }
         Ok(())
     }
@@ -196,8 +224,8 @@ impl Plugin for VirtualTypeIIPlugin {
 /// Shepard interpolation weights of the fluid around each ghost's image, for this pass.
 struct GhostImages {
     version: u64,
-    /// (ghost frame index, rule, range into `terms`)
-    ghosts: Vec<(usize, GhostMirror, std::ops::Range<usize>)>,
+    /// (ghost frame index, rule, its wall's normal for a free-slip ghost, range into `terms`)
+    ghosts: Vec<(usize, GhostMirror, Option<DVec2>, std::ops::Range<usize>)>,
     /// (fluid frame index, interpolation weight, x_b - x_image)
     terms: Vec<(usize, f64, DVec2)>,
 }
@@ -205,7 +233,7 @@ struct GhostImages {
 /// Sets ghost velocities (BoundaryPre, before continuity) or pressures and densities (State,
 /// after the equation of state) from their images.
 pub struct MirrorGhosts {
-    pressure_pass: bool,
+    pub(crate) pressure_pass: bool,
 }
 
 fn build_images(world: &World, ns: &NeighbourState, kernel: &Kernel) -> GhostImages {
@@ -220,6 +248,8 @@ fn build_images(world: &World, ns: &NeighbourState, kernel: &Kernel) -> GhostIma
         },
     );
     let is_ghost = frame.mask::<GhostMirror>(world);
+    let has_normal = frame.mask::<GhostNormal>(world);
+    let normals = frame.gather(world, GhostNormal(DVec2::ZERO));
     let fluid = frame.mask::<Fluid>(world);
     let mass = frame.gather(world, Mass(0.0));
     let rho = frame.gather(world, Density(1.0));
@@ -229,7 +259,8 @@ fn build_images(world: &World, ns: &NeighbourState, kernel: &Kernel) -> GhostIma
         let rule = rules[g];
         let start = terms.len();
         mls_weights(ns, kernel, rule.image, (&fluid, &mass, &rho), &mut terms);
-        ghosts.push((g, rule, start..terms.len()));
+        let normal = has_normal[g].then_some(normals[g].0);
+        ghosts.push((g, rule, normal, start..terms.len()));
     }
     GhostImages {
         version: ns.version,
@@ -265,12 +296,16 @@ impl System for MirrorGhosts {
         let frame = &ns.frame;
         if !self.pressure_pass {
             let mut v = frame.gather(world, Velocity(DVec2::ZERO));
-            for (g, rule, range) in &img.ghosts {
+            for (g, rule, normal, range) in &img.ghosts {
                 let vi: DVec2 = img.terms[range.clone()]
                     .iter()
                     .map(|&(j, w, _)| v[j].0 * w)
                     .sum();
-                v[*g] = Velocity(vi * rule.velocity_sign);
+                let vg = vi * rule.velocity_sign;
+                v[*g] = Velocity(match normal {
+                    Some(n) => vg - 2.0 * vg.dot(*n) * *n,
+                    None => vg,
+                });
             }
             frame.scatter(world, &v);
         } else {
@@ -280,7 +315,7 @@ impl System for MirrorGhosts {
             let mut p: Vec<Pressure> = (0..frame.len())
                 .map(|i| Pressure(f.pressure_of(rho[i].0, frame.positions[i].y)))
                 .collect();
-            for (g, rule, range) in &img.ghosts {
+            for (g, rule, _, range) in &img.ghosts {
                 let terms = &img.terms[range.clone()];
                 let (pi, ri) = if terms.is_empty() {
                     (0.0, f.rho0)
