@@ -236,3 +236,47 @@ fn an_upright_tank_runs_as_the_rectangles_type_ii() {
         "{a:?} vs {b:?}"
     );
 }
+
+/// The mirrored velocities of a uniform flow along the floor, (u, 0), which the fit at every
+/// image reproduces exactly: no slip reverses it at the floor's ghosts (and keeps it at the
+/// corners' point reflections); free slip keeps it at the floor's and reverses it at the
+/// upright wall's (its normal component), and gives -v at the corners.
+#[test]
+fn free_slip_reflects_only_the_normal_velocity() {
+    let u = DVec2::new(0.1, 0.0);
+    for slip in [Slip::NoSlip, Slip::FreeSlip] {
+        let mut sim = build(&Walls::Layers { lean: 0.0, slip });
+        for (v, _) in sim.world.query_mut::<(&mut Velocity, &Fluid)>() {
+            v.0 = u;
+        }
+        sim.start().unwrap();
+        let (mut floor, mut wall, mut corner) = (0, 0, 0);
+        for (x, v, _) in sim
+            .world
+            .query::<(&Position, &Velocity, &VirtualTypeII)>()
+            .iter()
+        {
+            let (x, v) = (x.0, v.0);
+            let expected = if x.y < 0.0 && x.x > 0.0 && x.x < W {
+                floor += 1;
+                match slip {
+                    Slip::NoSlip => -u,
+                    Slip::FreeSlip => u,
+                }
+            } else if x.x < 0.0 && x.y > 0.0 && x.y < H - 3.0 * DX {
+                wall += 1;
+                -u
+            } else if x.x < 0.0 && x.y < 0.0 {
+                corner += 1;
+                match slip {
+                    Slip::NoSlip => u,
+                    Slip::FreeSlip => -u,
+                }
+            } else {
+                continue;
+            };
+            assert!((v - expected).length() < 1e-9, "{slip:?}: {v:?} at {x:?}");
+        }
+        assert_eq!((floor, wall, corner), (3 * 16, 3 * 13, 9), "{slip:?}");
+    }
+}

@@ -5,14 +5,17 @@
 //! Layout, for segments a -> b with the fluid on the left ([`Segment::normal`] points to it):
 //! - Rows: ghost row j at (j + 1/2) dx outside the wall's line, its ghosts at (i + 1/2) step
 //!   along it (step = length / round(length / dx)): the lattice of a fluid whose first row lies
-//!   dx/2 inside the wall, mirrored. A row ghost's image is its mirror across its wall's line.
+//!   dx/2 inside the wall, mirrored. A row ghost's image is its mirror across its wall's line
+//!   (near a fluid corner sharper than 90 deg, where that mirror lies beyond the other wall,
+//!   reflected back across it too).
 //! - Corners where the wall turns towards the fluid (a left turn, by theta; the fluid's angle
-//!   there is 180 deg - theta, as in a tank's corner): the rows of the two walls leave a wedge of
-//!   angle theta outside the vertex v, filled with ghosts whose image is reflected across the
-//!   two walls in turn until it lies in the fluid (at 90 deg: the point reflection 2 v - x). For theta in [60, 120] deg the wedge takes the skewed lattice v + dx ((a + 1/2)
-//!   o_1 + (b + 1/2) o_2) (o: the outward normals; a rectangle's corner lattice at 90 deg, no two
-//!   points closer than dx in that range); otherwise arcs at radii (j + 1/2) dx, each with
-//!   round(theta r / dx) ghosts evenly spread.
+//!   there is 180 deg - theta, as in a tank's corner): the rows of the two walls leave a wedge
+//!   of angle theta outside the vertex v, filled with ghosts whose image is reflected across
+//!   the two walls in turn until it lies in the fluid (at 90 deg: the point reflection
+//!   2 v - x). For theta in [60, 120] deg the wedge takes the skewed lattice
+//!   v + dx ((a + 1/2) o_1 + (b + 1/2) o_2) (o: the outward normals; a rectangle's corner
+//!   lattice at 90 deg, no two points closer than dx in that range); otherwise arcs at radii
+//!   r = (j + 1/2) dx, each with ceil(theta r / dx) ghosts evenly spread.
 //! - Corners where the wall turns away from the fluid (the top of a step, the apex of a bump):
 //!   the rows overlap in the solid; each ghost is kept only where its own wall is the nearest
 //!   (the rows split along the solid wedge's bisector).
@@ -21,25 +24,25 @@
 //! dropped, and so is one whose signed distance to the walls (positive on the fluid side; at a
 //! vertex by the sum of the two normals) exceeds -dx/4; a ghost within dx/2 of an earlier kept
 //! ghost of the same chain of joined walls is a repeat and dropped (where rows and corners
-//! meet, as under a narrow step). What remains must have no two ghosts within 1e-6 dx of each other (a
-//! wall listed twice, walls that overlap): such a layout is refused, naming the position. So
-//! along a chain of walls no two ghosts are closer than dx/2; ghosts of walls that are not
-//! joined can be closer (a thin plate), but never on the same spot. Distances between ghosts
-//! take the minimum image across periodic seams (the [`Periodicity`] resource, if present when
-//! the plugin is built); walls are not seen across seams.
+//! meet, as under a narrow step). What remains must have no two ghosts within 1e-6 dx of each
+//! other (a wall listed twice, walls that overlap): such a layout is refused, naming the
+//! position. So along a chain of walls no two ghosts are closer than dx/2; ghosts of walls
+//! that are not joined can be closer (a thin plate), but never on the same spot. Distances
+//! between ghosts take the minimum image across periodic seams (the [`Periodicity`] resource,
+//! if present when the plugin is built); walls are not seen across seams.
 //!
 //! Every ghost carries the volume it stands for (step dx on a row; dx^2 sin theta on a skewed
 //! corner lattice; theta r dx / m on an arc of m), and its mass is rho V.
 //!
 //! Values: `imposed`, as the rectangle's type II (zero velocity; zero modified pressure or the
 //! absolute hydrostatic pressure, and the density of that pressure). `mirrored`: each pass the
-//! fluid is interpolated by MLS at the image (the systems of [`crate::boundary::virtual_type_ii`]),
-//! P_g = P_i + rho_i g . (x_g - x_i) in the absolute model, and v_g = -v_i (no slip) or
-//! v_g = v_i - 2 (v_i . n) n (free slip, n the ghost's wall normal, logged as [`GhostNormal`]).
-//! Where an image is reflected across two walls (a corner ghost; a row ghost near a fluid
-//! corner sharper than 90 degrees, whose mirror would lie beyond the other wall and is
-//! reflected back across it), no slip gives v_g = +v_i (reversed twice, as the rectangle's
-//! corners) and free slip v_g = -v_i (exact at a right angle).
+//! fluid is interpolated by MLS at the image (the systems of
+//! [`crate::boundary::virtual_type_ii`]), P_g = P_i + rho_i g . (x_g - x_i) in the absolute
+//! model; a ghost whose image is reflected once takes v_g = -v_i (no slip) or
+//! v_g = v_i - 2 (v_i . n) n (free slip, n that wall's normal, logged as [`GhostNormal`]).
+//! Reflected across k walls (a right-angled corner's ghost: 2), no slip gives (-1)^k v_i
+//! (+v_i at the corner, as the rectangle's) and free slip -v_i (exact at a right angle, an
+//! approximation at other angles).
 
 use crate::boundary::virtual_type_ii::{
     imposed_values, install_mirror_ghosts, GhostMirror, GhostNormal, GhostValues,
