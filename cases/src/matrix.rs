@@ -114,7 +114,8 @@ fn metric_of(case: &str) -> &'static str {
     match case {
         "still-water" | "sloped-tank" => "p_rms_over_rho_g_h",
         "cavity" => "ghia_max_dev_over_u",
-        _ => "front_0.4s_minus_finest_geometric_m",
+        // As run; [`relative_fronts`] makes it a difference once the finest geometric run is in.
+        _ => "front_0.4s_m",
     }
 }
 
@@ -215,12 +216,12 @@ fn at_rest_figures(world: &World, rho0: f64, g: f64, top: f64, dx: f64) -> (f64,
 
 /// The last value of a stats key in the log, and its value at the stats record nearest `time`.
 fn stat(log: &LogReader, key: &str, time: Option<f64>) -> Option<f64> {
-    let values = log.stats().iter().filter_map(|s| {
+    let mut values = log.stats().iter().filter_map(|s| {
         let v = s.get(key)?.as_f64()?;
         Some((s.get("time")?.as_f64()?, v))
     });
     match time {
-        None => values.last().map(|(_, v)| v),
+        None => values.next_back().map(|(_, v)| v),
         Some(t) => values
             .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
             .map(|(_, v)| v),
@@ -261,7 +262,13 @@ fn run_cell(
     row.dx = dx;
     let file: String = format!("{case}-{}-{level}", t.label())
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || c == '.' || c == '-' { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect();
     let path = logs.join(format!("{file}.mcap"));
     let outcome: RunOutcome = match run_recorded(scene.as_ref(), &path, false, &Quiet) {
@@ -294,8 +301,7 @@ fn run_cell(
                 "still-water" => level * dx,
                 _ => 0.5,
             };
-            let (rms, drift) =
-                at_rest_figures(world, fluid.rho0, fluid.gravity.length(), top, dx);
+            let (rms, drift) = at_rest_figures(world, fluid.rho0, fluid.gravity.length(), top, dx);
             row.value = Some(rms);
             row.drift_dx = Some(drift);
         }
@@ -310,7 +316,10 @@ fn run_cell(
         row.reason = e.to_string();
         "diverged".into()
     } else if row.leaks.is_some_and(|n| n > 0) {
-        row.reason = format!("{} fluid particles beyond the walls at most", row.leaks.unwrap_or(0));
+        row.reason = format!(
+            "{} fluid particles beyond the walls at most",
+            row.leaks.unwrap_or(0)
+        );
         "leaked".into()
     } else {
         "ran".into()
@@ -370,10 +379,10 @@ fn relative_fronts(rows: &mut [Row]) {
         .filter(|r| r.treatment == "geometric" && r.outcome == "ran" && r.value.is_some())
         .min_by(|a, b| a.dx.total_cmp(&b.dx))
         .and_then(|r| r.value);
-    for r in rows.iter_mut() {
-        match reference {
-            Some(f0) => r.value = r.value.map(|v| v - f0),
-            None => r.metric = "front_0.4s_m".into(),
+    if let Some(f0) = reference {
+        for r in rows.iter_mut() {
+            r.value = r.value.map(|v| v - f0);
+            r.metric = "front_0.4s_minus_finest_geometric_m".into();
         }
     }
 }
@@ -388,7 +397,11 @@ pub fn csv(rows: &[Row]) -> String {
         "case,treatment,dx,particles,steps,wall_s,particle_steps_per_s,metric,value,drift_dx,outcome,reason,leaks,stable_dt_ratio\n",
     );
     for r in rows {
-        let dx = if r.dx.is_finite() { format!("{}", r.dx) } else { String::new() };
+        let dx = if r.dx.is_finite() {
+            format!("{}", r.dx)
+        } else {
+            String::new()
+        };
         s.push_str(&format!(
             "{},{},{dx},{},{},{:.3},{:.4e},{},{},{},{},\"{}\",{},{}\n",
             r.case,
@@ -472,10 +485,16 @@ pub fn charts(
             cases
                 .iter()
                 .map(|c| {
-                    let mine: Vec<&Row> =
-                        rows.iter().filter(|r| &r.case == c && &r.treatment == l).collect();
+                    let mine: Vec<&Row> = rows
+                        .iter()
+                        .filter(|r| &r.case == c && &r.treatment == l)
+                        .collect();
                     // The worst outcome over the resolutions, and the largest stable step.
-                    let rank = |o: &str| ["ran", "leaked", "diverged", "n/a"].iter().position(|x| *x == o);
+                    let rank = |o: &str| {
+                        ["ran", "leaked", "diverged", "n/a"]
+                            .iter()
+                            .position(|x| *x == o)
+                    };
                     let worst = mine
                         .iter()
                         .max_by_key(|r| rank(&r.outcome))
@@ -484,7 +503,9 @@ pub fn charts(
                         .iter()
                         .filter_map(|r| r.stable_dt_ratio)
                         .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.min(v))));
-                    let note = dt.map(|d| format!("dt <= {d:.2} x bound")).unwrap_or_default();
+                    let note = dt
+                        .map(|d| format!("dt <= {d:.2} x bound"))
+                        .unwrap_or_default();
                     (worst, note)
                 })
                 .collect()
@@ -497,5 +518,5 @@ pub fn charts(
         &labels,
         &cells,
     )
-        .map_err(|e| Failure::other(format!("stability.png: {e}")))
+    .map_err(|e| Failure::other(format!("stability.png: {e}")))
 }

@@ -378,7 +378,9 @@ fn nice_ticks(lo: f64, hi: f64, target: usize) -> (Vec<f64>, f64) {
 /// the axes fit all finite points (positive ones on a log axis) with 5% margins. Non-finite
 /// points are skipped (a line is broken there). Writes a 1000x800 PNG.
 pub fn line_chart(path: &Path, axes: &Axes, series: &[Series]) -> Result<()> {
-    write_png(path, (1000, 800), |root| draw_line_chart(root, axes, series))
+    write_png(path, (1000, 800), |root| {
+        draw_line_chart(root, axes, series)
+    })
 }
 
 /// Several line charts in one picture, two panels a row; a panel without data says so.

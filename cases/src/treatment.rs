@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! virtual_type_i(spacing_dx: 0.5, lennard_jones: Some(r0_dx: 0.5, strength: Some(1e-2)))
-//! virtual_type_ii(values: imposed | mirrored | adami, layers: None, lennard_jones: None)
+//! virtual_type_ii(values: imposed | mirrored | adami, layers: None, lennard_jones: None, slip: no_slip | free_slip)
 //! repulsive(law: lennard_jones | monaghan_kos, r0_dx: 0.5, strength: None)
 //! dynamic(layers: 2, density: continuity | ghost_node, wall_viscosity: 1.0)
 //! geometric(restitution: 1.0, images: true)
@@ -14,6 +14,7 @@
 
 use serde::{Deserialize, Serialize};
 use sph_systems::boundary::dynamic_boundary::BoundaryDensityModel;
+pub use sph_systems::boundary::ghost_layers::Slip;
 
 /// A boundary treatment and its settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -97,6 +98,9 @@ pub struct VirtualTypeII {
     pub layers: Option<usize>,
     /// Lennard-Jones repulsion from the first ghost layer, a guard against penetration.
     pub lennard_jones: Option<LennardJonesWall>,
+    /// `no_slip` (the ghosts' velocity the image's reversed) or `free_slip` (only its normal
+    /// part reversed): mirrored ghosts on walls of any angle (free-form scenes).
+    pub slip: Slip,
 }
 
 /// The force law of a repulsive wall.

@@ -29,17 +29,28 @@ pub struct MatrixArgs {
 }
 
 fn show(r: &Row) {
-    let value = r.value.map(|v| format!("{v:.4e}")).unwrap_or_else(|| "-".into());
+    let value = r
+        .value
+        .map(|v| format!("{v:.4e}"))
+        .unwrap_or_else(|| "-".into());
     println!(
         "{:<12} {:<26} dx {:<8} {:>6} particles {:>8.2} s  {} = {value}  {}{}",
         r.case,
         r.treatment,
-        if r.dx.is_finite() { format!("{:.4}", r.dx) } else { "-".into() },
+        if r.dx.is_finite() {
+            format!("{:.4}", r.dx)
+        } else {
+            "-".into()
+        },
         r.particles,
         r.wall_s,
         r.metric,
         r.outcome,
-        if r.reason.is_empty() { String::new() } else { format!(" ({})", r.reason) }
+        if r.reason.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", r.reason)
+        }
     );
 }
 

@@ -39,7 +39,11 @@ fn a_reduced_matrix_writes_its_table_and_charts() {
         o,
     ];
     let run = sph().args(args).output().unwrap();
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     let csv = std::fs::read_to_string(out.join("matrix.csv")).unwrap();
     let mut lines = csv.lines();
     assert_eq!(lines.next(), Some(COLUMNS));
@@ -66,8 +70,13 @@ fn a_reduced_matrix_writes_its_table_and_charts() {
         let rms: f64 = r[8].parse().unwrap();
         assert!(rms > 0.0 && rms.is_finite(), "{r:?}");
     }
-    let mirrored: f64 = find("still-water", "virtual_type_ii(mirrored)")[8].parse().unwrap();
-    assert!(mirrored < 0.02, "still water, mirrored ghosts: RMS {mirrored}");
+    let mirrored: f64 = find("still-water", "virtual_type_ii(mirrored)")[8]
+        .parse()
+        .unwrap();
+    assert!(
+        mirrored < 0.02,
+        "still water, mirrored ghosts: RMS {mirrored}"
+    );
     let r = find("sloped-tank", "virtual_type_ii(mirrored)");
     assert_eq!(r[10], "n/a");
     assert!(r[11].contains("virtual_type_ii"), "{r:?}");
@@ -79,7 +88,10 @@ fn a_reduced_matrix_writes_its_table_and_charts() {
     let again = sph().args(args).output().unwrap();
     assert_eq!(again.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
-    assert_eq!(std::fs::read_to_string(out.join("matrix.csv")).unwrap(), csv);
+    assert_eq!(
+        std::fs::read_to_string(out.join("matrix.csv")).unwrap(),
+        csv
+    );
     let _ = std::fs::remove_dir_all(&out);
 }
 

@@ -102,6 +102,7 @@ impl CavityBoundary {
                     r0_dx: 1.0,
                     strength: None,
                 }),
+                slip: Default::default(),
             }),
         }
     }
@@ -258,7 +259,10 @@ impl Cavity {
             Treatment::VirtualTypeI(t) if t.lennard_jones.is_some() => {
                 Some(CavityBoundary::LennardJones)
             }
-            Treatment::VirtualTypeII(t) if t.values != treatment::GhostValues::Imposed => {
+            Treatment::VirtualTypeII(t)
+                if t.values != treatment::GhostValues::Imposed
+                    && t.slip == treatment::Slip::NoSlip =>
+            {
                 Some(CavityBoundary::NoSlipGhosts)
             }
             _ => None,

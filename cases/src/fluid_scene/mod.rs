@@ -4,7 +4,8 @@
 //! i.e. counter-clockwise around a tank), one wall treatment for all of them (`boundary`:
 //! geometric reflection planes, optionally with mirror images completing the support; dynamic
 //! boundary particles; virtual type I particles on the walls, optionally with Lennard-Jones
-//! repulsion; repulsive walls that only push), the fluid of the `fluid` settings.
+//! repulsion; repulsive walls that only push; type II ghost layers along the walls), the fluid
+//! of the `fluid` settings.
 
 mod report;
 
@@ -19,10 +20,12 @@ use sph_engine::log::WallOutline;
 use sph_engine::prelude::*;
 use sph_systems::boundary::dynamic_boundary::DynamicBoundaryPlugin;
 use sph_systems::boundary::geometric_reflection::GeometricReflectionPlugin;
+use sph_systems::boundary::ghost_layers::GhostLayersPlugin;
 use sph_systems::boundary::lennard_jones::{LennardJones, LennardJonesPlugin};
 use sph_systems::boundary::motion::Motion;
 use sph_systems::boundary::repulsive_walls::{RepulsiveWallPlugin, WallForce};
 use sph_systems::boundary::virtual_type_i::{ContourSegment, VirtualTypeIPlugin};
+use sph_systems::boundary::virtual_type_ii::GhostValues;
 use sph_systems::boundary::walls::{Segment, Walls};
 use sph_systems::fluid::{FluidParams, Integrator};
 
@@ -76,7 +79,8 @@ pub struct FluidScene {
     /// `geometric(...)`: reflection planes (paper eq. 10), no wall particles; `dynamic(...)`:
     /// rows of dynamic boundary particles outside the wall lines; `virtual_type_i(...)`:
     /// particles on the wall lines in the SPH sums (with `lennard_jones: Some(r0_dx: ..)` they
-    /// also repel); `repulsive(...)`: the lines only push the fluid (strength: g H by default).
+    /// also repel); `repulsive(...)`: the lines only push the fluid (strength: g H by default);
+    /// `virtual_type_ii(...)`: ghost layers along the walls, imposed or mirrored values.
     pub boundary: Treatment,
     /// The region particles must stay in, ((x_min, y_min), (x_max, y_max)); a particle leaving
     /// it is counted (`outside`) and one far outside stops the run. Default: the bounding box
@@ -168,12 +172,13 @@ impl FluidScene {
             return Err(("walls".into(), "a scene needs at least one wall".into()));
         }
         let dynamic = matches!(self.boundary, Treatment::Dynamic(_));
-        if matches!(self.boundary, Treatment::VirtualTypeII(_)) {
-            return Err(self.boundary.refused(
-                "free-form scenes",
-                "geometric(...), dynamic(...), virtual_type_i(...) or repulsive(...)",
-                "ghost layers along walls of any angle are not built yet",
-            ));
+        if let Treatment::VirtualTypeII(t) = &self.boundary {
+            if t.values == crate::treatment::GhostValues::Adami {
+                return Err((
+                    "boundary.virtual_type_ii.values".into(),
+                    "free-form walls take `imposed` or `mirrored` ghosts (`adami` serves the cavity's box)".into(),
+                ));
+            }
         }
         self.boundary.check()?;
         self.fluid.check()?;
@@ -484,15 +489,13 @@ pub fn build(p: &FluidScene, dt: f64, stats_every: u64) -> SimResult<Simulation>
         }
     }
     let motions: Vec<Motion> = p.walls.iter().map(|w| w.motion).collect();
-    add_walls(
-        &mut sim,
-        &p.boundary,
-        &p.segments(),
-        &motions,
+    let walls = WallScene {
         dx,
-        fluid.rho0,
-        p.wall_push_scale(),
-    )?;
+        fluid,
+        support_dx: p.fluid.support_dx,
+        push_scale: p.wall_push_scale(),
+    };
+    add_walls(&mut sim, &p.boundary, &p.segments(), &motions, &walls)?;
     p.fluid.add_to(&mut sim, &plugin, &ctx)?;
     sim.add_system(
         Stage::Diagnostics,
@@ -511,16 +514,21 @@ pub fn build(p: &FluidScene, dt: f64, stats_every: u64) -> SimResult<Simulation>
 /// Add walls under `boundary`, for any fluid case: `segments` each with the index of its wall,
 /// `motions` by wall index (only dynamic walls move), `push_scale` the strength of a wall's push
 /// where the treatment does not give one (g H: see [`FluidScene::wall_push_scale`]). Type II
-/// ghost layers are not built here (they need walls of any angle: refused by the callers).
+/// ghost layers follow the walls ([`GhostLayersPlugin`]).
 pub fn add_walls(
     sim: &mut Simulation,
     boundary: &Treatment,
     segments: &[(usize, Segment)],
     motions: &[Motion],
-    dx: f64,
-    rho0: f64,
-    push_scale: f64,
+    scene: &WallScene,
 ) -> SimResult<()> {
+    let WallScene {
+        dx,
+        fluid,
+        support_dx,
+        push_scale,
+    } = *scene;
+    let rho0 = fluid.rho0;
     let lines = || segments.iter().map(|(_, s)| *s).collect::<Vec<Segment>>();
     match boundary {
         Treatment::Geometric(g) => sim.add_plugin(&GeometricReflectionPlugin {
@@ -589,11 +597,47 @@ pub fn add_walls(
             r0: t.r0_dx * dx,
             strength: t.strength.unwrap_or(push_scale),
         }),
-        Treatment::VirtualTypeII(_) => Err(SimError::config(
-            "boundary",
-            "type II ghost layers along walls of any angle are not built yet",
-        )),
+        Treatment::VirtualTypeII(t) => {
+            let values = match t.values {
+                crate::treatment::GhostValues::Imposed => GhostValues::Imposed,
+                crate::treatment::GhostValues::Mirrored => GhostValues::Mirrored,
+                crate::treatment::GhostValues::Adami => {
+                    return Err(SimError::config(
+                        "boundary.virtual_type_ii.values",
+                        "walls of any angle take `imposed` or `mirrored` ghosts (`adami` serves the cavity's box)",
+                    ))
+                }
+            };
+            sim.add_plugin(&GhostLayersPlugin {
+                walls: lines(),
+                dx,
+                layers: t
+                    .layers
+                    .unwrap_or_else(|| (support_dx - 1e-9).ceil() as usize),
+                values,
+                slip: t.slip,
+                fluid,
+            })?;
+            if let Some(l) = t.lennard_jones {
+                sim.add_plugin(&LennardJonesPlugin {
+                    law: LennardJones::paper(l.r0_dx * dx, l.strength.unwrap_or(push_scale)),
+                })?;
+            }
+            Ok(())
+        }
     }
+}
+
+/// What walls need to know of their scene.
+#[derive(Clone, Copy, Debug)]
+pub struct WallScene {
+    /// The fluid's spacing, m.
+    pub dx: f64,
+    pub fluid: FluidParams,
+    /// The kernel support in spacings (ghost layers cover it).
+    pub support_dx: f64,
+    /// The strength of a wall's push where the treatment gives none, m^2/s^2.
+    pub push_scale: f64,
 }
 
 /// What the stats channel carries: energies, the fastest particle, the fluid outside the

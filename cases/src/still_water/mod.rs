@@ -83,6 +83,12 @@ impl StillWater {
         self.boundary.check()?;
         self.fluid.check()?;
         if let Treatment::VirtualTypeII(ghosts) = &self.boundary {
+            if ghosts.slip != treatment::Slip::NoSlip {
+                return Err((
+                    "boundary.virtual_type_ii.slip".into(),
+                    "still water's ghost lattice is no-slip (free slip: a free-form scene)".into(),
+                ));
+            }
             if ghosts.values == treatment::GhostValues::Adami || ghosts.lennard_jones.is_some() {
                 return Err((
                     "boundary".into(),
@@ -171,8 +177,15 @@ impl StillWater {
     /// (up), twice the depth high, the fluid on their left.
     pub fn tank(&self) -> Vec<(usize, Segment)> {
         let (w, h) = (self.width(), 2.0 * self.depth());
-        let c = [DVec2::new(0.0, h), DVec2::ZERO, DVec2::new(w, 0.0), DVec2::new(w, h)];
-        c.windows(2).map(|p| (0, Segment::new(p[0], p[1]))).collect()
+        let c = [
+            DVec2::new(0.0, h),
+            DVec2::ZERO,
+            DVec2::new(w, 0.0),
+            DVec2::new(w, h),
+        ];
+        c.windows(2)
+            .map(|p| (0, Segment::new(p[0], p[1])))
+            .collect()
     }
 
     /// What the fluid settings need to know of the scene (`auto`: the paper's Euler at the
@@ -212,7 +225,8 @@ impl StillWater {
     }
 
     pub fn fluid_params(&self) -> FluidParams {
-        self.fluid.params(&self.context(1.0, 1), self.wall_viscosity())
+        self.fluid
+            .params(&self.context(1.0, 1), self.wall_viscosity())
     }
 }
 
@@ -265,15 +279,13 @@ pub fn build(p: &StillWater, dt: f64, stats_every: u64) -> SimResult<Simulation>
             fluid,
         })?;
     } else {
-        crate::fluid_scene::add_walls(
-            &mut sim,
-            &p.boundary,
-            &p.tank(),
-            &[Motion::Fixed],
-            p.dx,
-            fluid.rho0,
-            p.g() * p.depth(),
-        )?;
+        let walls = crate::fluid_scene::WallScene {
+            dx: p.dx,
+            fluid,
+            support_dx: p.fluid.support_dx,
+            push_scale: p.g() * p.depth(),
+        };
+        crate::fluid_scene::add_walls(&mut sim, &p.boundary, &p.tank(), &[Motion::Fixed], &walls)?;
     }
     p.fluid.add_to(&mut sim, &plugin, &ctx)?;
     sim.add_system(
