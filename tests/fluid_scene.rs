@@ -176,12 +176,21 @@ fn bad_motions_and_gauges_are_refused() {
     let mut p = base.clone();
     p.gauges[1].x = 7.0;
     assert_eq!(refused(&p).0, "gauges[1].x");
-    // A treatment the free-form scenes do not build yet is refused by name.
-    let mut p = base;
+    // Walls of other treatments do not move yet: the moving wall is refused, naming it and the
+    // treatment; a variant the free-form walls cannot build is refused by its field.
+    let mut p = base.clone();
     p.boundary = Treatment::Repulsive(Default::default());
     let (field, msg) = refused(&p);
-    assert_eq!(field, "boundary");
-    assert!(msg.contains("`repulsive` cannot serve"), "{msg}");
+    assert_eq!(field, "walls[0].motion");
+    assert!(msg.contains("`repulsive` walls are fixed"), "{msg}");
+    let mut p = base;
+    p.boundary = Treatment::VirtualTypeII(sph_cases::treatment::VirtualTypeII {
+        values: sph_cases::treatment::GhostValues::Adami,
+        ..Default::default()
+    });
+    let (field, msg) = refused(&p);
+    assert_eq!(field, "boundary.virtual_type_ii.values");
+    assert!(msg.contains("`adami`"), "{msg}");
 }
 
 /// A block clipped by the walls (`clip: true`) fills only the fluid side: the waves-on-a-beach

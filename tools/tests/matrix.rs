@@ -17,7 +17,7 @@ fn temp_dir(tag: &str) -> PathBuf {
 const COLUMNS: &str = "case,treatment,dx,particles,steps,wall_s,particle_steps_per_s,metric,value,drift_dx,outcome,reason,leaks,stable_dt_ratio";
 
 /// Still water takes any treatment now (type II ghosts round the tank, or the others along its
-/// open sides); the sloped tank refuses type II ghosts, and the row says why. The mirrored
+/// open sides); the dam break refuses type II ghosts, and the row says why. The mirrored
 /// ghosts' RMS pressure error at 20 x 20 after 1 s must stay under 2 % of rho g H (measured
 /// 0.03 %; the imposed ghosts of the paper, 1.2 %, would pass too: the bound is there to catch
 /// a broken figure, not to rank treatments); the dynamic walls' figure is only checked to be
@@ -32,7 +32,7 @@ fn a_reduced_matrix_writes_its_table_and_charts() {
         "--levels",
         "1",
         "--cases",
-        "still-water,sloped-tank",
+        "still-water,dam-break",
         "--treatments",
         "dynamic,virtual_type_ii(mirrored)",
         "--out",
@@ -77,10 +77,13 @@ fn a_reduced_matrix_writes_its_table_and_charts() {
         mirrored < 0.02,
         "still water, mirrored ghosts: RMS {mirrored}"
     );
-    let r = find("sloped-tank", "virtual_type_ii(mirrored)");
+    let r = find("dam-break", "virtual_type_ii(mirrored)");
     assert_eq!(r[10], "n/a");
     assert!(r[11].contains("virtual_type_ii"), "{r:?}");
-    assert_eq!(find("sloped-tank", "dynamic")[10], "ran");
+    let r = find("dam-break", "dynamic");
+    assert_eq!(r[10], "ran");
+    // No geometric run to measure the front against: the front itself.
+    assert_eq!(r[7], "front_0.4s_m");
     for f in ["matrix.png", "stability.png"] {
         assert!(std::fs::metadata(out.join(f)).unwrap().len() > 1000, "{f}");
     }
