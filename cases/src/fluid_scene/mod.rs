@@ -530,6 +530,13 @@ pub fn add_walls(
     } = *scene;
     let rho0 = fluid.rho0;
     let lines = || segments.iter().map(|(_, s)| *s).collect::<Vec<Segment>>();
+    // The optional Lennard-Jones push of the wall particles (type I, the first ghost layer).
+    let repel = |sim: &mut Simulation, lj: Option<crate::treatment::LennardJonesWall>| match lj {
+        Some(l) => sim.add_plugin(&LennardJonesPlugin {
+            law: LennardJones::paper(l.r0_dx * dx, l.strength.unwrap_or(push_scale)),
+        }),
+        None => Ok(()),
+    };
     match boundary {
         Treatment::Geometric(g) => sim.add_plugin(&GeometricReflectionPlugin {
             walls: lines(),
@@ -581,12 +588,7 @@ pub fn add_walls(
                 volume: spacing * dx,
                 density: rho0,
             })?;
-            if let Some(l) = t.lennard_jones {
-                sim.add_plugin(&LennardJonesPlugin {
-                    law: LennardJones::paper(l.r0_dx * dx, l.strength.unwrap_or(push_scale)),
-                })?;
-            }
-            Ok(())
+            repel(sim, t.lennard_jones)
         }
         Treatment::Repulsive(t) => sim.add_plugin(&RepulsiveWallPlugin {
             walls: lines(),
@@ -618,12 +620,7 @@ pub fn add_walls(
                 slip: t.slip,
                 fluid,
             })?;
-            if let Some(l) = t.lennard_jones {
-                sim.add_plugin(&LennardJonesPlugin {
-                    law: LennardJones::paper(l.r0_dx * dx, l.strength.unwrap_or(push_scale)),
-                })?;
-            }
-            Ok(())
+            repel(sim, t.lennard_jones)
         }
     }
 }

@@ -49,7 +49,6 @@ use crate::boundary::virtual_type_ii::{
 };
 use crate::boundary::walls::{Segment, Walls};
 use crate::fluid::FluidParams;
-use crate::neighbours::NeighbourPlugin;
 use serde::{Deserialize, Serialize};
 use sph_engine::cell_grid::{CellGrid, Periodicity};
 use sph_engine::prelude::*;
@@ -412,16 +411,7 @@ impl Plugin for GhostLayersPlugin {
         "ghost_layers"
     }
     fn requires(&self) -> Vec<Requirement> {
-        match self.values {
-            GhostValues::Imposed => Vec::new(),
-            // Mirrored ghosts interpolate the fluid at their images each pass.
-            GhostValues::Mirrored => vec![
-                Requirement::Plugin(NeighbourPlugin::NAME),
-                Requirement::resource::<FluidParams>(
-                    "the fluid's parameters (`FluidParams`, from the fluid plugin)",
-                ),
-            ],
-        }
+        self.values.requirements()
     }
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
         let periodicity = sim

@@ -172,14 +172,12 @@ pub(crate) fn install_mirror_ghosts(sim: &mut Simulation) {
 pub struct GhostNormal(pub DVec2);
 sph_engine::logged_vec2!(GhostNormal, "ghost_normal");
 
-impl Plugin for VirtualTypeIIPlugin {
-    fn name(&self) -> &str {
-        "virtual_type_ii"
-    }
-    fn requires(&self) -> Vec<Requirement> {
-        match self.values {
+impl GhostValues {
+    /// What ghosts of these values need: mirrored ghosts interpolate the fluid at their images
+    /// each pass, through the neighbour lists, with the fluid's parameters.
+    pub fn requirements(self) -> Vec<Requirement> {
+        match self {
             GhostValues::Imposed => Vec::new(),
-            // Mirrored ghosts interpolate the fluid at their images each pass.
             GhostValues::Mirrored => vec![
                 Requirement::Plugin(NeighbourPlugin::NAME),
                 Requirement::resource::<FluidParams>(
@@ -187,6 +185,15 @@ impl Plugin for VirtualTypeIIPlugin {
                 ),
             ],
         }
+    }
+}
+
+impl Plugin for VirtualTypeIIPlugin {
+    fn name(&self) -> &str {
+        "virtual_type_ii"
+    }
+    fn requires(&self) -> Vec<Requirement> {
+        self.values.requirements()
     }
     fn build(&self, sim: &mut Simulation) -> SimResult<()> {
         self.lattice().check("type II layers")?;
