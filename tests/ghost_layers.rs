@@ -43,6 +43,7 @@ fn settings() -> FluidSettings {
             dt_max: None,
         },
         free_surface: None,
+        turbulence: None,
     }
 }
 

@@ -7,6 +7,7 @@
 mod common;
 use common::fluid_example as example;
 use sph_cases::fluid_scene;
+use sph_cases::treatment::Treatment;
 use sph_engine::prelude::*;
 use sph_systems::boundary::motion::Motion;
 use sph_systems::fluid::Integrator;
@@ -75,9 +76,17 @@ fn a_tank_carried_at_constant_velocity_holds_the_same_flow() {
 /// fitted over 1-3 s (the front of the wave train passed, the reflection from the far wall not
 /// yet back); no fluid ever behind the paddle, mass exact. Returns (H, the motion's period).
 fn wave_height(paddle: Motion) -> (f64, f64) {
+    wave_height_with(paddle, None)
+}
+
+/// As [`wave_height`], with the walls of `boundary` (the example's dynamic walls if None).
+fn wave_height_with(paddle: Motion, boundary: Option<&Treatment>) -> (f64, f64) {
     use sph_cases::waves;
     let (scene, mut p) = example("piston-wavemaker.ron", &[]);
     p.walls[0].motion = paddle;
+    if let Some(b) = boundary {
+        p.boundary = b.clone();
+    }
     let period = match paddle {
         Motion::Piston { period, .. } | Motion::Flap { period, .. } => period,
         _ => panic!("a wavemaker oscillates"),
@@ -139,6 +148,42 @@ fn a_piston_wavemaker_makes_the_wave_of_linear_theory() {
         (0.85..=1.05).contains(&ratio),
         "H = {h} m against Biesel's {biesel} m ({ratio})"
     );
+}
+
+/// The same piston with contour particles (type I, with their Lennard-Jones push) and with
+/// Lennard-Jones repulsive walls, two other treatments whose walls move: no fluid behind the
+/// paddle at any sample (asserted in `wave_height_with`), mass exact, and the wave of linear
+/// theory within 0.8-1.1 H_Biesel. Measured: type I 0.987, repulsive 0.863 (Monaghan-Kos walls,
+/// left out for time, 0.781): a wall in no sum leaves the fluid beside it a cut support, which
+/// the push balances only on average, so the band is wider below than the dynamic walls'.
+#[test]
+fn moving_contours_and_repulsive_walls_make_the_wave_of_linear_theory() {
+    use sph_cases::waves;
+    let (_, p) = example("piston-wavemaker.ron", &[]);
+    let depth = p.blocks[0].max.1;
+    let paddle = p.walls[0].motion;
+    let Motion::Piston {
+        amplitude, period, ..
+    } = paddle
+    else {
+        panic!("the example's first wall is the piston")
+    };
+    let kd = waves::wavenumber(period, depth, 9.81) * depth;
+    let biesel = waves::piston_height_per_stroke(kd) * 2.0 * amplitude;
+    let moving = sph_cases::matrix::treatments().into_iter().filter(|t| {
+        let label = t.label();
+        label == "virtual_type_i+lj" || label == "repulsive(lennard_jones)"
+    });
+    for boundary in moving {
+        let name = boundary.label();
+        let (h, _) = wave_height_with(paddle, Some(&boundary));
+        let ratio = h / biesel;
+        eprintln!("{name}: H = {h} m, {ratio} of Biesel's");
+        assert!(
+            (0.8..=1.1).contains(&ratio),
+            "{name}: H = {h} m against Biesel's {biesel} m ({ratio})"
+        );
+    }
 }
 
 /// A flap hinged at the bed in the same flume, rotated by 0.1974 rad (a stroke of 3.92 cm at the

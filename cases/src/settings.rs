@@ -6,6 +6,7 @@
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
 use sph_systems::background_pressure::AddBackgroundPressure;
+use sph_systems::fluid::sps::{Sps, SpsTurbulence};
 use sph_systems::fluid::{
     DensityRates, FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel,
     TimeStepping,
@@ -85,6 +86,8 @@ pub enum IntegratorChoice {
     SemiImplicitEuler,
     /// Position Verlet, two force evaluations per step.
     Symplectic,
+    /// Monaghan's predictor-corrector (SPHysics'), two force evaluations per step.
+    PredictorCorrector,
 }
 
 impl From<Integrator> for IntegratorChoice {
@@ -93,6 +96,7 @@ impl From<Integrator> for IntegratorChoice {
             Integrator::Euler => IntegratorChoice::Euler,
             Integrator::SemiImplicitEuler => IntegratorChoice::SemiImplicitEuler,
             Integrator::Symplectic => IntegratorChoice::Symplectic,
+            Integrator::PredictorCorrector => IntegratorChoice::PredictorCorrector,
         }
     }
 }
@@ -105,6 +109,7 @@ impl IntegratorChoice {
             IntegratorChoice::Euler => Integrator::Euler,
             IntegratorChoice::SemiImplicitEuler => Integrator::SemiImplicitEuler,
             IntegratorChoice::Symplectic => Integrator::Symplectic,
+            IntegratorChoice::PredictorCorrector => Integrator::PredictorCorrector,
         }
     }
 }
@@ -192,6 +197,39 @@ pub struct FluidSettings {
     /// Free-surface marking (None: no marking).
     #[serde(default)]
     pub free_surface: Option<FreeSurfaceSettings>,
+    /// Sub-particle-scale turbulence (None: none); `Some(())` for the usual constants.
+    #[serde(default)]
+    pub turbulence: Option<Turbulence>,
+}
+
+fn smagorinsky() -> f64 {
+    0.12
+}
+
+fn isotropic() -> f64 {
+    0.0066
+}
+
+/// The SPS closure of Dalrymple & Rogers (2006) ([`sph_systems::fluid::sps`]), its filter width
+/// the particle spacing.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Turbulence {
+    /// Smagorinsky constant C_s.
+    #[serde(default = "smagorinsky")]
+    pub cs: f64,
+    /// The isotropic stress's constant C_I.
+    #[serde(default = "isotropic")]
+    pub ci: f64,
+}
+
+impl Default for Turbulence {
+    fn default() -> Self {
+        Turbulence {
+            cs: smagorinsky(),
+            ci: isotropic(),
+        }
+    }
 }
 
 /// What a case tells the fluid about its scene.
@@ -291,6 +329,16 @@ impl FluidSettings {
                 return bad("time_step", format!("dt_max must be positive, got {d}"));
             }
             _ => {}
+        }
+        if let Some(t) = self.turbulence {
+            for (f, v) in [("cs", t.cs), ("ci", t.ci)] {
+                if !(v >= 0.0 && v.is_finite()) {
+                    return bad(
+                        &format!("turbulence.{f}"),
+                        format!("must be zero or positive, got {v}"),
+                    );
+                }
+            }
         }
         if let Some(fs) = self.free_surface {
             if !(fs.threshold > 0.0 && fs.threshold < 3.0) {
@@ -417,6 +465,17 @@ impl FluidSettings {
         }
         if self.shepard_every > 0 {
             sim.add_system(Stage::Density, ShepardFilter::new(self.shepard_every));
+        }
+        if let Some(t) = self.turbulence {
+            // After the fluid plugin: adds to the momentum system's accelerations.
+            sim.add_system(
+                Stage::Forces,
+                SpsTurbulence::new(Sps {
+                    cs: t.cs,
+                    ci: t.ci,
+                    delta: ctx.dx,
+                }),
+            );
         }
         if let Some(fs) = self.free_surface {
             sim.add_plugin(&FreeSurfacePlugin {

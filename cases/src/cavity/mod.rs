@@ -497,6 +497,7 @@ pub fn build(p: &Cavity, dt: f64, stats_every: u64) -> SimResult<Simulation> {
                 spacing: t.spacing_dx * dx,
                 volume: t.spacing_dx * dx * dx,
                 density: rho0,
+                motion: Default::default(),
             })?;
             if let Some(law) = p.lennard_jones() {
                 sim.add_plugin(&LennardJonesPlugin { law })?;

@@ -171,7 +171,7 @@ impl FluidScene {
         if self.walls.is_empty() {
             return Err(("walls".into(), "a scene needs at least one wall".into()));
         }
-        let dynamic = matches!(self.boundary, Treatment::Dynamic(_));
+        let moves = self.boundary.moves();
         if let Treatment::VirtualTypeII(t) = &self.boundary {
             if t.values == crate::treatment::GhostValues::Adami {
                 return Err((
@@ -197,12 +197,13 @@ impl FluidScene {
             w.motion
                 .validate()
                 .map_err(|(f, m)| (format!("walls[{i}].motion.{f}"), m))?;
-            if !w.motion.is_fixed() && !dynamic {
+            if !w.motion.is_fixed() && !moves {
                 return Err((
                     format!("walls[{i}].motion"),
                     format!(
-                        "a moving wall needs `boundary: dynamic` (`{}` walls are fixed for now)",
-                        self.boundary.name()
+                        "`{}` walls are fixed for now; a moving wall takes {}",
+                        self.boundary.name(),
+                        Treatment::MOVING
                     ),
                 ));
             }
@@ -544,61 +545,55 @@ pub fn add_walls(
             images: g.images,
         }),
         Treatment::Dynamic(d) => {
-            let plugin = |walls, motion| DynamicBoundaryPlugin {
-                walls,
-                dx,
-                layers: d.layers,
-                rho0,
-                motion,
-                density: d.density,
-            };
-            let moving = |i: usize| !motions.get(i).copied().unwrap_or_default().is_fixed();
-            // The fixed walls as one plugin (consecutive pieces joined at their corners, as
-            // before walls could move), then one per moving wall.
-            let fixed: Vec<Segment> = segments
-                .iter()
-                .filter(|(i, _)| !moving(*i))
-                .map(|(_, s)| *s)
-                .collect();
-            if !fixed.is_empty() {
-                sim.add_plugin(&plugin(fixed, Motion::Fixed))?;
-            }
-            for (i, m) in motions.iter().enumerate() {
-                if moving(i) {
-                    let own = segments.iter().filter(|(j, _)| *j == i).map(|(_, s)| *s);
-                    sim.add_plugin(&plugin(own.collect(), *m))?;
-                }
+            for (motion, walls) in by_motion(segments, motions) {
+                sim.add_plugin(&DynamicBoundaryPlugin {
+                    walls,
+                    dx,
+                    layers: d.layers,
+                    rho0,
+                    motion,
+                    density: d.density,
+                })?;
             }
             Ok(())
         }
         Treatment::VirtualTypeI(t) => {
             let spacing = t.spacing_dx * dx;
-            sim.add_plugin(&VirtualTypeIPlugin {
-                segments: lines()
-                    .into_iter()
-                    .map(|s| ContourSegment {
-                        a: s.a,
-                        b: s.b,
-                        temperature: None,
-                        velocity: None,
-                    })
-                    .collect(),
-                spacing,
-                // Each contour particle stands for a strip `spacing` long and dx deep.
-                volume: spacing * dx,
-                density: rho0,
-            })?;
+            for (motion, walls) in by_motion(segments, motions) {
+                sim.add_plugin(&VirtualTypeIPlugin {
+                    segments: walls
+                        .into_iter()
+                        .map(|s| ContourSegment {
+                            a: s.a,
+                            b: s.b,
+                            temperature: None,
+                            velocity: None,
+                        })
+                        .collect(),
+                    spacing,
+                    // Each contour particle stands for a strip `spacing` long and dx deep.
+                    volume: spacing * dx,
+                    density: rho0,
+                    motion,
+                })?;
+            }
             repel(sim, t.lennard_jones)
         }
-        Treatment::Repulsive(t) => sim.add_plugin(&RepulsiveWallPlugin {
-            walls: lines(),
-            force: match t.law {
-                RepulsiveLaw::LennardJones => WallForce::PAPER,
-                RepulsiveLaw::MonaghanKos => WallForce::MonaghanKos,
-            },
-            r0: t.r0_dx * dx,
-            strength: t.strength.unwrap_or(push_scale),
-        }),
+        Treatment::Repulsive(t) => {
+            for (motion, walls) in by_motion(segments, motions) {
+                sim.add_plugin(&RepulsiveWallPlugin {
+                    walls,
+                    force: match t.law {
+                        RepulsiveLaw::LennardJones => WallForce::PAPER,
+                        RepulsiveLaw::MonaghanKos => WallForce::MonaghanKos,
+                    },
+                    r0: t.r0_dx * dx,
+                    strength: t.strength.unwrap_or(push_scale),
+                    motion,
+                })?;
+            }
+            Ok(())
+        }
         Treatment::VirtualTypeII(t) => {
             let values = match t.values {
                 crate::treatment::GhostValues::Imposed => GhostValues::Imposed,
@@ -623,6 +618,32 @@ pub fn add_walls(
             repel(sim, t.lennard_jones)
         }
     }
+}
+
+/// The segments grouped by the motion of their wall (`motions` by wall index, fixed where
+/// missing): the fixed ones first, as one group (consecutive pieces then join at their corners),
+/// then one group per moving wall, in the walls' order.
+fn by_motion(segments: &[(usize, Segment)], motions: &[Motion]) -> Vec<(Motion, Vec<Segment>)> {
+    let motion = |i: usize| motions.get(i).copied().unwrap_or_default();
+    let of = |keep: &dyn Fn(usize) -> bool| -> Vec<Segment> {
+        segments
+            .iter()
+            .filter(|(i, _)| keep(*i))
+            .map(|(_, s)| *s)
+            .collect()
+    };
+    let mut out = Vec::new();
+    let fixed = of(&|i| motion(i).is_fixed());
+    if !fixed.is_empty() {
+        out.push((Motion::Fixed, fixed));
+    }
+    for (i, m) in motions.iter().enumerate() {
+        let own = of(&|j| j == i);
+        if !m.is_fixed() && !own.is_empty() {
+            out.push((*m, own));
+        }
+    }
+    out
 }
 
 /// What walls need to know of their scene.

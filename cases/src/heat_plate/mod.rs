@@ -267,6 +267,7 @@ pub fn build(p: &HeatPlate, dt: f64, stats_every: u64) -> SimResult<Simulation> 
                 spacing: t.spacing_dx * dx,
                 volume: dx * dx,
                 density,
+                motion: Default::default(),
             })?;
         }
         Treatment::VirtualTypeII(t) => {

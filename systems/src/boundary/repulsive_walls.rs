@@ -14,6 +14,7 @@
 //! A point shared by two segments (a convex corner seen from the fluid) pushes once, not once
 //! per segment.
 
+use crate::boundary::motion::{Motion, Motions, MovingOutline};
 use crate::boundary::walls::{show_walls, NearWalls, Segment, Walls};
 use sph_engine::prelude::*;
 
@@ -56,6 +57,9 @@ pub struct RepulsiveWallPlugin {
     pub r0: f64,
     /// Strength D, m^2/s^2.
     pub strength: f64,
+    /// How the walls move (`Motion::Fixed` at rest; one plugin per motion). The push is taken
+    /// from where the walls are at the start of each integrator pass.
+    pub motion: Motion,
 }
 
 impl Plugin for RepulsiveWallPlugin {
@@ -86,9 +90,17 @@ impl Plugin for RepulsiveWallPlugin {
                 ));
             }
         }
+        self.motion
+            .validate()
+            .map_err(|(field, why)| SimError::config(format!("motion.{field}"), why))?;
         let walls = Walls::new(self.walls.clone())?;
         let near = NearWalls::new(&walls, self.r0);
-        show_walls(sim, "walls", &self.walls);
+        let motion = (!self.motion.is_fixed()).then(|| Motions::add(sim, self.motion));
+        for line in show_walls(sim, "walls", &self.walls) {
+            if let Some(motion) = motion {
+                MovingOutline::add(sim, line, motion)?;
+            }
+        }
         sim.add_system(
             Stage::BoundaryForces,
             WallPush {
@@ -97,6 +109,7 @@ impl Plugin for RepulsiveWallPlugin {
                 force: self.force,
                 r0: self.r0,
                 strength: self.strength,
+                moving: motion.map(|_| (self.motion, self.walls.clone())),
             },
         );
         Ok(())
@@ -110,9 +123,27 @@ struct WallPush {
     force: WallForce,
     r0: f64,
     strength: f64,
+    /// A moving plugin's motion and its walls at rest.
+    moving: Option<(Motion, Vec<Segment>)>,
 }
 
 impl WallPush {
+    /// Put moving walls where their motion has them at time t (a few segments: the index is
+    /// rebuilt, which costs less than a step's pushes).
+    fn place(&mut self, t: f64) -> SimResult<()> {
+        let Some((motion, rest)) = &self.moving else {
+            return Ok(());
+        };
+        let at = |p: DVec2| motion.at(p, t).0;
+        let now = rest
+            .iter()
+            .map(|s| Segment::new(at(s.a), at(s.b)))
+            .collect();
+        self.walls = Walls::new(now)?;
+        self.near = NearWalls::new(&self.walls, self.r0);
+        Ok(())
+    }
+
     /// The push on a particle at `x`: from the nearest point of each wall within r0, in the
     /// walls' order, a point shared by two of them counted once.
     fn push(&self, x: DVec2, found: &mut Vec<usize>, points: &mut Vec<DVec2>) -> DVec2 {
@@ -142,7 +173,13 @@ impl System for WallPush {
     fn name(&self) -> &str {
         "repulsive_walls"
     }
-    fn run(&mut self, world: &mut World, _res: &mut Resources) -> SimResult<()> {
+    fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        if self.moving.is_some() {
+            // The forces of pass i of n are those of the state at t + dt i / n.
+            let c = *res.expect::<Clock>();
+            let (i, n) = res.get::<Substep>().map_or((0, 1), |s| (s.index, s.count));
+            self.place(c.time + c.dt * i as f64 / n as f64)?;
+        }
         let (mut found, mut points) = (Vec::new(), Vec::new());
         for (x, a, _) in world.query_mut::<(&Position, &mut Acceleration, &Fluid)>() {
             a.0 += self.push(x.0, &mut found, &mut points);
@@ -164,6 +201,7 @@ mod tests {
             force,
             r0: 0.1,
             strength: 2.0,
+            moving: None,
         };
         p.push(x, &mut Vec::new(), &mut Vec::new())
     }
@@ -226,6 +264,7 @@ mod tests {
             force: WallForce::PAPER,
             r0: 0.0,
             strength: 1.0,
+            motion: Motion::Fixed,
         };
         assert!(bad.build(&mut sim).unwrap_err().to_string().contains("r0"));
         let bad = RepulsiveWallPlugin {
@@ -233,6 +272,7 @@ mod tests {
             force: WallForce::LennardJones { n1: 4, n2: 12 },
             r0: 0.1,
             strength: 1.0,
+            motion: Motion::Fixed,
         };
         assert!(bad.build(&mut sim).unwrap_err().to_string().contains("n1"));
     }

@@ -1,6 +1,7 @@
 //! Virtual particles of type I: fixed particles on the contour that carry imposed values
 //! (a Dirichlet temperature, a wall velocity) and act as neighbours of the interior particles.
 
+use crate::boundary::motion::{Motion, Motions, MovingOutline, PrescribedMotion};
 use sph_engine::prelude::*;
 
 /// One straight piece of contour.
@@ -22,6 +23,11 @@ pub struct VirtualTypeIPlugin {
     /// Volume m/rho each particle stands for, m^2.
     pub volume: f64,
     pub density: f64,
+    /// How the contour moves (a flap, a piston; `Motion::Fixed` at rest): its particles follow
+    /// the motion from where they are spawned and carry its velocity (which the viscous term
+    /// sees, so a moving contour drags the fluid). A scene with contours of several motions
+    /// adds one plugin per motion.
+    pub motion: Motion,
 }
 
 impl VirtualTypeIPlugin {
@@ -54,12 +60,20 @@ impl Plugin for VirtualTypeIPlugin {
                 "virtual type I spacing must be positive",
             ));
         }
+        self.motion
+            .validate()
+            .map_err(|(field, why)| SimError::config(format!("motion.{field}"), why))?;
         let lines: Vec<_> = self
             .segments
             .iter()
             .map(|s| crate::boundary::walls::Segment::new(s.a, s.b))
             .collect();
-        crate::boundary::walls::show_walls(sim, "walls", &lines);
+        let motion = (!self.motion.is_fixed()).then(|| Motions::add(sim, self.motion));
+        for line in crate::boundary::walls::show_walls(sim, "walls", &lines) {
+            if let Some(motion) = motion {
+                MovingOutline::add(sim, line, motion)?;
+            }
+        }
         let mass = Mass(self.volume * self.density);
         for (p, s) in self.points() {
             let seg = &self.segments[s];
@@ -71,7 +85,11 @@ impl Plugin for VirtualTypeIPlugin {
             if let Some(t) = seg.temperature {
                 b.add(Temperature(t));
             }
-            if let Some(v) = seg.velocity {
+            if let Some(motion) = motion {
+                // The motion sets the velocity (the lid's imposed one, if any, is replaced).
+                b.add(PrescribedMotion { rest: p, motion })
+                    .add(Velocity(self.motion.at(p, 0.0).1));
+            } else if let Some(v) = seg.velocity {
                 b.add(Velocity(v));
             }
             sim.world.spawn(b.build());

@@ -1,5 +1,5 @@
-//! The Integrate stage: explicit Euler (the paper's), semi-implicit Euler and a second-order
-//! symplectic scheme.
+//! The Integrate stage: explicit Euler (the paper's), semi-implicit Euler, and two second-order
+//! two-pass schemes: symplectic position Verlet and Monaghan's predictor-corrector (SPHysics').
 
 use sph_engine::prelude::*;
 
@@ -139,6 +139,57 @@ impl System for Symplectic {
     }
 }
 
+/// The predictor-corrector of Monaghan (1989), as SPHysics: two passes per step, second order.
+/// - Predictor (pass 0, rates at the step start): phi_{n+1/2} = phi_n + dt/2 (d phi/dt)_n for
+///   x, v and rho.
+/// - Corrector (pass 1, rates at the half step): phi_{n+1/2}' = phi_n + dt/2 (d phi/dt)_{n+1/2},
+///   then phi_{n+1} = 2 phi_{n+1/2}' - phi_n, that is phi_{n+1} = phi_n + dt (d phi/dt)_{n+1/2};
+///   the position's rate at the half step is the predicted velocity v_{n+1/2}.
+///
+/// It differs from [`Symplectic`] only in the last drift (x_n + dt v_{n+1/2} here, x_{n+1/2} +
+/// dt/2 v_{n+1} there), and is not symplectic: over long runs its energy drifts slowly where the
+/// symplectic scheme's stays bounded.
+pub struct PredictorCorrector;
+
+impl System for PredictorCorrector {
+    fn name(&self) -> &str {
+        "predictor_corrector"
+    }
+    fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        let dt = res.expect::<Clock>().dt;
+        let half = 0.5 * dt;
+        let pass = res.get::<Substep>().map_or(0, |s| s.index);
+        let q = world.query_mut::<(
+            &mut Position,
+            &mut Velocity,
+            &Acceleration,
+            &mut Density,
+            &DensityRate,
+            &mut StepStart,
+        )>();
+        if pass == 0 {
+            for (x, v, a, rho, d, s) in q {
+                *s = StepStart {
+                    position: x.0,
+                    velocity: v.0,
+                    density: rho.0,
+                };
+                x.0 += half * v.0;
+                v.0 += half * a.0;
+                rho.0 += half * d.0;
+            }
+        } else {
+            for (x, v, a, rho, d, s) in q {
+                // v holds the predicted half-step velocity: the position's rate.
+                x.0 = s.position + dt * v.0;
+                v.0 = s.velocity + dt * a.0;
+                rho.0 = s.density + dt * d.0;
+            }
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -179,6 +230,64 @@ mod tests {
             worst = worst.max((energy(&sim) / e0 - 1.0).abs());
         }
         worst
+    }
+
+    /// A spring x'' = -omega^2 x from x = 1 at rest, to t = 2 at step `dt` with `integrator`
+    /// (two passes per step where it has them): the error in x against cos(omega t).
+    fn spring_error(integrator: impl System + 'static, passes: u32, dt: f64) -> f64 {
+        let omega = 2.0;
+        let mut sim = Simulation::new();
+        sim.clock_mut().dt = dt;
+        sim.resources.insert(Passes(passes));
+        sim.world.spawn((
+            Fluid,
+            Position(DVec2::new(1.0, 0.0)),
+            Velocity(DVec2::ZERO),
+            Acceleration(DVec2::ZERO),
+            Density(1000.0),
+            DensityRate(0.0),
+            StepStart::default(),
+        ));
+        sim.add_system(
+            Stage::Forces,
+            system("spring", move |world, _| {
+                for (x, a) in world.query_mut::<(&Position, &mut Acceleration)>() {
+                    a.0 = -omega * omega * x.0;
+                }
+                Ok(())
+            }),
+        );
+        sim.add_system(Stage::Integrate, integrator);
+        let steps = (2.0 / dt).round() as usize;
+        for _ in 0..steps {
+            sim.step().unwrap();
+        }
+        let mut q = sim.world.query::<&Position>();
+        let x = q.iter().next().unwrap().0.x;
+        (x - (omega * sim.clock().time).cos()).abs()
+    }
+
+    /// The predictor-corrector is second order: halving the step divides the error at t = 2 by
+    /// 4 (3.5 to 4.5 allowed: the next term of the error, relative (omega dt)^2 ~ 4e-4 here, and
+    /// rounding are far below); Euler, first order, divides it by about 2. Checked to fail: a
+    /// corrector that drifts with v_{n+1} instead of v_{n+1/2} is first order (ratio 2).
+    #[test]
+    fn the_predictor_corrector_is_second_order() {
+        let (e1, e2) = (
+            spring_error(PredictorCorrector, 2, 0.01),
+            spring_error(PredictorCorrector, 2, 0.005),
+        );
+        let ratio = e1 / e2;
+        assert!(
+            (3.5..=4.5).contains(&ratio),
+            "PC: {e1:e} / {e2:e} = {ratio}"
+        );
+        let (e1, e2) = (spring_error(Euler, 1, 0.01), spring_error(Euler, 1, 0.005));
+        let ratio = e1 / e2;
+        assert!(
+            (1.7..=2.3).contains(&ratio),
+            "Euler: {e1:e} / {e2:e} = {ratio}"
+        );
     }
 
     /// Semi-implicit Euler is symplectic: it conserves the shadow energy

@@ -4,7 +4,7 @@ use super::continuity::Continuity;
 use super::cspm::CspmDensity;
 use super::divergence::DivergenceCheck;
 use super::eos::EquationOfState;
-use super::integrate::{Euler, SemiImplicitEuler, StepStart, Symplectic};
+use super::integrate::{Euler, PredictorCorrector, SemiImplicitEuler, StepStart, Symplectic};
 use super::momentum::{Gravity, Momentum};
 use super::params::{FluidParams, PressureModel};
 use super::timestep::TimeStepControl;
@@ -20,6 +20,8 @@ pub enum Integrator {
     SemiImplicitEuler,
     /// Symplectic position Verlet, second order, two force evaluations per step.
     Symplectic,
+    /// Monaghan's predictor-corrector (SPHysics'), second order, two force evaluations per step.
+    PredictorCorrector,
 }
 
 impl Integrator {
@@ -29,6 +31,15 @@ impl Integrator {
             Integrator::Euler => "euler",
             Integrator::SemiImplicitEuler => "semi_implicit_euler",
             Integrator::Symplectic => "symplectic",
+            Integrator::PredictorCorrector => "predictor_corrector",
+        }
+    }
+
+    /// Force evaluations per step.
+    pub fn passes(self) -> u32 {
+        match self {
+            Integrator::Symplectic | Integrator::PredictorCorrector => 2,
+            Integrator::Euler | Integrator::SemiImplicitEuler => 1,
         }
     }
 }
@@ -198,7 +209,7 @@ impl FluidPlugin {
             .add(Density(rho))
             .add(DensityRate(0.0))
             .add(Pressure(self.params.eos(rho)));
-        if self.integrator == Integrator::Symplectic {
+        if self.integrator.passes() == 2 {
             b.add(StepStart::default());
         }
         world.spawn(b.build())
@@ -274,6 +285,11 @@ impl Plugin for FluidPlugin {
                 sim.registry_mut().register::<StepStart>();
                 sim.resources.insert(Passes(2));
                 sim.add_system(Stage::Integrate, Symplectic);
+            }
+            Integrator::PredictorCorrector => {
+                sim.registry_mut().register::<StepStart>();
+                sim.resources.insert(Passes(2));
+                sim.add_system(Stage::Integrate, PredictorCorrector);
             }
         }
         // The divergence check runs first: its message names the particle nearest the cause.
