@@ -65,6 +65,28 @@ fn the_front_at_0_2_s_lies_between_martin_moyce_and_the_shallow_water_bound() {
     }
 }
 
+/// The other treatments the tank takes (along its four walls, as free-form scenes build them):
+/// contour particles with their Lennard-Jones push and Lennard-Jones repulsive walls keep the
+/// column in the tank and its front within the same bounds at 0.2 s. Type II mirrored ghosts
+/// are left out: they let the column's foot through the floor at dx = 5.7 cm by 0.22 s (the
+/// matrix reports it).
+#[test]
+fn other_treatments_hold_the_front_in_bounds() {
+    use sph_cases::treatment::Treatment;
+    for label in ["virtual_type_i+lj", "repulsive(lennard_jones)"] {
+        let t: Treatment = sph_cases::matrix::treatments()
+            .into_iter()
+            .find(|t| t.label() == label)
+            .unwrap();
+        let mut p = params(Boundary::Dynamic, 0.05);
+        p.boundary = t;
+        p.check().unwrap();
+        let (sim, outside) = run(&p, 1e-4, 0.2);
+        assert_front_in_bounds(&p, front(&p, &sim), sim.clock().time);
+        assert_eq!(outside, 0, "{label}: particles left the tank");
+    }
+}
+
 #[test]
 fn through_the_impact_no_particle_leaves_the_tank_and_mass_is_exact() {
     for boundary in [Boundary::Geometric, Boundary::Dynamic] {

@@ -150,14 +150,17 @@ fn a_piston_wavemaker_makes_the_wave_of_linear_theory() {
     );
 }
 
-/// The same piston with contour particles (type I, with their Lennard-Jones push) and with
-/// Lennard-Jones repulsive walls, two other treatments whose walls move: no fluid behind the
-/// paddle at any sample (asserted in `wave_height_with`), mass exact, and the wave of linear
-/// theory within 0.8-1.1 H_Biesel. Measured: type I 0.987, repulsive 0.863 (Monaghan-Kos walls,
-/// left out for time, 0.781): a wall in no sum leaves the fluid beside it a cut support, which
-/// the push balances only on average, so the band is wider below than the dynamic walls'.
+/// The same piston with contour particles (type I, with their Lennard-Jones push) and with a
+/// moving reflection plane (geometric, with wall images), two other treatments whose walls
+/// move: no fluid behind the paddle at any sample (asserted in `wave_height_with`), mass exact,
+/// and the wave of linear theory within 0.8-1.1 H_Biesel (the dynamic walls' band, 0.85-1.05,
+/// widened below for the treatments with a cut support). Measured: type I 0.987, geometric
+/// 0.972; left out for time, repulsive walls 0.863 (Lennard-Jones) and 0.781 (Monaghan-Kos): a
+/// wall in no sum leaves the fluid beside it a cut support, which the push balances only on
+/// average. Reflection planes that did not move would leave fluid behind the paddle within
+/// its first quarter period (the paddle then 2 cm ahead of the fluid's first row at 5 mm).
 #[test]
-fn moving_contours_and_repulsive_walls_make_the_wave_of_linear_theory() {
+fn moving_contours_and_reflection_planes_make_the_wave_of_linear_theory() {
     use sph_cases::waves;
     let (_, p) = example("piston-wavemaker.ron", &[]);
     let depth = p.blocks[0].max.1;
@@ -172,7 +175,7 @@ fn moving_contours_and_repulsive_walls_make_the_wave_of_linear_theory() {
     let biesel = waves::piston_height_per_stroke(kd) * 2.0 * amplitude;
     let moving = sph_cases::matrix::treatments().into_iter().filter(|t| {
         let label = t.label();
-        label == "virtual_type_i+lj" || label == "repulsive(lennard_jones)"
+        label == "virtual_type_i+lj" || label == "geometric"
     });
     for boundary in moving {
         let name = boundary.label();

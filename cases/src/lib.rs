@@ -9,6 +9,7 @@
 //!
 //! The built-in scenes (`*.ron` beside this crate) are embedded.
 
+pub mod beach_wave;
 pub mod case;
 pub mod cavity;
 pub mod csv_table;

@@ -153,6 +153,7 @@ impl Registry {
         r.register::<crate::still_water::StillWater>();
         r.register::<crate::cavity::Cavity>();
         r.register::<crate::dam_break::DamBreak>();
+        r.register::<crate::beach_wave::BeachWave>();
         r.register::<crate::fluid_scene::FluidScene>();
         r
     }

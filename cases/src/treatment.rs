@@ -181,13 +181,16 @@ impl Default for Geometric {
 
 impl Treatment {
     /// The treatments whose walls can move, for messages.
-    pub const MOVING: &'static str = "`dynamic`, `virtual_type_i` or `repulsive`";
+    pub const MOVING: &'static str = "`dynamic`, `virtual_type_i`, `repulsive` or `geometric`";
 
     /// Whether this treatment's walls can move (a piston, a flap, a sliding lid).
     pub fn moves(&self) -> bool {
         matches!(
             self,
-            Treatment::Dynamic(_) | Treatment::VirtualTypeI(_) | Treatment::Repulsive(_)
+            Treatment::Dynamic(_)
+                | Treatment::VirtualTypeI(_)
+                | Treatment::Repulsive(_)
+                | Treatment::Geometric(_)
         )
     }
 

@@ -82,6 +82,66 @@ pub fn fit_height(samples: &[(f64, f64)], period: f64) -> (f64, f64, f64) {
     )
 }
 
+/// The group velocity of a linear wave, m/s: c_g = (1 + 2 k d / sinh(2 k d)) c / 2.
+pub fn group_velocity(period: f64, depth: f64, g: f64) -> f64 {
+    let k = wavenumber(period, depth, g);
+    let kd2 = 2.0 * k * depth;
+    let c = 2.0 * PI / period / k;
+    0.5 * c * (1.0 + kd2 / kd2.sinh())
+}
+
+/// Linear shoaling from energy-flux conservation: the height at depth `depth` of a wave of
+/// height `h0` at depth `d0`, H = H0 sqrt(c_g0 / c_g).
+pub fn shoaled_height(h0: f64, d0: f64, depth: f64, period: f64, g: f64) -> f64 {
+    h0 * (group_velocity(period, d0, g) / group_velocity(period, depth, g)).sqrt()
+}
+
+/// The cosine and sine amplitudes (A, B) of eta = A cos(omega t) + B sin(omega t) + c, fitted
+/// by least squares.
+pub fn fit_harmonic(samples: &[(f64, f64)], period: f64) -> (f64, f64) {
+    let omega = 2.0 * PI / period;
+    let mut n = [[0.0f64; 3]; 3];
+    let mut r = [0.0f64; 3];
+    for &(t, eta) in samples {
+        let f = [(omega * t).cos(), (omega * t).sin(), 1.0];
+        for i in 0..3 {
+            r[i] += f[i] * eta;
+            for j in 0..3 {
+                n[i][j] += f[i] * f[j];
+            }
+        }
+    }
+    let c = solve3(n, r);
+    (c[0], c[1])
+}
+
+/// Goda & Suzuki (1976): the incident and reflected wave heights from two gauges `spacing`
+/// apart along the direction of the incident wave (gauge 2 beyond gauge 1), for waves of
+/// wavenumber k, from the two gauges' harmonics at the wave's period ((A, B) of
+/// [`fit_harmonic`]). Returns (H_I, H_R); None where k spacing is too near a multiple of pi
+/// (the two gauges then see the same thing).
+pub fn goda_suzuki(g1: (f64, f64), g2: (f64, f64), k: f64, spacing: f64) -> Option<(f64, f64)> {
+    let (a1, b1) = g1;
+    let (a2, b2) = g2;
+    let (s, c) = (k * spacing).sin_cos();
+    if s.abs() < 0.1 {
+        return None;
+    }
+    let d = 2.0 * s.abs();
+    let ai = ((a2 - a1 * c - b1 * s).powi(2) + (b2 + a1 * s - b1 * c).powi(2)).sqrt() / d;
+    let ar = ((a2 - a1 * c + b1 * s).powi(2) + (b2 - a1 * s - b1 * c).powi(2)).sqrt() / d;
+    Some((2.0 * ai, 2.0 * ar))
+}
+
+/// The breaker index H_b / h_b of Weggel (1972) for a plane beach of slope m (tan of its angle),
+/// a wave of breaking height `hb` and period `period`: b - a H_b / (g T^2), with
+/// a = 43.8 (1 - exp(-19 m)) and b = 1.56 / (1 + exp(-19.5 m)).
+pub fn weggel_breaker_index(m: f64, hb: f64, period: f64, g: f64) -> f64 {
+    let a = 43.8 * (1.0 - (-19.0 * m).exp());
+    let b = 1.56 / (1.0 + (-19.5 * m).exp());
+    b - a * hb / (g * period * period)
+}
+
 /// Gaussian elimination with partial pivoting for a 3 x 3 system.
 fn solve3(mut a: [[f64; 3]; 3], mut b: [f64; 3]) -> [f64; 3] {
     for col in 0..3 {
@@ -143,6 +203,44 @@ mod tests {
         assert!((flap_height_per_stroke(kd) / (kd / 2.0) - 1.0).abs() < 1e-3);
         assert!((piston_height_per_stroke(30.0) - 2.0).abs() < 1e-6);
         assert!((flap_height_per_stroke(30.0) - 2.0 * 29.0 / 30.0).abs() < 1e-6);
+    }
+
+    /// An incident wave of height 0.02 m and a reflected one of 0.004 m (any phase), read at
+    /// two gauges 0.2 m apart, are separated exactly (to 1e-12 m: a least-squares fit of exact
+    /// sinusoids over whole periods).
+    #[test]
+    fn goda_suzuki_separates_incident_and_reflected_waves() {
+        let (period, depth, g) = (1.4, 0.18, 9.81);
+        let k = wavenumber(period, depth, g);
+        let omega = 2.0 * PI / period;
+        let (hi, hr, phase) = (0.02, 0.004, 0.7);
+        let eta = |x: f64, t: f64| {
+            0.5 * hi * (k * x - omega * t).cos() + 0.5 * hr * (k * x + omega * t + phase).cos()
+        };
+        let read = |x: f64| -> Vec<(f64, f64)> {
+            (0..700)
+                .map(|i| (i as f64 * 0.01, eta(x, i as f64 * 0.01)))
+                .collect()
+        };
+        let (x1, x2) = (0.6, 0.8);
+        let (g1, g2) = (
+            fit_harmonic(&read(x1), period),
+            fit_harmonic(&read(x2), period),
+        );
+        let (got_i, got_r) = goda_suzuki(g1, g2, k, x2 - x1).unwrap();
+        assert!(
+            (got_i - hi).abs() < 1e-12 && (got_r - hr).abs() < 1e-12,
+            "{got_i} {got_r}"
+        );
+    }
+
+    /// Shoaling: no change at the same depth, and Green's law H ~ d^(-1/4) in shallow water.
+    #[test]
+    fn shoaling_follows_greens_law_in_shallow_water() {
+        assert_eq!(shoaled_height(0.02, 0.18, 0.18, 1.4, 9.81), 0.02);
+        let (d0, d) = (0.02, 0.005);
+        let ratio = shoaled_height(1.0, d0, d, 20.0, 9.81);
+        assert!((ratio / (d0 / d).powf(0.25) - 1.0).abs() < 0.01, "{ratio}");
     }
 
     #[test]

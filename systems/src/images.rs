@@ -16,6 +16,9 @@ pub struct Image {
     pub f: f64,
     /// The reflection (row-major 2x2) that maps b's velocity to its image's.
     pub reflect: [f64; 4],
+    /// Added to the reflected velocity: (I - R) v_wall for a moving wall (zero at rest), so
+    /// that the image's velocity relative to the wall is the source's, reflected.
+    pub offset: DVec2,
 }
 
 impl Image {
@@ -23,7 +26,7 @@ impl Image {
     #[inline]
     pub fn velocity(&self, v: DVec2) -> DVec2 {
         let r = &self.reflect;
-        DVec2::new(r[0] * v.x + r[1] * v.y, r[2] * v.x + r[3] * v.y)
+        DVec2::new(r[0] * v.x + r[1] * v.y, r[2] * v.x + r[3] * v.y) + self.offset
     }
 }
 

@@ -16,8 +16,8 @@ fn temp_dir(tag: &str) -> PathBuf {
 
 const COLUMNS: &str = "case,treatment,dx,particles,steps,wall_s,particle_steps_per_s,metric,value,drift_dx,outcome,reason,leaks,stable_dt_ratio";
 
-/// Still water takes any treatment now (type II ghosts round the tank, or the others along its
-/// open sides); the dam break refuses type II ghosts, and the row says why. The mirrored
+/// Still water and the dam break take any treatment now (type II ghosts round the tank, or the
+/// others along its walls); the cavity refuses dynamic walls, and the row says why. The mirrored
 /// ghosts' RMS pressure error at 20 x 20 after 1 s must stay under 2 % of rho g H (measured
 /// 0.03 %; the imposed ghosts of the paper, 1.2 %, would pass too: the bound is there to catch
 /// a broken figure, not to rank treatments); the dynamic walls' figure is only checked to be
@@ -32,7 +32,7 @@ fn a_reduced_matrix_writes_its_table_and_charts() {
         "--levels",
         "1",
         "--cases",
-        "still-water,dam-break",
+        "still-water,dam-break,cavity",
         "--treatments",
         "dynamic,virtual_type_ii(mirrored)",
         "--out",
@@ -58,7 +58,7 @@ fn a_reduced_matrix_writes_its_table_and_charts() {
             cells
         })
         .collect();
-    assert_eq!(rows.len(), 4, "{csv}");
+    assert_eq!(rows.len(), 6, "{csv}");
     let find = |case: &str, t: &str| {
         rows.iter()
             .find(|r| r[0] == case && r[1] == t)
@@ -77,9 +77,16 @@ fn a_reduced_matrix_writes_its_table_and_charts() {
         mirrored < 0.02,
         "still water, mirrored ghosts: RMS {mirrored}"
     );
-    let r = find("dam-break", "virtual_type_ii(mirrored)");
+    let r = find("cavity", "dynamic");
     assert_eq!(r[10], "n/a");
-    assert!(r[11].contains("virtual_type_ii"), "{r:?}");
+    assert!(r[11].contains("virtual_type_i"), "{r:?}");
+    // Type II ghosts in the dam break: run, with a figure or where it failed.
+    let r = find("dam-break", "virtual_type_ii(mirrored)");
+    assert!(
+        ["ran", "leaked", "diverged"].contains(&r[10].as_str()),
+        "{r:?}"
+    );
+    assert!(!r[8].is_empty() || !r[11].is_empty(), "{r:?}");
     let r = find("dam-break", "dynamic");
     assert_eq!(r[10], "ran");
     // No geometric run to measure the front against: the front itself.

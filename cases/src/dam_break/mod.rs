@@ -8,6 +8,9 @@
 //! - `dynamic`: the paper's SPHysics run. Two staggered rows of dynamic boundary particles (or
 //!   mDBC, `density: ghost_node`); `auto` stepping: symplectic, at 0.2 of the stability bound, at
 //!   most 1 ms. The paper's SPHysics run had dx = 3 cm (`--set dx=0.03`).
+//! - any other treatment (`virtual_type_i`, `virtual_type_ii` imposed or mirrored, `repulsive`)
+//!   along the closed tank's four walls, as free-form scenes build it
+//!   ([`crate::fluid_scene::add_walls`]), with the dynamic walls' `auto` stepping.
 //!
 //! The reference is Martin & Moyce (1952): the surge front Z = x/a against T = t sqrt(2 g / a)
 //! for a column of width a and height 2a.
@@ -32,8 +35,8 @@ use sph_systems::boundary::walls::Segment;
 use sph_systems::fluid::{FluidParams, Integrator};
 use sph_systems::NeighbourState;
 
-/// The two treatments the dam break builds (others are refused, see [`DamBreak::check`]), as
-/// the resolution study tells its runs apart.
+/// The two families the resolution study tells runs apart by: reflection planes, and walls
+/// of particles or forces (every other treatment, stepped as the dynamic walls are).
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum Boundary {
@@ -42,11 +45,10 @@ pub enum Boundary {
 }
 
 impl Boundary {
-    pub fn of(t: &Treatment) -> Option<Boundary> {
+    pub fn of(t: &Treatment) -> Boundary {
         match t {
-            Treatment::Geometric(_) => Some(Boundary::Geometric),
-            Treatment::Dynamic(_) => Some(Boundary::Dynamic),
-            _ => None,
+            Treatment::Geometric(_) => Boundary::Geometric,
+            _ => Boundary::Dynamic,
         }
     }
 }
@@ -141,12 +143,13 @@ impl DamBreak {
         ] {
             positive(f, v)?;
         }
-        if Boundary::of(&self.boundary).is_none() {
-            return Err(self.boundary.refused(
-                "dam break",
-                "geometric(...) or dynamic(...)",
-                "its walls are the tank's reflection planes or rows of boundary particles",
-            ));
+        if let Treatment::VirtualTypeII(t) = &self.boundary {
+            if t.values == crate::treatment::GhostValues::Adami {
+                return Err((
+                    "boundary.virtual_type_ii.values".into(),
+                    "the dam break takes `imposed` or `mirrored` ghosts (`adami` serves the cavity's box)".into(),
+                ));
+            }
         }
         self.boundary.check()?;
         self.fluid.check()?;
@@ -230,7 +233,7 @@ impl DamBreak {
 
     /// Which of the two treatments the scene uses.
     pub fn walls(&self) -> Boundary {
-        Boundary::of(&self.boundary).expect("checked: geometric or dynamic")
+        Boundary::of(&self.boundary)
     }
 
     /// What the fluid settings need to know of the scene; the `auto` choices are those of the
@@ -361,6 +364,7 @@ pub fn build_with(p: &DamBreak, dt: f64, stats_every: u64, fused: bool) -> SimRe
             walls: p.closed_tank(),
             restitution: g.restitution,
             images: g.images,
+            motions: Vec::new(),
         })?,
         Treatment::Dynamic(d) => sim.add_plugin(&DynamicBoundaryPlugin {
             walls: p.open_tank(),
@@ -370,7 +374,17 @@ pub fn build_with(p: &DamBreak, dt: f64, stats_every: u64, fused: bool) -> SimRe
             motion: Motion::Fixed,
             density: d.density,
         })?,
-        _ => unreachable!("checked: geometric or dynamic"),
+        other => {
+            let walls: Vec<(usize, Segment)> = p.closed_tank().into_iter().enumerate().collect();
+            let scene = crate::fluid_scene::WallScene {
+                dx,
+                fluid: plugin.params,
+                support_dx: p.fluid.support_dx,
+                // The push of repulsive walls: g H, the pressure scale at the column's foot.
+                push_scale: p.g() * p.column_height,
+            };
+            crate::fluid_scene::add_walls(&mut sim, other, &walls, &[], &scene)?
+        }
     }
     p.fluid.add_to(&mut sim, &plugin, &ctx)?;
     sim.add_system(

@@ -53,8 +53,9 @@ pub struct Wall {
     /// Join the last point to the first.
     #[serde(default)]
     pub closed: bool,
-    /// How the wall moves (`fixed` when absent): `piston(...)`, `flap(...)`, `translation(...)`;
-    /// dynamic walls only. The fluid's lattice is checked against the wall's rest position.
+    /// How the wall moves (`fixed` when absent): `piston(...)`, `flap(...)`, `translation(...)`,
+    /// `slide(...)`; with `dynamic`, `virtual_type_i`, `repulsive` or `geometric` walls (type II
+    /// ghost layers are fixed). The fluid's lattice is checked against the wall's rest position.
     #[serde(default)]
     pub motion: Motion,
 }
@@ -543,6 +544,10 @@ pub fn add_walls(
             walls: lines(),
             restitution: g.restitution,
             images: g.images,
+            motions: segments
+                .iter()
+                .map(|(i, _)| motions.get(*i).copied().unwrap_or_default())
+                .collect(),
         }),
         Treatment::Dynamic(d) => {
             for (motion, walls) in by_motion(segments, motions) {

@@ -95,6 +95,31 @@ impl Motion {
         }
     }
 
+    /// Where a point at `x` at time t rests: the inverse of [`Motion::at`]'s placement (a
+    /// point of the moving frame, for what happens relative to a moving wall).
+    pub fn to_rest(&self, x: DVec2, t: f64) -> DVec2 {
+        match *self {
+            Motion::Fixed | Motion::Slide { .. } => x,
+            Motion::Translation { velocity } => x - v2(velocity) * t,
+            Motion::Piston {
+                direction,
+                amplitude,
+                period,
+                ramp,
+            } => x - v2(direction).normalize() * oscillation(amplitude, period, ramp, t).0,
+            Motion::Flap {
+                pivot,
+                amplitude,
+                period,
+                ramp,
+            } => {
+                let p = v2(pivot);
+                let theta = oscillation(amplitude, period, ramp, t).0;
+                p + DVec2::from_angle(-theta).rotate(x - p)
+            }
+        }
+    }
+
     pub fn is_fixed(&self) -> bool {
         matches!(self, Motion::Fixed)
     }
@@ -382,6 +407,35 @@ mod tests {
             velocity: (0.5, 0.0),
         };
         assert_eq!(slide.at(rest, 7.0), (rest, DVec2::new(0.5, 0.0)));
+    }
+
+    /// to_rest undoes at: a point placed and taken back is where it started (to rounding).
+    #[test]
+    fn to_rest_inverts_the_placement() {
+        let motions = [
+            Motion::Translation {
+                velocity: (0.3, -0.1),
+            },
+            Motion::Piston {
+                direction: (2.0, 1.0),
+                amplitude: 0.05,
+                period: 1.3,
+                ramp: 2.0,
+            },
+            Motion::Flap {
+                pivot: (0.2, -0.5),
+                amplitude: 0.2,
+                period: 0.8,
+                ramp: 1.0,
+            },
+        ];
+        let rest = DVec2::new(0.25, 0.4);
+        for m in motions {
+            for t in [0.0, 0.3, 1.7] {
+                let back = m.to_rest(m.at(rest, t).0, t);
+                assert!((back - rest).length() < 1e-14, "{m:?} at {t}: {back:?}");
+            }
+        }
     }
 
     #[test]

@@ -255,6 +255,38 @@ mod tests {
         assert!((got - DVec2::splat(each)).length() < 1e-9 * each, "{got:?}");
     }
 
+    /// A moving wall pushes from where its motion has it: a floor rising at 1 cm/s, after 4 s,
+    /// pushes a particle 5 cm above its rest place as a wall 1 cm away does; at the start, as
+    /// one 5 cm away (weaker, both within r0 = 0.1 m).
+    #[test]
+    fn a_moving_wall_pushes_from_where_it_is() {
+        let floor = vec![Segment::new(DVec2::new(-1.0, 0.0), DVec2::new(1.0, 0.0))];
+        let lift = Motion::Translation {
+            velocity: (0.0, 0.01),
+        };
+        let w = Walls::new(floor.clone()).unwrap();
+        let near = NearWalls::new(&w, 0.1);
+        let mut p = WallPush {
+            walls: w,
+            near,
+            force: WallForce::PAPER,
+            r0: 0.1,
+            strength: 2.0,
+            moving: Some((lift, floor)),
+        };
+        let x = DVec2::new(0.0, 0.05);
+        p.place(0.0).unwrap();
+        let at_rest = p.push(x, &mut Vec::new(), &mut Vec::new());
+        p.place(4.0).unwrap();
+        let raised = p.push(x, &mut Vec::new(), &mut Vec::new());
+        let want = WallForce::PAPER.magnitude(0.01, 0.1, 2.0);
+        assert!(
+            (raised.y - want).abs() < 1e-9 * want,
+            "{raised:?} vs {want}"
+        );
+        assert!(at_rest.y < raised.y && at_rest.y > 0.0, "{at_rest:?}");
+    }
+
     #[test]
     fn bad_settings_are_refused_by_name() {
         let mut sim = Simulation::new();

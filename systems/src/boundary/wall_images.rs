@@ -40,6 +40,8 @@ pub struct WallImageBuilder {
     index: Option<NearWalls>,
     planes: Vec<Plane>,
     candidates: Candidates,
+    /// The walls' version the index and planes were built for.
+    version: u64,
 }
 
 impl WallImageBuilder {
@@ -48,6 +50,7 @@ impl WallImageBuilder {
             index: None,
             planes: Vec::new(),
             candidates: Candidates::default(),
+            version: 0,
         }
     }
 }
@@ -210,7 +213,7 @@ fn images_of(
         return;
     }
     let r2max = kernel.support() * kernel.support();
-    let mut push = |b: usize, image: DVec2, reflect: [f64; 4]| {
+    let mut push = |b: usize, image: DVec2, reflect: [f64; 4], offset: DVec2| {
         let delta = xa - image;
         let r2 = delta.length_squared();
         if r2 < r2max {
@@ -220,8 +223,19 @@ fn images_of(
                 delta,
                 f: kernel.f_over_r(r),
                 reflect,
+                offset,
             });
         }
+    };
+    // (I - R) v_wall for wall k at x: what a moving wall adds to an image's velocity.
+    let moves = !walls.moving().is_empty();
+    let offset = |k: usize, reflect: [f64; 4], x: DVec2| -> DVec2 {
+        if !moves {
+            return DVec2::ZERO;
+        }
+        let w = walls.velocity_at(k, x);
+        let r = reflect;
+        w - DVec2::new(r[0] * w.x + r[1] * w.y, r[2] * w.x + r[3] * w.y)
     };
     // Every image within reach of a comes from a neighbour of a (or a): a point and its image
     // lie on opposite sides, so |x_a - x_b'| >= |x_a - x_b| for b on a's side of the wall.
@@ -237,7 +251,7 @@ fn images_of(
     // The walls taking part are those within the support of a now (`near`).
     let reach = kernel.support() * (1.0 + 1e-9);
     // The one-wall image of the current (b, k) and whether it passed its tests.
-    let mut once = None;
+    let mut once: Option<(DVec2, DVec2)> = None;
     for c in candidates {
         let (b, k) = (c.b as usize, c.k as usize);
         let xb = ns.frame.positions[b];
@@ -250,15 +264,18 @@ fn images_of(
                 && side >= 0.0
                 && side < reach - wk.side(xa)
                 && wk.projects_onto(xb))
-            .then(|| wk.mirror(xb));
-            if let Some(image) = once {
-                push(b, image, wk.reflect);
+            .then(|| (wk.mirror(xb), offset(k, wk.reflect, xb)));
+            if let Some((image, o)) = once {
+                push(b, image, wk.reflect, o);
             }
-        } else if let Some(image) = once {
+        } else if let Some((image, o)) = once {
             let m = c.m as usize;
             let wm = &planes[m];
             if near.contains(&m) && wm.beside(xb) {
-                push(b, wm.mirror(image), compose(wm.reflect, wk.reflect));
+                let r = wm.reflect;
+                let turned = DVec2::new(r[0] * o.x + r[1] * o.y, r[2] * o.x + r[3] * o.y);
+                let o2 = offset(m, r, image) + turned;
+                push(b, wm.mirror(image), compose(r, wk.reflect), o2);
             }
         }
     }
@@ -293,9 +310,21 @@ impl System for WallImageBuilder {
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         let kernel = *res.expect::<Kernel>();
-        let Some(walls) = res.remove::<Walls>() else {
+        let Some(mut walls) = res.remove::<Walls>() else {
             return Ok(());
         };
+        if !walls.moving().is_empty() {
+            // Moving walls where they are at the start of this pass; the geometry built
+            // from them, and the candidates found near them, are then out of date.
+            let c = *res.expect::<Clock>();
+            let (pass, passes) = res.get::<Substep>().map_or((0, 1), |s| (s.index, s.count));
+            walls.place(c.time + c.dt * pass as f64 / passes as f64);
+            if walls.version != self.version {
+                self.version = walls.version;
+                self.index = None;
+                self.candidates.builds = None;
+            }
+        }
         if self.index.is_none() {
             self.index = Some(NearWalls::new(&walls, kernel.support()));
             self.planes = walls.segments.iter().map(Plane::new).collect();
@@ -467,6 +496,7 @@ mod tests {
             delta: DVec2::ZERO,
             f: 0.0,
             reflect: r,
+            offset: DVec2::ZERO,
         };
         assert_eq!(img.velocity(DVec2::new(1.0, -2.0)), DVec2::new(1.0, 2.0));
         let corner = Image {

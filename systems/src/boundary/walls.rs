@@ -2,6 +2,7 @@
 //! share (a resource). Segments are looked up through an R-tree, so a scene with many wall
 //! pieces (a beach, a tank with obstacles) costs a tree query per particle, not a scan.
 
+use crate::boundary::motion::Motion;
 use rstar::primitives::{GeomWithData, Line};
 use rstar::{RTree, AABB};
 use serde::{Deserialize, Serialize};
@@ -197,6 +198,12 @@ type Indexed = GeomWithData<Line<[f64; 2]>, usize>;
 pub struct Walls {
     pub segments: Vec<Segment>,
     tree: RTree<Indexed>,
+    /// Moving segments: (index, where it rests, its motion); empty when every wall is fixed.
+    moving: Vec<(usize, Segment, Motion)>,
+    /// The time the moving segments are placed at.
+    placed_at: f64,
+    /// Changes whenever segments move (what caches the geometry compares).
+    pub version: u64,
 }
 
 impl Walls {
@@ -220,7 +227,66 @@ impl Walls {
         Ok(Walls {
             segments,
             tree: RTree::bulk_load(items),
+            moving: Vec::new(),
+            placed_at: 0.0,
+            version: 0,
         })
+    }
+
+    /// The walls, segment i moving with `motions[i]` (fixed where missing), from where they
+    /// are given: their rest positions.
+    pub fn with_motions(segments: Vec<Segment>, motions: &[Motion]) -> SimResult<Self> {
+        let mut w = Walls::new(segments)?;
+        w.moving = w
+            .segments
+            .iter()
+            .zip(motions)
+            .enumerate()
+            .filter(|(_, (_, m))| !m.is_fixed())
+            .map(|(i, (s, m))| (i, *s, *m))
+            .collect();
+        Ok(w)
+    }
+
+    /// The moving segments: (index, rest position, motion).
+    pub fn moving(&self) -> &[(usize, Segment, Motion)] {
+        &self.moving
+    }
+
+    /// The time the moving segments stand at.
+    pub fn placed_at(&self) -> f64 {
+        self.placed_at
+    }
+
+    /// Put the moving segments where their motions have them at time t (the tree rebuilt).
+    pub fn place(&mut self, t: f64) {
+        if self.moving.is_empty() || t == self.placed_at {
+            return;
+        }
+        for &(i, rest, m) in &self.moving {
+            self.segments[i] = Segment::new(m.at(rest.a, t).0, m.at(rest.b, t).0);
+        }
+        let items = self
+            .segments
+            .iter()
+            .enumerate()
+            .map(|(i, s)| GeomWithData::new(Line::new(s.a.to_array(), s.b.to_array()), i))
+            .collect();
+        self.tree = RTree::bulk_load(items);
+        self.placed_at = t;
+        self.version += 1;
+    }
+
+    /// The velocity of wall segment k's point nearest to `x` (zero for a fixed wall).
+    pub fn velocity_at(&self, k: usize, x: DVec2) -> DVec2 {
+        match self.moving.iter().find(|(i, _, _)| *i == k) {
+            Some(&(_, _, m)) => {
+                let s = &self.segments[k];
+                let q = s.a + s.along(x).clamp(0.0, 1.0) * (s.b - s.a);
+                m.at(m.to_rest(q, self.placed_at), self.placed_at).1
+            }
+            None => DVec2::ZERO,
+        }
     }
 
     /// Indices of the segments whose bounding boxes meet the box spanned by `p` and `q`
