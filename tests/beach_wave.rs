@@ -7,7 +7,6 @@ use sph_cases::case::Case;
 use sph_cases::fluid_scene;
 use sph_cases::waves;
 use sph_engine::log::WallOutline;
-use sph_engine::prelude::*;
 
 /// The built-in scene at dx = 2 cm with a one-period ramp; the level at gauges x1 and x2
 /// sampled every 0.02 s over [t0, t_end], and the most fluid particles beyond a wall at a sample.
@@ -51,9 +50,13 @@ fn run(
 /// Over periods 2 to 3.5 (the ramp over, the reflection from the beach back at the gauges), the
 /// incident height at 0.55-0.75 m from the flap (Goda & Suzuki) lies within 0.75-1.05 of the
 /// 2 cm asked of the flap, and the reflected height under 25 % of it. Measured with the paper's
-/// treatment (type I contours, Lennard-Jones): H_I = 1.67 cm (0.84: 5 particles per wave
-/// height damp it; the default dx = 1 cm gives more), K_r = 0.15. No fluid particle is ever
-/// beyond the bed or the flap.
+/// treatment (type I contours, Lennard-Jones): H_I = 1.74 cm (0.87) and K_r = 0.09 at this size,
+/// 9 particles per depth; at the default dx = 1 cm, 0.85 over periods 5-15 (the gap is
+/// resolution, as the dynamic flap's in tests/moving_walls.rs: 0.82 at 10 particles per depth,
+/// 0.95 at 20). With the Shepard filter every 30 steps (SPHysics') it reads 0.68: the filter
+/// packs the water (docs/validation/beach-wave.md). A flap that did not move, or turned by the
+/// wrong angle (degrees for radians), falls outside. No fluid particle is ever beyond the bed
+/// or the flap.
 #[test]
 fn the_flap_makes_the_incident_wave_of_linear_theory() {
     let (x1, x2) = (0.55, 0.75);
@@ -82,7 +85,10 @@ fn the_flap_makes_the_incident_wave_of_linear_theory() {
 /// The flap is a moving wall: a treatment whose walls cannot move is refused by name.
 #[test]
 fn a_treatment_whose_walls_cannot_move_is_refused() {
-    let sets = [("boundary".to_string(), "geometric".to_string())];
+    let sets = [(
+        "boundary".to_string(),
+        "virtual_type_ii(values: mirrored)".to_string(),
+    )];
     let err = sph_cases::load::<BeachWave>("beach-wave", &sets).unwrap_err();
     let message = err.to_string();
     assert!(

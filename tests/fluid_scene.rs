@@ -86,6 +86,7 @@ fn blocks_outside_the_domain_or_in_a_wall_are_refused() {
         max: (0.7, 0.2),
         velocity: (0.0, 0.0),
         clip: false,
+        polygon: Vec::new(),
     });
     let (field, msg) = refused(&p);
     assert_eq!(field, "blocks[1].min");
@@ -97,6 +98,7 @@ fn blocks_outside_the_domain_or_in_a_wall_are_refused() {
         max: (0.33, 0.02),
         velocity: (0.0, 0.0),
         clip: false,
+        polygon: Vec::new(),
     });
     let (field, msg) = refused(&p);
     assert_eq!(field, "blocks[1].min");
@@ -108,6 +110,7 @@ fn blocks_outside_the_domain_or_in_a_wall_are_refused() {
         max: (0.4, 0.04),
         velocity: (0.0, 0.0),
         clip: false,
+        polygon: Vec::new(),
     });
     let (field, msg) = refused(&p);
     assert_eq!(field, "blocks[1].min");
@@ -163,11 +166,6 @@ fn bad_motions_and_gauges_are_refused() {
     let (_, base) = example("piston-wavemaker.ron", &[]);
     assert!(base.check().is_ok(), "{:?}", base.check());
     let mut p = base.clone();
-    p.boundary = Treatment::Geometric(Default::default());
-    let (field, msg) = refused(&p);
-    assert_eq!(field, "walls[0].motion");
-    assert!(msg.contains("boundary: dynamic"), "{msg}");
-    let mut p = base.clone();
     let Motion::Piston { ref mut period, .. } = p.walls[0].motion else {
         panic!("the example's first wall is a piston")
     };
@@ -176,13 +174,24 @@ fn bad_motions_and_gauges_are_refused() {
     let mut p = base.clone();
     p.gauges[1].x = 7.0;
     assert_eq!(refused(&p).0, "gauges[1].x");
-    // Walls of other treatments do not move yet: the moving wall is refused, naming it and the
-    // treatment; a variant the free-form walls cannot build is refused by its field.
+    // Type II ghost layers do not move: the moving wall is refused, naming it, the treatment
+    // and those that move; a variant the free-form walls cannot build is refused by its field.
     let mut p = base.clone();
-    p.boundary = Treatment::Repulsive(Default::default());
+    p.boundary = Treatment::VirtualTypeII(Default::default());
     let (field, msg) = refused(&p);
     assert_eq!(field, "walls[0].motion");
-    assert!(msg.contains("`repulsive` walls are fixed"), "{msg}");
+    assert!(
+        msg.contains("`virtual_type_ii` walls are fixed") && msg.contains("`geometric`"),
+        "{msg}"
+    );
+    for moving in [
+        Treatment::Geometric(Default::default()),
+        Treatment::Repulsive(Default::default()),
+    ] {
+        let mut p = base.clone();
+        p.boundary = moving;
+        assert!(p.check().is_ok(), "{:?}", p.check());
+    }
     let mut p = base;
     p.boundary = Treatment::VirtualTypeII(sph_cases::treatment::VirtualTypeII {
         values: sph_cases::treatment::GhostValues::Adami,
@@ -255,4 +264,38 @@ fn a_clipped_block_fills_water_over_a_beach() {
         fluid_scene::figures(&sim.world, p.domain(), DVec2::ZERO).mass,
         m0
     );
+}
+
+/// A fluid block of any shape: a triangle of water (a wedge against the left wall of the
+/// obstacle example's tank) keeps the lattice points inside it and only those, as many as its
+/// area holds (within the perimeter's half-row, 3 % here), with the hydrostatic start measured
+/// from its apex; a polygon of two vertices is refused by name.
+#[test]
+fn a_polygon_block_fills_only_its_polygon() {
+    let (_, base) = example("dam-break-obstacle.ron", &[]);
+    let mut p = base.clone();
+    let dx = p.dx;
+    let (w, h) = (0.2, 0.16);
+    p.blocks = vec![fluid_scene::Block {
+        min: (0.0, 0.0),
+        max: (w, h),
+        velocity: (0.0, 0.0),
+        clip: false,
+        polygon: vec![(0.0, 0.0), (w, 0.0), (0.0, h)],
+    }];
+    p.check().unwrap();
+    let particles = p.particles();
+    for (_, x) in &particles {
+        assert!(x.x / w + x.y / h <= 1.0, "{x:?} outside the triangle");
+    }
+    let expected = 0.5 * w * h / (dx * dx);
+    let n = particles.len() as f64;
+    assert!(
+        (n / expected - 1.0).abs() < 0.03,
+        "{n} particles, {expected} expected"
+    );
+    let mut bad = p.clone();
+    bad.blocks[0].polygon.truncate(2);
+    let (field, _) = bad.check().expect_err("two vertices");
+    assert_eq!(field, "blocks[0].polygon");
 }

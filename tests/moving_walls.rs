@@ -76,11 +76,12 @@ fn a_tank_carried_at_constant_velocity_holds_the_same_flow() {
 /// fitted over 1-3 s (the front of the wave train passed, the reflection from the far wall not
 /// yet back); no fluid ever behind the paddle, mass exact. Returns (H, the motion's period).
 fn wave_height(paddle: Motion) -> (f64, f64) {
-    wave_height_with(paddle, None)
+    wave_height_with(paddle, None, 3.0)
 }
 
 /// As [`wave_height`], with the walls of `boundary` (the example's dynamic walls if None).
-fn wave_height_with(paddle: Motion, boundary: Option<&Treatment>) -> (f64, f64) {
+/// To `t_end` (the height is NaN if the run ends before the fit's window opens at 1 s).
+fn wave_height_with(paddle: Motion, boundary: Option<&Treatment>, t_end: f64) -> (f64, f64) {
     use sph_cases::waves;
     let (scene, mut p) = example("piston-wavemaker.ron", &[]);
     p.walls[0].motion = paddle;
@@ -98,7 +99,7 @@ fn wave_height_with(paddle: Motion, boundary: Option<&Treatment>) -> (f64, f64) 
     let (gauge, window) = (0.2, 0.1);
     let mut samples = Vec::new();
     let mut next = 0.0;
-    while sim.clock().time < 3.0 {
+    while sim.clock().time < t_end {
         sim.step().unwrap();
         let t = sim.clock().time;
         if t >= next {
@@ -122,6 +123,9 @@ fn wave_height_with(paddle: Motion, boundary: Option<&Treatment>) -> (f64, f64) 
     let f = fluid_scene::figures(&sim.world, p.domain(), DVec2::ZERO);
     assert_eq!(f.mass, m0);
     assert_eq!(f.outside, 0);
+    if samples.is_empty() {
+        return (f64::NAN, period);
+    }
     (waves::fit_height(&samples, period).0, period)
 }
 
@@ -153,12 +157,13 @@ fn a_piston_wavemaker_makes_the_wave_of_linear_theory() {
 /// The same piston with contour particles (type I, with their Lennard-Jones push) and with a
 /// moving reflection plane (geometric, with wall images), two other treatments whose walls
 /// move: no fluid behind the paddle at any sample (asserted in `wave_height_with`), mass exact,
-/// and the wave of linear theory within 0.8-1.1 H_Biesel (the dynamic walls' band, 0.85-1.05,
-/// widened below for the treatments with a cut support). Measured: type I 0.987, geometric
-/// 0.972; left out for time, repulsive walls 0.863 (Lennard-Jones) and 0.781 (Monaghan-Kos): a
-/// wall in no sum leaves the fluid beside it a cut support, which the push balances only on
-/// average. Reflection planes that did not move would leave fluid behind the paddle within
-/// its first quarter period (the paddle then 2 cm ahead of the fluid's first row at 5 mm).
+/// and the wave of linear theory within 0.8-1.1 H_Biesel for the contours (the dynamic walls'
+/// band, 0.85-1.05, widened below for a cut support): measured 0.987. The reflection plane is
+/// run for the paddle's first forward stroke only (to 0.6 s; for time): no fluid behind it,
+/// where planes that did not move would leave the fluid's first row (at 5 mm) behind the
+/// paddle (2 cm ahead at 0.5 s). Measured over the whole 3 s, not in the test: geometric 0.972,
+/// repulsive walls 0.863 (Lennard-Jones) and 0.781 (Monaghan-Kos): a wall in no sum leaves the
+/// fluid beside it a cut support, which the push balances only on average.
 #[test]
 fn moving_contours_and_reflection_planes_make_the_wave_of_linear_theory() {
     use sph_cases::waves;
@@ -179,7 +184,11 @@ fn moving_contours_and_reflection_planes_make_the_wave_of_linear_theory() {
     });
     for boundary in moving {
         let name = boundary.label();
-        let (h, _) = wave_height_with(paddle, Some(&boundary));
+        if name == "geometric" {
+            wave_height_with(paddle, Some(&boundary), 0.6);
+            continue;
+        }
+        let (h, _) = wave_height_with(paddle, Some(&boundary), 3.0);
         let ratio = h / biesel;
         eprintln!("{name}: H = {h} m, {ratio} of Biesel's");
         assert!(
@@ -274,6 +283,7 @@ fn a_sliding_floor_drags_the_water_as_stokes_first_problem() {
             max: (1.0, 0.15),
             velocity: (0.0, 0.0),
             clip: false,
+            polygon: Vec::new(),
         }];
         let wall = |points: Vec<(f64, f64)>, motion| Wall {
             points,

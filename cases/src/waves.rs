@@ -55,19 +55,7 @@ pub fn elevation(world: &World, x: f64, half_width: f64, depth: f64) -> f64 {
 /// (twice the amplitude), the mean and the RMS residual.
 pub fn fit_height(samples: &[(f64, f64)], period: f64) -> (f64, f64, f64) {
     let omega = 2.0 * PI / period;
-    // Normal equations of eta = a sin + b cos + c.
-    let mut n = [[0.0f64; 3]; 3];
-    let mut r = [0.0f64; 3];
-    for &(t, eta) in samples {
-        let f = [(omega * t).sin(), (omega * t).cos(), 1.0];
-        for i in 0..3 {
-            r[i] += f[i] * eta;
-            for j in 0..3 {
-                n[i][j] += f[i] * f[j];
-            }
-        }
-    }
-    let c = solve3(n, r);
+    let c = fit_sinusoid(samples, period);
     let res = samples
         .iter()
         .map(|&(t, eta)| {
@@ -99,11 +87,17 @@ pub fn shoaled_height(h0: f64, d0: f64, depth: f64, period: f64, g: f64) -> f64 
 /// The cosine and sine amplitudes (A, B) of eta = A cos(omega t) + B sin(omega t) + c, fitted
 /// by least squares.
 pub fn fit_harmonic(samples: &[(f64, f64)], period: f64) -> (f64, f64) {
+    let c = fit_sinusoid(samples, period);
+    (c[1], c[0])
+}
+
+/// The least-squares fit eta = c0 sin(omega t) + c1 cos(omega t) + c2: [c0, c1, c2].
+fn fit_sinusoid(samples: &[(f64, f64)], period: f64) -> [f64; 3] {
     let omega = 2.0 * PI / period;
     let mut n = [[0.0f64; 3]; 3];
     let mut r = [0.0f64; 3];
     for &(t, eta) in samples {
-        let f = [(omega * t).cos(), (omega * t).sin(), 1.0];
+        let f = [(omega * t).sin(), (omega * t).cos(), 1.0];
         for i in 0..3 {
             r[i] += f[i] * eta;
             for j in 0..3 {
@@ -111,8 +105,7 @@ pub fn fit_harmonic(samples: &[(f64, f64)], period: f64) -> (f64, f64) {
             }
         }
     }
-    let c = solve3(n, r);
-    (c[0], c[1])
+    solve3(n, r)
 }
 
 /// Goda & Suzuki (1976): the incident and reflected wave heights from two gauges `spacing`

@@ -41,7 +41,7 @@ fn outputs(dir: &Path) -> Vec<String> {
 #[test]
 fn every_builtin_case_reports_the_same_outputs_from_its_log() {
     let dir = temp_dir("builtins");
-    let cases: [(&str, &[&str]); 5] = [
+    let cases: [(&str, &[&str]); 6] = [
         ("heat-plate", &["n_p=12"]),
         (
             "still-water",
@@ -55,6 +55,15 @@ fn every_builtin_case_reports_the_same_outputs_from_its_log() {
         (
             "../cases/examples/piston-wavemaker.ron",
             &["dx=0.05", "t_end=0.05"],
+        ),
+        (
+            "beach-wave",
+            &[
+                "dx=0.04",
+                "t_end=0.3",
+                "snapshot_time=0.2",
+                "periods=(0.05, 0.2)",
+            ],
         ),
     ];
     for (case, sets) in cases {

@@ -123,9 +123,11 @@ impl BeachWave {
     /// The free-form scene the case runs.
     pub fn scene(&self) -> FluidScene {
         let end = self.bed(self.length);
+        // The bed runs on behind the hinge, under the flap's own layers of particles (dynamic
+        // walls), so that the corner at the hinge has no gap in any treatment.
         let bed = Wall {
             points: vec![
-                v2(0.0, 0.0),
+                v2(-4.0 * self.dx, 0.0),
                 v2(self.toe, 0.0),
                 v2(self.length, end),
                 v2(
@@ -144,11 +146,12 @@ impl BeachWave {
                 max: (self.shoreline().min(self.length), self.depth),
                 velocity: (0.0, 0.0),
                 clip: true,
+                polygon: Vec::new(),
             }],
             walls: vec![self.flap(), bed],
             boundary: self.boundary.clone(),
             domain: Some((
-                (-margin, -margin),
+                (-margin - 4.0 * self.dx, -margin),
                 (self.length + margin, self.wall_top + margin),
             )),
             fluid: self.fluid.clone(),

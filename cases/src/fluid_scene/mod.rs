@@ -43,6 +43,33 @@ pub struct Block {
     /// instead of refusing the scene: water over a sloping beach, around an obstacle.
     #[serde(default)]
     pub clip: bool,
+    /// A fluid block of any shape: the lattice points of min..max inside this polygon (its
+    /// vertices in order, either way round; the even-odd rule), the others dropped. Empty:
+    /// the whole rectangle.
+    #[serde(default)]
+    pub polygon: Vec<(f64, f64)>,
+}
+
+impl Block {
+    /// Whether lattice point x belongs to the block (inside its polygon, if it has one).
+    pub fn holds(&self, x: DVec2) -> bool {
+        let p = &self.polygon;
+        if p.is_empty() {
+            return true;
+        }
+        // Even-odd rule: count the edges a ray towards +x crosses.
+        let mut inside = false;
+        for k in 0..p.len() {
+            let (a, b) = (v2(p[k]), v2(p[(k + 1) % p.len()]));
+            if (a.y > x.y) != (b.y > x.y) {
+                let at = a.x + (x.y - a.y) / (b.y - a.y) * (b.x - a.x);
+                if x.x < at {
+                    inside = !inside;
+                }
+            }
+        }
+        inside
+    }
 }
 
 /// A wall: a polyline with the fluid on its left (going round a tank counter-clockwise).
@@ -155,6 +182,20 @@ impl FluidScene {
                         b.min, b.max
                     ),
                 ));
+            }
+            if !b.polygon.is_empty() {
+                if b.polygon.len() < 3 {
+                    return Err((
+                        format!("blocks[{i}].polygon"),
+                        format!(
+                            "a polygon needs at least three vertices, got {}",
+                            b.polygon.len()
+                        ),
+                    ));
+                }
+                if let Some(k) = b.polygon.iter().position(|&p| !v2(p).is_finite()) {
+                    return Err((format!("blocks[{i}].polygon[{k}]"), "must be finite".into()));
+                }
             }
             count += ((hi - lo) / self.dx)
                 .round()
@@ -363,7 +404,9 @@ impl FluidScene {
             for j in 0..n.y as usize {
                 for k in 0..n.x as usize {
                     let x = lo + DVec2::new(k as f64 + 0.5, j as f64 + 0.5) * self.dx;
-                    out.push((i, x));
+                    if b.holds(x) {
+                        out.push((i, x));
+                    }
                 }
             }
         }
@@ -438,10 +481,18 @@ impl FluidScene {
     /// The highest corner of block i's particle volumes along `up`.
     fn block_top(&self, i: usize, up: DVec2) -> f64 {
         let (lo, hi) = self.filled(i);
-        [lo, hi, DVec2::new(lo.x, hi.y), DVec2::new(hi.x, lo.y)]
-            .into_iter()
-            .map(|c| c.dot(up))
-            .fold(f64::NEG_INFINITY, f64::max)
+        let corners = [lo, hi, DVec2::new(lo.x, hi.y), DVec2::new(hi.x, lo.y)];
+        let top = |pts: &mut dyn Iterator<Item = DVec2>| {
+            pts.map(|c| c.dot(up)).fold(f64::NEG_INFINITY, f64::max)
+        };
+        let rect = top(&mut corners.into_iter());
+        let polygon = &self.blocks[i].polygon;
+        if polygon.is_empty() {
+            rect
+        } else {
+            // The polygon's highest vertex, where it lies below the rectangle's top.
+            rect.min(top(&mut polygon.iter().map(|&p| v2(p))))
+        }
     }
 
     /// The strength of a wall's push when the scene does not give one: g H, of the order of

@@ -91,6 +91,34 @@ impl System for SemiImplicitEuler {
     }
 }
 
+/// The first pass of both two-pass schemes: keep the state at the step start, then advance x,
+/// v and rho by half a step with the rates at the start.
+fn half_step<'q>(
+    q: hecs::QueryMut<
+        'q,
+        (
+            &mut Position,
+            &mut Velocity,
+            &Acceleration,
+            &mut Density,
+            &DensityRate,
+            &mut StepStart,
+        ),
+    >,
+    half: f64,
+) {
+    for (x, v, a, rho, d, s) in q {
+        *s = StepStart {
+            position: x.0,
+            velocity: v.0,
+            density: rho.0,
+        };
+        x.0 += half * v.0;
+        v.0 += half * a.0;
+        rho.0 += half * d.0;
+    }
+}
+
 /// Symplectic position Verlet (drift-kick-drift, as DualSPHysics' "Symplectic"): two passes per
 /// step, second order, and, unlike explicit Euler, it does not amplify the acoustic oscillations
 /// of a weakly-compressible fluid (Euler multiplies their amplitude by sqrt(1 + (omega dt)^2)
@@ -118,16 +146,7 @@ impl System for Symplectic {
             &mut StepStart,
         )>();
         if pass == 0 {
-            for (x, v, a, rho, d, s) in q {
-                *s = StepStart {
-                    position: x.0,
-                    velocity: v.0,
-                    density: rho.0,
-                };
-                x.0 += half * v.0;
-                v.0 += half * a.0;
-                rho.0 += half * d.0;
-            }
+            half_step(q, half);
         } else {
             for (x, v, a, rho, d, s) in q {
                 v.0 = s.velocity + dt * a.0;
@@ -168,16 +187,7 @@ impl System for PredictorCorrector {
             &mut StepStart,
         )>();
         if pass == 0 {
-            for (x, v, a, rho, d, s) in q {
-                *s = StepStart {
-                    position: x.0,
-                    velocity: v.0,
-                    density: rho.0,
-                };
-                x.0 += half * v.0;
-                v.0 += half * a.0;
-                rho.0 += half * d.0;
-            }
+            half_step(q, half);
         } else {
             for (x, v, a, rho, d, s) in q {
                 // v holds the predicted half-step velocity: the position's rate.
