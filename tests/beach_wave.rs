@@ -1,6 +1,6 @@
-//! The wave on a plane beach at reduced size (dx = 2 cm, 4.5 s): the flap makes the incident
-//! wave that Biesel's transfer function asks for, the reflection from the beach is small, and no
-//! fluid particle crosses the bed or the flap.
+//! The wave on a plane beach at reduced size (dx = 2 cm, 7 s): the flap makes the incident
+//! wave that Biesel's transfer function asks for, with its period, the reflection from the beach
+//! is small, and no fluid particle crosses the bed or the flap.
 
 use sph_cases::beach_wave::BeachWave;
 use sph_cases::case::Case;
@@ -8,21 +8,14 @@ use sph_cases::fluid_scene;
 use sph_cases::waves;
 use sph_engine::log::WallOutline;
 
-/// The built-in scene at dx = 2 cm with a one-period ramp; the level at gauges x1 and x2
-/// sampled every 0.02 s over [t0, t_end], and the most fluid particles beyond a wall at a sample.
-fn run(
-    boundary: Option<&str>,
-    x: (f64, f64),
-    t0: f64,
-    t_end: f64,
-) -> (BeachWave, Vec<(f64, f64, f64)>, usize) {
-    let mut sets = vec![
+/// The built-in scene at dx = 2 cm with a one-period ramp, to `t_end`: the level at each of
+/// `gauges` sampled every 0.02 s from `t0` on, and the most fluid particles beyond a wall (the
+/// bed, the flap, the closing wall) at any step.
+fn run(gauges: &[f64], t0: f64, t_end: f64) -> (BeachWave, Vec<(f64, Vec<f64>)>, usize) {
+    let sets = vec![
         ("dx".to_string(), "0.02".to_string()),
         ("ramp_periods".to_string(), "1.0".to_string()),
     ];
-    if let Some(b) = boundary {
-        sets.push(("boundary".to_string(), b.to_string()));
-    }
     let scene = sph_cases::load::<BeachWave>("beach-wave", &sets).unwrap();
     let p = scene.case.clone();
     let mut sim = BeachWave::build(&scene).unwrap();
@@ -30,16 +23,16 @@ fn run(
     let (mut samples, mut crossed, mut next) = (Vec::new(), 0, 0.0);
     while sim.clock().time < t_end {
         sim.step().unwrap();
+        crossed = crossed.max(fluid_scene::crossed(
+            &sim.world,
+            sim.resources.get::<WallOutline>(),
+        ));
         let t = sim.clock().time;
         if t >= next {
             next += 0.02;
-            crossed = crossed.max(fluid_scene::crossed(
-                &sim.world,
-                sim.resources.get::<WallOutline>(),
-            ));
             if t >= t0 {
                 let eta = |x| waves::elevation(&sim.world, x, p.gauge_half_width, p.depth_at(x));
-                samples.push((t, eta(x.0), eta(x.1)));
+                samples.push((t, gauges.iter().map(|&x| eta(x)).collect()));
             }
         }
     }
@@ -47,32 +40,71 @@ fn run(
     (p, samples, crossed)
 }
 
-/// Over periods 2 to 3.5 (the ramp over, the reflection from the beach back at the gauges), the
-/// incident height at 0.55-0.75 m from the flap (Goda & Suzuki) lies within 0.75-1.05 of the
-/// 2 cm asked of the flap, and the reflected height under 25 % of it. Measured with the paper's
-/// treatment (type I contours, Lennard-Jones): H_I = 1.74 cm (0.87) and K_r = 0.09 at this size,
-/// 9 particles per depth; at the default dx = 1 cm, 0.85 over periods 5-15 (the gap is
-/// resolution, as the dynamic flap's in tests/moving_walls.rs: 0.82 at 10 particles per depth,
-/// 0.95 at 20). With the Shepard filter every 30 steps (SPHysics') it reads 0.68: the filter
-/// packs the water (docs/validation/beach-wave.md). A flap that did not move, or turned by the
-/// wrong angle (degrees for radians), falls outside. No fluid particle is ever beyond the bed
-/// or the flap.
+/// The mean period between up-crossings of the mean level, and the mean crest-to-trough
+/// height between them.
+fn period_and_height(series: &[(f64, f64)]) -> (f64, f64) {
+    let mean = series.iter().map(|s| s.1).sum::<f64>() / series.len() as f64;
+    let mut ups = Vec::new();
+    for w in series.windows(2) {
+        let ((t0, e0), (t1, e1)) = (w[0], w[1]);
+        if e0 - mean < 0.0 && e1 - mean >= 0.0 {
+            ups.push(t0 + (t1 - t0) * (mean - e0) / (e1 - e0));
+        }
+    }
+    assert!(ups.len() >= 3, "too few waves: {ups:?}");
+    let period = (ups[ups.len() - 1] - ups[0]) / (ups.len() - 1) as f64;
+    let heights: Vec<f64> = ups
+        .windows(2)
+        .map(|u| {
+            let inside = series
+                .iter()
+                .filter(|s| s.0 >= u[0] && s.0 < u[1])
+                .map(|s| s.1);
+            let (lo, hi) = inside.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), e| {
+                (lo.min(e), hi.max(e))
+            });
+            hi - lo
+        })
+        .collect();
+    (period, heights.iter().sum::<f64>() / heights.len() as f64)
+}
+
+/// One run to 7 s (about 20 s of wall time):
+/// - over periods 2 to 3.5 (the ramp over, the reflection from the beach back at the gauges),
+///   the incident height at 0.55-0.75 m from the flap (Goda & Suzuki) lies within 0.75-1.05 of
+///   the 2 cm asked of the flap, and the reflected height under 25 % of it. Measured with the
+///   paper's treatment (type I contours, Lennard-Jones): H_I = 1.74 cm (0.87) and K_r = 0.09 at
+///   this size, 9 particles per depth; at the default dx = 1 cm, 0.85 over periods 5-15 with
+///   alpha = 0.01 (the gap is resolution, as the dynamic flap's in tests/moving_walls.rs: 0.82
+///   at 10 particles per depth, 0.95 at 20). With the Shepard filter every 30 steps (SPHysics')
+///   it reads 0.68: the filter packs the water (docs/validation/beach-wave.md). A flap that did
+///   not move, or turned by the wrong angle (degrees for radians), falls outside;
+/// - the gauge 1 m from the flap (the beach's toe) sees the flap's period within 5 % and a
+///   height within 25 % of 2 cm over 2.8 to 7 s: measured T = 1.387 s (0.9 % short), H = 1.95 cm
+///   (the first waves of the train, shoaling at the toe);
+/// - no fluid particle is beyond the bed, the flap or the closing wall at any step.
 #[test]
 fn the_flap_makes_the_incident_wave_of_linear_theory() {
-    let (x1, x2) = (0.55, 0.75);
-    let (p, samples, crossed) = run(None, (x1, x2), 2.8, 4.9);
+    let (x1, x2, toe) = (0.55, 0.75, 1.0);
+    let (p, samples, crossed) = run(&[x1, x2, toe], 2.8, 7.0);
     assert_eq!(crossed, 0, "fluid beyond a wall");
     let k = waves::wavenumber(p.period, p.depth, 9.81);
-    let g1: Vec<(f64, f64)> = samples.iter().map(|s| (s.0, s.1)).collect();
-    let g2: Vec<(f64, f64)> = samples.iter().map(|s| (s.0, s.2)).collect();
+    let gauge = |i: usize, t_end: f64| -> Vec<(f64, f64)> {
+        samples
+            .iter()
+            .filter(|s| s.0 <= t_end)
+            .map(|s| (s.0, s.1[i]))
+            .collect()
+    };
     let (hi, hr) = waves::goda_suzuki(
-        waves::fit_harmonic(&g1, p.period),
-        waves::fit_harmonic(&g2, p.period),
+        waves::fit_harmonic(&gauge(0, 4.9), p.period),
+        waves::fit_harmonic(&gauge(1, 4.9), p.period),
         k,
         x2 - x1,
     )
     .unwrap();
-    eprintln!("H_I = {hi} m, H_R = {hr} m");
+    let (period, height) = period_and_height(&gauge(2, 7.0));
+    eprintln!("H_I = {hi} m, H_R = {hr} m; at 1 m: T = {period} s, H = {height} m");
     let ratio = hi / p.wave_height;
     assert!(
         (0.75..=1.05).contains(&ratio),
@@ -80,6 +112,16 @@ fn the_flap_makes_the_incident_wave_of_linear_theory() {
         p.wave_height
     );
     assert!(hr < 0.25 * hi, "reflected {hr} m of incident {hi} m");
+    assert!(
+        (period / p.period - 1.0).abs() < 0.05,
+        "period {period} s at 1 m against {} s",
+        p.period
+    );
+    assert!(
+        (height / p.wave_height - 1.0).abs() < 0.25,
+        "height {height} m at 1 m against {} m",
+        p.wave_height
+    );
 }
 
 /// The flap is a moving wall: a treatment whose walls cannot move is refused by name.

@@ -314,6 +314,67 @@ mod tests {
         assert!((t[0] - iso).abs() < 1e-18 && (t[2] - iso).abs() < 1e-18);
     }
 
+    /// The eddy viscosity through the SPH sums: on the 40 x 40 lattice with the shear
+    /// u = (gamma y, 0), every interior particle's velocity gradient, and so its stress, gives
+    /// nu_t = T_xy / gamma = (C_s Delta)^2 gamma within 4 % (the lattice sum of the cubic at
+    /// h = 1.3 dx reads the gradient 1.6 % high, and nu_t T_xy both scale with it: 3.2 %).
+    #[test]
+    fn the_eddy_viscosity_of_a_prescribed_shear() {
+        let (dx, n, gamma) = (0.01, 40, 3.0);
+        let sps = Sps::standard(dx);
+        let mut sim = Simulation::new();
+        for i in 0..n {
+            for j in 0..n {
+                let x = DVec2::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx);
+                sim.world.spawn((
+                    Fluid,
+                    Position(x),
+                    Velocity(DVec2::new(gamma * x.y, 0.0)),
+                    Mass(1000.0 * dx * dx),
+                    Density(1000.0),
+                ));
+            }
+        }
+        sim.add_plugin(&NeighbourPlugin {
+            kernel: Kernel::with_support(KernelKind::Cubic, 2.6 * dx),
+            static_particles: true,
+            skin: 0.0,
+        })
+        .unwrap();
+        sim.clock_mut().dt = 1e-4;
+        sim.step().unwrap();
+        let ns = sim.resources.expect::<NeighbourState>();
+        let frame = &ns.frame;
+        let (mut vel, mut rho, mut mass) = (Vec::new(), Vec::new(), Vec::new());
+        frame.gather_into(&sim.world, &mut vel, Velocity(DVec2::ZERO));
+        frame.gather_into(&sim.world, &mut rho, Density(0.0));
+        frame.gather_into(&sim.world, &mut mass, Mass(0.0));
+        let mut stress = vec![[0.0; 3]; frame.len()];
+        let fluid = frame.mask::<Fluid>(&sim.world);
+        let g = Gradient {
+            sps,
+            vel: &vel,
+            rho: &rho,
+            mass: &mass,
+        };
+        sum_rows(ns, &fluid, &g, &mut stress);
+        let want = (sps.cs * sps.delta).powi(2) * gamma;
+        let edge = 1.3 * 2.0 * dx;
+        let side = n as f64 * dx;
+        let mut checked = 0;
+        for (i, x) in frame.positions.iter().enumerate() {
+            if x.min_element() > edge && x.max_element() < side - edge {
+                let nu_t = stress[i][1] / gamma;
+                assert!(
+                    (nu_t / want - 1.0).abs() < 0.04,
+                    "at {x:?}: {nu_t} against {want}"
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked > 1000, "{checked}");
+    }
+
     /// A linear shear has a uniform stress: no acceleration inside (to rounding, 1e-12 of the
     /// parabola's below). A parabola u = (c y^2, 0) for y > 0 has T_xy = 4 (C_s Delta)^2 c^2 y^2
     /// and T_yy = -(2/3) C_I Delta^2 4 c^2 y^2, so a = (8 (C_s Delta)^2 c^2 y,
