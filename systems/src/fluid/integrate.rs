@@ -134,27 +134,51 @@ impl System for Symplectic {
         "symplectic"
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
-        let dt = res.expect::<Clock>().dt;
-        let half = 0.5 * dt;
-        let pass = res.get::<Substep>().map_or(0, |s| s.index);
-        let q = world.query_mut::<(
-            &mut Position,
-            &mut Velocity,
-            &Acceleration,
-            &mut Density,
-            &DensityRate,
-            &mut StepStart,
-        )>();
-        if pass == 0 {
-            half_step(q, half);
-        } else {
-            for (x, v, a, rho, d, s) in q {
+        two_pass(world, res, LastDrift::FromHalfStep);
+        Ok(())
+    }
+}
+
+/// How a two-pass scheme's second pass moves the particles.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum LastDrift {
+    /// x_{n+1} = x_{n+1/2} + dt/2 v_{n+1} (symplectic).
+    FromHalfStep,
+    /// x_{n+1} = x_n + dt v_{n+1/2}, the predicted velocity (predictor-corrector).
+    FromStart,
+}
+
+/// One pass of a two-pass scheme: the shared half step in pass 0; in pass 1 v and rho from the
+/// step's start with the rates at the half step, and the drift `last`.
+fn two_pass(world: &mut World, res: &Resources, last: LastDrift) {
+    let dt = res.expect::<Clock>().dt;
+    let half = 0.5 * dt;
+    let pass = res.get::<Substep>().map_or(0, |s| s.index);
+    let q = world.query_mut::<(
+        &mut Position,
+        &mut Velocity,
+        &Acceleration,
+        &mut Density,
+        &DensityRate,
+        &mut StepStart,
+    )>();
+    if pass == 0 {
+        half_step(q, half);
+        return;
+    }
+    for (x, v, a, rho, d, s) in q {
+        match last {
+            LastDrift::FromHalfStep => {
                 v.0 = s.velocity + dt * a.0;
                 x.0 += half * v.0;
-                rho.0 = s.density + dt * d.0;
+            }
+            LastDrift::FromStart => {
+                // v holds the predicted half-step velocity: the position's rate.
+                x.0 = s.position + dt * v.0;
+                v.0 = s.velocity + dt * a.0;
             }
         }
-        Ok(())
+        rho.0 = s.density + dt * d.0;
     }
 }
 
@@ -175,27 +199,7 @@ impl System for PredictorCorrector {
         "predictor_corrector"
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
-        let dt = res.expect::<Clock>().dt;
-        let half = 0.5 * dt;
-        let pass = res.get::<Substep>().map_or(0, |s| s.index);
-        let q = world.query_mut::<(
-            &mut Position,
-            &mut Velocity,
-            &Acceleration,
-            &mut Density,
-            &DensityRate,
-            &mut StepStart,
-        )>();
-        if pass == 0 {
-            half_step(q, half);
-        } else {
-            for (x, v, a, rho, d, s) in q {
-                // v holds the predicted half-step velocity: the position's rate.
-                x.0 = s.position + dt * v.0;
-                v.0 = s.velocity + dt * a.0;
-                rho.0 = s.density + dt * d.0;
-            }
-        }
+        two_pass(world, res, LastDrift::FromStart);
         Ok(())
     }
 }

@@ -259,12 +259,9 @@ mod tests {
     use super::*;
     use crate::neighbours::NeighbourPlugin;
 
-    /// A square lattice of fluid 40 x 40 spacings (dx = 0.01 m, h = 1.3 dx), velocity u(x, y),
-    /// one SPS pass over a zero acceleration; the particles at least 4 h from every edge (a
-    /// full support, as is the velocity field's) with their acceleration.
-    fn interior_acceleration(u: impl Fn(DVec2) -> DVec2, sps: Sps) -> Vec<(DVec2, DVec2)> {
-        let dx = 0.01;
-        let n = 40;
+    /// An n x n square lattice of water at spacing dx with the velocity u(x) and a zero
+    /// acceleration, and its neighbour search (cubic spline, h = 1.3 dx).
+    fn lattice(dx: f64, n: usize, u: impl Fn(DVec2) -> DVec2) -> Simulation {
         let mut sim = Simulation::new();
         for i in 0..n {
             for j in 0..n {
@@ -285,6 +282,15 @@ mod tests {
             skin: 0.0,
         })
         .unwrap();
+        sim
+    }
+
+    /// A square lattice of fluid 40 x 40 spacings (dx = 0.01 m, h = 1.3 dx), velocity u(x, y),
+    /// one SPS pass over a zero acceleration; the particles at least 4 h from every edge (a
+    /// full support, as is the velocity field's) with their acceleration.
+    fn interior_acceleration(u: impl Fn(DVec2) -> DVec2, sps: Sps) -> Vec<(DVec2, DVec2)> {
+        let (dx, n) = (0.01, 40);
+        let mut sim = lattice(dx, n, u);
         sim.add_system(Stage::Forces, SpsTurbulence::new(sps));
         sim.clock_mut().dt = 1e-4;
         sim.step().unwrap();
@@ -322,25 +328,7 @@ mod tests {
     fn the_eddy_viscosity_of_a_prescribed_shear() {
         let (dx, n, gamma) = (0.01, 40, 3.0);
         let sps = Sps::standard(dx);
-        let mut sim = Simulation::new();
-        for i in 0..n {
-            for j in 0..n {
-                let x = DVec2::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx);
-                sim.world.spawn((
-                    Fluid,
-                    Position(x),
-                    Velocity(DVec2::new(gamma * x.y, 0.0)),
-                    Mass(1000.0 * dx * dx),
-                    Density(1000.0),
-                ));
-            }
-        }
-        sim.add_plugin(&NeighbourPlugin {
-            kernel: Kernel::with_support(KernelKind::Cubic, 2.6 * dx),
-            static_particles: true,
-            skin: 0.0,
-        })
-        .unwrap();
+        let mut sim = lattice(dx, n, |x| DVec2::new(gamma * x.y, 0.0));
         sim.clock_mut().dt = 1e-4;
         sim.step().unwrap();
         let ns = sim.resources.expect::<NeighbourState>();
