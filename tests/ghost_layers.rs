@@ -44,6 +44,7 @@ fn settings() -> FluidSettings {
         },
         free_surface: None,
         turbulence: None,
+        shifting: None,
     }
 }
 

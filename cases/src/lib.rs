@@ -14,6 +14,7 @@ pub mod case;
 pub mod cavity;
 pub mod csv_table;
 pub mod dam_break;
+pub mod elliptical_drop;
 pub mod failure;
 pub mod fluid_scene;
 pub mod heat_plate;
@@ -26,6 +27,7 @@ pub mod runner;
 pub mod settings;
 pub mod still_water;
 pub mod study;
+pub mod taylor_green;
 pub mod treatment;
 pub mod waves;
 

@@ -154,6 +154,8 @@ impl Registry {
         r.register::<crate::cavity::Cavity>();
         r.register::<crate::dam_break::DamBreak>();
         r.register::<crate::beach_wave::BeachWave>();
+        r.register::<crate::taylor_green::TaylorGreen>();
+        r.register::<crate::elliptical_drop::EllipticalDrop>();
         r.register::<crate::fluid_scene::FluidScene>();
         r
     }

@@ -94,6 +94,12 @@ impl<C: Case> RunLog<C> {
         }
     }
 
+    /// The component registry of the case's simulation, for [`LogReader::load_world`] of any
+    /// frame.
+    pub fn sim_registry(&self) -> &ComponentRegistry {
+        self.sim.registry()
+    }
+
     /// The divergence that ended the run, if it diverged.
     pub fn diverged(&self) -> Option<&str> {
         self.record.error.as_deref()

@@ -6,6 +6,7 @@
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
 use sph_systems::background_pressure::AddBackgroundPressure;
+use sph_systems::fluid::shifting::{ParticleShifting, Shifting};
 use sph_systems::fluid::sps::{Sps, SpsTurbulence};
 use sph_systems::fluid::{
     DensityRates, FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel,
@@ -200,6 +201,48 @@ pub struct FluidSettings {
     /// Sub-particle-scale turbulence (None: none); `Some(())` for the usual constants.
     #[serde(default)]
     pub turbulence: Option<Turbulence>,
+    /// Particle shifting (None: none); `Some(coefficient: 4.0)` for Sun et al.'s constants
+    /// ([`sph_systems::fluid::shifting`]).
+    #[serde(default)]
+    pub shifting: Option<ShiftingSettings>,
+}
+
+/// Particle shifting's settings ([`sph_systems::fluid::shifting`]); each has a default.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ShiftingSettings {
+    /// A in dr = -A h U dt sum_b V_b [1 + R (W/W(dx))^n] grad W.
+    #[serde(default = "shift_coefficient")]
+    pub coefficient: f64,
+    /// The largest shift per step, in spacings.
+    #[serde(default = "shift_max")]
+    pub max_dx: f64,
+    /// div r below which a particle is near a free surface and moves along it only.
+    #[serde(default = "shift_surface")]
+    pub surface: f64,
+}
+
+fn shift_coefficient() -> f64 {
+    Shifting::new(1.0).coefficient
+}
+
+fn shift_max() -> f64 {
+    Shifting::new(1.0).max_dx
+}
+
+fn shift_surface() -> f64 {
+    Shifting::new(1.0).surface
+}
+
+impl ShiftingSettings {
+    pub fn params(&self, dx: f64) -> Shifting {
+        Shifting {
+            coefficient: self.coefficient,
+            max_dx: self.max_dx,
+            surface: self.surface,
+            ..Shifting::new(dx)
+        }
+    }
 }
 
 fn smagorinsky() -> f64 {
@@ -340,6 +383,20 @@ impl FluidSettings {
                 }
             }
         }
+        if let Some(sh) = self.shifting {
+            for (f, v, lo, hi) in [
+                ("coefficient", sh.coefficient, 0.0, 100.0),
+                ("max_dx", sh.max_dx, 0.0, 1.0),
+                ("surface", sh.surface, 0.0, 3.0),
+            ] {
+                if !(v > lo && v <= hi) {
+                    return bad(
+                        &format!("shifting.{f}"),
+                        format!("must be in ({lo}, {hi}], got {v}"),
+                    );
+                }
+            }
+        }
         if let Some(fs) = self.free_surface {
             if !(fs.threshold > 0.0 && fs.threshold < 3.0) {
                 return bad(
@@ -476,6 +533,10 @@ impl FluidSettings {
                     delta: ctx.dx,
                 }),
             );
+        }
+        if let Some(sh) = self.shifting {
+            // After the fluid plugin: moves the positions its integrator has just advanced.
+            sim.add_system(Stage::Integrate, ParticleShifting::new(sh.params(ctx.dx)));
         }
         if let Some(fs) = self.free_surface {
             sim.add_plugin(&FreeSurfacePlugin {

@@ -163,6 +163,7 @@ impl BeachWave {
                     half_width: self.gauge_half_width,
                 })
                 .collect(),
+            periodic: Default::default(),
         }
     }
 

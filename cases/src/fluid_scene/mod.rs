@@ -16,6 +16,7 @@ use crate::settings::{FluidContext, FluidSettings, TimeStep};
 use crate::treatment::RepulsiveLaw;
 use crate::treatment::Treatment;
 use serde::{Deserialize, Serialize};
+use sph_engine::cell_grid::{Periodic, Periodicity};
 use sph_engine::log::WallOutline;
 use sph_engine::prelude::*;
 use sph_systems::boundary::dynamic_boundary::DynamicBoundaryPlugin;
@@ -23,6 +24,7 @@ use sph_systems::boundary::geometric_reflection::GeometricReflectionPlugin;
 use sph_systems::boundary::ghost_layers::GhostLayersPlugin;
 use sph_systems::boundary::lennard_jones::{LennardJones, LennardJonesPlugin};
 use sph_systems::boundary::motion::Motion;
+use sph_systems::boundary::periodic::PeriodicPlugin;
 use sph_systems::boundary::repulsive_walls::{RepulsiveWallPlugin, WallForce};
 use sph_systems::boundary::virtual_type_i::{ContourSegment, VirtualTypeIPlugin};
 use sph_systems::boundary::virtual_type_ii::GhostValues;
@@ -121,6 +123,61 @@ pub struct FluidScene {
     /// Wave gauges (none when absent).
     #[serde(default)]
     pub gauges: Vec<Gauge>,
+    /// Periodic directions (none when absent): `(x: Some((0.0, 1.0)))` makes x periodic over
+    /// [0, 1), the particles leaving one side coming back at the other and the sums seeing across
+    /// the seam; the domain spans the period along a periodic axis.
+    #[serde(default)]
+    pub periodic: PeriodicAxes,
+}
+
+/// The periodic directions of a scene, each as its range (start, end).
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PeriodicAxes {
+    #[serde(default)]
+    pub x: Option<(f64, f64)>,
+    #[serde(default)]
+    pub y: Option<(f64, f64)>,
+}
+
+impl PeriodicAxes {
+    pub fn is_none(&self) -> bool {
+        self.x.is_none() && self.y.is_none()
+    }
+
+    /// The engine's periodicity.
+    pub fn periodicity(&self) -> Periodicity {
+        Periodicity {
+            x: self.x.map(|(a, b)| Periodic::along_x(a, b - a)),
+            y: self.y.map(|(a, b)| Periodic::along_y(a, b - a)),
+        }
+    }
+
+    /// Refuses a range that is empty, or shorter than three kernel supports (the neighbour
+    /// search's cells would wrap onto themselves).
+    fn check(&self, support: f64) -> Result<(), Invalid> {
+        for (axis, r) in [("x", self.x), ("y", self.y)] {
+            if let Some((a, b)) = r {
+                if !(a.is_finite() && b.is_finite() && b > a) {
+                    return Err((
+                        format!("periodic.{axis}"),
+                        format!("must be (start, end) with end > start, got ({a}, {b})"),
+                    ));
+                }
+                if b - a < 3.0 * support {
+                    return Err((
+                        format!("periodic.{axis}"),
+                        format!(
+                            "the period {} m is shorter than three kernel supports ({} m)",
+                            b - a,
+                            3.0 * support
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 fn v2(p: (f64, f64)) -> DVec2 {
@@ -210,9 +267,7 @@ impl FluidScene {
                 ),
             ));
         }
-        if self.walls.is_empty() {
-            return Err(("walls".into(), "a scene needs at least one wall".into()));
-        }
+        self.periodic.check(self.fluid.support_dx * self.dx)?;
         let moves = self.boundary.moves();
         if let Treatment::VirtualTypeII(t) = &self.boundary {
             if t.values == crate::treatment::GhostValues::Adami {
@@ -415,6 +470,19 @@ impl FluidScene {
 
     /// The domain: as given, or the bounding box of the walls and blocks.
     pub fn domain(&self) -> (DVec2, DVec2) {
+        let (mut lo, mut hi) = self.given_domain();
+        // Along a periodic axis the particles stay in the period.
+        if let Some((a, b)) = self.periodic.x {
+            (lo.x, hi.x) = (a, b);
+        }
+        if let Some((a, b)) = self.periodic.y {
+            (lo.y, hi.y) = (a, b);
+        }
+        (lo, hi)
+    }
+
+    /// The domain as given, or the bounding box of the walls and blocks.
+    fn given_domain(&self) -> (DVec2, DVec2) {
         if let Some((lo, hi)) = self.domain {
             return (v2(lo), v2(hi));
         }
@@ -548,7 +616,15 @@ pub fn build(p: &FluidScene, dt: f64, stats_every: u64) -> SimResult<Simulation>
         support_dx: p.fluid.support_dx,
         push_scale: p.wall_push_scale(),
     };
-    add_walls(&mut sim, &p.boundary, &p.segments(), &motions, &walls)?;
+    let segments = p.segments();
+    if !segments.is_empty() {
+        add_walls(&mut sim, &p.boundary, &segments, &motions, &walls)?;
+    }
+    if !p.periodic.is_none() {
+        sim.add_plugin(&PeriodicPlugin {
+            periodicity: p.periodic.periodicity(),
+        })?;
+    }
     p.fluid.add_to(&mut sim, &plugin, &ctx)?;
     sim.add_system(
         Stage::Diagnostics,

@@ -1,0 +1,95 @@
+//! Flows the paper does not have, at reduced size: the Taylor-Green vortex (viscous decay in a
+//! periodic box, no walls) and Monaghan's elliptical drop (a free surface all round under strong
+//! stretching), each with the particle shifting its built-in scene takes.
+
+use sph_cases::case::Case;
+use sph_cases::elliptical_drop::{exact_axes, measured_axes, EllipticalDrop};
+use sph_cases::taylor_green::{decay_rate, TaylorGreen};
+use sph_engine::prelude::*;
+
+fn sets(pairs: &[(&str, &str)]) -> Vec<(String, String)> {
+    pairs
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect()
+}
+
+/// The vortex at n a side to 1 s: the kinetic energy's decay rate over 0 < t <= 1 s.
+fn vortex_decay(n: usize, shifting: &str) -> f64 {
+    let n = n.to_string();
+    let scene = sph_cases::load::<TaylorGreen>(
+        "taylor-green",
+        &sets(&[("n", &n), ("t_end", "1.0"), ("shifting", shifting)]),
+    )
+    .unwrap();
+    let mut sim = TaylorGreen::build(&scene).unwrap();
+    sim.start().unwrap();
+    let energy = |sim: &Simulation| -> f64 {
+        sim.world
+            .query::<(&Velocity, &Mass, &Fluid)>()
+            .iter()
+            .map(|(v, m, _)| 0.5 * m.0 * v.0.length_squared())
+            .sum()
+    };
+    let mut series = vec![(0.0, energy(&sim))];
+    while sim.clock().time < 1.0 {
+        sim.step().unwrap();
+        if sim.clock().step.is_multiple_of(10) {
+            series.push((sim.clock().time, energy(&sim)));
+        }
+    }
+    decay_rate(&series, 1.0).unwrap()
+}
+
+/// At 40 x 40 (Re = 100) the kinetic energy decays at 16 pi^2 nu within 5 %, the bound
+/// at 50 x 50 (measured: +1.4 % here; +3.7 % at 50, -1.5 % at 100). Without the shifting the
+/// particles' disorder at the stagnation points dissipates it: measured +32 % at 40 (+173 %
+/// at 50), which this test's first half would catch.
+#[test]
+fn the_taylor_green_vortex_decays_at_the_viscous_rate() {
+    let exact = 16.0 * std::f64::consts::PI.powi(2) * 0.01;
+    let rate = vortex_decay(40, "Some(coefficient: 4.0)");
+    assert!(
+        (rate / exact - 1.0).abs() < 0.05,
+        "decay rate {rate}, exact {exact}"
+    );
+    let unshifted = vortex_decay(40, "None");
+    assert!(
+        unshifted / exact - 1.0 > 0.15,
+        "without shifting {unshifted}, exact {exact}"
+    );
+}
+
+/// The drop at 25 particles across the radius, to 0.015 s: at 0.0076 s the semi-major axis
+/// (from the second moments) within 1 % of the ODE's (measured +0.3 %), the area N dx^2 against
+/// pi a b within 1 % (measured -0.1 %); at no logged step (every 10) two particles closer than
+/// 0.5 dx (measured 0.56 dx at the closest; 0.41 dx at 20 across, where the rows the stretching
+/// squeezes break up later: not asserted there); no divergence to the end.
+#[test]
+fn the_elliptical_drop_keeps_its_exact_shape_without_clumping() {
+    let scene =
+        sph_cases::load::<EllipticalDrop>("elliptical-drop", &sets(&[("n", "25")])).unwrap();
+    let p = scene.case.clone();
+    let dx = p.dx();
+    let mut sim = EllipticalDrop::build(&scene).unwrap();
+    sim.start().unwrap();
+    let (mut closest, mut checked) = (f64::INFINITY, None);
+    while sim.clock().time < scene.t_end {
+        sim.step().unwrap();
+        if sim.clock().step.is_multiple_of(scene.stats_every) {
+            let s = sim.resources.expect::<Stats>();
+            closest = closest.min(s.get("min_spacing_dx").unwrap());
+        }
+        let t = sim.clock().time;
+        if checked.is_none() && t >= 0.0076 {
+            let (moments, _, count) = measured_axes(&sim.world, dx);
+            let (a, b) = exact_axes(p.radius, p.rate, t);
+            let area = count as f64 * dx * dx / (std::f64::consts::PI * moments.0 * moments.1);
+            checked = Some((moments.1 / b - 1.0, area - 1.0, a));
+        }
+    }
+    let (b_err, area_err, _) = checked.unwrap();
+    assert!(b_err.abs() < 0.01, "semi-major axis off by {b_err}");
+    assert!(area_err.abs() < 0.01, "area off by {area_err}");
+    assert!(closest >= 0.5, "two particles {closest} dx apart");
+}
