@@ -48,6 +48,7 @@ fn the_example_dam_break_is_the_built_in_one_bit_for_bit() {
                 points: vec![(0.0, 4.0), (0.0, 0.0), (4.0, 0.0), (4.0, 4.0)],
                 closed: false,
                 motion: Default::default(),
+                name: None,
             }];
             p.fluid.integrator = db.fluid.integrator;
             p.fluid.time_step = db.fluid.time_step;

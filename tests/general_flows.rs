@@ -93,3 +93,51 @@ fn the_elliptical_drop_keeps_its_exact_shape_without_clumping() {
     assert!(area_err.abs() < 0.01, "area off by {area_err}");
     assert!(closest >= 0.5, "two particles {closest} dx apart");
 }
+
+/// Water at rest in a tank with probes and named walls (cases/examples/tank-probes.ron: type II
+/// mirrored ghosts, dx = 2.5 cm), after 0.5 s: each probe reads rho0 g (H - y) within 1 %
+/// (measured 0.5 % low at mid-depth and by the floor, 0.2 % high by the surface), the thrust on
+/// the left wall is rho0 g H^2 / 2 within 1 % (measured +0.2 %), pointing out of the tank, and
+/// the floor carries the water's weight within 1 % (measured -0.4 %), with no shear on either.
+/// It fails if the wall's normal is taken the wrong way (the thrust then points into the tank).
+#[test]
+fn probes_and_wall_forces_read_hydrostatics() {
+    use sph_cases::fluid_scene::FluidScene;
+    use sph_systems::probes::probe_keys;
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../cases/examples");
+    let scene =
+        sph_cases::load::<FluidScene>(&format!("{dir}/tank-probes.ron"), &sets(&[])).unwrap();
+    let p = scene.case.clone();
+    let mut sim = FluidScene::build(&scene).unwrap();
+    sim.run_until(scene.t_end, |_| {}).unwrap();
+    // The last stats step's values (stats every 20 steps).
+    let stats = sim.resources.expect::<Stats>();
+    let (rho, g, h, width) = (1000.0, 9.81, 0.5, 1.0);
+    for (i, &(_, y)) in p.probes.iter().enumerate() {
+        let [kp, ku, kv] = probe_keys(i);
+        let read = stats.get(&kp).unwrap();
+        let exact = rho * g * (h - y);
+        assert!(
+            (read / exact - 1.0).abs() < 0.01,
+            "probe {i} at y = {y}: {read} Pa, hydrostatic {exact}"
+        );
+        let speed = stats.get(&ku).unwrap().hypot(stats.get(&kv).unwrap());
+        assert!(speed < 0.01, "probe {i} reads {speed} m/s");
+    }
+    let thrust = stats.get("force_left_x").unwrap();
+    let exact = -0.5 * rho * g * h * h;
+    assert!(
+        (thrust / exact - 1.0).abs() < 0.01,
+        "left wall: {thrust} N/m, hydrostatic {exact}"
+    );
+    let weight = stats.get("force_floor_y").unwrap();
+    let exact = -rho * g * h * width;
+    assert!(
+        (weight / exact - 1.0).abs() < 0.01,
+        "floor: {weight} N/m, weight {exact}"
+    );
+    for k in ["force_left_viscous_y", "force_floor_viscous_x"] {
+        let shear = stats.get(k).unwrap().abs();
+        assert!(shear < 1e-3 * weight.abs(), "{k} = {shear}");
+    }
+}

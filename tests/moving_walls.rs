@@ -289,6 +289,7 @@ fn a_sliding_floor_drags_the_water_as_stokes_first_problem() {
             points,
             closed: false,
             motion,
+            name: None,
         };
         p.walls = vec![
             // The floor runs on under the end walls (walls of different motions are separate

@@ -19,8 +19,10 @@ pub mod images;
 pub mod linalg;
 pub mod neighbours;
 pub mod pair_sum;
+pub mod probes;
 pub mod shepard;
 pub mod summation_density;
+pub mod wall_force;
 
 pub use boundary::lennard_jones::{LennardJones, LennardJonesPlugin};
 pub use boundary::mirrored_thermal::MirroredThermalLayers;

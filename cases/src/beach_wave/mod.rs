@@ -117,6 +117,7 @@ impl BeachWave {
                 period: self.period,
                 ramp: self.ramp_periods * self.period,
             },
+            name: None,
         }
     }
 
@@ -137,6 +138,7 @@ impl BeachWave {
             ],
             closed: false,
             motion: Motion::Fixed,
+            name: None,
         };
         let margin = 0.1;
         FluidScene {
@@ -164,6 +166,7 @@ impl BeachWave {
                 })
                 .collect(),
             periodic: Default::default(),
+            probes: Vec::new(),
         }
     }
 

@@ -101,6 +101,7 @@ impl EllipticalDrop {
             fluid: self.fluid.clone(),
             gauges: Vec::new(),
             periodic: Default::default(),
+            probes: Vec::new(),
         }
     }
 

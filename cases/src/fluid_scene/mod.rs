@@ -30,6 +30,8 @@ use sph_systems::boundary::virtual_type_i::{ContourSegment, VirtualTypeIPlugin};
 use sph_systems::boundary::virtual_type_ii::GhostValues;
 use sph_systems::boundary::walls::{Segment, Walls};
 use sph_systems::fluid::{FluidParams, Integrator};
+use sph_systems::probes::Probes;
+use sph_systems::wall_force::{ForceWall, WallForces};
 
 /// A rectangle of fluid, filled at ((i + 1/2) dx, (j + 1/2) dx) from `min`, so that the
 /// particles' volumes tile it exactly (its sides should be whole multiples of dx).
@@ -87,6 +89,11 @@ pub struct Wall {
     /// ghost layers are fixed). The fluid's lattice is checked against the wall's rest position.
     #[serde(default)]
     pub motion: Motion,
+    /// A name for the force of the fluid on this wall, logged every stats step as
+    /// `force_<name>_x`, `force_<name>_y` (and their pressure and viscous parts; see
+    /// [`sph_systems::wall_force`]); none: not measured.
+    #[serde(default)]
+    pub name: Option<String>,
 }
 
 /// A wave gauge: the depth of water at x, read as the fluid's volume per unit width under a
@@ -128,6 +135,10 @@ pub struct FluidScene {
     /// the seam; the domain spans the period along a periodic axis.
     #[serde(default)]
     pub periodic: PeriodicAxes,
+    /// Point probes (none when absent): the pressure and velocity at each point, logged every
+    /// stats step as `probe_<i>_p`, `probe_<i>_u`, `probe_<i>_v` ([`sph_systems::probes`]).
+    #[serde(default)]
+    pub probes: Vec<(f64, f64)>,
 }
 
 /// The periodic directions of a scene, each as its range (start, end).
@@ -294,6 +305,24 @@ impl FluidScene {
             w.motion
                 .validate()
                 .map_err(|(f, m)| (format!("walls[{i}].motion.{f}"), m))?;
+            if let Some(name) = &w.name {
+                let word = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
+                if name.is_empty() || !name.chars().all(word) {
+                    return Err((
+                        format!("walls[{i}].name"),
+                        format!("must be letters, digits, `_` or `-` (a stats key), got {name:?}"),
+                    ));
+                }
+                if self.walls[..i]
+                    .iter()
+                    .any(|o| o.name.as_ref() == Some(name))
+                {
+                    return Err((
+                        format!("walls[{i}].name"),
+                        format!("`{name}` names an earlier wall too"),
+                    ));
+                }
+            }
             if !w.motion.is_fixed() && !moves {
                 return Err((
                     format!("walls[{i}].motion"),
@@ -359,6 +388,11 @@ impl FluidScene {
                     format!("gauges[{i}].half_width"),
                     format!("must be positive, got {}", g.half_width),
                 ));
+            }
+        }
+        for (i, x) in self.probes.iter().enumerate() {
+            if !v2(*x).is_finite() {
+                return Err((format!("probes[{i}]"), "must be finite".into()));
             }
         }
         self.check_overlaps()?;
@@ -626,6 +660,42 @@ pub fn build(p: &FluidScene, dt: f64, stats_every: u64) -> SimResult<Simulation>
         })?;
     }
     p.fluid.add_to(&mut sim, &plugin, &ctx)?;
+    let every = stats_every.max(1);
+    if !p.probes.is_empty() {
+        sim.add_system(
+            Stage::Diagnostics,
+            Probes {
+                points: p.probes.iter().map(|&x| v2(x)).collect(),
+                every,
+            },
+        );
+    }
+    let named: Vec<ForceWall> = p
+        .walls
+        .iter()
+        .enumerate()
+        .filter_map(|(i, w)| {
+            Some(ForceWall {
+                name: w.name.clone()?,
+                segments: segments
+                    .iter()
+                    .filter(|(k, _)| *k == i)
+                    .map(|(_, s)| *s)
+                    .collect(),
+                motion: w.motion,
+            })
+        })
+        .collect();
+    if !named.is_empty() {
+        sim.add_system(
+            Stage::Diagnostics,
+            WallForces {
+                walls: named,
+                piece: 0.5 * dx,
+                every,
+            },
+        );
+    }
     sim.add_system(
         Stage::Diagnostics,
         SceneStats {

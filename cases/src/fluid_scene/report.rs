@@ -10,8 +10,50 @@ use crate::report::{Outputs, RunLog};
 use sph_engine::prelude::*;
 use std::fmt::Write as _;
 
-/// After a run: the figures, energy.csv, final.png, and gauges.csv and gauges.png if the scene
-/// has gauges.
+/// The stats keys of the scene's probes.
+fn probe_columns(p: &FluidScene) -> Vec<String> {
+    (0..p.probes.len())
+        .flat_map(sph_systems::probes::probe_keys)
+        .collect()
+}
+
+/// The stats keys of the forces on the scene's named walls.
+fn force_columns(p: &FluidScene) -> Vec<String> {
+    let mut out = Vec::new();
+    for name in p.walls.iter().filter_map(|w| w.name.as_ref()) {
+        for part in ["", "_pressure", "_viscous"] {
+            for axis in ["x", "y"] {
+                out.push(format!("force_{name}{part}_{axis}"));
+            }
+        }
+    }
+    out
+}
+
+/// `name`: time and the stats `keys` at every logged step (nothing when there are no keys).
+fn stat_columns(
+    run: &RunLog<FluidScene>,
+    keys: &[String],
+    name: &str,
+    out: &mut Outputs,
+) -> Result<(), Failure> {
+    if keys.is_empty() {
+        return Ok(());
+    }
+    let mut csv = format!("time,{}\n", keys.join(","));
+    for s in run.stats() {
+        let row: Vec<String> = std::iter::once("time")
+            .chain(keys.iter().map(|k| k.as_str()))
+            .map(|k| s[k].as_f64().map_or(String::new(), |v| v.to_string()))
+            .collect();
+        csv.push_str(&row.join(","));
+        csv.push('\n');
+    }
+    out.text(name, &csv)
+}
+
+/// After a run: the figures, energy.csv, final.png, gauges.csv and gauges.png if the scene
+/// has gauges, probes.csv if it has probes, forces.csv if it names walls.
 pub(super) fn report_run(run: &RunLog<FluidScene>, out: &mut Outputs) -> Result<(), Failure> {
     let p = run.params();
     let stats = run.stats();
@@ -31,6 +73,8 @@ pub(super) fn report_run(run: &RunLog<FluidScene>, out: &mut Outputs) -> Result<
         .expect("writing to a String");
     }
     out.text("energy.csv", &csv)?;
+    stat_columns(run, &probe_columns(p), "probes.csv", out)?;
+    stat_columns(run, &force_columns(p), "forces.csv", out)?;
     let fluid = p.fluid_params();
     let end = figures(&run.world, p.domain(), fluid.gravity);
     let start_energy = stats

@@ -87,6 +87,7 @@ impl TaylorGreen {
                 x: Some((0.0, l)),
                 y: Some((0.0, l)),
             },
+            probes: Vec::new(),
         }
     }
 

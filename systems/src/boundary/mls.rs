@@ -118,3 +118,89 @@ fn fit_weights(terms: &mut [Term], coefficients: impl Fn(&[[f64; 3]; 3]) -> Opti
         None => {}
     }
 }
+
+/// The first-order fit of the fluid about a point: for each fluid particle j near it, its
+/// weights for the field's value at the point and for the field's gradient there, so that
+/// f(x) = sum_j w_j f_j and grad f(x) = sum_j g_j f_j, exact for linear fields.
+#[derive(Clone, Debug, Default)]
+pub struct PointFit {
+    /// (frame index j, w_j, g_j).
+    pub weights: Vec<(usize, f64, DVec2)>,
+    /// Whether the fit is linear (false: Shepard's average and no gradient, where the fluid
+    /// around the point is too thin for a fit from one side; empty: no fluid near).
+    pub linear: bool,
+}
+
+impl PointFit {
+    /// The fit at x from the fluid particles (`fluid` marks them) within the support, in the
+    /// order of their ids; linear where det(M) / (M00 M11 M22) reaches the extrapolation's
+    /// bound (a point on a wall or a free surface qualifies: see [`EXTRAPOLATION_MIN_DET`]).
+    pub fn at(
+        ns: &NeighbourState,
+        kernel: &Kernel,
+        x: DVec2,
+        (fluid, mass, rho): (&[bool], &[Mass], &[Density]),
+    ) -> PointFit {
+        let mut terms = Vec::new();
+        near_terms(ns, x, fluid, &mut terms);
+        kernel_terms(kernel, (mass, rho), &mut terms);
+        let mut m = [[0.0f64; 3]; 3];
+        let mut sum = 0.0;
+        for &(_, w, d) in &terms {
+            let e = [1.0, d.x, d.y];
+            for r in 0..3 {
+                for c in 0..3 {
+                    m[r][c] += w * e[r] * e[c];
+                }
+            }
+            sum += w;
+        }
+        match Inverse3::new(&m, EXTRAPOLATION_MIN_DET) {
+            Some(inv) => {
+                // M is symmetric: its inverse's rows are its columns.
+                let rows = [
+                    inv.first_row(),
+                    inv.solve([0.0, 1.0, 0.0]),
+                    inv.solve([0.0, 0.0, 1.0]),
+                ];
+                let dot = |r: &[f64; 3], d: DVec2| r[0] + r[1] * d.x + r[2] * d.y;
+                PointFit {
+                    weights: terms
+                        .iter()
+                        .map(|&(j, w, d)| {
+                            (
+                                j,
+                                w * dot(&rows[0], d),
+                                w * DVec2::new(dot(&rows[1], d), dot(&rows[2], d)),
+                            )
+                        })
+                        .collect(),
+                    linear: true,
+                }
+            }
+            None if sum > 0.0 => PointFit {
+                weights: terms
+                    .iter()
+                    .map(|&(j, w, _)| (j, w / sum, DVec2::ZERO))
+                    .collect(),
+                linear: false,
+            },
+            None => PointFit::default(),
+        }
+    }
+
+    /// Whether any fluid particle is near the point.
+    pub fn is_wet(&self) -> bool {
+        !self.weights.is_empty()
+    }
+
+    /// The value of a field (`f(j)` of particle j) at the point.
+    pub fn value(&self, f: impl Fn(usize) -> f64) -> f64 {
+        self.weights.iter().map(|&(j, w, _)| w * f(j)).sum()
+    }
+
+    /// The gradient of a field at the point (zero where the fit is not linear).
+    pub fn gradient(&self, f: impl Fn(usize) -> f64) -> DVec2 {
+        self.weights.iter().map(|&(j, _, g)| g * f(j)).sum()
+    }
+}

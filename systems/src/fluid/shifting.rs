@@ -278,7 +278,7 @@ mod tests {
 
     /// On a uniform periodic lattice nothing moves (the sums vanish by symmetry); a particle
     /// pushed 0.2 dx off its site is shifted back towards it (along -x), by less than the
-    /// limit of 0.1 dx. Checked to fail: with the sign of the shift reversed it moves on, away.
+    /// limit of 0.1 dx (with the shift's sign reversed it would move on, away, and fail).
     #[test]
     fn a_displaced_particle_is_shifted_back_towards_its_site() {
         let (dr, others) = shift_of(Shifting::new(DX), true, (5, 5), DVec2::ZERO);

@@ -1,0 +1,107 @@
+//! Point probes: the fluid's pressure and velocity at fixed points, as the pressure sensors of
+//! a dam-break experiment read them, every `every` steps into the stats channel as
+//! `probe_<i>_p`, `probe_<i>_u` and `probe_<i>_v`.
+//!
+//! Each value is the first-order moving-least-squares fit of the fluid particles within the
+//! kernel's support of the point ([`PointFit`]): exact for a linear field, also on a wall or at
+//! the free surface where a Shepard average is biased by the cut support. The pressure is the
+//! equation of state's (the physical pressure, whichever pressure the momentum equation uses:
+//! the modified pressure and a background pressure are left out). A point with no fluid near
+//! (a dry sensor) reads zero. The fit uses the positions of the last neighbour search (the
+//! step's last pass) and the values after the step.
+
+use crate::boundary::mls::PointFit;
+use crate::fluid::FluidParams;
+use crate::neighbours::{NeighbourPlugin, NeighbourState};
+use sph_engine::prelude::*;
+
+/// The stats keys of probe i: pressure, velocity x and y.
+pub fn probe_keys(i: usize) -> [String; 3] {
+    [
+        format!("probe_{i}_p"),
+        format!("probe_{i}_u"),
+        format!("probe_{i}_v"),
+    ]
+}
+
+/// What the fluid particles carry, in frame order, for fits of their fields.
+pub struct FluidColumns {
+    pub fluid: Vec<bool>,
+    pub mass: Vec<Mass>,
+    pub rho: Vec<Density>,
+    pub velocity: Vec<Velocity>,
+}
+
+impl FluidColumns {
+    pub fn gather(world: &World, ns: &NeighbourState) -> Self {
+        let frame = &ns.frame;
+        FluidColumns {
+            fluid: frame.mask::<Fluid>(world),
+            mass: frame.gather(world, Mass(0.0)),
+            rho: frame.gather(world, Density(0.0)),
+            velocity: frame.gather(world, Velocity(DVec2::ZERO)),
+        }
+    }
+
+    /// The fit at x.
+    pub fn fit(&self, ns: &NeighbourState, x: DVec2) -> PointFit {
+        PointFit::at(ns, &ns.kernel, x, (&self.fluid, &self.mass, &self.rho))
+    }
+}
+
+/// The Diagnostics-stage system.
+pub struct Probes {
+    pub points: Vec<DVec2>,
+    pub every: u64,
+}
+
+impl Probes {
+    /// (pressure, velocity) at every point.
+    pub fn read(&self, world: &World, res: &Resources) -> Vec<(f64, DVec2)> {
+        let ns = res.expect::<NeighbourState>();
+        let params = res.expect::<FluidParams>();
+        let cols = FluidColumns::gather(world, ns);
+        self.points
+            .iter()
+            .map(|&x| {
+                let fit = cols.fit(ns, x);
+                let p = fit.value(|j| params.eos(cols.rho[j].0));
+                let v = DVec2::new(
+                    fit.value(|j| cols.velocity[j].0.x),
+                    fit.value(|j| cols.velocity[j].0.y),
+                );
+                (p, v)
+            })
+            .collect()
+    }
+
+    fn update(&self, world: &World, res: &mut Resources) {
+        let values = self.read(world, res);
+        let s = res.expect_mut::<Stats>();
+        for (i, (p, v)) in values.into_iter().enumerate() {
+            let [kp, ku, kv] = probe_keys(i);
+            s.set(&kp, p);
+            s.set(&ku, v.x);
+            s.set(&kv, v.y);
+        }
+    }
+}
+
+impl System for Probes {
+    fn name(&self) -> &str {
+        "probes"
+    }
+    fn requires(&self) -> Vec<Requirement> {
+        vec![Requirement::Plugin(NeighbourPlugin::NAME)]
+    }
+    fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        self.update(world, res);
+        Ok(())
+    }
+    fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        if res.expect::<Clock>().step.is_multiple_of(self.every.max(1)) {
+            self.update(world, res);
+        }
+        Ok(())
+    }
+}
