@@ -129,3 +129,100 @@ fn periodic_pairs_equal_those_of_the_tiled_domain() {
     // On a full lattice at k h = 2.5 dx each particle has 20 neighbours.
     assert!(ns.list.offsets.windows(2).all(|w| w[1] - w[0] == 20));
 }
+
+/// A channel periodic along x (one period, 1 m) with walls along its floor and ceiling that span
+/// the period end to end, under `boundary`: the scene, built.
+fn periodic_channel(boundary: &str) -> SimResult<Simulation> {
+    use sph_cases::case::Case;
+    use sph_cases::fluid_scene::FluidScene;
+    let ron = format!(
+        r#"Scene(
+    case: fluid(
+        dx: 0.05,
+        blocks: [(min: (0.0, 0.0), max: (1.0, 0.3))],
+        walls: [
+            (points: [(0.0, 0.0), (1.0, 0.0)]),
+            (points: [(1.0, 0.3), (0.0, 0.3)]),
+        ],
+        boundary: {boundary},
+        fluid: (
+            rho0: 1000.0, stiffness: sound_speed(10.0), nu: 1e-3, gravity: (0.0, 0.0),
+            kernel: cubic, support_dx: 2.6, integrator: symplectic, time_step: adaptive(cfl: 0.2),
+        ),
+        periodic: (x: Some(0.0, 1.0)),
+    ),
+    dt: 1e-3, t_end: 0.01, frame_every: 10, stats_every: 10,
+)"#
+    );
+    let scene = sph_cases::Scene::<FluidScene>::from_ron("channel.ron", &ron).unwrap();
+    FluidScene::build(&scene)
+}
+
+/// Type I contours, dynamic rows (DBC and ghost-node) and type II ghost layers along walls that span a periodic
+/// domain have no repeats across the seam: every two wall particles lie at least dx/2 apart by
+/// the minimum image, and each row holds one particle per spacing of the period (20). Before
+/// the minimum image the odd DBC rows, which include both ends, put a particle on x = 0 and
+/// x = 1 alike: 84 particles, two pairs on one spot.
+#[test]
+fn wall_rows_across_a_periodic_seam_have_no_repeats() {
+    let periodicity = Periodicity {
+        x: Some(Periodic::along_x(0.0, 1.0)),
+        y: None,
+    };
+    for (boundary, per_row, rows) in [
+        ("virtual_type_i(spacing_dx: 1.0)", 20, 2),
+        ("dynamic()", 20, 4),
+        ("dynamic(density: ghost_node)", 20, 4),
+        ("virtual_type_ii(values: mirrored)", 20, 6),
+    ] {
+        let sim = periodic_channel(boundary).unwrap();
+        let walls: Vec<DVec2> = sim
+            .world
+            .query::<(&Position, Option<&Fluid>)>()
+            .iter()
+            .filter(|(_, f)| f.is_none())
+            .map(|(x, _)| x.0)
+            .collect();
+        assert_eq!(walls.len(), per_row * rows, "{boundary}");
+        for (i, a) in walls.iter().enumerate() {
+            for b in &walls[i + 1..] {
+                let d = periodicity.delta(*a, *b).length();
+                assert!(d > 0.5 * 0.05, "{boundary}: {a:?} and {b:?} are {d} apart");
+            }
+        }
+    }
+}
+
+/// A moving wall whose foot stands on a fixed wall's end puts two contour particles on one
+/// spot (each group dedupes only its own): the scene is refused, naming it.
+#[test]
+fn a_scene_with_two_particles_on_one_spot_is_refused() {
+    use sph_cases::case::Case;
+    use sph_cases::fluid_scene::FluidScene;
+    let ron = r#"Scene(
+    case: fluid(
+        dx: 0.05,
+        blocks: [(min: (0.0, 0.0), max: (1.0, 0.3))],
+        walls: [
+            (points: [(0.0, 0.0), (1.0, 0.0)]),
+            (points: [(0.0, 0.3), (0.0, 0.0)],
+             motion: piston(direction: (1.0, 0.0), amplitude: 0.02, period: 2.0)),
+        ],
+        boundary: virtual_type_i(),
+        fluid: (
+            rho0: 1000.0, stiffness: sound_speed(10.0), nu: 1e-3, gravity: (0.0, 0.0),
+            kernel: cubic, support_dx: 2.6, integrator: symplectic, time_step: adaptive(cfl: 0.2),
+        ),
+    ),
+    dt: 1e-3, t_end: 0.01, frame_every: 10, stats_every: 10,
+)"#;
+    let scene = sph_cases::Scene::<FluidScene>::from_ron("twice.ron", ron).unwrap();
+    match FluidScene::build(&scene) {
+        Err(SimError::Config { field, message }) => {
+            assert_eq!(field, "walls");
+            assert!(message.contains("one spot, (0.0"), "{message}");
+        }
+        Ok(_) => panic!("built"),
+        Err(e) => panic!("{e}"),
+    }
+}

@@ -130,7 +130,7 @@ pub struct FluidScene {
     /// Wave gauges (none when absent).
     #[serde(default)]
     pub gauges: Vec<Gauge>,
-    /// Periodic directions (none when absent): `(x: Some((0.0, 1.0)))` makes x periodic over
+    /// Periodic directions (none when absent): `(x: Some(0.0, 1.0))` makes x periodic over
     /// [0, 1), the particles leaving one side coming back at the other and the sums seeing across
     /// the seam; the domain spans the period along a periodic axis.
     #[serde(default)]
@@ -650,15 +650,17 @@ pub fn build(p: &FluidScene, dt: f64, stats_every: u64) -> SimResult<Simulation>
         support_dx: p.fluid.support_dx,
         push_scale: p.wall_push_scale(),
     };
-    let segments = p.segments();
-    if !segments.is_empty() {
-        add_walls(&mut sim, &p.boundary, &segments, &motions, &walls)?;
-    }
+    // Periodicity first: the walls' layouts take the minimum image across the seams.
     if !p.periodic.is_none() {
         sim.add_plugin(&PeriodicPlugin {
             periodicity: p.periodic.periodicity(),
         })?;
     }
+    let segments = p.segments();
+    if !segments.is_empty() {
+        add_walls(&mut sim, &p.boundary, &segments, &motions, &walls)?;
+    }
+    refuse_coincident(&sim.world, p.periodic.periodicity(), 1e-6 * dx)?;
     p.fluid.add_to(&mut sim, &plugin, &ctx)?;
     let every = stats_every.max(1);
     if !p.probes.is_empty() {
@@ -708,6 +710,40 @@ pub fn build(p: &FluidScene, dt: f64, stats_every: u64) -> SimResult<Simulation>
         },
     );
     Ok(sim)
+}
+
+/// Refuses a scene with two particles on one spot (within `tol`, by the minimum image across
+/// periodic seams), fluid or wall, naming the position: the layouts never make one, but walls
+/// listed twice or overlapping walls of different motions would.
+pub fn refuse_coincident(world: &World, periodicity: Periodicity, tol: f64) -> SimResult<()> {
+    let x: Vec<DVec2> = world
+        .query::<&Position>()
+        .iter()
+        .map(|p| periodicity.wrap(p.0))
+        .collect();
+    if x.is_empty() {
+        return Ok(());
+    }
+    let grid = sph_engine::cell_grid::CellGrid::build_periodic(&x, 1e3 * tol, periodicity)
+        .map_err(|e| SimError::config("dx", e))?;
+    for (i, &xi) in x.iter().enumerate() {
+        let mut hit = None;
+        grid.for_each_candidate(xi, |j| {
+            if j as usize > i && periodicity.delta(xi, x[j as usize]).length() < tol {
+                hit = Some(j as usize);
+            }
+        });
+        if let Some(j) = hit {
+            return Err(SimError::config(
+                "walls",
+                format!(
+                    "two particles on one spot, ({:.6}, {:.6}) and ({:.6}, {:.6}): a wall listed twice, or walls that overlap",
+                    xi.x, xi.y, x[j].x, x[j].y
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Add walls under `boundary`, for any fluid case: `segments` each with the index of its wall,

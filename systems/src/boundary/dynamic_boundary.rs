@@ -16,6 +16,7 @@ use crate::boundary::walls::Segment;
 use crate::fluid::FluidPlugin;
 use crate::neighbours::NeighbourPlugin;
 use serde::{Deserialize, Serialize};
+use sph_engine::cell_grid::Periodicity;
 use sph_engine::prelude::*;
 
 /// How dynamic boundary particles get their density.
@@ -66,6 +67,13 @@ impl DynamicBoundaryPlugin {
     /// lattice through the wall (rows at (j + 1/2) dx, corners filled), so that the fluid's
     /// pressure continued into them is summed as it would be in fluid.
     pub fn layout(&self) -> Vec<(DVec2, DVec2)> {
+        self.layout_in(Periodicity::none())
+    }
+
+    /// [`DynamicBoundaryPlugin::layout`] in a periodic domain: a repeat across a seam (the
+    /// minimum image within 1e-6 dx of an earlier particle: the last particle of a row that
+    /// spans the period, on its first) is dropped too.
+    pub fn layout_in(&self, periodicity: Periodicity) -> Vec<(DVec2, DVec2)> {
         let lattice = self.density == BoundaryDensityModel::GhostNode;
         let mut out = Vec::new();
         let n_seg = self.walls.len();
@@ -114,7 +122,7 @@ impl DynamicBoundaryPlugin {
                 }
             }
         }
-        without_repeats(out, 1e-6 * self.dx)
+        without_repeats(out, 1e-6 * self.dx, periodicity)
     }
 
     fn validate(&self) -> SimResult<()> {
@@ -142,23 +150,36 @@ impl DynamicBoundaryPlugin {
     }
 }
 
-/// `points` without those within `tol` of an earlier one (where two walls' rows meet, at the
-/// far side of a step, they can place particles on the same spots), in their order.
-fn without_repeats(points: Vec<(DVec2, DVec2)>, tol: f64) -> Vec<(DVec2, DVec2)> {
+/// `points` without those within `tol` of an earlier one, by the minimum image (where two
+/// walls' rows meet, at the far side of a step, they can place particles on the same spots; a
+/// row spanning a periodic domain ends on its own first particle), in their order.
+fn without_repeats(
+    points: Vec<(DVec2, DVec2)>,
+    tol: f64,
+    periodicity: Periodicity,
+) -> Vec<(DVec2, DVec2)> {
     use std::collections::HashMap;
     let cell = |x: DVec2| ((x.x / tol).floor() as i64, (x.y / tol).floor() as i64);
     let mut seen: HashMap<(i64, i64), Vec<DVec2>> = HashMap::new();
     let mut out = Vec::with_capacity(points.len());
     for (x, ghost) in points {
-        let (cx, cy) = cell(x);
-        let repeat = (cx - 1..=cx + 1).any(|i| {
-            (cy - 1..=cy + 1).any(|j| {
-                seen.get(&(i, j))
-                    .is_some_and(|v| v.iter().any(|y| (*y - x).length() < tol))
-            })
-        });
+        let w = periodicity.wrap(x);
+        // The cells around the wrapped point, and around its images just across a seam.
+        let mut repeat = false;
+        for ox in [-tol, 0.0, tol] {
+            for oy in [-tol, 0.0, tol] {
+                let (cx, cy) = cell(periodicity.wrap(w + DVec2::new(ox, oy)));
+                repeat |= (cx - 1..=cx + 1).any(|i| {
+                    (cy - 1..=cy + 1).any(|j| {
+                        seen.get(&(i, j)).is_some_and(|v| {
+                            v.iter().any(|y| periodicity.delta(*y, w).length() < tol)
+                        })
+                    })
+                });
+            }
+        }
         if !repeat {
-            seen.entry((cx, cy)).or_default().push(x);
+            seen.entry(cell(w)).or_default().push(w);
             out.push((x, ghost));
         }
     }
@@ -193,7 +214,12 @@ impl Plugin for DynamicBoundaryPlugin {
                 Pressure(0.0),
             )
         };
-        let layout = self.layout();
+        let periodicity = sim
+            .resources
+            .get::<Periodicity>()
+            .copied()
+            .unwrap_or_default();
+        let layout = self.layout_in(periodicity);
         let motion = (!self.motion.is_fixed()).then(|| Motions::add(sim, self.motion));
         // The wall lines the rows stand for, in the log, moving with them.
         for line in crate::boundary::walls::show_walls(sim, "walls", &self.walls) {

@@ -2,6 +2,7 @@
 //! (a Dirichlet temperature, a wall velocity) and act as neighbours of the interior particles.
 
 use crate::boundary::motion::{Motion, Motions, MovingOutline, PrescribedMotion};
+use sph_engine::cell_grid::Periodicity;
 use sph_engine::prelude::*;
 
 /// One straight piece of contour.
@@ -33,6 +34,12 @@ pub struct VirtualTypeIPlugin {
 impl VirtualTypeIPlugin {
     /// The particle positions and the segment each comes from.
     pub fn points(&self) -> Vec<(DVec2, usize)> {
+        self.points_in(Periodicity::none())
+    }
+
+    /// [`VirtualTypeIPlugin::points`] in a periodic domain: a point on an earlier one by the
+    /// minimum image (the end of a contour that spans the period, on its start) is left out.
+    pub fn points_in(&self, periodicity: Periodicity) -> Vec<(DVec2, usize)> {
         let mut out: Vec<(DVec2, usize)> = Vec::new();
         let tol = 1e-9 * self.spacing;
         for (s, seg) in self.segments.iter().enumerate() {
@@ -40,7 +47,10 @@ impl VirtualTypeIPlugin {
             let n = (len / self.spacing).round().max(1.0) as usize;
             for k in 0..=n {
                 let p = seg.a + (seg.b - seg.a) * (k as f64 / n as f64);
-                if !out.iter().any(|(q, _)| (*q - p).length() < tol) {
+                if !out
+                    .iter()
+                    .any(|(q, _)| periodicity.delta(*q, p).length() < tol)
+                {
                     out.push((p, s));
                 }
             }
@@ -75,7 +85,12 @@ impl Plugin for VirtualTypeIPlugin {
             }
         }
         let mass = Mass(self.volume * self.density);
-        for (p, s) in self.points() {
+        let periodicity = sim
+            .resources
+            .get::<Periodicity>()
+            .copied()
+            .unwrap_or_default();
+        for (p, s) in self.points_in(periodicity) {
             let seg = &self.segments[s];
             let mut b = hecs::EntityBuilder::new();
             b.add(VirtualTypeI)
