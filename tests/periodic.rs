@@ -160,9 +160,9 @@ fn periodic_channel(boundary: &str) -> SimResult<Simulation> {
 
 /// Type I contours, dynamic rows (DBC and ghost-node) and type II ghost layers along walls that span a periodic
 /// domain have no repeats across the seam: every two wall particles lie at least dx/2 apart by
-/// the minimum image, and each row holds one particle per spacing of the period (20). Before
-/// the minimum image the odd DBC rows, which include both ends, put a particle on x = 0 and
-/// x = 1 alike: 84 particles, two pairs on one spot.
+/// the minimum image, and each row holds one particle per spacing of the period (20). Without
+/// the minimum image the odd DBC rows, which include both ends, would put a particle on x = 0
+/// and x = 1 alike (82 particles, two pairs on one spot), and type I contours one on each end.
 #[test]
 fn wall_rows_across_a_periodic_seam_have_no_repeats() {
     let periodicity = Periodicity {
