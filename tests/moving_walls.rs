@@ -87,6 +87,11 @@ fn wave_height_with(paddle: Motion, boundary: Option<&Treatment>, t_end: f64) ->
     p.walls[0].motion = paddle;
     if let Some(b) = boundary {
         p.boundary = b.clone();
+        if matches!(b, Treatment::VirtualTypeI(_)) {
+            // The contour's foot half a spacing above the floor's: on (0, 0) it would sit on
+            // the floor's first contour particle (the scene is refused, naming the spot).
+            p.walls[0].points[1] = (0.0, 0.5 * p.dx);
+        }
     }
     let period = match paddle {
         Motion::Piston { period, .. } | Motion::Flap { period, .. } => period,
@@ -158,7 +163,8 @@ fn a_piston_wavemaker_makes_the_wave_of_linear_theory() {
 /// moving reflection plane (geometric, with wall images), two other treatments whose walls
 /// move: no fluid behind the paddle at any sample (asserted in `wave_height_with`), mass exact,
 /// and the wave of linear theory within 0.8-1.1 H_Biesel for the contours (the dynamic walls'
-/// band, 0.85-1.05, widened below for a cut support): measured 0.987. The reflection plane is
+/// band, 0.85-1.05, widened below for a cut support): measured 0.984 (0.987 with the foot on the
+/// floor's first particle, before such scenes were refused). The reflection plane is
 /// run for the paddle's first forward stroke only (to 0.6 s; for time): no fluid behind it,
 /// where planes that did not move would leave the fluid's first row (at 5 mm) behind the
 /// paddle (2 cm ahead at 0.5 s). Measured over the whole 3 s, not in the test: geometric 0.972,

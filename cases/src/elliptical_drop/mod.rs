@@ -16,11 +16,12 @@
 
 mod report;
 
-use crate::case::{Case, Scene};
+use crate::case::{Case, Check, Scene};
 use crate::failure::Failure;
 use crate::fluid_scene::{self, Block, FluidScene};
 use crate::report::{Outputs, RunLog};
 use crate::settings::FluidSettings;
+use crate::study::Study;
 use crate::treatment::{Geometric, Treatment};
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
@@ -169,6 +170,9 @@ impl Case for EllipticalDrop {
     }
     fn report(run: &RunLog<Self>, out: &mut Outputs) -> Result<(), Failure> {
         report::report_run(run, out)
+    }
+    fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failure> {
+        report::validation(quick, study)
     }
 }
 

@@ -4,9 +4,11 @@
 //! of the published semi-axes) or the run's end if sooner.
 
 use super::{exact_axes, EllipticalDrop};
+use crate::case::{Case, Check};
 use crate::failure::Failure;
 use crate::plot::{self, FieldPlot};
 use crate::report::{Outputs, RunLog};
+use crate::study::Study;
 use sph_engine::prelude::*;
 use std::fmt::Write as _;
 
@@ -114,6 +116,55 @@ pub(super) fn report_run(run: &RunLog<EllipticalDrop>, out: &mut Outputs) -> Res
         println!("the run diverged: {why}");
     }
     drop_png(run, out)
+}
+
+/// `sph validate`: at 0.0076 s the semi-major axis (second moments) within 1 % of the ODE's and
+/// the area within 1 %; two particles never closer than 0.5 dx at a logged step; the run to
+/// 0.015 s without diverging. Quick: 25 across the radius (measured +0.3 %, -0.1 %, 0.56 dx);
+/// full: the built-in 40 (+0.04 %, -0.27 %, 0.545 dx).
+pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failure> {
+    let mut scene = crate::builtin::<EllipticalDrop>();
+    if quick {
+        scene.case.n = 25;
+    }
+    let run = study.run(&scene, "validate-elliptical-drop")?.log;
+    let rows = rows(&run);
+    let r = at(&rows, CHECK_TIME).ok_or_else(|| Failure::other("the drop logged no stats"))?;
+    let ran = run.diverged().is_none();
+    let closest = rows
+        .iter()
+        .map(|r| r.min_spacing_dx)
+        .fold(f64::INFINITY, f64::min);
+    let b_err = r.moments.1 / r.exact.1 - 1.0;
+    let area_err = r.area_ratio - 1.0;
+    let case = EllipticalDrop::NAME.to_string();
+    let n = run.params().n;
+    Ok(vec![
+        Check {
+            case: case.clone(),
+            figure: format!("semi-major axis at 0.0076 s, {n} across R, relative"),
+            reference: format!("the ODE: {:.4} m", r.exact.1),
+            value: b_err,
+            tolerance: "|value| <= 0.01".into(),
+            pass: b_err.abs() <= 0.01 && ran,
+        },
+        Check {
+            case: case.clone(),
+            figure: "area N dx^2 / (pi a b) - 1 at 0.0076 s".into(),
+            reference: "0 (incompressible)".into(),
+            value: area_err,
+            tolerance: "|value| <= 0.01".into(),
+            pass: area_err.abs() <= 0.01 && ran,
+        },
+        Check {
+            case,
+            figure: "closest two particles over the logged steps / dx".into(),
+            reference: "no clumping".into(),
+            value: closest,
+            tolerance: ">= 0.5".into(),
+            pass: closest >= 0.5 && ran,
+        },
+    ])
 }
 
 /// drop.png: the particles at the frames nearest 0, half the check time, the check time and

@@ -737,7 +737,7 @@ pub fn refuse_coincident(world: &World, periodicity: Periodicity, tol: f64) -> S
             return Err(SimError::config(
                 "walls",
                 format!(
-                    "two particles on one spot, ({:.6}, {:.6}) and ({:.6}, {:.6}): a wall listed twice, or walls that overlap",
+                    "two particles on one spot, ({:.6}, {:.6}) and ({:.6}, {:.6}): a wall listed twice, walls that overlap, or a wall's end on another wall of a different motion (lift a moving wall's foot half a spacing off the floor)",
                     xi.x, xi.y, x[j].x, x[j].y
                 ),
             ));

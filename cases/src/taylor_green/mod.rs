@@ -16,11 +16,12 @@ mod report;
 
 pub use report::decay_rate;
 
-use crate::case::{Case, Scene};
+use crate::case::{Case, Check, Scene};
 use crate::failure::Failure;
 use crate::fluid_scene::{self, Block, FluidScene, PeriodicAxes};
 use crate::report::{Outputs, RunLog};
 use crate::settings::FluidSettings;
+use crate::study::Study;
 use crate::treatment::{Geometric, Treatment};
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
@@ -157,5 +158,8 @@ impl Case for TaylorGreen {
     }
     fn report(run: &RunLog<Self>, out: &mut Outputs) -> Result<(), Failure> {
         report::report_run(run, out)
+    }
+    fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failure> {
+        report::validation(quick, study)
     }
 }

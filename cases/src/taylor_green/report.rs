@@ -3,9 +3,11 @@
 //! time, log scale), and the decay rates fitted over 0 < t <= 1 s (or the run, if shorter).
 
 use super::TaylorGreen;
+use crate::case::{Case, Check};
 use crate::failure::Failure;
 use crate::plot::{self, Axes, Series, SeriesStyle};
 use crate::report::{Outputs, RunLog};
+use crate::study::Study;
 use std::fmt::Write as _;
 
 /// The decay rates are fitted over this window, s (the 0 < t <= 1 s).
@@ -117,6 +119,33 @@ pub(super) fn report_run(run: &RunLog<TaylorGreen>, out: &mut Outputs) -> Result
     plot::line_chart(&out.path("taylor-green.png"), &axes, &series)
         .map_err(|e| Failure::other(format!("taylor-green.png: {e}")))?;
     Ok(())
+}
+
+/// `sph validate`: the kinetic energy's decay rate over 0 < t <= 1 s within 5 % of
+/// 16 pi^2 nu / L^2 (the bound at 50 x 50); quick: 40 x 40 to 1 s (measured +1.4 %),
+/// full: the built-in 50 x 50 to 2 s (+3.7 %).
+pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failure> {
+    let mut scene = crate::builtin::<TaylorGreen>();
+    if quick {
+        scene.case.n = 40;
+        scene.t_end = 1.0;
+    }
+    let run = study.run(&scene, "validate-taylor-green")?.log;
+    let exact = 2.0 * run.params().velocity_decay_rate();
+    let rate = decay_rate(&run.series("kinetic_energy"), FIT_END).unwrap_or(f64::NAN);
+    let err = rate / exact - 1.0;
+    Ok(vec![Check {
+        case: TaylorGreen::NAME.into(),
+        figure: format!(
+            "kinetic energy decay rate over 0 < t <= 1 s, {} x {}, relative",
+            run.params().n,
+            run.params().n
+        ),
+        reference: format!("16 pi^2 nu = {exact:.4} 1/s"),
+        value: err,
+        tolerance: "|value| <= 0.05".into(),
+        pass: err.abs() <= 0.05 && run.diverged().is_none(),
+    }])
 }
 
 #[cfg(test)]
