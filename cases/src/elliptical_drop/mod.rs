@@ -146,23 +146,14 @@ impl Case for EllipticalDrop {
     fn build(scene: &Scene<Self>) -> SimResult<Simulation> {
         let p = &scene.case;
         p.check().map_err(|(f, m)| SimError::config(&f, m))?;
-        let fs = p.scene();
-        let mut sim = fluid_scene::build(&fs, scene.dt, scene.stats_every)?;
-        let params = fs.fluid_params();
-        let dx = p.dx();
-        for (x, v, rho, m, _) in
-            sim.world
-                .query_mut::<(&Position, &mut Velocity, &mut Density, &mut Mass, &Fluid)>()
-        {
-            let (u, pressure) = p.initial(x.0);
-            v.0 = u;
-            rho.0 = params.density_for(pressure);
-            m.0 = rho.0 * dx * dx;
-        }
+        let mut sim =
+            fluid_scene::build_with_field(&p.scene(), scene.dt, scene.stats_every, |x| {
+                p.initial(x)
+            })?;
         sim.add_system(
             Stage::Diagnostics,
             DropStats {
-                dx,
+                dx: p.dx(),
                 every: scene.stats_every.max(1),
             },
         );

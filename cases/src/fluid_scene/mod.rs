@@ -712,6 +712,31 @@ pub fn build(p: &FluidScene, dt: f64, stats_every: u64) -> SimResult<Simulation>
     Ok(sim)
 }
 
+/// Build the scene with its fluid started from a field: `field(x)` gives the velocity and the
+/// pressure at each fluid particle's position (its density follows from the pressure by the
+/// equation of state, its mass from the density and dx^2): a vortex, a stretching drop, a flow
+/// with its pressure field.
+pub fn build_with_field(
+    p: &FluidScene,
+    dt: f64,
+    stats_every: u64,
+    field: impl Fn(DVec2) -> (DVec2, f64),
+) -> SimResult<Simulation> {
+    let mut sim = build(p, dt, stats_every)?;
+    let params = p.fluid_params();
+    let area = p.dx * p.dx;
+    for (x, v, rho, m, _) in sim
+        .world
+        .query_mut::<(&Position, &mut Velocity, &mut Density, &mut Mass, &Fluid)>()
+    {
+        let (u, pressure) = field(x.0);
+        v.0 = u;
+        rho.0 = params.density_for(pressure);
+        m.0 = rho.0 * area;
+    }
+    Ok(sim)
+}
+
 /// Refuses a scene with two particles on one spot (within `tol`, by the minimum image across
 /// periodic seams), fluid or wall, naming the position: the layouts never make one, but walls
 /// listed twice or overlapping walls of different motions would.

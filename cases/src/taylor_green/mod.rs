@@ -141,20 +141,7 @@ impl Case for TaylorGreen {
     fn build(scene: &Scene<Self>) -> SimResult<Simulation> {
         let p = &scene.case;
         p.check().map_err(|(f, m)| SimError::config(&f, m))?;
-        let fs = p.scene();
-        let mut sim = fluid_scene::build(&fs, scene.dt, scene.stats_every)?;
-        let params = fs.fluid_params();
-        let dx = p.dx();
-        for (x, v, rho, m, _) in
-            sim.world
-                .query_mut::<(&Position, &mut Velocity, &mut Density, &mut Mass, &Fluid)>()
-        {
-            let (u, pressure) = p.initial(x.0);
-            v.0 = u;
-            rho.0 = params.density_for(pressure);
-            m.0 = rho.0 * dx * dx;
-        }
-        Ok(sim)
+        fluid_scene::build_with_field(&p.scene(), scene.dt, scene.stats_every, |x| p.initial(x))
     }
     fn report(run: &RunLog<Self>, out: &mut Outputs) -> Result<(), Failure> {
         report::report_run(run, out)

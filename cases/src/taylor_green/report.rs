@@ -56,7 +56,7 @@ pub(super) fn report_run(run: &RunLog<TaylorGreen>, out: &mut Outputs) -> Result
     let peak_rate = decay_rate(&peak, t_end);
     let show = |name: &str, got: Option<f64>, exact: f64| match got {
         Some(r) => println!(
-            "{name} decay rate over 0 < t <= {t_end} s: {r:.4} 1/s, exact {exact:.4} ({:+.2} %)",
+            "{name} decay rate over 0 < t <= {t_end:.3} s: {r:.4} 1/s, exact {exact:.4} ({:+.2} %)",
             100.0 * (r / exact - 1.0)
         ),
         None => println!("{name} decay rate: too few logged steps to fit"),
