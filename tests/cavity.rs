@@ -272,3 +272,42 @@ fn the_vortex_finder_locates_a_prescribed_vortex() {
     );
     assert!((f.psi_min + 1.0).abs() < 0.02, "{}", f.psi_min);
 }
+
+/// The cavity takes dynamic walls too (DBC and mDBC): the side walls and floor as one row set,
+/// the lid as its own rows sliding at U (their particles carry U, placed in no corner: the side
+/// walls run on two spacings above it). Walls that cannot drag the fluid are refused by name,
+/// with the reason: reflection planes and repulsive walls are free-slip, a sliding lid would
+/// drive nothing. (Measured, not asserted: at 20 x 20 and Re = 100 with the cavity's settings
+/// both dynamic variants diverge, DBC at t = 0.096 s with the lid's corner particle at 2 rho0,
+/// mDBC at 0.029 s with a fluid particle through the lid's corner: see docs/validation/matrix.md.)
+#[test]
+fn the_cavity_takes_dynamic_walls_and_refuses_walls_that_cannot_drag() {
+    let mut p = cavity(20, 100.0, CavityBoundary::Dynamic);
+    let (l, u) = (p.side, p.lid_speed());
+    let mut sim = build(&p, 5e-5, 1).unwrap();
+    sim.start().unwrap();
+    sim.step().unwrap();
+    let (mut lid, mut sides) = (0, 0);
+    for (x, v, _) in sim
+        .world
+        .query::<(&Position, &Velocity, &DynamicBoundary)>()
+        .iter()
+    {
+        if x.0.y > l && x.0.x >= 0.0 && x.0.x <= l {
+            lid += 1;
+            assert_eq!(v.0, DVec2::new(u, 0.0), "lid particle at {:?}", x.0);
+        } else {
+            sides += 1;
+            assert_eq!(v.0, DVec2::ZERO, "wall particle at {:?}", x.0);
+        }
+    }
+    // Two rows of 20 and 21 on the lid; the side walls' and floor's rows below and beside.
+    assert_eq!(lid, 41);
+    assert!(sides > 4 * 20, "{sides}");
+    for t in ["geometric()", "repulsive()"] {
+        p.boundary = sph_engine::scene::parse_ron::<Treatment>("boundary", t).unwrap();
+        let (field, why) = p.check().unwrap_err();
+        assert_eq!(field, "boundary");
+        assert!(why.contains("drive nothing"), "{why}");
+    }
+}

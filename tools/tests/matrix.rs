@@ -16,8 +16,8 @@ fn temp_dir(tag: &str) -> PathBuf {
 
 const COLUMNS: &str = "case,treatment,dx,particles,steps,wall_s,particle_steps_per_s,metric,value,drift_dx,outcome,reason,leaks,stable_dt_ratio";
 
-/// Still water and the dam break take any treatment now (type II ghosts round the tank, or the
-/// others along its walls); the cavity refuses dynamic walls, and the row says why. The mirrored
+/// Still water, the dam break and the sloped tank take any treatment (type II ghosts round the
+/// tank, or the others along its walls). The mirrored
 /// ghosts' RMS pressure error at 20 x 20 after 1 s must stay under 2 % of rho g H (measured
 /// 0.03 %; the imposed ghosts of the paper, 1.2 %, would pass too: the bound is there to catch
 /// a broken figure, not to rank treatments); the dynamic walls' figure is only checked to be
@@ -32,7 +32,7 @@ fn a_reduced_matrix_writes_its_table_and_charts() {
         "--levels",
         "1",
         "--cases",
-        "still-water,dam-break,cavity",
+        "still-water,dam-break,sloped-tank",
         "--treatments",
         "dynamic,virtual_type_ii(mirrored)",
         "--out",
@@ -77,9 +77,12 @@ fn a_reduced_matrix_writes_its_table_and_charts() {
         mirrored < 0.02,
         "still water, mirrored ghosts: RMS {mirrored}"
     );
-    let r = find("cavity", "dynamic");
-    assert_eq!(r[10], "n/a");
-    assert!(r[11].contains("virtual_type_i"), "{r:?}");
+    // Type II ghosts are fixed: the sloped tank runs them (it has no moving wall).
+    let r = find("sloped-tank", "virtual_type_ii(mirrored)");
+    assert!(
+        ["ran", "leaked", "diverged"].contains(&r[10].as_str()),
+        "{r:?}"
+    );
     // Type II ghosts in the dam break: run, with a figure or where it failed.
     let r = find("dam-break", "virtual_type_ii(mirrored)");
     assert!(
@@ -91,6 +94,32 @@ fn a_reduced_matrix_writes_its_table_and_charts() {
     assert_eq!(r[10], "ran");
     // No geometric run to measure the front against: the front itself.
     assert_eq!(r[7], "front_0.4s_m");
+    // A treatment a case cannot build: a row with `n/a` and the case's reason, and nothing run.
+    let na = temp_dir("na");
+    let refused = sph()
+        .args([
+            "matrix",
+            "--quick",
+            "--levels",
+            "1",
+            "--cases",
+            "cavity",
+            "--treatments",
+            "geometric",
+            "--out",
+            na.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(refused.status.success());
+    let table = std::fs::read_to_string(na.join("matrix.csv")).unwrap();
+    let row = table.lines().nth(1).unwrap();
+    assert!(
+        row.starts_with("cavity,geometric,") && row.contains(",n/a,"),
+        "{row}"
+    );
+    assert!(row.contains("drive nothing"), "{row}");
+    let _ = std::fs::remove_dir_all(&na);
     for f in ["matrix.png", "stability.png"] {
         assert!(std::fs::metadata(out.join(f)).unwrap().len() > 1000, "{f}");
     }

@@ -33,6 +33,7 @@ pub use report::{pareto_png, ParetoPoint};
 
 use crate::case::{Case, Check, Scene};
 use crate::failure::Failure;
+use crate::fluid_scene::{add_walls, WallScene};
 use crate::report::{Outputs, RunLog};
 use crate::settings::{DensityModel, FluidContext, FluidSettings, Stiffness, TimeStep};
 use crate::study::Study;
@@ -42,7 +43,9 @@ use sph_engine::cell_grid::CellGrid;
 use sph_engine::log::{CloudField, LoggedStats, Results};
 use sph_engine::prelude::*;
 use sph_systems::boundary::lennard_jones::{LennardJones, LennardJonesPlugin};
+use sph_systems::boundary::motion::Motion;
 use sph_systems::boundary::no_slip_walls::WallExtrapolation;
+use sph_systems::boundary::walls::Segment;
 use sph_systems::fluid::{FluidParams, Integrator};
 use sph_systems::linalg::Inverse3;
 use sph_systems::{ContourSegment, NoSlipWallPlugin, VirtualTypeIPlugin};
@@ -56,6 +59,8 @@ pub enum CavityBoundary {
     LennardJones,
     /// Ghost layers outside the walls with extrapolated no-slip velocities (Adami et al. 2012).
     NoSlipGhosts,
+    /// Rows of dynamic boundary particles (DBC or mDBC), the lid's sliding at U.
+    Dynamic,
 }
 
 impl CavityBoundary {
@@ -67,12 +72,19 @@ impl CavityBoundary {
         match self {
             CavityBoundary::LennardJones => "lennard_jones",
             CavityBoundary::NoSlipGhosts => "no_slip_ghosts",
+            CavityBoundary::Dynamic => "dynamic",
         }
     }
 
     /// The treatment of a CSV name.
     pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|b| b.name() == name)
+        [
+            CavityBoundary::LennardJones,
+            CavityBoundary::NoSlipGhosts,
+            CavityBoundary::Dynamic,
+        ]
+        .into_iter()
+        .find(|b| b.name() == name)
     }
 
     /// In words, for legends.
@@ -80,6 +92,7 @@ impl CavityBoundary {
         match self {
             CavityBoundary::LennardJones => "Lennard-Jones walls (virtual type I)",
             CavityBoundary::NoSlipGhosts => "no-slip ghost layers (type II, Adami)",
+            CavityBoundary::Dynamic => "dynamic boundary particles, the lid sliding",
         }
     }
 
@@ -104,6 +117,7 @@ impl CavityBoundary {
                 }),
                 slip: Default::default(),
             }),
+            CavityBoundary::Dynamic => Treatment::Dynamic(treatment::Dynamic::default()),
         }
     }
 }
@@ -209,8 +223,8 @@ impl Cavity {
         if self.walls_checked().is_none() {
             return Err(self.boundary.refused(
                 "cavity",
-                "virtual_type_i(...) with Lennard-Jones repulsion, or virtual_type_ii(values: adami | mirrored)",
-                "its walls are the square's contour or ghost layers around it",
+                "virtual_type_i(...) with Lennard-Jones repulsion, virtual_type_ii(values: adami | mirrored) or dynamic(...)",
+                "reflection planes, repulsive walls and imposed or free-slip ghosts do not drag the fluid: a sliding lid would drive nothing",
             ));
         }
         self.boundary.check()?;
@@ -265,6 +279,7 @@ impl Cavity {
             {
                 Some(CavityBoundary::NoSlipGhosts)
             }
+            Treatment::Dynamic(_) => Some(CavityBoundary::Dynamic),
             _ => None,
         }
     }
@@ -272,7 +287,7 @@ impl Cavity {
     /// Which of the two treatments the scene uses.
     pub fn walls(&self) -> CavityBoundary {
         self.walls_checked()
-            .expect("checked: Lennard-Jones walls or no-slip ghosts")
+            .expect("checked: Lennard-Jones walls, no-slip ghosts or dynamic walls")
     }
 
     /// The treatment's Lennard-Jones repulsion, if it has one.
@@ -333,7 +348,7 @@ impl Cavity {
     /// the cost, and 45 % fewer steps than at 0.4 for figures as good at Re = 100).
     fn auto(&self) -> (Integrator, TimeStep) {
         match self.walls() {
-            CavityBoundary::LennardJones => (
+            CavityBoundary::LennardJones | CavityBoundary::Dynamic => (
                 Integrator::Symplectic,
                 TimeStep::Adaptive {
                     cfl: 0.4,
@@ -442,6 +457,9 @@ pub fn with_treatment(base: &Cavity, boundary: CavityBoundary) -> Cavity {
                 p.fluid.support_dx = 1.5 * factor;
             }
         }
+        CavityBoundary::Dynamic => {
+            p.fluid.density = DensityModel::Continuity;
+        }
     }
     p
 }
@@ -518,7 +536,28 @@ pub fn build(p: &Cavity, dt: f64, stats_every: u64) -> SimResult<Simulation> {
                 },
             })?;
         }
-        _ => unreachable!("checked: Lennard-Jones walls or no-slip ghosts"),
+        Treatment::Dynamic(_) => {
+            // The side walls run on 2 dx above the lid, so that their rows fill the top corners
+            // behind the lid's (walls of different motions are joined at no corner).
+            let top = l + 2.0 * dx;
+            let (c00, c10) = (lo, DVec2::new(l, 0.0));
+            let fixed = [
+                Segment::new(DVec2::new(0.0, top), c00),
+                Segment::new(c00, c10),
+                Segment::new(c10, DVec2::new(l, top)),
+            ];
+            let mut segments: Vec<(usize, Segment)> = fixed.into_iter().map(|s| (0, s)).collect();
+            segments.push((1, Segment::new(hi, DVec2::new(0.0, l))));
+            let motions = [Motion::Fixed, Motion::Slide { velocity: (u, 0.0) }];
+            let walls = WallScene {
+                dx,
+                fluid,
+                support_dx: p.fluid.support_dx,
+                push_scale: u * u,
+            };
+            add_walls(&mut sim, &p.boundary, &segments, &motions, &walls)?;
+        }
+        _ => unreachable!("checked: Lennard-Jones walls, no-slip ghosts or dynamic walls"),
     }
     // Renormalising a summation density would only smooth it: the filter goes with continuity
     // (the settings refuse it otherwise).
