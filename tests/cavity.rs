@@ -232,7 +232,7 @@ fn bad_settings_name_their_field() {
         ("stiffness", "mach(0.9)", "stiffness"),
         ("n", "2", "n"),
         ("density", "summation", "density"), // with the paper's single line of wall particles
-        ("boundary", "dynamic", "boundary"), // not a treatment the cavity builds
+        ("boundary", "geometric", "boundary"), // free slip: a sliding lid would drive nothing
     ] {
         let e = sph_cases::load::<Cavity>("cavity", &[(key.into(), value.into())]).unwrap_err();
         assert!(e.to_string().contains(field), "{key}={value}: {e}");

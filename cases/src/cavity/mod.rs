@@ -168,7 +168,7 @@ impl Case for Cavity {
     const NAME: &'static str = "cavity";
     const TAG: &'static str = "cavity";
     const ABOUT: &'static str =
-        "shear-driven cavity, Lennard-Jones or no-slip ghost walls (paper 4.3); vs Ghia et al. 1982";
+        "shear-driven cavity, Lennard-Jones, no-slip ghost or dynamic walls (paper 4.3); vs Ghia et al. 1982";
 
     fn default_scene() -> Option<&'static str> {
         Some(include_str!("../../cavity.ron"))
@@ -221,10 +221,15 @@ impl Cavity {
             return bad("fluid.nu", "must be positive: Re = U L / nu".into());
         }
         if self.walls_checked().is_none() {
-            return Err(self.boundary.refused(
-                "cavity",
-                "virtual_type_i(...) with Lennard-Jones repulsion, virtual_type_ii(values: adami | mirrored) or dynamic(...)",
-                "reflection planes, repulsive walls and imposed or free-slip ghosts do not drag the fluid: a sliding lid would drive nothing",
+            return Err((
+                "boundary".into(),
+                format!(
+                    "`{}` cannot serve the cavity: reflection planes, repulsive walls and imposed or \
+                     free-slip ghosts do not drag the fluid, so a sliding lid would drive nothing; \
+                     it takes virtual_type_i(...) with Lennard-Jones repulsion, \
+                     virtual_type_ii(values: adami | mirrored) or dynamic(...)",
+                    self.boundary.name()
+                ),
             ));
         }
         self.boundary.check()?;
