@@ -13,6 +13,7 @@ pub mod beach_wave;
 pub mod case;
 pub mod cavity;
 pub mod csv_table;
+pub mod cylinder;
 pub mod dam_break;
 pub mod elliptical_drop;
 pub mod failure;

@@ -67,6 +67,15 @@ pub fn martin_moyce_z_for(n2: f64, t: f64) -> Option<f64> {
     })
 }
 
+pub const DFG_CYLINDER_2D1: &str = include_str!("../reference/dfg_cylinder_2d1.csv");
+
+/// The DFG benchmark 2D-1's bounds (lower, upper) of `quantity` (`c_d`, `c_l`, `l_a`, `dp`).
+pub fn dfg_2d1(quantity: &str) -> Option<(f64, f64)> {
+    rows(DFG_CYLINDER_2D1)
+        .find(|r| r.first() == Some(&quantity))
+        .and_then(|r| Some((r.get(1)?.parse().ok()?, r.get(2)?.parse().ok()?)))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

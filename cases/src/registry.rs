@@ -156,6 +156,7 @@ impl Registry {
         r.register::<crate::beach_wave::BeachWave>();
         r.register::<crate::taylor_green::TaylorGreen>();
         r.register::<crate::elliptical_drop::EllipticalDrop>();
+        r.register::<crate::cylinder::Cylinder>();
         r.register::<crate::fluid_scene::FluidScene>();
         r
     }

@@ -117,6 +117,14 @@ impl Schedule {
         self.times.insert(at, std::time::Duration::ZERO);
     }
 
+    /// Adds a system before the systems already in its stage: one that changes the set of
+    /// particles (an inlet creating them) runs before the neighbour search sees them.
+    pub fn add_first(&mut self, stage: Stage, system: Box<dyn System>) {
+        let at = self.systems.partition_point(|(s, _)| *s < stage);
+        self.systems.insert(at, (stage, system));
+        self.times.insert(at, std::time::Duration::ZERO);
+    }
+
     /// (stage, name) of every system, in run order.
     pub fn list(&self) -> Vec<(Stage, String)> {
         self.systems

@@ -60,6 +60,11 @@ pub struct ParticleIds {
 }
 
 impl ParticleIds {
+    /// A counter whose next id is `next` (a resumed run's, as its log recorded it).
+    pub fn starting_at(next: u64) -> Self {
+        ParticleIds { next }
+    }
+
     /// A new id, never given before in this run.
     pub fn allocate(&mut self) -> ParticleId {
         let id = ParticleId(self.next);
@@ -196,12 +201,22 @@ impl Simulation {
     /// Adds a system to a stage (after the systems already in it) and records its
     /// requirements (checked at the start).
     pub fn add_system(&mut self, stage: Stage, system: impl System + 'static) {
+        self.declare_system(&system);
+        self.schedule.add(stage, system);
+    }
+
+    /// As [`Simulation::add_system`], but before the systems already in the stage.
+    pub fn add_system_first(&mut self, stage: Stage, system: impl System + 'static) {
+        self.declare_system(&system);
+        self.schedule.add_first(stage, Box::new(system));
+    }
+
+    fn declare_system(&mut self, system: &dyn System) {
         let who = match self.building.last() {
             Some(plugin) => format!("system `{}` (of plugin `{plugin}`)", system.name()),
             None => format!("system `{}`", system.name()),
         };
         self.declare(who, system.requires());
-        self.schedule.add(stage, system);
     }
 
     pub fn registry(&self) -> &ComponentRegistry {

@@ -18,6 +18,7 @@ pub mod heat;
 pub mod images;
 pub mod linalg;
 pub mod neighbours;
+pub mod open_boundary;
 pub mod pair_sum;
 pub mod probes;
 pub mod shepard;

@@ -51,6 +51,10 @@ pub fn resume(args: ResumeArgs) -> Result<(), Failure> {
     let mut sim = build(&scene)?;
     let (world, clock) = log.load_world(sim.registry(), k)?;
     sim.restore(world, clock);
+    // The id counter, where particles created and then removed left it past the largest id.
+    if let Some(next) = log.next_id(k)? {
+        sim.resources.insert(ParticleIds::starting_at(next));
+    }
     // What systems derived from the steps before (their logged stats) for their own histories.
     sim.resources
         .insert(LoggedStats::before(log.stats(), clock.step));

@@ -167,6 +167,7 @@ impl BeachWave {
                 .collect(),
             periodic: Default::default(),
             probes: Vec::new(),
+            open: Vec::new(),
         }
     }
 

@@ -103,6 +103,7 @@ impl EllipticalDrop {
             gauges: Vec::new(),
             periodic: Default::default(),
             probes: Vec::new(),
+            open: Vec::new(),
         }
     }
 

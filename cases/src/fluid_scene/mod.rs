@@ -30,6 +30,7 @@ use sph_systems::boundary::virtual_type_i::{ContourSegment, VirtualTypeIPlugin};
 use sph_systems::boundary::virtual_type_ii::GhostValues;
 use sph_systems::boundary::walls::{Segment, Walls};
 use sph_systems::fluid::{FluidParams, Integrator};
+use sph_systems::open_boundary::{OpenBoundary, OpenBoundaryPlugin, OpenKind};
 use sph_systems::probes::Probes;
 use sph_systems::wall_force::{ForceWall, WallForces};
 
@@ -139,6 +140,40 @@ pub struct FluidScene {
     /// stats step as `probe_<i>_p`, `probe_<i>_u`, `probe_<i>_v` ([`sph_systems::probes`]).
     #[serde(default)]
     pub probes: Vec<(f64, f64)>,
+    /// Open boundaries (none when absent): inlets and outlets whose buffers of particles let
+    /// the fluid in and out ([`sph_systems::open_boundary`]); their mass fluxes are logged as
+    /// `open_<i>_mass_flux`.
+    #[serde(default)]
+    pub open: Vec<Open>,
+}
+
+/// An open boundary of a fluid scene: the line `from` -> `to` with the fluid on its left (as
+/// walls), an inlet or an outlet, its buffer `layers` rows deep beyond the line (None: the
+/// kernel's support and one row more). The walls beside it should run on past the line over the
+/// buffer, so that the buffer's particles have walls too.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Open {
+    pub from: (f64, f64),
+    pub to: (f64, f64),
+    /// `inflow(profile: uniform(U) | parabolic(U_max), ramp: s)` or `outflow(pressure: Some(p))`
+    /// (`None`: the fluid's pressure).
+    pub kind: OpenKind,
+    #[serde(default)]
+    pub layers: Option<usize>,
+}
+
+impl Open {
+    /// The boundary for a kernel whose support is `support_dx` spacings.
+    pub fn boundary(&self, support_dx: f64) -> OpenBoundary {
+        OpenBoundary {
+            line: Segment::new(v2(self.from), v2(self.to)),
+            kind: self.kind,
+            layers: self
+                .layers
+                .unwrap_or_else(|| (support_dx - 1e-9).ceil() as usize + 1),
+        }
+    }
 }
 
 /// The periodic directions of a scene, each as its range (start, end).
@@ -393,6 +428,31 @@ impl FluidScene {
         for (i, x) in self.probes.iter().enumerate() {
             if !v2(*x).is_finite() {
                 return Err((format!("probes[{i}]"), "must be finite".into()));
+            }
+        }
+        for (i, o) in self.open.iter().enumerate() {
+            let b = o.boundary(self.fluid.support_dx);
+            if !(v2(o.from).is_finite() && v2(o.to).is_finite()) || b.line.length() < self.dx {
+                return Err((
+                    format!("open[{i}].to"),
+                    format!(
+                        "the line {:?} -> {:?} must be finite and at least a spacing ({} m) long",
+                        o.from, o.to, self.dx
+                    ),
+                ));
+            }
+            if let Some((_, x)) = self
+                .particles()
+                .into_iter()
+                .find(|&(_, x)| b.line.side(x) < 0.0 && (0.0..=1.0).contains(&b.line.along(x)))
+            {
+                return Err((
+                    format!("open[{i}]"),
+                    format!(
+                        "a fluid particle at ({:.6}, {:.6}) lies beyond the open boundary's line (the fluid keeps to its left, as with walls)",
+                        x.x, x.y
+                    ),
+                ));
             }
         }
         self.check_overlaps()?;
@@ -663,6 +723,18 @@ pub fn build(p: &FluidScene, dt: f64, stats_every: u64) -> SimResult<Simulation>
     refuse_coincident(&sim.world, p.periodic.periodicity(), 1e-6 * dx)?;
     p.fluid.add_to(&mut sim, &plugin, &ctx)?;
     let every = stats_every.max(1);
+    if !p.open.is_empty() {
+        // After the fluid: its integrator decides what the buffers' particles carry.
+        sim.add_plugin(&OpenBoundaryPlugin {
+            boundaries: p
+                .open
+                .iter()
+                .map(|o| o.boundary(p.fluid.support_dx))
+                .collect(),
+            dx,
+            every,
+        })?;
+    }
     if !p.probes.is_empty() {
         sim.add_system(
             Stage::Diagnostics,

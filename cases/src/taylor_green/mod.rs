@@ -89,6 +89,7 @@ impl TaylorGreen {
                 y: Some((0.0, l)),
             },
             probes: Vec::new(),
+            open: Vec::new(),
         }
     }
 

@@ -38,7 +38,7 @@ pub use reader::{ChannelInfo, FrameInfo, LogReader};
 pub use recorder::{Recorder, RecorderOptions};
 pub use run_record::{FrameRequest, Results, RunRecord, RUN_SCHEMA, RUN_TOPIC};
 pub use schema::{
-    decode_frame, decode_raw_frame, encode_frame, FrameMessage, RawFrame, RawGroup, FRAME_SCHEMA,
-    FRAME_TOPIC, STATS_SCHEMA, STATS_TOPIC,
+    decode_frame, decode_next_id, decode_raw_frame, encode_frame, FrameMessage, RawFrame, RawGroup,
+    FRAME_SCHEMA, FRAME_TOPIC, STATS_SCHEMA, STATS_TOPIC,
 };
 pub use walls::{WallLine, WallOutline, WallsMessage, WALLS_SCHEMA, WALLS_TOPIC};

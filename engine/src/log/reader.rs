@@ -297,14 +297,27 @@ impl LogReader {
 
     /// Frame `k` as a snapshot and its clock.
     pub fn frame(&self, registry: &ComponentRegistry, k: usize) -> SimResult<(Snapshot, Clock)> {
-        let bytes = self.frame_bytes(k).ok_or_else(|| SimError::Log {
+        decode_frame(registry, self.frame_or_err(k)?).map_err(|m| self.frame_err(k, m))
+    }
+
+    fn frame_or_err(&self, k: usize) -> SimResult<&[u8]> {
+        self.frame_bytes(k).ok_or_else(|| SimError::Log {
             path: self.path.clone(),
             message: format!("no frame {k}: the log has {} frames", self.frames.len()),
-        })?;
-        decode_frame(registry, bytes).map_err(|m| SimError::Log {
+        })
+    }
+
+    fn frame_err(&self, k: usize, m: String) -> SimError {
+        SimError::Log {
             path: self.path.clone(),
             message: format!("frame {k}: {m}"),
-        })
+        }
+    }
+
+    /// The id counter of frame `k` (see [`FrameMessage`](super::FrameMessage)): Some where
+    /// the frame records one, to be restored with the world.
+    pub fn next_id(&self, k: usize) -> SimResult<Option<u64>> {
+        super::decode_next_id(self.frame_or_err(k)?).map_err(|m| self.frame_err(k, m))
     }
 
     /// Load frame `k` into a new world.

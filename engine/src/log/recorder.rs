@@ -12,11 +12,12 @@ use super::run_record::{FrameRequest, Results, RunRecord, RUN_SCHEMA, RUN_TOPIC}
 use super::schema::*;
 use super::walls::{WallOutline, WallsMessage, WALLS_SCHEMA, WALLS_TOPIC};
 use super::LOG_FORMAT;
+use crate::components::ParticleId;
 use crate::error::{SimError, SimResult};
 use crate::registry::ComponentRegistry;
 use crate::resources::Resources;
 use crate::schedule::System;
-use crate::simulation::{Clock, Stats};
+use crate::simulation::{Clock, ParticleIds, Stats};
 use hecs::World;
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -209,7 +210,7 @@ impl Recorder {
         }
         let registry = res.expect::<ComponentRegistry>();
         let snap = registry.snapshot(world);
-        let bytes = encode_frame(registry, &snap, &clock);
+        let bytes = encode_frame(registry, &snap, &clock, next_id(world, res));
         self.write(self.frame_channel, &clock, &bytes)?;
         if let (Some(ch), Some(field)) = (self.cloud_channel, self.opts.point_cloud) {
             let cloud = point_cloud(world, field, clock.time);
@@ -281,6 +282,13 @@ impl Recorder {
         let bytes = serde_json::to_vec(&record).expect("the run record serialises");
         self.write(self.run_channel, &clock, &bytes)
     }
+}
+
+/// The next particle id, where the world's largest id does not tell it (see [`FrameMessage`]).
+fn next_id(world: &World, res: &Resources) -> Option<u64> {
+    let next = res.get::<ParticleIds>()?.peek();
+    let largest = world.query::<&ParticleId>().iter().map(|i| i.0 + 1).max();
+    (next > largest.unwrap_or(0)).then_some(next)
 }
 
 /// `run.mcap` -> `run.mcap.part`.

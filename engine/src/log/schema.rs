@@ -60,6 +60,10 @@ pub struct FrameMessage {
     pub particles: usize,
     pub fields: BTreeMap<String, Vec<String>>,
     pub groups: Vec<GroupMessage>,
+    /// The id the next particle created will take, where it is not one past the largest id in
+    /// the frame (an outlet removed the newest particles); absent otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub next_id: Option<u64>,
 }
 
 fn encode_f64s(values: &[f64]) -> String {
@@ -86,8 +90,13 @@ fn decode_f64s(text: &str) -> Result<Vec<f64>, String> {
         .collect())
 }
 
-/// The JSON bytes of a frame message for `snap` at `clock`.
-pub fn encode_frame(registry: &ComponentRegistry, snap: &Snapshot, clock: &Clock) -> Vec<u8> {
+/// The JSON bytes of a frame message for `snap` at `clock` (`next_id`: see [`FrameMessage`]).
+pub fn encode_frame(
+    registry: &ComponentRegistry,
+    snap: &Snapshot,
+    clock: &Clock,
+    next_id: Option<u64>,
+) -> Vec<u8> {
     let mut fields = BTreeMap::new();
     let mut groups = Vec::with_capacity(snap.groups.len());
     for g in &snap.groups {
@@ -119,6 +128,7 @@ pub fn encode_frame(registry: &ComponentRegistry, snap: &Snapshot, clock: &Clock
         particles: snap.particle_count(),
         fields,
         groups,
+        next_id,
     };
     serde_json::to_vec(&msg).expect("frame messages serialise")
 }
@@ -139,6 +149,17 @@ pub struct RawGroup {
     pub components: Vec<String>,
     pub count: usize,
     pub columns: BTreeMap<String, Vec<f64>>,
+}
+
+/// The `next_id` of a frame message (None where the frame has none: one past its largest id).
+pub fn decode_next_id(bytes: &[u8]) -> Result<Option<u64>, String> {
+    #[derive(Deserialize)]
+    struct Head {
+        #[serde(default)]
+        next_id: Option<u64>,
+    }
+    let head: Head = serde_json::from_slice(bytes).map_err(|e| format!("frame message: {e}"))?;
+    Ok(head.next_id)
 }
 
 /// Parse a frame message into its values, without a registry.

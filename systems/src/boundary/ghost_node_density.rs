@@ -72,7 +72,7 @@ impl System for GhostNodeDensity {
         let t = clock.time + clock.dt * i as f64 / n as f64;
         let motions = res.get::<Motions>().map(|m| m.0.as_slice()).unwrap_or(&[]);
         let frame = &ns.frame;
-        let fluid = frame.mask::<Fluid>(world);
+        let fluid = crate::open_boundary::fluid_values(frame, world);
         let mass = frame.gather(world, Mass(0.0));
         let mut rho = frame.gather(world, Density(rho0));
         let node = frame.gather(world, GhostNode(DVec2::NAN));

@@ -206,7 +206,7 @@ impl System for GhostValues {
         let f = *res.expect::<FluidParams>();
         let pb = res.get::<BackgroundPressure>().map_or(0.0, |b| b.0);
         let frame = &ns.frame;
-        let fluid = frame.mask::<Fluid>(world);
+        let fluid = crate::open_boundary::fluid_values(frame, world);
         let wall_v = frame.gather(world, WallVelocity(DVec2::NAN));
         let is_ghost = frame.mask::<WallVelocity>(world);
         let mut v = frame.gather(world, Velocity(DVec2::ZERO));

@@ -9,6 +9,7 @@
 //!   velocity is reversed (no slip); across a free surface the pressure is reversed (P = 0 at the
 //!   surface) and the velocity kept.
 
+use crate::background_pressure::BackgroundPressure;
 use crate::boundary::ghost_lattice::GhostLattice;
 use crate::boundary::mls::mls_weights;
 use crate::fluid::{FluidParams, PressureModel};
@@ -257,7 +258,7 @@ fn build_images(world: &World, ns: &NeighbourState, kernel: &Kernel) -> GhostIma
     let is_ghost = frame.mask::<GhostMirror>(world);
     let has_normal = frame.mask::<GhostNormal>(world);
     let normals = frame.gather(world, GhostNormal(DVec2::ZERO));
-    let fluid = frame.mask::<Fluid>(world);
+    let fluid = crate::open_boundary::fluid_values(frame, world);
     let mass = frame.gather(world, Mass(0.0));
     let rho = frame.gather(world, Density(1.0));
     let mut ghosts = Vec::new();
@@ -319,16 +320,20 @@ impl System for MirrorGhosts {
             // The fluid's pressure from its density, as the equation of state gives it: the
             // ghosts do not depend on whether that system has run yet in this pass.
             let mut rho = frame.gather(world, Density(f.rho0));
-            let mut p: Vec<Pressure> = (0..frame.len())
-                .map(|i| Pressure(f.pressure_of(rho[i].0, frame.positions[i].y)))
+            let fit_p: Vec<f64> = (0..frame.len())
+                .map(|i| f.pressure_of(rho[i].0, frame.positions[i].y))
                 .collect();
+            // Only the ghosts are written: the others keep what their own systems set (an
+            // open boundary's buffer, its background pressure included).
+            let mut p = frame.gather(world, Pressure(0.0));
+            let background = res.get::<BackgroundPressure>().map_or(0.0, |b| b.0);
             for (g, rule, _, range) in &img.ghosts {
                 let terms = &img.terms[range.clone()];
                 let (pi, ri) = if terms.is_empty() {
                     (0.0, f.rho0)
                 } else {
                     terms.iter().fold((0.0, 0.0), |(sp, sr), &(j, w, _)| {
-                        (sp + w * p[j].0, sr + w * rho[j].0)
+                        (sp + w * fit_p[j], sr + w * rho[j].0)
                     })
                 };
                 let hydro = if f.pressure == PressureModel::Absolute {
@@ -338,7 +343,7 @@ impl System for MirrorGhosts {
                 };
                 let pg = rule.pressure_sign * pi
                     + hydro * ri * f.gravity.dot(frame.positions[*g] - rule.image);
-                p[*g] = Pressure(pg);
+                p[*g] = Pressure(pg + background);
                 rho[*g] = Density(match f.pressure {
                     PressureModel::Absolute => f.density_for(pg),
                     PressureModel::Modified => ri,
