@@ -432,15 +432,11 @@ impl FluidScene {
         }
         for (i, o) in self.open.iter().enumerate() {
             let b = o.boundary(self.fluid.support_dx);
-            if !(v2(o.from).is_finite() && v2(o.to).is_finite()) || b.line.length() < self.dx {
-                return Err((
-                    format!("open[{i}].to"),
-                    format!(
-                        "the line {:?} -> {:?} must be finite and at least a spacing ({} m) long",
-                        o.from, o.to, self.dx
-                    ),
-                ));
+            if !(v2(o.from).is_finite() && v2(o.to).is_finite()) {
+                return Err((format!("open[{i}].to"), "must be finite".into()));
             }
+            b.check(self.dx)
+                .map_err(|(f, m)| (format!("open[{i}].{f}"), m))?;
             if let Some((_, x)) = self
                 .particles()
                 .into_iter()

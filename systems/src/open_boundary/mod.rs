@@ -247,51 +247,48 @@ pub struct OpenBoundaryPlugin {
 impl OpenBoundaryPlugin {
     fn validate(&self) -> SimResult<()> {
         for (i, b) in self.boundaries.iter().enumerate() {
-            let field = |f: &str| format!("open[{i}].{f}");
-            if !(b.line.length() >= self.dx) {
-                return Err(SimError::config(
-                    field("line"),
-                    format!("must be at least a spacing ({} m) long", self.dx),
-                ));
-            }
-            if b.layers == 0 {
-                return Err(SimError::config(field("layers"), "must be at least 1"));
-            }
-            let check_flow = |what: &str, profile: Profile, ramp: f64| {
-                let u = match profile {
-                    Profile::Uniform(u) | Profile::Parabolic(u) => u,
-                };
-                if !(u.is_finite() && u >= 0.0) {
-                    return Err(SimError::config(
-                        field(what),
-                        format!("the speed must be >= 0 (through the line, out of the buffer at an inlet, into it at an outlet), got {u}"),
-                    ));
-                }
-                if !(ramp.is_finite() && ramp >= 0.0) {
-                    return Err(SimError::config(
-                        field("ramp"),
-                        format!("must be >= 0 s, got {ramp}"),
-                    ));
-                }
-                Ok(())
-            };
-            match b.kind {
-                OpenKind::Inflow { profile, ramp } => check_flow("profile", profile, ramp)?,
-                OpenKind::Outflow {
-                    pressure,
-                    velocity,
-                    ramp,
-                } => {
-                    if pressure.is_some_and(|p| !p.is_finite()) {
-                        return Err(SimError::config(field("pressure"), "must be finite"));
-                    }
-                    if let Some(v) = velocity {
-                        check_flow("velocity", v, ramp)?;
-                    }
-                }
-            }
+            b.check(self.dx)
+                .map_err(|(f, m)| SimError::config(format!("open[{i}].{f}"), m))?;
         }
         Ok(())
+    }
+}
+
+impl OpenBoundary {
+    /// Checks the boundary for a spacing dx: the field at fault (`layers`, `ramp`, ...) and why.
+    pub fn check(&self, dx: f64) -> Result<(), (&'static str, String)> {
+        if !(self.line.length() >= dx) {
+            return Err((
+                "to",
+                format!("the line must be at least a spacing ({dx} m) long"),
+            ));
+        }
+        if self.layers == 0 {
+            return Err(("layers", "must be at least 1".into()));
+        }
+        let flow = |what: &'static str, profile: Profile, ramp: f64| {
+            let (Profile::Uniform(u) | Profile::Parabolic(u)) = profile;
+            if !(u.is_finite() && u >= 0.0) {
+                return Err((what, format!("the speed must be >= 0 (through the line, out of the buffer at an inlet, into it at an outlet), got {u}")));
+            }
+            if !(ramp.is_finite() && ramp >= 0.0) {
+                return Err(("ramp", format!("must be >= 0 s, got {ramp}")));
+            }
+            Ok(())
+        };
+        match self.kind {
+            OpenKind::Inflow { profile, ramp } => flow("kind.profile", profile, ramp),
+            OpenKind::Outflow {
+                pressure,
+                velocity,
+                ramp,
+            } => {
+                if pressure.is_some_and(|p| !p.is_finite()) {
+                    return Err(("kind.pressure", "must be finite".into()));
+                }
+                velocity.map_or(Ok(()), |v| flow("kind.velocity", v, ramp))
+            }
+        }
     }
 }
 
