@@ -16,10 +16,6 @@ use sph_engine::prelude::*;
 /// d = x - x_j and no weight; the weights functions turn that into (j, w_j, x_j - x).
 pub(crate) type Term = (usize, f64, DVec2);
 
-/// The least det(M) / (M00 M11 M22) for which a fit is interpolated: below it the fluid
-/// particles are too few or all on a line.
-const INTERPOLATION_MIN_DET: f64 = 1e-8;
-
 /// The least det(M) / (M00 M11 M22) for which a fit is extrapolated. The ratio is 1 for a full
 /// support, 0.7 / 0.49 at a node half a spacing inside a flat / right-angled fluid edge, 0.23
 /// at a node on a free surface and 0.03 half a spacing above it (cubic spline, h = 1.3 dx, a
@@ -30,8 +26,10 @@ const EXTRAPOLATION_MIN_DET: f64 = 0.1;
 
 /// Appends to `terms` the weights (fluid frame index j, w_j, x_j - x) with which first-order
 /// moving least squares interpolates the fluid at the point `x`: f(x) = sum_j w_j f_j, exact
-/// for linear fields. Where the moment matrix is singular (too few fluid particles, all on a
-/// line) the weights are Shepard's; with no fluid particle near, none are appended.
+/// for linear fields. Where the fit is poorly conditioned ([`EXTRAPOLATION_MIN_DET`]: a mirror
+/// image beyond a free surface, where a linear fit from one side gave ghosts at a sloping
+/// wall's contact line velocities of 1,000 m/s) the weights are Shepard's; with no fluid
+/// particle near, none are appended.
 pub(crate) fn mls_weights(
     ns: &NeighbourState,
     kernel: &Kernel,
@@ -44,7 +42,7 @@ pub(crate) fn mls_weights(
     let terms = &mut terms[start..];
     kernel_terms(kernel, (mass, rho), terms);
     fit_weights(terms, |m| {
-        Inverse3::new(m, INTERPOLATION_MIN_DET).map(|inv| inv.first_row())
+        Inverse3::new(m, EXTRAPOLATION_MIN_DET).map(|inv| inv.first_row())
     });
 }
 
