@@ -9,7 +9,7 @@
 //! Ghia et al. over U; the dam break, the front at 0.4 s less the finest geometric run's.
 
 use crate::case::{Case, Scene};
-use crate::cavity::Cavity;
+use crate::cavity::{with_treatment, Cavity};
 use crate::dam_break::DamBreak;
 use crate::failure::Failure;
 use crate::fluid_scene::FluidScene;
@@ -168,6 +168,13 @@ fn build(case: &str, t: &Treatment, level: f64, t_end: f64) -> Result<Built, Fai
             let mut s = crate::builtin::<Cavity>();
             s.case.n = level as usize;
             s.case.boundary = t.clone();
+            // Each kind of wall with the fluid settings the cavity runs it with (the sweep's
+            // and the tests'): no-slip ghosts need summation density and h = 1.5 dx, under
+            // the paper's continuity density they diverge within 150 steps at 20 x 20.
+            if let Some(kind) = s.case.walls_checked() {
+                let builtin = crate::builtin::<Cavity>().case;
+                s.case.fluid = with_treatment(&builtin, kind).fluid;
+            }
             let dx = s.case.side / s.case.n as f64;
             boxed(s, t_end, dx)
         }

@@ -273,7 +273,7 @@ impl Cavity {
         Ok(())
     }
 
-    fn walls_checked(&self) -> Option<CavityBoundary> {
+    pub(crate) fn walls_checked(&self) -> Option<CavityBoundary> {
         match &self.boundary {
             Treatment::VirtualTypeI(t) if t.lennard_jones.is_some() => {
                 Some(CavityBoundary::LennardJones)
