@@ -124,17 +124,26 @@ fn the_flap_makes_the_incident_wave_of_linear_theory() {
     );
 }
 
-/// The flap is a moving wall: a treatment whose walls cannot move is refused by name.
+/// The flap is a moving wall under any treatment: with mirrored ghosts its ghosts follow the
+/// flap's motion (and the bed's do not).
 #[test]
-fn a_treatment_whose_walls_cannot_move_is_refused() {
+fn the_flap_moves_under_mirrored_ghosts() {
+    use sph_engine::prelude::*;
+    use sph_systems::boundary::motion::PrescribedMotion;
     let sets = [(
         "boundary".to_string(),
         "virtual_type_ii(values: mirrored)".to_string(),
     )];
-    let err = sph_cases::load::<BeachWave>("beach-wave", &sets).unwrap_err();
-    let message = err.to_string();
+    let scene = sph_cases::load::<BeachWave>("beach-wave", &sets).unwrap();
+    let sim = BeachWave::build(&scene).unwrap();
+    let moving = sim
+        .world
+        .query::<(&VirtualTypeII, &PrescribedMotion)>()
+        .iter()
+        .count();
+    let ghosts = sim.world.query::<&VirtualTypeII>().iter().count();
     assert!(
-        message.contains("boundary") && message.contains("walls are fixed"),
-        "{message}"
+        moving > 0 && moving < ghosts,
+        "{moving} of {ghosts} ghosts move"
     );
 }

@@ -175,19 +175,12 @@ fn bad_motions_and_gauges_are_refused() {
     let mut p = base.clone();
     p.gauges[1].x = 7.0;
     assert_eq!(refused(&p).0, "gauges[1].x");
-    // Type II ghost layers do not move: the moving wall is refused, naming it, the treatment
-    // and those that move; a variant the free-form walls cannot build is refused by its field.
-    let mut p = base.clone();
-    p.boundary = Treatment::VirtualTypeII(Default::default());
-    let (field, msg) = refused(&p);
-    assert_eq!(field, "walls[0].motion");
-    assert!(
-        msg.contains("`virtual_type_ii` walls are fixed") && msg.contains("`geometric`"),
-        "{msg}"
-    );
+    // Every treatment's walls move; a variant the free-form walls cannot build is refused by
+    // its field.
     for moving in [
         Treatment::Geometric(Default::default()),
         Treatment::Repulsive(Default::default()),
+        Treatment::VirtualTypeII(Default::default()),
     ] {
         let mut p = base.clone();
         p.boundary = moving;

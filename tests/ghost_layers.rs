@@ -112,6 +112,7 @@ fn build(walls: &Walls) -> Simulation {
                 values: GhostValues::Mirrored,
                 slip: *slip,
                 fluid: plugin.params,
+                motion: Default::default(),
             })
             .unwrap(),
         Walls::Rectangle => sim

@@ -109,7 +109,8 @@ fn a_dam_break_resumed_from_a_frame_continues_bit_for_bit() {
 
 /// The same with a moving wall (the piston-wavemaker example at dx = 2 cm): a restored run puts
 /// the piston where its motion has it at the logged time, from the logged rest positions (and,
-/// with ghost-node walls, the piston's ghost nodes from their logged rest positions).
+/// with ghost-node walls, the piston's ghost nodes from their logged rest positions; with
+/// mirrored ghosts, their images).
 #[test]
 fn a_wavemaker_resumed_from_a_frame_continues_bit_for_bit() {
     use sph_cases::fluid_scene::build;
@@ -133,6 +134,18 @@ fn a_wavemaker_resumed_from_a_frame_continues_bit_for_bit() {
     }
     resumes_bit_for_bit(
         "wavemaker-ghost-nodes",
+        || build(&p, scene.dt, 50).unwrap(),
+        50,
+        1500,
+        500,
+    );
+    // With mirrored ghosts, whose images move with the piston.
+    p.boundary = sph_cases::matrix::treatments()
+        .into_iter()
+        .find(|t| t.label() == "virtual_type_ii(mirrored)")
+        .expect("the matrix has mirrored ghosts");
+    resumes_bit_for_bit(
+        "wavemaker-mirrored-ghosts",
         || build(&p, scene.dt, 50).unwrap(),
         50,
         1500,

@@ -180,20 +180,6 @@ impl Default for Geometric {
 }
 
 impl Treatment {
-    /// The treatments whose walls can move, for messages.
-    pub const MOVING: &'static str = "`dynamic`, `virtual_type_i`, `repulsive` or `geometric`";
-
-    /// Whether this treatment's walls can move (a piston, a flap, a sliding lid).
-    pub fn moves(&self) -> bool {
-        matches!(
-            self,
-            Treatment::Dynamic(_)
-                | Treatment::VirtualTypeI(_)
-                | Treatment::Repulsive(_)
-                | Treatment::Geometric(_)
-        )
-    }
-
     /// The treatment's name in scene files.
     pub fn name(&self) -> &'static str {
         match self {

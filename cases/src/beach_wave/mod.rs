@@ -234,16 +234,6 @@ impl BeachWave {
                 ),
             ));
         }
-        if !self.boundary.moves() {
-            return Err((
-                "boundary".into(),
-                format!(
-                    "the flap moves: `{}` walls are fixed; the beach takes {}",
-                    self.boundary.name(),
-                    Treatment::MOVING
-                ),
-            ));
-        }
         self.scene().check()
     }
 }

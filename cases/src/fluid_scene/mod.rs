@@ -86,8 +86,8 @@ pub struct Wall {
     #[serde(default)]
     pub closed: bool,
     /// How the wall moves (`fixed` when absent): `piston(...)`, `flap(...)`, `translation(...)`,
-    /// `slide(...)`; with `dynamic`, `virtual_type_i`, `repulsive` or `geometric` walls (type II
-    /// ghost layers are fixed). The fluid's lattice is checked against the wall's rest position.
+    /// `slide(...)`, under any treatment. The fluid's lattice is checked against the wall's rest
+    /// position.
     #[serde(default)]
     pub motion: Motion,
     /// A name for the force of the fluid on this wall, logged every stats step as
@@ -314,7 +314,6 @@ impl FluidScene {
             ));
         }
         self.periodic.check(self.fluid.support_dx * self.dx)?;
-        let moves = self.boundary.moves();
         if let Treatment::VirtualTypeII(t) = &self.boundary {
             if t.values == crate::treatment::GhostValues::Adami {
                 return Err((
@@ -357,16 +356,6 @@ impl FluidScene {
                         format!("`{name}` names an earlier wall too"),
                     ));
                 }
-            }
-            if !w.motion.is_fixed() && !moves {
-                return Err((
-                    format!("walls[{i}].motion"),
-                    format!(
-                        "`{}` walls are fixed for now; a moving wall takes {}",
-                        self.boundary.name(),
-                        Treatment::MOVING
-                    ),
-                ));
             }
             for (k, pair) in w.points.windows(2).enumerate() {
                 if pair[0] == pair[1] {
@@ -840,7 +829,7 @@ pub fn refuse_coincident(world: &World, periodicity: Periodicity, tol: f64) -> S
 }
 
 /// Add walls under `boundary`, for any fluid case: `segments` each with the index of its wall,
-/// `motions` by wall index (only dynamic walls move), `push_scale` the strength of a wall's push
+/// `motions` by wall index, `push_scale` the strength of a wall's push
 /// where the treatment does not give one (g H: see [`FluidScene::wall_push_scale`]). Type II
 /// ghost layers follow the walls ([`GhostLayersPlugin`]).
 pub fn add_walls(
@@ -936,16 +925,19 @@ pub fn add_walls(
                     ))
                 }
             };
-            sim.add_plugin(&GhostLayersPlugin {
-                walls: lines(),
-                dx,
-                layers: t
-                    .layers
-                    .unwrap_or_else(|| (support_dx - 1e-9).ceil() as usize),
-                values,
-                slip: t.slip,
-                fluid,
-            })?;
+            for (motion, walls) in by_motion(segments, motions) {
+                sim.add_plugin(&GhostLayersPlugin {
+                    walls,
+                    dx,
+                    layers: t
+                        .layers
+                        .unwrap_or_else(|| (support_dx - 1e-9).ceil() as usize),
+                    values,
+                    slip: t.slip,
+                    fluid,
+                    motion,
+                })?;
+            }
             repel(sim, t.lennard_jones)
         }
     }

@@ -44,6 +44,8 @@
 //! (+v_i at the corner, as the rectangle's) and free slip -v_i (exact at a right angle, an
 //! approximation at other angles).
 
+use crate::boundary::motion::{Motion, Motions, MovingOutline, PrescribedMotion};
+use crate::boundary::moving_ghosts::MovingImage;
 use crate::boundary::virtual_type_ii::{
     imposed_values, install_mirror_ghosts, GhostMirror, GhostNormal, GhostValues,
 };
@@ -103,6 +105,10 @@ pub struct GhostLayersPlugin {
     /// For mirrored values (imposed ghosts are at rest).
     pub slip: Slip,
     pub fluid: FluidParams,
+    /// How these walls move ([`Motion::Fixed`] for walls at rest): the ghosts and their images
+    /// move with them ([`crate::boundary::moving_ghosts`]). A scene with walls of several
+    /// motions adds one plugin per motion.
+    pub motion: Motion,
 }
 
 /// The angles (rad) within which a corner's wedge takes a skewed lattice rather than arcs.
@@ -420,6 +426,10 @@ impl Plugin for GhostLayersPlugin {
             .copied()
             .unwrap_or_default();
         let ghosts = self.layout(periodicity)?;
+        self.motion
+            .validate()
+            .map_err(|(f, m)| SimError::config(format!("motion.{f}"), m))?;
+        let motion = (!self.motion.is_fixed()).then(|| Motions::add(sim, self.motion));
         let mirrored = self.values == GhostValues::Mirrored;
         let free_slip = mirrored && self.slip == Slip::FreeSlip;
         if mirrored {
@@ -428,7 +438,14 @@ impl Plugin for GhostLayersPlugin {
         if free_slip {
             sim.registry_mut().register::<GhostNormal>();
         }
-        crate::boundary::walls::show_walls(sim, "walls", &self.walls);
+        for line in crate::boundary::walls::show_walls(sim, "walls", &self.walls) {
+            if let Some(motion) = motion {
+                MovingOutline::add(sim, line, motion)?;
+            }
+        }
+        if motion.is_some() && mirrored {
+            crate::boundary::moving_ghosts::install(sim);
+        }
         for g in ghosts {
             let (pr, rho) = imposed_values(&self.fluid, g.position);
             let mut b = hecs::EntityBuilder::new();
@@ -457,6 +474,19 @@ impl Plugin for GhostLayersPlugin {
                 if let Some(n) = normal {
                     b.add(GhostNormal(n));
                 }
+                if motion.is_some() {
+                    b.add(MovingImage {
+                        rest_image: g.image,
+                        rest_normal: normal.unwrap_or_default(),
+                        ..MovingImage::default()
+                    });
+                }
+            }
+            if let Some(motion) = motion {
+                b.add(PrescribedMotion {
+                    rest: g.position,
+                    motion,
+                });
             }
             sim.world.spawn(b.build());
         }
@@ -487,6 +517,7 @@ mod tests {
             values: GhostValues::Imposed,
             slip: Slip::NoSlip,
             fluid: FluidParams::default(),
+            motion: Motion::Fixed,
         }
     }
 

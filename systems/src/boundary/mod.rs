@@ -6,7 +6,7 @@
 //! |---|---|---|
 //! | virtual particles of type I | [`virtual_type_i`] | particles on the contour with imposed values |
 //! | virtual particles of type II | [`virtual_type_ii`] | ghost layers, values imposed or mirrored |
-//! | ghost layers along any walls | [`ghost_layers`] | type II ghost rows outside segments, corners filled |
+//! | ghost layers along any walls | [`ghost_layers`], [`moving_ghosts`] | type II ghost rows outside segments, corners filled, fixed or moving |
 //! | mirrored thermal layers | [`mirrored_thermal`] | ghost layers with antisymmetric temperatures |
 //! | no-slip walls (Adami) | [`no_slip_walls`] | ghost layers with extrapolated values |
 //! | Lennard-Jones repulsion | [`lennard_jones`] | particles that only push |
@@ -28,6 +28,7 @@ pub mod lennard_jones;
 pub mod mirrored_thermal;
 pub mod mls;
 pub mod motion;
+pub mod moving_ghosts;
 pub mod no_slip_walls;
 pub mod periodic;
 pub mod repulsive_walls;

@@ -50,17 +50,28 @@ fn v2(p: (f64, f64)) -> DVec2 {
     DVec2::new(p.0, p.1)
 }
 
-/// amplitude sin(omega t) under the start ramp, and its time derivative.
-fn oscillation(amplitude: f64, period: f64, ramp: f64, t: f64) -> (f64, f64) {
+/// amplitude sin(omega t) under the start ramp, and its first and second time derivatives.
+fn oscillation3(amplitude: f64, period: f64, ramp: f64, t: f64) -> (f64, f64, f64) {
     let omega = 2.0 * PI / period;
     let (s, c) = (omega * t).sin_cos();
-    let (r, dr) = if ramp > 0.0 && t < ramp {
+    let (r, dr, ddr) = if ramp > 0.0 && t < ramp {
         let k = PI / ramp;
-        (0.5 * (1.0 - (k * t).cos()), 0.5 * k * (k * t).sin())
+        let (rs, rc) = (k * t).sin_cos();
+        (0.5 * (1.0 - rc), 0.5 * k * rs, 0.5 * k * k * rc)
     } else {
-        (1.0, 0.0)
+        (1.0, 0.0, 0.0)
     };
-    (amplitude * r * s, amplitude * (dr * s + r * omega * c))
+    (
+        amplitude * r * s,
+        amplitude * (dr * s + r * omega * c),
+        amplitude * (ddr * s + 2.0 * dr * omega * c - r * omega * omega * s),
+    )
+}
+
+/// amplitude sin(omega t) under the start ramp, and its time derivative.
+fn oscillation(amplitude: f64, period: f64, ramp: f64, t: f64) -> (f64, f64) {
+    let (s, ds, _) = oscillation3(amplitude, period, ramp, t);
+    (s, ds)
 }
 
 impl Motion {
@@ -91,6 +102,32 @@ impl Motion {
                 let arm = DVec2::from_angle(theta).rotate(rest - p);
                 // v = omega x arm (counter-clockwise rotation in the plane).
                 (p + arm, omega * arm.perp())
+            }
+        }
+    }
+
+    /// The acceleration at time t of the point resting at `rest` (what the fluid's pressure
+    /// gradient next to the wall must supply besides gravity).
+    pub fn acceleration(&self, rest: DVec2, t: f64) -> DVec2 {
+        match *self {
+            Motion::Fixed | Motion::Translation { .. } | Motion::Slide { .. } => DVec2::ZERO,
+            Motion::Piston {
+                direction,
+                amplitude,
+                period,
+                ramp,
+            } => v2(direction).normalize() * oscillation3(amplitude, period, ramp, t).2,
+            Motion::Flap {
+                pivot,
+                amplitude,
+                period,
+                ramp,
+            } => {
+                let p = v2(pivot);
+                let (theta, omega, alpha) = oscillation3(amplitude, period, ramp, t);
+                let arm = DVec2::from_angle(theta).rotate(rest - p);
+                // Tangential alpha x arm and centripetal -omega^2 arm.
+                alpha * arm.perp() - omega * omega * arm
             }
         }
     }
@@ -309,11 +346,16 @@ impl System for MoveBoundaries {
         place(world, res, t)
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
-        let c = *res.expect::<Clock>();
-        let (i, n) = res.get::<Substep>().map_or((0, 1), |s| (s.index, s.count));
-        let t = c.time + c.dt * (i + 1) as f64 / n as f64;
-        place(world, res, t)
+        place(world, res, pass_end_time(res))
     }
+}
+
+/// The time at the end of the current integrator pass: after pass i of n, t + dt (i + 1) / n
+/// (where the moving walls are placed for the next pass).
+pub fn pass_end_time(res: &Resources) -> f64 {
+    let c = *res.expect::<Clock>();
+    let (i, n) = res.get::<Substep>().map_or((0, 1), |s| (s.index, s.count));
+    c.time + c.dt * (i + 1) as f64 / n as f64
 }
 
 fn place(world: &mut World, res: &Resources, t: f64) -> SimResult<()> {
@@ -338,11 +380,11 @@ fn place(world: &mut World, res: &Resources, t: f64) -> SimResult<()> {
 mod tests {
     use super::*;
 
-    /// The velocity is the derivative of the position: a central difference over 1e-6 s agrees
-    /// to 1e-6 relative (its truncation error, (dt)^2 x''' / 6, is about 1e-11 here; rounding
-    /// of x / dt about 1e-10).
+    /// The velocity is the derivative of the position and the acceleration that of the
+    /// velocity: a central difference over 1e-6 s agrees to 1e-6 relative (its truncation
+    /// error, (dt)^2 x''' / 6, is about 1e-11 here; rounding of x / dt about 1e-10).
     #[test]
-    fn velocity_is_the_derivative_of_position() {
+    fn velocity_and_acceleration_are_the_derivatives_of_position() {
         let motions = [
             Motion::Translation {
                 velocity: (0.3, -0.1),
@@ -371,6 +413,14 @@ mod tests {
                 assert!(
                     (fd - v).length() <= 1e-6 * v.length().max(1e-3),
                     "{m:?} at {t}: {v:?} against {fd:?}"
+                );
+                // And the acceleration the derivative of the velocity (the ramp's end, where
+                // it jumps, is not among these times).
+                let fd = (m.at(rest, t + e).1 - m.at(rest, t - e).1) / (2.0 * e);
+                let a = m.acceleration(rest, t);
+                assert!(
+                    (fd - a).length() <= 1e-6 * a.length().max(1e-3),
+                    "{m:?} at {t}: acceleration {a:?} against {fd:?}"
                 );
             }
         }

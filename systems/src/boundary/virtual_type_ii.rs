@@ -12,6 +12,7 @@
 use crate::background_pressure::BackgroundPressure;
 use crate::boundary::ghost_lattice::GhostLattice;
 use crate::boundary::mls::mls_weights;
+use crate::boundary::moving_ghosts::MovingImage;
 use crate::fluid::{FluidParams, PressureModel};
 use crate::neighbours::{NeighbourPlugin, NeighbourState};
 use serde::{Deserialize, Serialize};
@@ -232,10 +233,22 @@ impl Plugin for VirtualTypeIIPlugin {
 /// Shepard interpolation weights of the fluid around each ghost's image, for this pass.
 struct GhostImages {
     version: u64,
-    /// (ghost frame index, rule, its wall's normal for a free-slip ghost, range into `terms`)
-    ghosts: Vec<(usize, GhostMirror, Option<DVec2>, std::ops::Range<usize>)>,
+    ghosts: Vec<ImageOf>,
     /// (fluid frame index, interpolation weight, x_b - x_image)
     terms: Vec<(usize, f64, DVec2)>,
+}
+
+/// One ghost's part of [`GhostImages`].
+struct ImageOf {
+    /// The ghost's frame index.
+    g: usize,
+    rule: GhostMirror,
+    /// Its wall's normal, for a free-slip ghost.
+    normal: Option<DVec2>,
+    /// Its wall's motion, for a ghost of a moving wall.
+    moving: Option<MovingImage>,
+    /// Its weights' range in `terms`.
+    range: std::ops::Range<usize>,
 }
 
 /// Sets ghost velocities (BoundaryPre, before continuity) or pressures and densities (State,
@@ -258,6 +271,8 @@ fn build_images(world: &World, ns: &NeighbourState, kernel: &Kernel) -> GhostIma
     let is_ghost = frame.mask::<GhostMirror>(world);
     let has_normal = frame.mask::<GhostNormal>(world);
     let normals = frame.gather(world, GhostNormal(DVec2::ZERO));
+    let is_moving = frame.mask::<MovingImage>(world);
+    let moving = frame.gather(world, MovingImage::default());
     let fluid = crate::open_boundary::fluid_values(frame, world);
     let mass = frame.gather(world, Mass(0.0));
     let rho = frame.gather(world, Density(1.0));
@@ -267,8 +282,13 @@ fn build_images(world: &World, ns: &NeighbourState, kernel: &Kernel) -> GhostIma
         let rule = rules[g];
         let start = terms.len();
         mls_weights(ns, kernel, rule.image, (&fluid, &mass, &rho), &mut terms);
-        let normal = has_normal[g].then_some(normals[g].0);
-        ghosts.push((g, rule, normal, start..terms.len()));
+        ghosts.push(ImageOf {
+            g,
+            rule,
+            normal: has_normal[g].then_some(normals[g].0),
+            moving: is_moving[g].then_some(moving[g]),
+            range: start..terms.len(),
+        });
     }
     GhostImages {
         version: ns.version,
@@ -304,15 +324,16 @@ impl System for MirrorGhosts {
         let frame = &ns.frame;
         if !self.pressure_pass {
             let mut v = frame.gather(world, Velocity(DVec2::ZERO));
-            for (g, rule, normal, range) in &img.ghosts {
-                let vi: DVec2 = img.terms[range.clone()]
+            for im in &img.ghosts {
+                let vi: DVec2 = img.terms[im.range.clone()]
                     .iter()
                     .map(|&(j, w, _)| v[j].0 * w)
                     .sum();
-                let vg = vi * rule.velocity_sign;
-                v[*g] = Velocity(match normal {
-                    Some(n) => vg - 2.0 * vg.dot(*n) * *n,
-                    None => vg,
+                let sign = im.rule.velocity_sign;
+                v[im.g] = Velocity(match (&im.moving, im.normal) {
+                    (Some(m), n) => m.ghost_velocity(vi, sign, n),
+                    (None, Some(n)) => vi * sign - 2.0 * (vi * sign).dot(n) * n,
+                    (None, None) => vi * sign,
                 });
             }
             frame.scatter(world, &v);
@@ -327,8 +348,9 @@ impl System for MirrorGhosts {
             // open boundary's buffer, its background pressure included).
             let mut p = frame.gather(world, Pressure(0.0));
             let background = res.get::<BackgroundPressure>().map_or(0.0, |b| b.0);
-            for (g, rule, _, range) in &img.ghosts {
-                let terms = &img.terms[range.clone()];
+            for im in &img.ghosts {
+                let (g, rule) = (&im.g, &im.rule);
+                let terms = &img.terms[im.range.clone()];
                 let (pi, ri) = if terms.is_empty() {
                     (0.0, f.rho0)
                 } else {
@@ -341,8 +363,10 @@ impl System for MirrorGhosts {
                 } else {
                     0.0
                 };
+                // Next to an accelerating wall the fluid's pressure gradient is rho (g - a_w).
+                let a_w = im.moving.map_or(DVec2::ZERO, |m| m.acceleration);
                 let pg = rule.pressure_sign * pi
-                    + hydro * ri * f.gravity.dot(frame.positions[*g] - rule.image);
+                    + hydro * ri * (f.gravity - a_w).dot(frame.positions[*g] - rule.image);
                 p[*g] = Pressure(pg + background);
                 rho[*g] = Density(match f.pressure {
                     PressureModel::Absolute => f.density_for(pg),
