@@ -36,6 +36,7 @@ fn channel(velocity: DVec2) -> Simulation {
             cfl: 0.4,
             adaptive: false,
             dt: sim.clock().dt,
+            checked: true,
         },
         domain: (DVec2::ZERO, DVec2::new(w, h)),
         cspm_density_every: 0,

@@ -145,7 +145,21 @@ fn refused<C: Case>(scene: &Scene<C>) -> Option<String> {
         .map(|(field, why)| format!("{field}: {why}"))
 }
 
-fn build(case: &str, t: &Treatment, level: f64, t_end: f64) -> Result<Built, Failure> {
+/// `step`: a fixed step, not checked against the bound (the stability study), instead of the
+/// matrix's adaptive one (still water, the dam break and the sloped tank).
+fn build(
+    case: &str,
+    t: &Treatment,
+    level: f64,
+    t_end: f64,
+    step: Option<f64>,
+) -> Result<Built, Failure> {
+    fn fixed(dt: &mut f64, f: &mut crate::settings::FluidSettings, step: Option<f64>) {
+        if let Some(s) = step {
+            *dt = s;
+            f.time_step = TimeStep::Unchecked;
+        }
+    }
     fn boxed<C: Case>(mut s: Scene<C>, t_end: f64, dx: f64) -> Built {
         s.t_end = t_end;
         match refused(&s) {
@@ -161,6 +175,7 @@ fn build(case: &str, t: &Treatment, level: f64, t_end: f64) -> Result<Built, Fai
             (s.case.nx, s.case.ny, s.case.dx) = (n, n, side / n as f64);
             s.case.boundary = t.clone();
             common_fluid(&mut s.case.fluid, true);
+            fixed(&mut s.dt, &mut s.case.fluid, step);
             let dx = s.case.dx;
             boxed(s, t_end, dx)
         }
@@ -183,6 +198,7 @@ fn build(case: &str, t: &Treatment, level: f64, t_end: f64) -> Result<Built, Fai
             s.case.dx = level;
             s.case.boundary = t.clone();
             common_fluid(&mut s.case.fluid, true);
+            fixed(&mut s.dt, &mut s.case.fluid, step);
             boxed(s, t_end, level)
         }
         "sloped-tank" => {
@@ -191,6 +207,7 @@ fn build(case: &str, t: &Treatment, level: f64, t_end: f64) -> Result<Built, Fai
             s.case.dx = level;
             s.case.boundary = t.clone();
             common_fluid(&mut s.case.fluid, true);
+            fixed(&mut s.dt, &mut s.case.fluid, step);
             boxed(s, t_end, level)
         }
         other => {
@@ -259,7 +276,7 @@ fn run_cell(
         leaks: None,
         stable_dt_ratio: None,
     };
-    let (scene, dx) = match build(case, t, level, t_end)? {
+    let (scene, dx) = match build(case, t, level, t_end, None)? {
         Built::Refused(why) => {
             row.reason = why;
             return Ok(row);
@@ -267,17 +284,7 @@ fn run_cell(
         Built::Scene(s, dx) => (s, dx),
     };
     row.dx = dx;
-    let file: String = format!("{case}-{}-{level}", t.label())
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    let path = logs.join(format!("{file}.mcap"));
+    let path = logs.join(format!("{}.mcap", file_name(case, t, level)));
     let outcome: RunOutcome = match run_recorded(scene.as_ref(), &path, false, &Quiet) {
         Ok(o) => o,
         // Refused at its start (a step above the bound, a missing requirement).
@@ -334,6 +341,93 @@ fn run_cell(
     Ok(row)
 }
 
+/// A run's log file name (without extension): case, treatment and level, in characters any
+/// file system takes.
+fn file_name(case: &str, t: &Treatment, level: f64) -> String {
+    format!("{case}-{}-{level}", t.label())
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// The CFL factor of the matrix's runs: the stability study's ratios are multiples of it times
+/// the bound at t = 0.
+const MATRIX_CFL: f64 = 0.2;
+
+/// How many runs the stability study makes per treatment and case.
+const STABILITY_RUNS: usize = 5;
+
+/// Where each method fails (the full matrix, still water for 1 s and the dam break to 0.5 s,
+/// at the coarsest level): the largest fixed step that runs without the divergence checks
+/// firing, as a multiple of 0.2 x the stability bound at t = 0, with the refusal of a step
+/// above the bound switched off. Doubling from 1 until a step fails (up to 32), then
+/// bisection between the largest that held and the smallest that failed, five runs in all.
+/// None where even the smallest step tried failed or the scene cannot be built.
+fn stable_step(case: &str, t: &Treatment, level: f64, logs: &Path) -> Result<Option<f64>, Failure> {
+    let t_end = if case == "still-water" { 1.0 } else { 0.5 };
+    let Built::Scene(scene, _) = build(case, t, level, t_end, None)? else {
+        return Ok(None);
+    };
+    let mut sim = scene.build()?;
+    if sim.start().is_err() {
+        return Ok(None);
+    }
+    let Some(bound) = sim
+        .resources
+        .get::<sph_systems::fluid::timestep::StartBound>()
+        .map(|b| b.0)
+    else {
+        return Ok(None);
+    };
+    let dir = logs.join("stability");
+    std::fs::create_dir_all(&dir).map_err(|e| Failure::other(format!("{}: {e}", dir.display())))?;
+    let holds = |ratio: f64| -> Result<bool, Failure> {
+        let step = Some(ratio * MATRIX_CFL * bound);
+        let Built::Scene(scene, _) = build(case, t, level, t_end, step)? else {
+            return Ok(false);
+        };
+        let path = dir.join(format!("{}-dt{ratio:.4}.mcap", file_name(case, t, level)));
+        match run_recorded(scene.as_ref(), &path, false, &Quiet) {
+            Ok(o) => Ok(o.error.is_none()),
+            Err(f) if f.code == 2 => Ok(false),
+            Err(f) => Err(f),
+        }
+    };
+    largest_holding(STABILITY_RUNS, holds)
+}
+
+/// The search of [`stable_step`]: from 1, doubling while `holds` (up to 32), halving while
+/// not, then the geometric mean of the largest ratio that held and the smallest that failed;
+/// `runs` calls in all (fewer where 32 holds). The largest ratio that held.
+fn largest_holding(
+    runs: usize,
+    mut holds: impl FnMut(f64) -> Result<bool, Failure>,
+) -> Result<Option<f64>, Failure> {
+    let (mut held, mut failed): (Option<f64>, Option<f64>) = (None, None);
+    let mut ratio = 1.0;
+    for _ in 0..runs {
+        if holds(ratio)? {
+            held = Some(ratio);
+        } else {
+            failed = Some(ratio);
+        }
+        ratio = match (held, failed) {
+            (Some(h), Some(f)) => (h * f).sqrt(),
+            (Some(h), None) if h >= 32.0 => break,
+            (Some(h), None) => 2.0 * h,
+            (None, Some(f)) => 0.5 * f,
+            (None, None) => unreachable!("a run either held or failed"),
+        };
+    }
+    Ok(held)
+}
+
 /// Run the matrix: every chosen treatment on every chosen case, coarse to fine; writes the logs
 /// into `out/runs/` and returns the rows (the dam break's front as a difference from its finest
 /// geometric run).
@@ -373,6 +467,18 @@ pub fn run(opts: &MatrixOptions, on_row: &dyn Fn(&Row)) -> Result<Vec<Row>, Fail
         }
         if case == "dam-break" {
             relative_fronts(&mut rows[first..]);
+        }
+        if !opts.quick && (case == "still-water" || case == "dam-break") {
+            for t in &chosen {
+                let label = t.label();
+                let Some(k) = (first..rows.len())
+                    .find(|&k| rows[k].treatment == label && rows[k].outcome != "n/a")
+                else {
+                    continue;
+                };
+                rows[k].stable_dt_ratio = stable_step(case, t, levels[0], &logs)?;
+                on_row(&rows[k]);
+            }
         }
     }
     Ok(rows)
@@ -526,4 +632,75 @@ pub fn charts(
         &cells,
     )
     .map_err(|e| Failure::other(format!("stability.png: {e}")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The search brackets a threshold from either side: the ratio it returns held, and the
+    /// next one tried (a factor sqrt(2) to 2 above it) failed.
+    #[test]
+    fn the_stability_search_brackets_the_threshold() {
+        for (threshold, expected) in [
+            (3.1, Some(2.0f64.powf(1.5))),
+            (0.3, Some(0.5f64.powf(1.75))),
+        ] {
+            let mut tried = Vec::new();
+            let found = largest_holding(5, |r| {
+                tried.push(r);
+                Ok(r <= threshold)
+            })
+            .unwrap();
+            assert_eq!(tried.len(), 5);
+            let (got, want) = (found.unwrap(), expected.unwrap());
+            assert!((got - want).abs() < 1e-12 && got <= threshold, "{tried:?}");
+        }
+        // Stable at every step tried: it stops at 32; unstable at all: none.
+        let mut n = 0;
+        let found = largest_holding(8, |_| {
+            n += 1;
+            Ok(true)
+        });
+        assert_eq!((found.unwrap(), n), (Some(32.0), 6));
+        assert_eq!(largest_holding(5, |_| Ok(false)).unwrap(), None);
+    }
+
+    /// The study's fixed step is not refused above the bound, where the same step checked
+    /// against it is: still water at 20 x 20 at 1.2 times its bound at t = 0 (six times the
+    /// matrix's 0.2), for 10 steps.
+    #[test]
+    fn an_unchecked_step_above_the_bound_is_not_refused() {
+        let t = Treatment::Dynamic(Dynamic::default());
+        let Built::Scene(scene, _) = build("still-water", &t, 20.0, 0.01, None).unwrap() else {
+            panic!("still water takes dynamic walls")
+        };
+        let mut sim = scene.build().unwrap();
+        sim.start().unwrap();
+        let bound = sim
+            .resources
+            .get::<sph_systems::fluid::timestep::StartBound>()
+            .unwrap()
+            .0;
+        let step = 6.0 * MATRIX_CFL * bound;
+        let Built::Scene(scene, _) = build("still-water", &t, 20.0, 0.01, Some(step)).unwrap()
+        else {
+            panic!("still water takes dynamic walls")
+        };
+        let mut sim = scene.build().unwrap();
+        sim.start().unwrap();
+        for _ in 0..10 {
+            sim.step().unwrap();
+        }
+        assert_eq!(sim.clock().dt, step);
+        // Checked, the same step is refused at the start.
+        let mut s = crate::builtin::<StillWater>();
+        let side = s.case.nx as f64 * s.case.dx;
+        (s.case.nx, s.case.ny, s.case.dx) = (20, 20, side / 20.0);
+        s.case.boundary = t.clone();
+        common_fluid(&mut s.case.fluid, true);
+        s.case.fluid.time_step = TimeStep::Fixed { cfl: MATRIX_CFL };
+        let mut sim = crate::still_water::build(&s.case, step, 100).unwrap();
+        assert!(sim.start().is_err(), "a step above the bound is refused");
+    }
 }

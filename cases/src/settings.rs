@@ -129,6 +129,9 @@ pub enum TimeStep {
         #[serde(default)]
         dt_max: Option<f64>,
     },
+    /// The scene's `dt`, not checked against the bound (the bound still logged as `dt_bound`):
+    /// for stability studies, where the divergence checks alone say whether a step holds.
+    Unchecked,
 }
 
 /// Free-surface marking: particles with div r below `threshold` (2 inside a full 2D support),
@@ -449,19 +452,26 @@ impl FluidSettings {
 
     /// The fluid plugin for the scene (spawn the fluid particles with it).
     pub fn plugin(&self, ctx: &FluidContext, wall_viscosity: f64) -> FluidPlugin {
-        let (adaptive, cfl, dt) = match self.time_step {
-            TimeStep::Auto => match ctx.auto_time_step {
-                TimeStep::Auto => (false, 0.4, ctx.dt),
-                TimeStep::Fixed { cfl } => (false, cfl, ctx.dt),
-                TimeStep::Adaptive { cfl, dt_max } => (true, cfl, dt_max.unwrap_or(ctx.dt)),
-            },
+        let choice = match self.time_step {
+            TimeStep::Auto => ctx.auto_time_step,
+            other => other,
+        };
+        let (adaptive, cfl, dt) = match choice {
+            TimeStep::Auto => (false, 0.4, ctx.dt),
             TimeStep::Fixed { cfl } => (false, cfl, ctx.dt),
             TimeStep::Adaptive { cfl, dt_max } => (true, cfl, dt_max.unwrap_or(ctx.dt)),
+            TimeStep::Unchecked => (false, 1.0, ctx.dt),
         };
+        let checked = choice != TimeStep::Unchecked;
         FluidPlugin {
             params: self.params(ctx, wall_viscosity),
             integrator: self.integrator.resolve(ctx.auto_integrator),
-            stepping: TimeStepping { cfl, adaptive, dt },
+            stepping: TimeStepping {
+                cfl,
+                adaptive,
+                dt,
+                checked,
+            },
             domain: ctx.domain,
             cspm_density_every: if self.density == DensityModel::Cspm {
                 1

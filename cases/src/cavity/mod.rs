@@ -379,8 +379,10 @@ impl Cavity {
     pub fn step_cfl(&self) -> f64 {
         match self.fluid.time_step {
             TimeStep::Fixed { cfl } | TimeStep::Adaptive { cfl, .. } => cfl,
+            TimeStep::Unchecked => 1.0,
             TimeStep::Auto => match self.auto().1 {
                 TimeStep::Fixed { cfl } | TimeStep::Adaptive { cfl, .. } => cfl,
+                TimeStep::Unchecked => 1.0,
                 TimeStep::Auto => 0.4,
             },
         }

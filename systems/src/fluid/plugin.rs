@@ -52,6 +52,9 @@ pub struct TimeStepping {
     pub adaptive: bool,
     /// The fixed step, or the largest adaptive one, s. The plugin sets the clock's step to it.
     pub dt: f64,
+    /// Whether a fixed step above cfl x the bound stops the run (false: for stability
+    /// studies, where only the divergence checks stop it).
+    pub checked: bool,
 }
 
 impl Default for TimeStepping {
@@ -61,6 +64,7 @@ impl Default for TimeStepping {
             cfl: 0.4,
             adaptive: false,
             dt: 1e-4,
+            checked: true,
         }
     }
 }
@@ -154,6 +158,7 @@ impl FluidPlugin {
             cfl,
             adaptive: false,
             dt,
+            checked: true,
         };
         self
     }
@@ -163,6 +168,7 @@ impl FluidPlugin {
             cfl,
             adaptive: true,
             dt: dt_max,
+            checked: true,
         };
         self
     }
@@ -307,6 +313,7 @@ impl Plugin for FluidPlugin {
                 cfl: self.stepping.cfl,
                 adaptive: self.stepping.adaptive,
                 dt_max: dt,
+                checked: self.stepping.checked,
             },
         );
         Ok(())

@@ -16,12 +16,19 @@ pub struct StepBound {
     pub min_bound: f64,
 }
 
+/// The stability bound min(sqrt(h/|a|), h/(c0 + max mu), 0.125 h^2/nu) at the run's start (no
+/// CFL factor), s: what a stability study scales its fixed steps by.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StartBound(pub f64);
+
 pub struct TimeStepControl {
     pub cfl: f64,
     /// true: dt = cfl * bound each step; false: dt is fixed and checked.
     pub adaptive: bool,
     /// Upper limit of an adaptive step (the scene's dt).
     pub dt_max: f64,
+    /// Whether a fixed step above the bound stops the run.
+    pub checked: bool,
 }
 
 impl TimeStepControl {
@@ -67,6 +74,7 @@ impl System for TimeStepControl {
     }
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         let (b, _) = self.bound(world, res);
+        res.insert(StartBound(b));
         let allowed = self.cfl * b;
         if self.adaptive {
             // A run restored from a log keeps the logged step: it was set from the rates of the
@@ -74,7 +82,7 @@ impl System for TimeStepControl {
             if res.expect::<Clock>().step == 0 {
                 res.expect_mut::<Clock>().dt = allowed.min(self.dt_max);
             }
-        } else if res.expect::<Clock>().dt > allowed {
+        } else if self.checked && res.expect::<Clock>().dt > allowed {
             // Refused before the first step (and before anything is written), like a bad value.
             return Err(SimError::config(
                 "dt",
@@ -114,7 +122,7 @@ impl System for TimeStepControl {
         }
         if self.adaptive {
             res.expect_mut::<Clock>().dt = allowed.min(self.dt_max);
-        } else if clock.dt > allowed {
+        } else if self.checked && clock.dt > allowed {
             let ns = res.expect::<NeighbourState>();
             let at = |v: Vec<DVec2>| v.get(who).copied().unwrap_or(DVec2::NAN);
             let x = at(ns.frame.positions.clone());
