@@ -277,9 +277,7 @@ fn the_vortex_finder_locates_a_prescribed_vortex() {
 /// the lid as its own rows sliding at U (their particles carry U, placed in no corner: the side
 /// walls run on two spacings above it). Walls that cannot drag the fluid are refused by name,
 /// with the reason: reflection planes and repulsive walls are free-slip, a sliding lid would
-/// drive nothing. (Measured, not asserted: at 20 x 20 and Re = 100 with the cavity's settings
-/// both dynamic variants diverge, DBC at t = 0.096 s with the lid's corner particle at 2 rho0,
-/// mDBC at 0.029 s with a fluid particle through the lid's corner: see docs/validation/matrix.md.)
+/// drive nothing.
 #[test]
 fn the_cavity_takes_dynamic_walls_and_refuses_walls_that_cannot_drag() {
     let mut p = cavity(20, 100.0, CavityBoundary::Dynamic);
@@ -309,5 +307,37 @@ fn the_cavity_takes_dynamic_walls_and_refuses_walls_that_cannot_drag() {
         let (field, why) = p.check().unwrap_err();
         assert_eq!(field, "boundary");
         assert!(why.contains("drive nothing"), "{why}");
+    }
+}
+
+/// A dynamic lid drives the cavity: its particles stay in place, so the continuity equation sees
+/// them at rest and only the viscous drag sees the slide. At 20 x 20 and Re = 100, DBC to
+/// t = 0.12 s: no divergence and every lid particle's density within 2 % of rho0. Checked to
+/// fail: with the slide in the continuity equation the lid's particle by the top-left corner
+/// compressed itself to 2 rho0 and the run diverged at t = 0.096 s. (Measured, not asserted:
+/// run on to steady state, the centrelines are within 0.29 U of Ghia's at 20 x 20 and 0.16 U at
+/// 40 x 40, the vortex centre within 2 %; mDBC at 20 x 20 0.24 U: docs/validation/cavity.md.)
+#[test]
+fn a_dynamic_lid_drives_the_cavity() {
+    let p = cavity(20, 100.0, CavityBoundary::Dynamic);
+    let (l, rho0) = (p.side, p.fluid.rho0);
+    let mut sim = build(&p, 5e-5, 100).unwrap();
+    sim.start().unwrap();
+    while sim.clock().time < 0.12 {
+        sim.step().unwrap();
+    }
+    for (x, rho, _) in sim
+        .world
+        .query::<(&Position, &Density, &DynamicBoundary)>()
+        .iter()
+    {
+        if x.0.y > l {
+            assert!(
+                (rho.0 / rho0 - 1.0).abs() < 0.02,
+                "lid particle at {:?}: {} rho0",
+                x.0,
+                rho.0 / rho0
+            );
+        }
     }
 }

@@ -125,7 +125,7 @@ fn common_fluid(f: &mut crate::settings::FluidSettings, same_integrator: bool) {
     if same_integrator {
         f.integrator = IntegratorChoice::from(Integrator::Symplectic);
         f.time_step = TimeStep::Adaptive {
-            cfl: 0.2,
+            cfl: MATRIX_CFL,
             dt_max: None,
         };
     }

@@ -246,6 +246,11 @@ impl Logged for PrescribedMotion {
 pub struct Motions(pub Vec<Motion>);
 
 impl Motions {
+    /// Whether any of the motions is a slide (a wall that moves along itself in place).
+    pub fn slides(&self) -> bool {
+        self.0.iter().any(|m| matches!(m, Motion::Slide { .. }))
+    }
+
     /// Add `motion` to the scene's list (installing the system that applies the motions when
     /// the first one comes) and return its index.
     pub fn add(sim: &mut Simulation, motion: Motion) -> u32 {

@@ -7,6 +7,7 @@
 //! the full density would smear the hydrostatic stratification and drive a spurious flow.
 
 use super::params::FluidParams;
+use crate::boundary::motion::{Motion, Motions, PrescribedMotion};
 use crate::images::Image;
 use crate::neighbours::{NeighbourState, Pair};
 use crate::pair_sum::{Initial, PairLoop, PairSum, Pairs};
@@ -91,6 +92,24 @@ impl System for Continuity {
         frame.gather_into(world, &mut self.vel, Velocity(DVec2::ZERO));
         frame.gather_into(world, &mut self.rho, Density(f.rho0));
         frame.gather_into(world, &mut self.mass, Mass(0.0));
+        if let Some(motions) = res.get::<Motions>().filter(|m| m.slides()) {
+            // A sliding wall's particles stay where they are: the continuity equation sees
+            // them at rest (their velocity is the slide's for the viscous drag only). With
+            // the slide in it, a lid's particle by a corner, where the fluid lies on one
+            // side only, compressed itself without end (DBC: 2 rho0 at 0.08 s).
+            let moving = frame.gather(
+                world,
+                PrescribedMotion {
+                    rest: DVec2::ZERO,
+                    motion: u32::MAX,
+                },
+            );
+            for (v, m) in self.vel.iter_mut().zip(&moving) {
+                if let Some(Motion::Slide { velocity }) = motions.0.get(m.motion as usize) {
+                    v.0 -= DVec2::new(velocity.0, velocity.1);
+                }
+            }
+        }
         let sum = ContinuitySum {
             vel: &self.vel,
             rho: &self.rho,

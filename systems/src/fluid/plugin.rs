@@ -8,6 +8,7 @@ use super::integrate::{Euler, PredictorCorrector, SemiImplicitEuler, StepStart, 
 use super::momentum::{Gravity, Momentum};
 use super::params::{FluidParams, PressureModel};
 use super::timestep::TimeStepControl;
+use crate::boundary::motion::Motions;
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
 
@@ -272,14 +273,18 @@ impl Plugin for FluidPlugin {
             // Before continuity: the rates then use the corrected density.
             sim.add_system(Stage::Density, CspmDensity::new(self.cspm_density_every));
         }
-        if self.density_rates == DensityRates::Separate {
+        // Sliding walls take the separate continuity pass, which sees them at rest (the
+        // momentum pass's fused rates would see their slide): bit for bit the same otherwise.
+        let slides = sim.resources.get::<Motions>().is_some_and(|m| m.slides());
+        let rates = match self.density_rates {
+            DensityRates::Fused if slides => DensityRates::Separate,
+            r => r,
+        };
+        if rates == DensityRates::Separate {
             sim.add_system(Stage::Density, Continuity::default());
         }
         sim.add_system(Stage::State, EquationOfState);
-        sim.add_system(
-            Stage::Forces,
-            Momentum::new(self.density_rates == DensityRates::Fused),
-        );
+        sim.add_system(Stage::Forces, Momentum::new(rates == DensityRates::Fused));
         // The modified pressure carries gravity in P_mod; a scene without gravity runs no gravity system.
         if f.pressure == PressureModel::Absolute && f.gravity != DVec2::ZERO {
             sim.add_system(Stage::Forces, Gravity);
