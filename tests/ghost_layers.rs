@@ -45,6 +45,7 @@ fn settings() -> FluidSettings {
         free_surface: None,
         turbulence: None,
         shifting: None,
+        settling: None,
     }
 }
 

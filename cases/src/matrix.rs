@@ -1,7 +1,8 @@
 //! The treatment x case matrix: every boundary treatment on every fluid case at two or three
 //! resolutions, with the absolute pressure formulation (the modified pressure is exact at rest
 //! by construction) and, for the fluid cases other than the cavity, one integrator for all (the
-//! symplectic scheme at 0.2 of the stability bound), so that rows differ by their walls only.
+//! symplectic scheme at 0.2 of the stability bound), so that rows differ by their walls only;
+//! the two cases at rest alike damped (artificial viscosity 0.1, delta-SPH 0.1).
 //! A treatment a case cannot build is a row with outcome `n/a` and the case's reason.
 //!
 //! Figures, per case: still water and the sloped tank, the RMS pressure error over rho0 g H at
@@ -175,6 +176,12 @@ fn build(
             (s.case.nx, s.case.ny, s.case.dx) = (n, n, side / n as f64);
             s.case.boundary = t.clone();
             common_fluid(&mut s.case.fluid, true);
+            // The sloped tank's damping (artificial viscosity 0.1, delta-SPH 0.1): the paper's
+            // tank has none, which its type II ghosts hold at rest, but under it the other walls
+            // stir the water (measured at 20 x 20 over 2 s: dynamic 10.9 % RMS, mDBC 307 %;
+            // with the damping 0.80 % and 0.09 %, the mirrored ghosts 0.07 % either way).
+            s.case.fluid.artificial_viscosity = 0.1;
+            s.case.fluid.density_diffusion = 0.1;
             fixed(&mut s.dt, &mut s.case.fluid, step);
             let dx = s.case.dx;
             boxed(s, t_end, dx)

@@ -6,6 +6,7 @@
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
 use sph_systems::background_pressure::AddBackgroundPressure;
+use sph_systems::fluid::settling::Settling;
 use sph_systems::fluid::shifting::{ParticleShifting, Shifting};
 use sph_systems::fluid::sps::{Sps, SpsTurbulence};
 use sph_systems::fluid::{
@@ -208,6 +209,26 @@ pub struct FluidSettings {
     /// ([`sph_systems::fluid::shifting`]).
     #[serde(default)]
     pub shifting: Option<ShiftingSettings>,
+    /// A damped start for water meant to be at rest (None: none): the fluid's velocities are
+    /// damped until `until` s ([`sph_systems::fluid::settling`]).
+    #[serde(default)]
+    pub settling: Option<SettlingSettings>,
+}
+
+/// Settling's settings ([`sph_systems::fluid::settling`]).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SettlingSettings {
+    /// The damping ends at this time, s.
+    pub until: f64,
+    /// The damping rate, 1/s: 10 damps the slowest sloshing of a tank a metre long (about
+    /// 5 rad/s) past critical.
+    #[serde(default = "settling_rate")]
+    pub rate: f64,
+}
+
+fn settling_rate() -> f64 {
+    10.0
 }
 
 /// Particle shifting's settings ([`sph_systems::fluid::shifting`]); each has a default.
@@ -400,6 +421,16 @@ impl FluidSettings {
                 }
             }
         }
+        if let Some(st) = self.settling {
+            for (f, v) in [("until", st.until), ("rate", st.rate)] {
+                if !(v > 0.0 && v.is_finite()) {
+                    return bad(
+                        &format!("settling.{f}"),
+                        format!("must be positive, got {v}"),
+                    );
+                }
+            }
+        }
         if let Some(fs) = self.free_surface {
             if !(fs.threshold > 0.0 && fs.threshold < 3.0) {
                 return bad(
@@ -547,6 +578,16 @@ impl FluidSettings {
         if let Some(sh) = self.shifting {
             // After the fluid plugin: moves the positions its integrator has just advanced.
             sim.add_system(Stage::Integrate, ParticleShifting::new(sh.params(ctx.dx)));
+        }
+        if let Some(st) = self.settling {
+            // After the integrator (and the shifting): damps the velocities the step ends with.
+            sim.add_system(
+                Stage::Integrate,
+                Settling {
+                    until: st.until,
+                    rate: st.rate,
+                },
+            );
         }
         if let Some(fs) = self.free_surface {
             sim.add_plugin(&FreeSurfacePlugin {

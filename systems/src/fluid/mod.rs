@@ -10,6 +10,7 @@ mod lanes;
 pub mod momentum;
 pub mod params;
 pub mod plugin;
+pub mod settling;
 pub mod shifting;
 pub mod sps;
 pub mod timestep;
