@@ -57,6 +57,18 @@ pub fn execute(
     let wall_s = t0.elapsed().as_secs_f64();
     progress.finish();
     let steps = sim.clock().step - step0;
+    conclude(sim, result, wall_s, steps, (active, total))
+}
+
+/// The end of [`execute`] (and of a distributed run, whose particles are counted on all its
+/// processes): the run record from how the stepping ended, then every system's `finish`.
+pub fn conclude(
+    mut sim: Simulation,
+    result: SimResult<RunEnd>,
+    wall_s: f64,
+    steps: u64,
+    (active, total): (usize, usize),
+) -> Result<RunOutcome, Failure> {
     let (end, error) = match result {
         Ok(end) => (end, None),
         Err(e @ SimError::Diverged { .. }) => (RunEnd::Stopped("diverged".into()), Some(e)),

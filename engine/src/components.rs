@@ -249,3 +249,15 @@ impl Logged for ParticleId {
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Origin(pub DVec2);
 logged_vec2!(Origin, "origin");
+
+/// A copy of a particle another process owns (a distributed run's halo): it takes part in the
+/// sums of the particles near it, and is left out of every count, extreme and log. Not logged
+/// (no process but its owner holds it for good); no single-process run has one.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Halo;
+
+/// Incremented by whatever adds, removes or regroups particles during a run (open boundaries,
+/// a distributed run's exchange), so that frames and neighbour lists built before know they
+/// are stale even where every group kept its size.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct StructureEpoch(pub u64);

@@ -240,6 +240,20 @@ impl ParticleFrame {
         out
     }
 
+    /// Which particles this process owns (those without a [`crate::components::Halo`]), or
+    /// None when it owns them all (every single-process run): for counts and extremes.
+    pub fn owned(&self, world: &World) -> Option<Vec<bool>> {
+        if !world
+            .archetypes()
+            .any(|a| a.has::<crate::components::Halo>() && !a.is_empty())
+        {
+            return None;
+        }
+        let mut out = self.mask::<crate::components::Halo>(world);
+        out.iter_mut().for_each(|h| *h = !*h);
+        Some(out)
+    }
+
     /// The kind code ([`crate::components::kind_code`]) of every particle.
     pub fn kinds(&self, world: &World) -> Vec<u8> {
         let mut out = vec![0u8; self.len];

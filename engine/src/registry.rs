@@ -16,7 +16,15 @@ pub struct ComponentEntry {
     type_id: TypeId,
     has: fn(&Archetype) -> bool,
     write_column: fn(&Archetype, &mut Vec<f64>),
+    read_column: fn(&Archetype, &[f64]),
     add: fn(&mut EntityBuilder, &[f64]),
+}
+
+impl ComponentEntry {
+    /// Add this component, read from its `fields.len()` values, to an entity being built.
+    pub fn add_to(&self, builder: &mut EntityBuilder, values: &[f64]) {
+        (self.add)(builder, values);
+    }
 }
 
 fn has_impl<T: Logged>(a: &Archetype) -> bool {
@@ -27,6 +35,15 @@ fn write_impl<T: Logged>(a: &Archetype, out: &mut Vec<f64>) {
     if let Some(col) = a.get::<&T>() {
         for c in col.iter() {
             c.write(out);
+        }
+    }
+}
+
+fn read_impl<T: Logged>(a: &Archetype, values: &[f64]) {
+    let w = T::FIELDS.len();
+    if let (Some(mut col), true) = (a.get::<&mut T>(), w > 0) {
+        for (c, v) in col.iter_mut().zip(values.chunks_exact(w)) {
+            *c = T::read(v);
         }
     }
 }
@@ -88,6 +105,7 @@ impl ComponentRegistry {
             type_id: TypeId::of::<T>(),
             has: has_impl::<T>,
             write_column: write_impl::<T>,
+            read_column: read_impl::<T>,
             add: add_impl::<T>,
         });
     }
@@ -132,6 +150,41 @@ impl ComponentRegistry {
             });
         }
         Snapshot { groups }
+    }
+
+    /// Overwrite the values of `world`'s particles with those of `snap`, whose groups are the
+    /// world's non-empty archetypes in order (the component sets and counts of
+    /// [`ComponentRegistry::snapshot`]); no particle moves. Refused where the layouts differ.
+    pub fn overwrite(&self, snap: &Snapshot, world: &mut World) -> Result<(), String> {
+        let mut groups = snap.groups.iter();
+        for arch in world.archetypes().filter(|a| !a.is_empty()) {
+            let g = groups
+                .next()
+                .ok_or("the snapshot has fewer groups than the world")?;
+            let data: Vec<&ComponentEntry> = self
+                .entries
+                .iter()
+                .filter(|e| (e.has)(arch) && !e.fields.is_empty())
+                .collect();
+            if g.count != arch.len() as usize || g.columns.len() != data.len() {
+                return Err(format!(
+                    "group {:?} of {} particles against an archetype of {}",
+                    g.components,
+                    g.count,
+                    arch.len()
+                ));
+            }
+            for (e, col) in data.iter().zip(&g.columns) {
+                if col.len() != g.count * e.fields.len() {
+                    return Err(format!("column `{}`: {} values", e.name, col.len()));
+                }
+                (e.read_column)(arch, col);
+            }
+        }
+        match groups.next() {
+            Some(_) => Err("the snapshot has more groups than the world".into()),
+            None => Ok(()),
+        }
     }
 
     /// Spawn the particles of `snap` into `world`, group by group, row by row.

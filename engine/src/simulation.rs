@@ -260,6 +260,14 @@ impl Simulation {
 
     /// Advance one time step through all stages (the first ones once per integrator pass).
     pub fn step(&mut self) -> SimResult<()> {
+        self.advance()?;
+        self.diagnose()
+    }
+
+    /// The first half of [`Simulation::step`]: the stages `Neighbours` to `BoundaryPost` once
+    /// per integrator pass, then the clock moves on (a distributed run's processes each do this
+    /// on their own particles; one of them then diagnoses the whole).
+    pub fn advance(&mut self) -> SimResult<()> {
         self.start()?;
         if !(self.clock().dt > 0.0) {
             return Err(SimError::config(
@@ -285,6 +293,12 @@ impl Simulation {
             c.time += c.dt;
             c.step += 1;
         }
+        Ok(())
+    }
+
+    /// The second half of [`Simulation::step`]: the stages `Diagnostics` and `Record`, on the
+    /// state after the step.
+    pub fn diagnose(&mut self) -> SimResult<()> {
         self.schedule.run_stages(
             Stage::Diagnostics,
             Stage::Record,

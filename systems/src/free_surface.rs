@@ -131,7 +131,15 @@ impl FreeSurfaceDetection {
             Initial::Value(FreeSurface::default()),
             &sum,
         );
-        let marked = state.iter().filter(|s| s.on_surface).count();
+        // Counted on the owned particles (all of them in a single process).
+        let marked = match frame.owned(world) {
+            None => state.iter().filter(|s| s.on_surface).count(),
+            Some(owned) => state
+                .iter()
+                .zip(&owned)
+                .filter(|(s, &o)| o && s.on_surface)
+                .count(),
+        };
         if self.pressure != SurfacePressure::Keep {
             let floor_only = self.pressure == SurfacePressure::NoTension;
             for (p, s) in world.query_mut::<(&mut Pressure, &FreeSurface)>() {

@@ -220,6 +220,8 @@ pub struct NeighbourSearch {
     anchor: Vec<DVec2>,
     /// Full rebuilds after the first (logged as the `neighbour_rebuilds` stat).
     rebuilds: u64,
+    /// The [`StructureEpoch`] at the last build: the lists are stale once it moves on.
+    epoch: StructureEpoch,
 }
 
 impl NeighbourSearch {
@@ -230,6 +232,7 @@ impl NeighbourSearch {
             skin,
             anchor: Vec::new(),
             rebuilds: 0,
+            epoch: StructureEpoch::default(),
         }
     }
 
@@ -250,6 +253,7 @@ impl NeighbourSearch {
             .get::<NeighbourState>()
             .map_or((0, 0), |s| (s.version + 1, s.builds + 1));
         self.anchor.clone_from(&frame.positions);
+        self.epoch = res.get::<StructureEpoch>().copied().unwrap_or_default();
         res.insert(NeighbourState {
             frame,
             list,
@@ -268,10 +272,11 @@ impl NeighbourSearch {
     /// Move the frame to the current positions; false if a particle moved too far for the
     /// lists to stay complete.
     fn refresh(&mut self, world: &World, res: &mut Resources) -> bool {
+        let epoch = res.get::<StructureEpoch>().copied().unwrap_or_default();
         let Some(ns) = res.get_mut::<NeighbourState>() else {
             return false;
         };
-        if self.skin <= 0.0 || !ns.frame.is_current(world) {
+        if self.skin <= 0.0 || epoch != self.epoch || !ns.frame.is_current(world) {
             return false;
         }
         ns.frame.refresh_positions(world);

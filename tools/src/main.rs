@@ -8,6 +8,8 @@
 
 mod bench;
 mod compare;
+#[cfg(feature = "mpi")]
+mod distributed;
 mod export;
 mod frame_table;
 mod inspect;
@@ -110,13 +112,22 @@ fn list(registry: &Registry) {
     }
 }
 
+/// All cores (0: rayon's choice), or one per process in a distributed run.
+fn default_threads() -> usize {
+    #[cfg(feature = "mpi")]
+    if distributed::launched() {
+        return 1;
+    }
+    0
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     progress::catch_interrupts();
     // Run the whole command on a worker of the pool: parallel loops started from a worker are
     // shared by work stealing, without waking a sleeping thread from outside at every step.
     let pool = match rayon::ThreadPoolBuilder::new()
-        .num_threads(cli.threads.unwrap_or(0))
+        .num_threads(cli.threads.unwrap_or(default_threads()))
         .build()
     {
         Ok(p) => p,

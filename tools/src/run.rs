@@ -146,6 +146,10 @@ pub fn run(registry: &Registry, args: RunArgs) -> Result<(), Failure> {
         });
     }
     let log_path = out.join("run.mcap");
+    #[cfg(feature = "mpi")]
+    if crate::distributed::launched() {
+        return run_distributed(registry, &args, scene.as_ref(), &label, &out, &bar);
+    }
     refuse_to_overwrite(&log_path, args.force)?;
     let mut sim = scene.build()?;
     // Start the systems before anything is written: a setting that cannot work (a time step
@@ -161,6 +165,67 @@ pub fn run(registry: &Registry, args: RunArgs) -> Result<(), Failure> {
             return Err(f);
         }
     };
+    after_run(registry, &args, outcome, &out, &log_path)
+}
+
+/// `sph run` under `mpirun -n N`: every process steps its slab; process 0 alone checks the
+/// output folder, logs and reports.
+#[cfg(feature = "mpi")]
+fn run_distributed(
+    registry: &Registry,
+    args: &RunArgs,
+    scene: &dyn AnyScene,
+    label: &str,
+    out: &Path,
+    bar: &Bar,
+) -> Result<(), Failure> {
+    use crate::distributed::{self, Ranks};
+    let universe = mpi::initialize_with_threading(mpi::Threading::Serialized)
+        .ok_or_else(|| Failure::other("MPI was initialised already"))?
+        .0;
+    let ranks = Ranks::new(universe.world());
+    let root = ranks.rank == 0;
+    let log_path = out.join("run.mcap");
+    let ready = if root {
+        refuse_to_overwrite(&log_path, args.force).and_then(|()| {
+            std::fs::create_dir_all(out)
+                .map_err(|e| Failure::other(format!("{}: {e}", out.display())))
+        })
+    } else {
+        Ok(())
+    };
+    distributed::agree(&ranks, ready)?;
+    if root {
+        println!(
+            "{}: {} on {} processes, {} threads each",
+            scene.case_name(),
+            label,
+            ranks.size,
+            rayon::current_num_threads()
+        );
+    }
+    let quiet = Bar::new(false);
+    let outcome = distributed::run(ranks, scene, &log_path, if root { bar } else { &quiet });
+    match outcome {
+        Ok(Some(o)) => after_run(registry, args, o, out, &log_path),
+        Ok(None) => Ok(()),
+        Err(f) => {
+            if root {
+                eprintln!("the log so far is in {}", log_path.display());
+            }
+            Err(f)
+        }
+    }
+}
+
+/// What `sph run` prints and writes once the stepping is over.
+fn after_run(
+    registry: &Registry,
+    args: &RunArgs,
+    outcome: RunOutcome,
+    out: &Path,
+    log_path: &Path,
+) -> Result<(), Failure> {
     if let Some(e) = outcome.error {
         eprintln!("the log up to the divergence is in {}", log_path.display());
         return Err(e.into());
@@ -188,7 +253,7 @@ pub fn run(registry: &Registry, args: RunArgs) -> Result<(), Failure> {
     }
     // The case's figures and outputs, from the log just written (as `sph report` does). The
     // run may replace outputs of an earlier one: its log was replaced already.
-    let written = runner::report(registry, &log_path, &out, true)?;
+    let written = runner::report(registry, log_path, out, true)?;
     println!("  outputs        {}/{}", out.display(), written.join(", "));
     println!("  log            {}", log_path.display());
     Ok(())

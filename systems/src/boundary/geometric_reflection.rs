@@ -85,6 +85,7 @@ impl Plugin for GeometricReflectionPlugin {
             Reflect {
                 restitution: self.restitution,
                 clearance: Vec::new(),
+                epoch: StructureEpoch::default(),
                 scratch: Vec::new(),
             },
         );
@@ -121,6 +122,8 @@ struct Reflect {
     restitution: f64,
     /// Distance each particle may still travel before it could reach a wall (query order).
     clearance: Vec<f64>,
+    /// The [`StructureEpoch`] the clearances were measured in (query order is stale after).
+    epoch: StructureEpoch,
     scratch: Vec<usize>,
 }
 
@@ -212,8 +215,10 @@ impl System for Reflect {
         };
         let mut walls = res.remove::<Walls>().expect("the plugin inserts the walls");
         let n = starts.0.len();
-        if self.clearance.len() != n {
-            // First step, or particles were added: test everyone now.
+        let epoch = res.get::<StructureEpoch>().copied().unwrap_or_default();
+        if self.clearance.len() != n || self.epoch != epoch {
+            // First step, or particles were added, removed or regrouped: test everyone now.
+            self.epoch = epoch;
             self.clearance = vec![0.0; n];
         }
         // Moving walls go to where they are at the end of this pass; a particle's clearance
@@ -233,16 +238,18 @@ impl System for Reflect {
             walls.place(t1);
         }
         let (mut reflected, mut gave_up) = (0u64, 0u64);
-        let q = world.query_mut::<(&mut Position, &mut Velocity, &Fluid)>();
-        for (i, (x, v, _)) in q.into_iter().enumerate() {
+        let q = world.query_mut::<(&mut Position, &mut Velocity, &Fluid, Option<&Halo>)>();
+        for (i, (x, v, _, halo)) in q.into_iter().enumerate() {
             let p0 = starts.0[i];
             self.clearance[i] -= (x.0 - p0).length() + sweep;
             if self.clearance[i] > 0.0 {
                 continue;
             }
             let b = self.reflect_moving(&walls, (p0, t0), &mut x.0, &mut v.0);
-            reflected += (b.count > 0) as u64;
-            gave_up += b.gave_up as u64;
+            // Counted where the particle is owned (a halo copy is its owner's to count).
+            let own = halo.is_none();
+            reflected += (own && b.count > 0) as u64;
+            gave_up += (own && b.gave_up) as u64;
             self.clearance[i] = walls.clearance(x.0);
         }
         let stats = res.expect_mut::<Stats>();
@@ -277,6 +284,7 @@ mod tests {
         Reflect {
             restitution: cr,
             clearance: Vec::new(),
+            epoch: StructureEpoch::default(),
             scratch: Vec::new(),
         }
     }

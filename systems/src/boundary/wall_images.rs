@@ -348,7 +348,14 @@ impl System for WallImageBuilder {
             }
         });
         let table = ImagePairs { offsets, items };
-        let count = table.len();
+        // The owned particles' images (all of them in a single process).
+        let count = match ns.frame.owned(world) {
+            None => table.len(),
+            Some(owned) => (0..n)
+                .filter(|&a| owned[a])
+                .map(|a| table.of(a).len())
+                .sum(),
+        };
         res.expect_mut::<NeighbourState>().images = table;
         res.expect_mut::<Stats>().set("wall_images", count as f64);
         res.insert(walls);

@@ -185,7 +185,17 @@ impl System for Momentum {
                 rate: DensityRate(terms.rate(d, diff)),
             };
         });
-        let mu_max = self.out.iter().fold(0.0f64, |m, r| m.max(r.mu));
+        // Over the owned particles (all of them in a single process): the step is agreed
+        // from every process's own.
+        let mu_max = match frame.owned(world) {
+            None => self.out.iter().fold(0.0f64, |m, r| m.max(r.mu)),
+            Some(owned) => self
+                .out
+                .iter()
+                .zip(&owned)
+                .filter(|(_, &o)| o)
+                .fold(0.0f64, |m, (r, _)| m.max(r.mu)),
+        };
         frame.scatter_by(world, &self.out, |r| r.acc);
         if self.with_continuity {
             frame.scatter_by(world, &self.out, |r| r.rate);

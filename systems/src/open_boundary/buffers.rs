@@ -213,6 +213,8 @@ impl System for BufferTransitions {
         if res.get::<Substep>().is_some_and(|s| s.index > 0) {
             return Ok(());
         }
+        let before = world.len();
+        let mut regrouped = false;
         let lines = &self.lines;
         let inflows = sorted(
             world
@@ -256,6 +258,7 @@ impl System for BufferTransitions {
         // Inlet particles that reached the fluid.
         for &(_, e, x, i) in &inflows {
             if lines[i as usize].depth(x) <= 0.0 {
+                regrouped = true;
                 world.remove_one::<Inflow>(e).expect("queried");
                 world
                     .insert(
@@ -272,6 +275,7 @@ impl System for BufferTransitions {
         }
         // Fluid beyond a line: into an outlet's buffer, or lost through an inlet.
         for &(_, e, _, i) in &fluid {
+            regrouped = true;
             match self.boundaries[i as usize].kind {
                 OpenKind::Outflow { .. } => {
                     world
@@ -291,6 +295,7 @@ impl System for BufferTransitions {
         // Outlet particles back in the fluid, or beyond the buffer.
         for &(_, e, x, i) in &outflows {
             let d = lines[i as usize].depth(x);
+            regrouped |= d <= 0.0 || d > lines[i as usize].reach;
             if d <= 0.0 {
                 world.remove_one::<Outflow>(e).expect("queried");
                 world
@@ -350,6 +355,11 @@ impl System for BufferTransitions {
         }
         if lost {
             self.publish(res);
+        }
+        if regrouped || world.len() != before {
+            // Groups can keep their sizes while their rows change (one in, one out).
+            let epoch = res.get::<StructureEpoch>().map_or(0, |e| e.0);
+            res.insert(StructureEpoch(epoch + 1));
         }
         Ok(())
     }

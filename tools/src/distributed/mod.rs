@@ -1,0 +1,672 @@
+//! Distributed runs (the `mpi` feature): `mpirun -n N sph run SCENE ...` splits the particles
+//! among N processes by slabs along x and writes one log, the same bit for bit as a
+//! single-process run's.
+//!
+//! Each process builds the whole scene, then keeps the particles of its slab (the cuts at the
+//! x quantiles of the particles at the start, equal counts) and copies of those of the other
+//! slabs within a halo: a deep halo, `levels` times the support plus the Verlet skin, where
+//! `levels` is the number of systems a step runs before its diagnostics (every pass), so that
+//! whatever a step computes for an owned particle reaches back no farther than the halo. The
+//! processes then exchange once per step, before it: each sends its particles to the process
+//! that owns their slab now and copies to those whose halo they are in; every copy is dropped
+//! and made again. Within a step they do not talk: the halo's outer copies go wrong during the
+//! step, but no owned particle depends on them before the next exchange.
+//!
+//! After the step, process 0 gathers the owned particles into a copy of the whole scene (the
+//! mirror, the rows in the order of their ids, which is the single-process storage order) and
+//! runs the diagnostics and the recorder on it, so that every stat, check and frame is the
+//! single-process one; the step size and whether to stop go back to all. The counts that
+//! systems of the step itself log (reflections, wall images) are counted on the owned particles
+//! and summed; the neighbour rebuilds the single process would have made are found from the
+//! owned particles' moves, pass by pass (their own lists are rebuilt after every exchange).
+//!
+//! Not yet: open boundaries and periodic axes (refused), re-balancing, resuming on N processes.
+
+mod rows;
+
+use crate::progress::Bar;
+use mpi::collective::SystemOperation;
+use mpi::datatype::{Partition, PartitionMut};
+use mpi::topology::SimpleCommunicator;
+use mpi::traits::*;
+use rows::Layout;
+use sph_cases::runner::{self, Progress, RunOutcome};
+use sph_cases::{AnyScene, Failure};
+use sph_engine::prelude::*;
+use sph_systems::fluid::momentum::MaxViscousRate;
+use sph_systems::neighbours::NeighbourState;
+use std::collections::HashMap;
+use std::path::Path;
+use std::time::Instant;
+
+/// Stats that systems of the step itself set: counts, summed over the processes' owned
+/// particles. Any other such stat stops a distributed run (it would not know how to combine it).
+const SUMMED: [&str; 5] = [
+    "free_surface_particles",
+    "reflections",
+    "reflections_total",
+    "reflections_given_up",
+    "wall_images",
+];
+const REBUILDS: &str = "neighbour_rebuilds";
+
+/// The processes of the run.
+pub struct Ranks {
+    pub comm: SimpleCommunicator,
+    pub rank: usize,
+    pub size: usize,
+}
+
+impl Ranks {
+    pub fn new(comm: SimpleCommunicator) -> Self {
+        let (rank, size) = (comm.rank() as usize, comm.size() as usize);
+        Ranks { comm, rank, size }
+    }
+
+    fn any(&self, local: bool) -> bool {
+        let mut out = 0i32;
+        self.comm
+            .all_reduce_into(&(local as i32), &mut out, SystemOperation::max());
+        out != 0
+    }
+
+    fn max(&self, local: f64) -> f64 {
+        let mut out = 0.0f64;
+        self.comm
+            .all_reduce_into(&local, &mut out, SystemOperation::max());
+        out
+    }
+
+    /// Every process's `send[r]` to process r; returns what each process sent to this one.
+    fn all_to_all(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>> {
+        let counts: Vec<i32> = send.iter().map(|s| s.len() as i32).collect();
+        let mut recv_counts = vec![0i32; self.size];
+        self.comm.all_to_all_into(&counts[..], &mut recv_counts[..]);
+        let displs = offsets(&counts);
+        let recv_displs = offsets(&recv_counts);
+        let flat: Vec<f64> = send.concat();
+        let mut buf = vec![0.0f64; recv_counts.iter().sum::<i32>() as usize];
+        {
+            let sp = Partition::new(&flat[..], &counts[..], &displs[..]);
+            let mut rp = PartitionMut::new(&mut buf[..], &recv_counts[..], &recv_displs[..]);
+            self.comm.all_to_all_varcount_into(&sp, &mut rp);
+        }
+        (0..self.size)
+            .map(|r| {
+                let a = recv_displs[r] as usize;
+                buf[a..a + recv_counts[r] as usize].to_vec()
+            })
+            .collect()
+    }
+
+    /// Every process's `send` gathered on process 0 (empty elsewhere), by process.
+    fn gather(&self, send: &[f64]) -> Vec<Vec<f64>> {
+        let root = self.comm.process_at_rank(0);
+        let n = send.len() as i32;
+        if self.rank == 0 {
+            let mut counts = vec![0i32; self.size];
+            root.gather_into_root(&n, &mut counts[..]);
+            let displs = offsets(&counts);
+            let mut buf = vec![0.0f64; counts.iter().sum::<i32>() as usize];
+            {
+                let mut rp = PartitionMut::new(&mut buf[..], &counts[..], &displs[..]);
+                root.gather_varcount_into_root(send, &mut rp);
+            }
+            (0..self.size)
+                .map(|r| {
+                    let a = displs[r] as usize;
+                    buf[a..a + counts[r] as usize].to_vec()
+                })
+                .collect()
+        } else {
+            root.gather_into(&n);
+            root.gather_varcount_into(send);
+            Vec::new()
+        }
+    }
+
+    /// Process 0's `values` on every process.
+    fn broadcast(&self, values: &mut Vec<f64>) {
+        let root = self.comm.process_at_rank(0);
+        let mut n = values.len() as i32;
+        root.broadcast_into(&mut n);
+        values.resize(n as usize, 0.0);
+        root.broadcast_into(&mut values[..]);
+    }
+}
+
+fn offsets(counts: &[i32]) -> Vec<i32> {
+    counts
+        .iter()
+        .scan(0, |acc, &c| {
+            let a = *acc;
+            *acc += c;
+            Some(a)
+        })
+        .collect()
+}
+
+/// The slabs: process r owns x in [cuts[r - 1], cuts[r]).
+struct Slabs {
+    cuts: Vec<f64>,
+    halo: f64,
+}
+
+impl Slabs {
+    /// Cuts at the quantiles of `xs` (equal counts per slab).
+    fn balanced(mut xs: Vec<f64>, size: usize, halo: f64) -> Self {
+        xs.sort_by(f64::total_cmp);
+        let cuts = (1..size).map(|r| xs[r * xs.len() / size]).collect();
+        Slabs { cuts, halo }
+    }
+
+    fn owner(&self, x: f64) -> usize {
+        self.cuts.partition_point(|&c| c <= x)
+    }
+
+    /// The processes other than `owner` whose halo holds x.
+    fn halo_of(&self, x: f64, owner: usize) -> impl Iterator<Item = usize> + '_ {
+        (0..=self.cuts.len()).filter(move |&r| {
+            let lo = if r == 0 {
+                f64::NEG_INFINITY
+            } else {
+                self.cuts[r - 1]
+            };
+            let hi = self.cuts.get(r).copied().unwrap_or(f64::INFINITY);
+            r != owner && x >= lo - self.halo && x < hi + self.halo
+        })
+    }
+}
+
+/// One process's part of the run.
+struct Part {
+    ranks: Ranks,
+    sim: Simulation,
+    layout: Layout,
+    slabs: Slabs,
+    /// Where each owned particle was at the last neighbour rebuild the single process would
+    /// have made (by id).
+    anchors: HashMap<u64, DVec2>,
+    /// Verlet skin^2 / 4 (0: rebuilt at every pass).
+    limit: f64,
+    rebuilds: u64,
+    first: bool,
+}
+
+/// The owned particles' positions at the start of each pass of the step (by id), for the
+/// rebuild count; the last system of the Neighbours stage fills it.
+#[derive(Default)]
+struct PassPositions(Vec<Vec<(u64, DVec2)>>);
+
+fn record_pass_positions(world: &mut World, res: &mut Resources) -> SimResult<()> {
+    let mut q = world.query::<(&ParticleId, &Position, Option<&Halo>)>();
+    let now: Vec<(u64, DVec2)> = q
+        .iter()
+        .filter(|(_, _, h)| h.is_none())
+        .map(|(id, x, _)| (id.0, x.0))
+        .collect();
+    res.expect_mut::<PassPositions>().0.push(now);
+    Ok(())
+}
+
+impl Part {
+    /// Send every owned particle to its owner and its copies to the halos that hold it; spawn
+    /// what came here (the copies with a [`Halo`]).
+    fn exchange(&mut self) -> Result<(), Failure> {
+        let registry = self.sim.registry();
+        let snap = registry.snapshot(&self.sim.world);
+        let halo: Vec<bool> = self
+            .sim
+            .world
+            .archetypes()
+            .filter(|a| !a.is_empty())
+            .map(|a| a.has::<Halo>())
+            .collect();
+        let mut send = vec![Vec::new(); self.ranks.size];
+        let mut row = Vec::new();
+        for (g, &is_halo) in snap.groups.iter().zip(&halo) {
+            if is_halo {
+                continue; // its owner sends it again
+            }
+            let set = self.layout.index(&g.components).ok_or_else(|| {
+                Failure::other(format!(
+                    "particles with {:?} appeared during the run: a distributed run cannot carry them yet",
+                    g.components
+                ))
+            })?;
+            for r in 0..g.count {
+                row.clear();
+                self.layout.append_row(g, r, &mut row);
+                let x = self.layout.x(set, &row);
+                let owner = self.slabs.owner(x);
+                if self.first && owner != self.ranks.rank {
+                    continue; // every process starts with every particle: each keeps its own
+                }
+                let id = self.layout.id(set, &row);
+                let anchor = self
+                    .anchors
+                    .get(&id)
+                    .copied()
+                    .unwrap_or_else(|| self.layout.position(set, &row));
+                let out = &mut send[owner];
+                out.extend([set as f64, 0.0]);
+                out.extend_from_slice(&row);
+                out.extend([anchor.x, anchor.y]);
+                for dest in self.slabs.halo_of(x, owner) {
+                    send[dest].extend([set as f64, 1.0]);
+                    send[dest].extend_from_slice(&row);
+                }
+            }
+        }
+        let received = self.ranks.all_to_all(&send);
+        let mut world = std::mem::take(&mut self.sim.world);
+        let registry = self.sim.resources.expect::<ComponentRegistry>();
+        let entries: Vec<_> = (0..self.layout.sets.len())
+            .map(|s| self.layout.entries(registry, s))
+            .collect();
+        world.clear();
+        self.anchors.clear();
+        let mut builder = hecs::EntityBuilder::new();
+        for msg in &received {
+            let mut k = 0;
+            while k < msg.len() {
+                let (set, is_halo) = (msg[k] as usize, msg[k + 1] != 0.0);
+                let w = self.layout.widths[set];
+                let values = &msg[k + 2..k + 2 + w];
+                k += 2 + w;
+                if !is_halo {
+                    let id = self.layout.id(set, values);
+                    self.anchors.insert(id, DVec2::new(msg[k], msg[k + 1]));
+                    k += 2;
+                }
+                rows::spawn(&mut world, &entries[set], values, is_halo, &mut builder);
+            }
+        }
+        self.sim.world = world;
+        if self.first {
+            // What the systems' starts logged was for the whole scene: the mirror has it.
+            self.sim.resources.expect_mut::<Stats>().values.clear();
+        }
+        let epoch = self
+            .sim
+            .resources
+            .get::<StructureEpoch>()
+            .map_or(0, |e| e.0);
+        self.sim.resources.insert(StructureEpoch(epoch + 1));
+        self.first = false;
+        Ok(())
+    }
+
+    /// The owned particles' rows, each led by its set.
+    fn owned_rows(&self) -> Vec<f64> {
+        let snap = self.sim.registry().snapshot(&self.sim.world);
+        let halo = self
+            .sim
+            .world
+            .archetypes()
+            .filter(|a| !a.is_empty())
+            .map(|a| a.has::<Halo>());
+        let mut out = Vec::new();
+        for (g, is_halo) in snap.groups.iter().zip(halo) {
+            if is_halo {
+                continue;
+            }
+            let set = self
+                .layout
+                .index(&g.components)
+                .expect("checked at the exchange") as f64;
+            for r in 0..g.count {
+                out.push(set);
+                self.layout.append_row(g, r, &mut out);
+            }
+        }
+        out
+    }
+
+    /// The rebuilds the single process would have made in this step's passes, from the owned
+    /// particles' moves (agreed across processes pass by pass).
+    fn count_rebuilds(&mut self) {
+        let passes = std::mem::take(&mut self.sim.resources.expect_mut::<PassPositions>().0);
+        for now in passes {
+            let far = self.limit <= 0.0
+                || now.iter().any(|(id, x)| {
+                    let a = self.anchors.get(id).copied().unwrap_or(DVec2::NAN);
+                    !((*x - a).length_squared() <= self.limit)
+                });
+            if self.ranks.any(far) {
+                self.rebuilds += 1;
+                for (id, x) in now {
+                    self.anchors.insert(id, x);
+                }
+            }
+        }
+    }
+}
+
+/// The mirror's values from the gathered rows: each set's rows in the order of their ids,
+/// the groups in the mirror's archetype order.
+fn overwrite_mirror(
+    mirror: &mut Simulation,
+    layout: &Layout,
+    gathered: &[Vec<f64>],
+) -> Result<(), Failure> {
+    let mut by_set: Vec<Vec<&[f64]>> = vec![Vec::new(); layout.sets.len()];
+    for msg in gathered {
+        let mut k = 0;
+        while k < msg.len() {
+            let set = msg[k] as usize;
+            let w = layout.widths[set];
+            by_set[set].push(&msg[k + 1..k + 1 + w]);
+            k += 1 + w;
+        }
+    }
+    for (set, rows) in by_set.iter_mut().enumerate() {
+        rows.sort_by_key(|r| layout.id(set, r));
+    }
+    let registry = mirror.resources.expect::<ComponentRegistry>();
+    let snap = registry.snapshot(&mirror.world);
+    let groups = snap
+        .groups
+        .iter()
+        .map(|g| {
+            let set = layout
+                .index(&g.components)
+                .expect("the mirror is the scene");
+            layout.group(set, &by_set[set])
+        })
+        .collect();
+    registry
+        .overwrite(&Snapshot { groups }, &mut mirror.world)
+        .map_err(|m| Failure::other(format!("the gathered particles do not fill the scene: {m}")))
+}
+
+/// Refusals: what a distributed run cannot carry yet.
+fn refuse(sim: &Simulation) -> Result<(), Failure> {
+    if sim
+        .resources
+        .get::<sph_engine::cell_grid::Periodicity>()
+        .is_some_and(|p| !p.is_none())
+    {
+        return Err(Failure::input(
+            "a distributed run cannot carry periodic axes yet: run it on one process",
+        ));
+    }
+    if sim.registry().get("inflow").is_some() || sim.registry().get("outflow").is_some() {
+        return Err(Failure::input(
+            "a distributed run cannot carry open boundaries yet: run it on one process",
+        ));
+    }
+    Ok(())
+}
+
+/// The processes of this run if `mpirun` started more than one (Open MPI's environment says
+/// so before MPI is initialised: a plain `sph run` never starts MPI).
+pub fn launched() -> bool {
+    std::env::var("OMPI_COMM_WORLD_SIZE")
+        .ok()
+        .and_then(|s| s.parse::<usize>().ok())
+        .is_some_and(|n| n > 1)
+}
+
+/// Process 0's verdict on a question every process must agree on (a refusal to overwrite).
+pub fn agree(ranks: &Ranks, ok: Result<(), Failure>) -> Result<(), Failure> {
+    let mut word = match &ok {
+        Ok(()) => vec![0.0],
+        Err(f) => std::iter::once(f64::from(f.code))
+            .chain(f.message.bytes().map(f64::from))
+            .collect(),
+    };
+    ranks.broadcast(&mut word);
+    match word[0] as u8 {
+        0 => Ok(()),
+        code => Err(Failure {
+            code,
+            message: String::from_utf8_lossy(&bytes_of(&word[1..])).into_owned(),
+        }),
+    }
+}
+
+/// Run `scene` on every process of `ranks`, logging to `log` on process 0; the outcome there.
+pub fn run(
+    ranks: Ranks,
+    scene: &dyn AnyScene,
+    log: &Path,
+    progress: &Bar,
+) -> Result<Option<RunOutcome>, Failure> {
+    let mut sim = scene.build()?;
+    sim.start()?;
+    refuse(&sim)?;
+    let layout = Layout::of(sim.registry(), &sim.world).map_err(Failure::other)?;
+    let passes = sim.resources.get::<Passes>().map_or(1, |p| p.0.max(1)) as usize;
+    let (radius, skin) = sim
+        .resources
+        .get::<NeighbourState>()
+        .map_or((0.0, 0.0), |ns| (ns.radius, ns.skin));
+    let stepping = sim
+        .schedule
+        .list()
+        .iter()
+        .filter(|(stage, _)| *stage < Stage::Diagnostics)
+        .count();
+    let levels = (passes * stepping + 1) as f64;
+    let xs: Vec<f64> = sim
+        .world
+        .query::<&Position>()
+        .iter()
+        .map(|x| x.0.x)
+        .collect();
+    let slabs = Slabs::balanced(xs, ranks.size, levels * (radius + skin));
+    if ranks.rank == 0 {
+        let cuts: Vec<String> = slabs.cuts.iter().map(|c| format!("{c:.4}")).collect();
+        println!(
+            "  slabs          cut at x = {} m; halo {:.4} m ({levels} x (support + skin))",
+            cuts.join(", "),
+            slabs.halo
+        );
+    }
+    let anchors = sim
+        .world
+        .query::<(&ParticleId, &Position)>()
+        .iter()
+        .map(|(id, x)| (id.0, x.0))
+        .collect();
+    let active = sim.world.query::<&Fluid>().iter().len()
+        + sim.world.query::<&TemperatureRate>().iter().len();
+    let total = sim.world.query::<&Position>().iter().len();
+    sim.resources.insert(PassPositions::default());
+    sim.add_system(
+        Stage::Neighbours,
+        system("pass_positions", record_pass_positions),
+    );
+    let mut part = Part {
+        ranks,
+        sim,
+        layout,
+        slabs,
+        anchors,
+        limit: 0.25 * skin * skin,
+        rebuilds: 0,
+        first: true,
+    };
+    // Process 0's copy of the whole scene, for the diagnostics and the log.
+    let mut mirror = if part.ranks.rank == 0 {
+        let mut m = scene.build()?;
+        m.start()?;
+        runner::add_recorder(&mut m, scene, log, true)?;
+        Some(m)
+    } else {
+        None
+    };
+    let t_end = scene.t_end();
+    if part.ranks.rank == 0 {
+        progress.start(t_end);
+    }
+    let t0 = Instant::now();
+    let step0 = part.sim.clock().step;
+    let result = stepping_loop(&mut part, &mut mirror, t_end, progress);
+    let wall_s = t0.elapsed().as_secs_f64();
+    let steps = part.sim.clock().step - step0;
+    let Some(m) = mirror else {
+        return result.map(|_| None).map_err(|e| match e {
+            Stop::Failure(f) => f,
+            Stop::Sim(e) => e.into(),
+        });
+    };
+    progress.finish();
+    let result = match result {
+        Ok(end) => Ok(end),
+        Err(Stop::Sim(e)) => Err(e),
+        Err(Stop::Failure(f)) => return Err(f),
+    };
+    runner::conclude(m, result, wall_s, steps, (active, total)).map(Some)
+}
+
+enum Stop {
+    Sim(SimError),
+    Failure(Failure),
+}
+
+/// The steps until t_end, a request to stop, or a divergence (found on process 0, then told
+/// to all).
+fn stepping_loop(
+    part: &mut Part,
+    mirror: &mut Option<Simulation>,
+    t_end: f64,
+    progress: &Bar,
+) -> Result<RunEnd, Stop> {
+    // Process 0's step size for the first step (the mirror started like a single process).
+    let mut head = vec![mirror.as_ref().map_or(0.0, |m| m.clock().dt)];
+    part.ranks.broadcast(&mut head);
+    part.sim.clock_mut().dt = head[0];
+    loop {
+        let c = part.sim.clock();
+        if c.time >= t_end - 0.5 * c.dt {
+            return Ok(RunEnd::EndTime);
+        }
+        part.exchange().map_err(Stop::Failure)?;
+        part.sim.advance().map_err(Stop::Sim)?;
+        part.count_rebuilds();
+        // The step's own counts, summed on process 0 (absent where no process set them).
+        let stats = part.sim.stats();
+        let mut local: Vec<f64> = SUMMED
+            .iter()
+            .map(|k| stats.get(k).unwrap_or(f64::NAN))
+            .collect();
+        local.push(f64::from(
+            stats
+                .values
+                .keys()
+                .any(|k| !SUMMED.contains(&k.as_str()) && k != REBUILDS),
+        ));
+        let mu = part.ranks.max(
+            part.sim
+                .resources
+                .get::<MaxViscousRate>()
+                .map_or(f64::NAN, |m| m.0),
+        );
+        let gathered_stats = part.ranks.gather(&local);
+        let gathered = part.ranks.gather(&part.owned_rows());
+        // Process 0 diagnoses; the others wait for its word.
+        let mut word = Vec::new();
+        if let Some(m) = mirror.as_mut() {
+            word = diagnose(m, part, &gathered, &gathered_stats, mu, progress);
+        }
+        part.ranks.broadcast(&mut word);
+        part.sim.clock_mut().dt = word[0];
+        match word[1] as i32 {
+            0 => {}
+            1 => return Ok(RunEnd::Stopped("interrupted".into())),
+            2 => {
+                let reason = String::from_utf8_lossy(&bytes_of(&word[2..])).into_owned();
+                return Ok(RunEnd::Stopped(reason));
+            }
+            3 => {
+                let message = String::from_utf8_lossy(&bytes_of(&word[2..])).into_owned();
+                return Err(
+                    match mirror
+                        .as_mut()
+                        .and_then(|m| m.resources.remove::<LastError>())
+                    {
+                        Some(e) => Stop::Sim(e.0),
+                        // The other processes end as process 0 does: exit code 3, its message.
+                        None => Stop::Failure(Failure { code: 3, message }),
+                    },
+                );
+            }
+            _ => {
+                let message = String::from_utf8_lossy(&bytes_of(&word[2..])).into_owned();
+                return Err(Stop::Failure(Failure::other(message)));
+            }
+        }
+    }
+}
+
+/// The error the mirror stopped on, kept for process 0's outcome.
+struct LastError(SimError);
+
+/// Process 0's step after the stepping: the mirror takes the gathered particles and runs the
+/// diagnostics and the recorder. Returns the word for every process: [dt, what next, text...]
+/// (0 go on, 1 interrupted, 2 stopped by a system, 3 diverged, 4 failed).
+fn diagnose(
+    m: &mut Simulation,
+    part: &Part,
+    gathered: &[Vec<f64>],
+    stats: &[Vec<f64>],
+    mu: f64,
+    progress: &Bar,
+) -> Vec<f64> {
+    let fail = |code: f64, text: &str| {
+        let mut w = vec![0.0, code];
+        w.extend(text.bytes().map(f64::from));
+        w
+    };
+    if stats.iter().any(|s| s[SUMMED.len()] != 0.0) {
+        let keys: Vec<&String> = part.sim.stats().values.keys().collect();
+        return fail(
+            4.0,
+            &format!("a distributed run does not know how to combine the stats {keys:?} of the step's systems"),
+        );
+    }
+    if let Err(f) = overwrite_mirror(m, &part.layout, gathered) {
+        return fail(4.0, &f.message);
+    }
+    *m.clock_mut() = part.sim.clock();
+    if let Some(sub) = part.sim.resources.get::<Substep>().copied() {
+        m.resources.insert(sub);
+    }
+    let s = m.resources.expect_mut::<Stats>();
+    for (i, k) in SUMMED.iter().enumerate() {
+        // Absent everywhere: not set since the start, whose value the mirror holds.
+        let vals: Vec<f64> = stats.iter().map(|v| v[i]).filter(|v| !v.is_nan()).collect();
+        if !vals.is_empty() {
+            s.set(k, vals.iter().sum());
+        }
+    }
+    if part.rebuilds > 0 {
+        s.set(REBUILDS, part.rebuilds as f64);
+    }
+    if !mu.is_nan() {
+        m.resources.insert(MaxViscousRate(mu));
+    }
+    if let Some(ns) = m.resources.get_mut::<NeighbourState>() {
+        ns.frame.refresh_positions(&m.world);
+    }
+    if let Err(e) = m.diagnose() {
+        let text = e.to_string();
+        m.resources.insert(LastError(e));
+        return fail(3.0, &text);
+    }
+    let dt = m.clock().dt;
+    let mut word = vec![dt, 0.0];
+    if !progress.step(&m.clock()) {
+        word[1] = 1.0;
+    } else if let Some(reason) = m.resources.expect_mut::<Control>().stop.take() {
+        word[1] = 2.0;
+        word.extend(reason.bytes().map(f64::from));
+    }
+    word
+}
+
+fn bytes_of(values: &[f64]) -> Vec<u8> {
+    values.iter().map(|&v| v as u8).collect()
+}
