@@ -535,6 +535,11 @@ fn stepping_loop(
     progress: &Bar,
 ) -> Result<RunEnd, Stop> {
     // Process 0's step size for the first step (the mirror started like a single process).
+    // Fault injection for the tests: the last process dies (abort, as a crash) at this step.
+    let die_at: Option<u64> = std::env::var("SPH_TEST_ABORT_AT_STEP")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .filter(|_| part.ranks.rank + 1 == part.ranks.size);
     let mut head = vec![mirror.as_ref().map_or(0.0, |m| m.clock().dt)];
     part.ranks.broadcast(&mut head);
     part.sim.clock_mut().dt = head[0];
@@ -542,6 +547,9 @@ fn stepping_loop(
         let c = part.sim.clock();
         if c.time >= t_end - 0.5 * c.dt {
             return Ok(RunEnd::EndTime);
+        }
+        if die_at == Some(c.step) {
+            std::process::abort();
         }
         part.exchange().map_err(Stop::Failure)?;
         part.sim.advance().map_err(Stop::Sim)?;
@@ -575,7 +583,8 @@ fn stepping_loop(
         part.sim.clock_mut().dt = word[0];
         match word[1] as i32 {
             0 => {}
-            1 => return Ok(RunEnd::Stopped("interrupted".into())),
+            1 if mirror.is_some() => return Ok(RunEnd::Stopped("interrupted".into())),
+            1 => return Err(Stop::Failure(Failure::interrupted())),
             2 => {
                 let reason = String::from_utf8_lossy(&bytes_of(&word[2..])).into_owned();
                 return Ok(RunEnd::Stopped(reason));

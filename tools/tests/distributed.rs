@@ -1,0 +1,248 @@
+//! Distributed runs (the `mpi` feature): `mpirun -n N sph run` writes the single-process log,
+//! bit for bit (`sph compare` exits 0), at 2, 3 and 4 processes (oversubscribed on a small
+//! machine), for the dam break under every wall treatment and the cavity; and its faults: a
+//! divergence ends every process with exit code 3 and a complete log, Ctrl-C closes the log,
+//! a process that dies takes the job down without a hang. Skipped (with a note) where
+//! `mpirun` is not installed: `.ci/run` installs Open MPI first.
+#![cfg(feature = "mpi")]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn sph() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_sph"))
+}
+
+fn have_mpirun() -> bool {
+    let ok = Command::new("mpirun")
+        .arg("--version")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !ok {
+        eprintln!("mpirun not found: the distributed tests are skipped (install openmpi-bin)");
+    }
+    ok
+}
+
+fn mpirun(n: usize) -> Command {
+    mpirun_with(n, &[])
+}
+
+fn mpirun_with(n: usize, options: &[&str]) -> Command {
+    let mut c = Command::new("mpirun");
+    c.args([
+        "--allow-run-as-root",
+        "--oversubscribe",
+        "-n",
+        &n.to_string(),
+    ])
+    .args(options)
+    .arg(env!("CARGO_BIN_EXE_sph"));
+    c
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sph-distributed-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn run_args(case: &str, sets: &[&str], out: &Path) -> Vec<String> {
+    let mut a = vec!["run".to_string(), case.to_string()];
+    for s in sets {
+        a.push("--set".into());
+        a.push(s.to_string());
+    }
+    a.extend(["--out".into(), out.display().to_string(), "-q".into()]);
+    a
+}
+
+fn show(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// The single-process log of `case`, then the same at each of `ranks` processes compared with it.
+fn same_at(case: &str, sets: &[&str], ranks: &[usize]) {
+    let one = dir(&format!("{case}-1"));
+    let o = sph()
+        .args(run_args(case, sets, &one))
+        .args(["--threads", "1"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", show(&o));
+    for &n in ranks {
+        let many = dir(&format!("{case}-{n}"));
+        let o = mpirun(n)
+            .args(run_args(case, sets, &many))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{n} processes: {}", show(&o));
+        let c = sph()
+            .arg("compare")
+            .arg(one.join("run.mcap"))
+            .arg(many.join("run.mcap"))
+            .output()
+            .unwrap();
+        assert!(
+            c.status.success(),
+            "{case} {sets:?} at {n} processes differs from one process: {}",
+            show(&c)
+        );
+        let _ = std::fs::remove_dir_all(&many);
+    }
+    let _ = std::fs::remove_dir_all(&one);
+}
+
+/// The dam break at a coarse spacing at 2, 3 and 4 processes (each one's halo reaches across
+/// the tank: the exchange, the mirror and the combined stats are what is tested), and at a fine
+/// one at 4 processes, where the outer slabs hold only part of the water (the halo's depth is
+/// what is tested).
+#[test]
+fn the_dam_break_logs_the_same_at_any_process_count() {
+    if !have_mpirun() {
+        return;
+    }
+    same_at("dam-break", &["dx=0.08", "t_end=0.3"], &[2, 3, 4]);
+    same_at("dam-break", &["dx=0.02", "t_end=0.005"], &[4]);
+    // Treatments whose step runs pair loops on values of the same step (ghost fits, two
+    // passes): with a halo of one support instead of the deep one these differ (checked).
+    for b in [
+        "boundary=dynamic",
+        "boundary=virtual_type_ii(values: mirrored)",
+    ] {
+        same_at("dam-break", &["dx=0.02", "t_end=0.005", b], &[4]);
+    }
+}
+
+/// Every wall treatment of the dam break at 3 processes.
+#[test]
+fn every_treatment_logs_the_same_distributed() {
+    if !have_mpirun() {
+        return;
+    }
+    for b in [
+        "boundary=dynamic",
+        "boundary=dynamic(density: ghost_node)",
+        "boundary=virtual_type_i(lennard_jones: Some(r0_dx: 0.5))",
+        "boundary=virtual_type_ii(values: mirrored)",
+        "boundary=repulsive",
+        "boundary=repulsive(law: monaghan_kos)",
+    ] {
+        same_at("dam-break", &["dx=0.08", "t_end=0.1", b], &[3]);
+    }
+}
+
+/// The cavity (contour particles with Lennard-Jones, summation density) at 2 and 3 processes.
+#[test]
+fn the_cavity_logs_the_same_at_any_process_count() {
+    if !have_mpirun() {
+        return;
+    }
+    same_at("cavity", &["t_end=0.003"], &[2, 3]);
+}
+
+/// A run that diverges stops every process with exit code 3, names the step and the particle
+/// as one process does, and leaves the same complete log.
+#[test]
+fn a_divergence_stops_every_process_with_a_readable_log() {
+    if !have_mpirun() {
+        return;
+    }
+    let sets = ["dx=0.08", "t_end=0.5", "time_step=unchecked", "dt=0.004"];
+    let (one, many) = (dir("diverge-1"), dir("diverge-2"));
+    let o1 = sph()
+        .args(run_args("dam-break", &sets, &one))
+        .output()
+        .unwrap();
+    assert_eq!(o1.status.code(), Some(3), "{}", show(&o1));
+    let o2 = mpirun(2)
+        .args(run_args("dam-break", &sets, &many))
+        .output()
+        .unwrap();
+    assert_eq!(o2.status.code(), Some(3), "{}", show(&o2));
+    let line = |o: &Output| {
+        String::from_utf8_lossy(&o.stderr)
+            .lines()
+            .find(|l| l.starts_with("error: diverged"))
+            .map(str::to_string)
+    };
+    assert!(line(&o1).is_some(), "{}", show(&o1));
+    assert_eq!(line(&o1), line(&o2));
+    let c = sph()
+        .arg("compare")
+        .arg(one.join("run.mcap"))
+        .arg(many.join("run.mcap"))
+        .output()
+        .unwrap();
+    assert!(c.status.success(), "{}", show(&c));
+}
+
+/// Ctrl-C (SIGINT to mpirun, which passes it on) ends the run at a step all processes agree
+/// on, and the log is complete up to there.
+#[test]
+fn ctrl_c_closes_the_log() {
+    if !have_mpirun() {
+        return;
+    }
+    let out = dir("interrupt");
+    let mut child = mpirun(2)
+        .args(run_args("dam-break", &["dx=0.04", "t_end=5"], &out))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(4));
+    let pid = child.id().to_string();
+    Command::new("kill").args(["-INT", &pid]).status().unwrap();
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "still running 60 s after Ctrl-C"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let i = sph()
+        .arg("inspect")
+        .arg(out.join("run.mcap"))
+        .output()
+        .unwrap();
+    assert!(i.status.success(), "{}", show(&i));
+    assert!(show(&i).contains("complete"), "{}", show(&i));
+}
+
+/// A process that dies (aborts) takes the whole job down: mpirun returns, non-zero, well
+/// within a minute, where a process left waiting for the dead one would hang.
+#[test]
+fn a_process_that_dies_takes_the_job_down() {
+    if !have_mpirun() {
+        return;
+    }
+    let out = dir("abort");
+    let mut child = mpirun_with(3, &["-x", "SPH_TEST_ABORT_AT_STEP"])
+        .env("SPH_TEST_ABORT_AT_STEP", "20")
+        .args(run_args("dam-break", &["dx=0.08", "t_end=2"], &out))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if start.elapsed() > Duration::from_secs(60) {
+            let _ = child.kill();
+            panic!("the job hangs after a process died");
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    assert!(!status.success());
+}
