@@ -137,6 +137,14 @@ fn main() -> ExitCode {
         }
     };
     let registry = Registry::builtin();
+    #[cfg(feature = "mpi")]
+    if distributed::launched() && !matches!(cli.command, Command::Run(_)) {
+        // N copies of any other command would write the same files at once.
+        eprintln!(
+            "error: under mpirun only `sph run` runs (distributed); run the others on one process"
+        );
+        return ExitCode::from(2);
+    }
     let result = pool.install(|| match cli.command {
         Command::List => {
             list(&registry);

@@ -134,6 +134,12 @@ pub fn run(registry: &Registry, args: RunArgs) -> Result<(), Failure> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(scene.case_name()));
     let bar = Bar::new(!args.quiet);
+    #[cfg(feature = "mpi")]
+    if args.sweep && crate::distributed::launched() {
+        return Err(Failure::input(
+            "--sweep runs on one process: a study's runs are not distributed",
+        ));
+    }
     if args.sweep {
         // A sweep writes a log per run under fixed names: refuse to replace those of an
         // earlier run or sweep in the same directory, as a single run does.
@@ -185,6 +191,11 @@ fn run_distributed(
         .0;
     let ranks = Ranks::new(universe.world());
     let root = ranks.rank == 0;
+    // As one process: a setting that cannot work stops here, on every process alike, before
+    // anything is written.
+    let mut sim = scene.build()?;
+    sim.start()?;
+    distributed::refuse(&sim)?;
     let log_path = out.join("run.mcap");
     let ready = if root {
         refuse_to_overwrite(&log_path, args.force).and_then(|()| {
@@ -205,7 +216,8 @@ fn run_distributed(
         );
     }
     let quiet = Bar::new(false);
-    let outcome = distributed::run(ranks, scene, &log_path, if root { bar } else { &quiet });
+    let progress = if root { bar } else { &quiet };
+    let outcome = distributed::run(ranks, scene, sim, &log_path, progress);
     match outcome {
         Ok(Some(o)) => after_run(registry, args, o, out, &log_path),
         Ok(None) => Ok(()),

@@ -20,7 +20,8 @@
 //! and summed; the neighbour rebuilds the single process would have made are found from the
 //! owned particles' moves, pass by pass (their own lists are rebuilt after every exchange).
 //!
-//! Not yet: open boundaries and periodic axes (refused), re-balancing, resuming on N processes.
+//! Not yet: open boundaries, periodic axes, probes and wall forces (refused), re-balancing,
+//! resuming on N processes.
 
 mod rows;
 
@@ -191,6 +192,8 @@ struct Part {
     limit: f64,
     rebuilds: u64,
     first: bool,
+    /// Wall time in the exchange, the stepping, and gathering, diagnosing and agreeing, s.
+    timings: [f64; 3],
 }
 
 /// The owned particles' positions at the start of each pass of the step (by id), for the
@@ -381,7 +384,7 @@ fn overwrite_mirror(
 }
 
 /// Refusals: what a distributed run cannot carry yet.
-fn refuse(sim: &Simulation) -> Result<(), Failure> {
+pub fn refuse(sim: &Simulation) -> Result<(), Failure> {
     if sim
         .resources
         .get::<sph_engine::cell_grid::Periodicity>()
@@ -390,6 +393,15 @@ fn refuse(sim: &Simulation) -> Result<(), Failure> {
         return Err(Failure::input(
             "a distributed run cannot carry periodic axes yet: run it on one process",
         ));
+    }
+    // Diagnostics that interpolate through the neighbour lists or the ghosts' fits would read
+    // the mirror's, which are not rebuilt.
+    for name in ["probes", "wall_forces"] {
+        if sim.schedule.contains(name) {
+            return Err(Failure::input(format!(
+                "a distributed run cannot carry `{name}` yet: run it on one process"
+            )));
+        }
     }
     if sim.registry().get("inflow").is_some() || sim.registry().get("outflow").is_some() {
         return Err(Failure::input(
@@ -427,15 +439,15 @@ pub fn agree(ranks: &Ranks, ok: Result<(), Failure>) -> Result<(), Failure> {
 }
 
 /// Run `scene` on every process of `ranks`, logging to `log` on process 0; the outcome there.
+/// `sim` is the scene built and started (each process holds all of it at first), and not
+/// refused by [`refuse`].
 pub fn run(
     ranks: Ranks,
     scene: &dyn AnyScene,
+    mut sim: Simulation,
     log: &Path,
     progress: &Bar,
 ) -> Result<Option<RunOutcome>, Failure> {
-    let mut sim = scene.build()?;
-    sim.start()?;
-    refuse(&sim)?;
     let layout = Layout::of(sim.registry(), &sim.world).map_err(Failure::other)?;
     let passes = sim.resources.get::<Passes>().map_or(1, |p| p.0.max(1)) as usize;
     let (radius, skin) = sim
@@ -487,6 +499,7 @@ pub fn run(
         limit: 0.25 * skin * skin,
         rebuilds: 0,
         first: true,
+        timings: [0.0; 3],
     };
     // Process 0's copy of the whole scene, for the diagnostics and the log.
     let mut mirror = if part.ranks.rank == 0 {
@@ -506,24 +519,45 @@ pub fn run(
     let result = stepping_loop(&mut part, &mut mirror, t_end, progress);
     let wall_s = t0.elapsed().as_secs_f64();
     let steps = part.sim.clock().step - step0;
+    if let Err(Stop::Local(f)) = result {
+        return Err(f);
+    }
+    let local = part.sim.world.len() as f64;
+    let counts = part
+        .ranks
+        .gather(&[local, part.timings[0], part.timings[1], part.timings[2]]);
+    if part.ranks.rank == 0 {
+        progress.finish();
+        let n: Vec<String> = counts.iter().map(|c| format!("{}", c[0])).collect();
+        let [e, a, d] = part.timings;
+        println!(
+            "  processes      {} particles each, halos included, at the end",
+            n.join(", ")
+        );
+        println!(
+            "  process 0      exchange {e:.3} s, stepping {a:.3} s, gathering, diagnosing and agreeing {d:.3} s"
+        );
+    }
     let Some(m) = mirror else {
         return result.map(|_| None).map_err(|e| match e {
-            Stop::Failure(f) => f,
+            Stop::Failure(f) | Stop::Local(f) => f,
             Stop::Sim(e) => e.into(),
         });
     };
-    progress.finish();
     let result = match result {
         Ok(end) => Ok(end),
         Err(Stop::Sim(e)) => Err(e),
-        Err(Stop::Failure(f)) => return Err(f),
+        Err(Stop::Failure(f) | Stop::Local(f)) => return Err(f),
     };
     runner::conclude(m, result, wall_s, steps, (active, total)).map(Some)
 }
 
 enum Stop {
     Sim(SimError),
+    /// Agreed by every process (process 0's word).
     Failure(Failure),
+    /// This process's alone: it leaves at once (mpirun then ends the others).
+    Local(Failure),
 }
 
 /// The steps until t_end, a request to stop, or a divergence (found on process 0, then told
@@ -551,8 +585,11 @@ fn stepping_loop(
         if die_at == Some(c.step) {
             std::process::abort();
         }
-        part.exchange().map_err(Stop::Failure)?;
+        let t0 = Instant::now();
+        part.exchange().map_err(Stop::Local)?;
+        let t1 = Instant::now();
         part.sim.advance().map_err(Stop::Sim)?;
+        let t2 = Instant::now();
         part.count_rebuilds();
         // The step's own counts, summed on process 0 (absent where no process set them).
         let stats = part.sim.stats();
@@ -580,6 +617,9 @@ fn stepping_loop(
             word = diagnose(m, part, &gathered, &gathered_stats, mu, progress);
         }
         part.ranks.broadcast(&mut word);
+        part.timings[0] += (t1 - t0).as_secs_f64();
+        part.timings[1] += (t2 - t1).as_secs_f64();
+        part.timings[2] += t2.elapsed().as_secs_f64();
         part.sim.clock_mut().dt = word[0];
         match word[1] as i32 {
             0 => {}
