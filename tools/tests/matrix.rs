@@ -21,7 +21,7 @@ const COLUMNS: &str = "case,treatment,dx,particles,steps,wall_s,particle_steps_p
 /// ghosts' RMS pressure error at 20 x 20 after 1 s must stay under 2 % of rho g H (measured
 /// 0.03 %; the imposed ghosts of the paper, 1.2 %, would pass too: the bound is there to catch
 /// a broken figure, not to rank treatments); the dynamic walls' figure is only checked to be
-/// there (measured 12 %: their water is still settling).
+/// there (measured 0.80 % at 20 x 20 over 2 s in the full matrix, damped as the sloped tank).
 #[test]
 fn a_reduced_matrix_writes_its_table_and_charts() {
     let out = temp_dir("reduced");
