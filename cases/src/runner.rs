@@ -156,6 +156,58 @@ pub fn report(
     outputs.commit()
 }
 
+/// A log to go on from: its scene (with the new end time, if any) and the frame to restore.
+pub struct Restart {
+    pub scene: Box<dyn AnyScene>,
+    pub info: FrameInfo,
+    reader: LogReader,
+    k: usize,
+}
+
+impl Restart {
+    /// The frame `frame` (default: the last) of the log at `log`, to run on until `until`
+    /// (default: the scene's end time).
+    pub fn open(
+        registry: &Registry,
+        log: &Path,
+        frame: Option<usize>,
+        until: Option<f64>,
+    ) -> Result<Self, Failure> {
+        let reader = LogReader::open(log)?;
+        let mut scene = scene_of_log(registry, &reader)?;
+        if let Some(t) = until {
+            scene.set_t_end(t);
+        }
+        let frames = reader.frames();
+        let k = frame.unwrap_or(frames.len().saturating_sub(1));
+        let info = *frames.get(k).ok_or_else(|| {
+            Failure::input(format!(
+                "{}: no frame {k}: the log has {} frames",
+                log.display(),
+                frames.len()
+            ))
+        })?;
+        Ok(Restart {
+            scene,
+            info,
+            reader,
+            k,
+        })
+    }
+
+    /// The scene built, its particles and clock those of the frame, started.
+    pub fn build(&self) -> Result<Simulation, Failure> {
+        let mut sim = self.scene.build()?;
+        let (world, clock) = self.reader.load_world(sim.registry(), self.k)?;
+        sim.restore(world, clock);
+        // What systems derived from the steps before (their logged stats) for their own histories.
+        sim.resources
+            .insert(LoggedStats::before(self.reader.stats(), clock.step));
+        sim.start()?;
+        Ok(sim)
+    }
+}
+
 /// Restore the state at frame `frame` (default: the last) of the log at `log` and run on until
 /// `until` (default: the scene's end time), logging to `new_log`; the new log's frames after the
 /// restored one equal, bit for bit, those the uninterrupted run logged.
@@ -167,30 +219,11 @@ pub fn resume(
     new_log: &Path,
     progress: &dyn Progress,
 ) -> Result<(Box<dyn AnyScene>, RunOutcome, FrameInfo), Failure> {
-    let reader = LogReader::open(log)?;
-    let mut scene = scene_of_log(registry, &reader)?;
-    if let Some(t) = until {
-        scene.set_t_end(t);
-    }
-    let frames = reader.frames();
-    let k = frame.unwrap_or(frames.len().saturating_sub(1));
-    let info = *frames.get(k).ok_or_else(|| {
-        Failure::input(format!(
-            "{}: no frame {k}: the log has {} frames",
-            log.display(),
-            frames.len()
-        ))
-    })?;
-    let mut sim = scene.build()?;
-    let (world, clock) = reader.load_world(sim.registry(), k)?;
-    sim.restore(world, clock);
-    // What systems derived from the steps before (their logged stats) for their own histories.
-    sim.resources
-        .insert(LoggedStats::before(reader.stats(), clock.step));
-    sim.start()?;
-    add_recorder(&mut sim, scene.as_ref(), new_log, true)?;
-    let outcome = execute(sim, scene.t_end(), progress)?;
-    Ok((scene, outcome, info))
+    let restart = Restart::open(registry, log, frame, until)?;
+    let mut sim = restart.build()?;
+    add_recorder(&mut sim, restart.scene.as_ref(), new_log, true)?;
+    let outcome = execute(sim, restart.scene.t_end(), progress)?;
+    Ok((restart.scene, outcome, restart.info))
 }
 
 pub use sph_engine::log::FrameInfo;

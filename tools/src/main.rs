@@ -138,10 +138,10 @@ fn main() -> ExitCode {
     };
     let registry = Registry::builtin();
     #[cfg(feature = "mpi")]
-    if distributed::launched() && !matches!(cli.command, Command::Run(_)) {
+    if distributed::launched() && !matches!(cli.command, Command::Run(_) | Command::Resume(_)) {
         // N copies of any other command would write the same files at once.
         eprintln!(
-            "error: under mpirun only `sph run` runs (distributed); run the others on one process"
+            "error: under mpirun only `sph run` and `sph resume` run (distributed); run the others on one process"
         );
         return ExitCode::from(2);
     }

@@ -185,22 +185,44 @@ fn run_distributed(
     out: &Path,
     bar: &Bar,
 ) -> Result<(), Failure> {
+    let log_path = out.join("run.mcap");
+    let build = || -> Result<Simulation, Failure> {
+        let mut sim = scene.build()?;
+        sim.start()?;
+        Ok(sim)
+    };
+    let heading = format!("{}: {label}", scene.case_name());
+    match distributed_outcome(scene, &build, &log_path, args.force, &heading, bar)? {
+        Some(o) => after_run(registry, args, o, out, &log_path),
+        None => Ok(()),
+    }
+}
+
+/// A distributed run of `scene` from what `build` makes (on every process alike: a setting
+/// that cannot work stops every process before anything is written), logged to `log_path`;
+/// process 0 alone checks and makes the folder. The outcome on process 0, None elsewhere.
+#[cfg(feature = "mpi")]
+fn distributed_outcome(
+    scene: &dyn AnyScene,
+    build: &dyn Fn() -> Result<Simulation, Failure>,
+    log_path: &Path,
+    force: bool,
+    heading: &str,
+    bar: &Bar,
+) -> Result<Option<RunOutcome>, Failure> {
     use crate::distributed::{self, Ranks};
     let universe = mpi::initialize_with_threading(mpi::Threading::Serialized)
         .ok_or_else(|| Failure::other("MPI was initialised already"))?
         .0;
     let ranks = Ranks::new(universe.world());
     let root = ranks.rank == 0;
-    // As one process: a setting that cannot work stops here, on every process alike, before
-    // anything is written.
-    let mut sim = scene.build()?;
-    sim.start()?;
+    let sim = build()?;
     distributed::refuse(&sim)?;
-    let log_path = out.join("run.mcap");
     let ready = if root {
-        refuse_to_overwrite(&log_path, args.force).and_then(|()| {
-            std::fs::create_dir_all(out)
-                .map_err(|e| Failure::other(format!("{}: {e}", out.display())))
+        let dir = folder_of(log_path);
+        refuse_to_overwrite(log_path, force).and_then(|()| {
+            std::fs::create_dir_all(&dir)
+                .map_err(|e| Failure::other(format!("{}: {e}", dir.display())))
         })
     } else {
         Ok(())
@@ -208,26 +230,18 @@ fn run_distributed(
     distributed::agree(&ranks, ready)?;
     if root {
         println!(
-            "{}: {} on {} processes, {} threads each",
-            scene.case_name(),
-            label,
+            "{heading} on {} processes, {} threads each",
             ranks.size,
             rayon::current_num_threads()
         );
     }
     let quiet = Bar::new(false);
     let progress = if root { bar } else { &quiet };
-    let outcome = distributed::run(ranks, scene, sim, &log_path, progress);
-    match outcome {
-        Ok(Some(o)) => after_run(registry, args, o, out, &log_path),
-        Ok(None) => Ok(()),
-        Err(f) => {
-            if root {
-                eprintln!("the log so far is in {}", log_path.display());
-            }
-            Err(f)
-        }
+    let outcome = distributed::run(ranks, scene, (sim, build), log_path, progress);
+    if outcome.is_err() && root {
+        eprintln!("the log so far is in {}", log_path.display());
     }
+    outcome
 }
 
 /// What `sph run` prints and writes once the stepping is over.
@@ -291,10 +305,33 @@ pub fn resume(registry: &Registry, args: ResumeArgs) -> Result<(), Failure> {
         .out
         .clone()
         .unwrap_or_else(|| args.log.with_file_name("resumed.mcap"));
-    refuse_to_overwrite(&path, args.force)?;
     let bar = Bar::new(!args.quiet);
+    #[cfg(feature = "mpi")]
+    if crate::distributed::launched() {
+        // At any number of processes, whatever the run that wrote the log used.
+        let restart = runner::Restart::open(registry, &args.log, args.frame, args.until)?;
+        let scene = restart.scene.as_ref();
+        let heading = format!("resuming {}", scene.case_name());
+        let build = || restart.build();
+        return match distributed_outcome(scene, &build, &path, args.force, &heading, &bar)? {
+            Some(o) => after_resume(registry, &path, scene, o, restart.info),
+            None => Ok(()),
+        };
+    }
+    refuse_to_overwrite(&path, args.force)?;
     let (scene, o, from): (Box<dyn AnyScene>, _, _) =
         runner::resume(registry, &args.log, args.frame, args.until, &path, &bar)?;
+    after_resume(registry, &path, scene.as_ref(), o, from)
+}
+
+/// What `sph resume` prints and writes once the stepping is over.
+fn after_resume(
+    registry: &Registry,
+    path: &Path,
+    scene: &dyn AnyScene,
+    o: RunOutcome,
+    from: runner::FrameInfo,
+) -> Result<(), Failure> {
     println!(
         "resumed {} from frame {} (step {}, t = {:.6} s) until t = {} s",
         scene.case_name(),
@@ -320,8 +357,8 @@ pub fn resume(registry: &Registry, args: ResumeArgs) -> Result<(), Failure> {
         return Err(Failure::interrupted());
     }
     // The case's figures and outputs, as `sph run` writes them, beside the new log.
-    let out = folder_of(&path);
-    let written = runner::report(registry, &path, &out, true)?;
+    let out = folder_of(path);
+    let written = runner::report(registry, path, &out, true)?;
     println!("  outputs        {}/{}", out.display(), written.join(", "));
     Ok(())
 }

@@ -1,6 +1,7 @@
 //! Distributed runs (the `mpi` feature): `mpirun -n N sph run` writes the single-process log,
 //! bit for bit (`sph compare` exits 0), at 2, 3 and 4 processes (oversubscribed on a small
-//! machine), for the dam break under every wall treatment and the cavity; and its faults: a
+//! machine), for the dam break under every wall treatment and the cavity, with the cuts moving,
+//! and `sph resume` at another process count; and its faults: a
 //! divergence ends every process with exit code 3 and a complete log, Ctrl-C closes the log,
 //! a process that dies takes the job down without a hang. Skipped (with a note) where
 //! `mpirun` is not installed: `.ci/run` installs Open MPI first.
@@ -119,6 +120,69 @@ fn the_dam_break_logs_the_same_at_any_process_count() {
     ] {
         same_at("dam-break", &["dx=0.02", "t_end=0.005", b], &[4]);
     }
+}
+
+/// The dam break to 1 s at 2 processes: the water runs from the left slab into the right one,
+/// the cuts move (the run says at which steps), and the log is still the one-process log.
+/// (Before the mirror rebuilt its own neighbour lists, the front, which skips lone droplets by
+/// counting neighbours, differed from 0.7 s on: this test caught it.)
+#[test]
+fn moving_the_cuts_keeps_the_log() {
+    if !have_mpirun() {
+        return;
+    }
+    let sets = ["dx=0.08", "t_end=1.0"];
+    let (one, many) = (dir("rebalance-1"), dir("rebalance-2"));
+    let o = sph()
+        .args(run_args("dam-break", &sets, &one))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", show(&o));
+    let o = mpirun(2)
+        .args(run_args("dam-break", &sets, &many))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", show(&o));
+    assert!(show(&o).contains("rebalanced     at steps"), "{}", show(&o));
+    let c = sph()
+        .arg("compare")
+        .arg(one.join("run.mcap"))
+        .arg(many.join("run.mcap"))
+        .output()
+        .unwrap();
+    assert!(c.status.success(), "{}", show(&c));
+}
+
+/// A one-process log resumed at 2 processes from one of its frames gives the log a one-process
+/// resume gives.
+#[test]
+fn a_log_resumes_at_another_process_count() {
+    if !have_mpirun() {
+        return;
+    }
+    let one = dir("resume-1");
+    let o = sph()
+        .args(run_args("dam-break", &["dx=0.08", "t_end=0.3"], &one))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", show(&o));
+    let log = one.join("run.mcap");
+    let resumed = |cmd: &mut Command, name: &str| {
+        let path = one.join(name);
+        let o = cmd
+            .arg("resume")
+            .arg(&log)
+            .args(["--frame", "4", "--until", "0.4", "-q", "--out"])
+            .arg(&path)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", show(&o));
+        path
+    };
+    let a = resumed(&mut sph(), "one.mcap");
+    let b = resumed(&mut mpirun(2), "two.mcap");
+    let c = sph().arg("compare").arg(&a).arg(&b).output().unwrap();
+    assert!(c.status.success(), "{}", show(&c));
 }
 
 /// Every wall treatment of the dam break at 3 processes.

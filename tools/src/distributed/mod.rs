@@ -3,7 +3,8 @@
 //! single-process run's.
 //!
 //! Each process builds the whole scene, then keeps the particles of its slab (the cuts at the
-//! x quantiles of the particles at the start, equal counts) and copies of those of the other
+//! x quantiles of the particles at the start, equal counts; moved to the owned particles'
+//! quantiles when one process owns more than 1.2 times the mean) and copies of those of the other
 //! slabs within a halo: a deep halo, `levels` times the support plus the Verlet skin, where
 //! `levels` is the number of systems a step runs before its diagnostics (every pass), so that
 //! whatever a step computes for an owned particle reaches back no farther than the halo. The
@@ -20,8 +21,9 @@
 //! and summed; the neighbour rebuilds the single process would have made are found from the
 //! owned particles' moves, pass by pass (their own lists are rebuilt after every exchange).
 //!
-//! Not yet: open boundaries, periodic axes, probes and wall forces (refused), re-balancing,
-//! resuming on N processes.
+//! `sph resume` runs the same way from a log's frame, at any number of processes.
+//!
+//! Not yet: open boundaries, periodic axes, probes and wall forces (refused).
 
 mod rows;
 
@@ -194,7 +196,12 @@ struct Part {
     first: bool,
     /// Wall time in the exchange, the stepping, and gathering, diagnosing and agreeing, s.
     timings: [f64; 3],
+    /// Steps at which the cuts were moved.
+    rebalanced: Vec<u64>,
 }
+
+/// The cuts move when the fullest process owns more than this times the mean.
+const IMBALANCE: f64 = 1.2;
 
 /// The owned particles' positions at the start of each pass of the step (by id), for the
 /// rebuild count; the last system of the Neighbours stage fills it.
@@ -213,6 +220,37 @@ fn record_pass_positions(world: &mut World, res: &mut Resources) -> SimResult<()
 }
 
 impl Part {
+    /// New cuts at the owned particles' x quantiles where one process owns more than
+    /// [`IMBALANCE`] times the mean (a count every step, the positions only then). Which
+    /// process owns a particle never changes its results.
+    fn rebalance(&mut self) {
+        let xs: Vec<f64> = self
+            .sim
+            .world
+            .query::<(&Position, Option<&Halo>)>()
+            .iter()
+            .filter(|(_, h)| h.is_none())
+            .map(|(x, _)| x.0.x)
+            .collect();
+        let mut counts = vec![0.0f64; self.ranks.size];
+        self.ranks
+            .comm
+            .all_gather_into(&(xs.len() as f64), &mut counts[..]);
+        let mean = counts.iter().sum::<f64>() / counts.len() as f64;
+        if counts.iter().all(|&c| c <= IMBALANCE * mean) {
+            return;
+        }
+        let all = self.ranks.gather(&xs);
+        let mut cuts = if self.ranks.rank == 0 {
+            Slabs::balanced(all.concat(), self.ranks.size, self.slabs.halo).cuts
+        } else {
+            Vec::new()
+        };
+        self.ranks.broadcast(&mut cuts);
+        self.slabs.cuts = cuts;
+        self.rebalanced.push(self.sim.clock().step);
+    }
+
     /// Send every owned particle to its owner and its copies to the halos that hold it; spawn
     /// what came here (the copies with a [`Halo`]).
     fn exchange(&mut self) -> Result<(), Failure> {
@@ -441,10 +479,12 @@ pub fn agree(ranks: &Ranks, ok: Result<(), Failure>) -> Result<(), Failure> {
 /// Run `scene` on every process of `ranks`, logging to `log` on process 0; the outcome there.
 /// `sim` is the scene built and started (each process holds all of it at first), and not
 /// refused by [`refuse`].
+/// `mirror` builds process 0's copy the same way (a scene built and started, or a log's frame
+/// restored).
 pub fn run(
     ranks: Ranks,
     scene: &dyn AnyScene,
-    mut sim: Simulation,
+    (mut sim, mirror): (Simulation, &dyn Fn() -> Result<Simulation, Failure>),
     log: &Path,
     progress: &Bar,
 ) -> Result<Option<RunOutcome>, Failure> {
@@ -500,11 +540,11 @@ pub fn run(
         rebuilds: 0,
         first: true,
         timings: [0.0; 3],
+        rebalanced: Vec::new(),
     };
     // Process 0's copy of the whole scene, for the diagnostics and the log.
     let mut mirror = if part.ranks.rank == 0 {
-        let mut m = scene.build()?;
-        m.start()?;
+        let mut m = mirror()?;
         runner::add_recorder(&mut m, scene, log, true)?;
         Some(m)
     } else {
@@ -537,6 +577,10 @@ pub fn run(
         println!(
             "  process 0      exchange {e:.3} s, stepping {a:.3} s, gathering, diagnosing and agreeing {d:.3} s"
         );
+        if !part.rebalanced.is_empty() {
+            let at: Vec<String> = part.rebalanced.iter().map(|s| s.to_string()).collect();
+            println!("  rebalanced     at steps {}", at.join(", "));
+        }
     }
     let Some(m) = mirror else {
         return result.map(|_| None).map_err(|e| match e {
@@ -586,6 +630,9 @@ fn stepping_loop(
             std::process::abort();
         }
         let t0 = Instant::now();
+        if !part.first {
+            part.rebalance();
+        }
         part.exchange().map_err(Stop::Local)?;
         let t1 = Instant::now();
         part.sim.advance().map_err(Stop::Sim)?;
@@ -683,6 +730,17 @@ fn diagnose(
     if let Some(sub) = part.sim.resources.get::<Substep>().copied() {
         m.resources.insert(sub);
     }
+    // The mirror's own neighbour lists, for diagnostics that count or look through neighbours
+    // (the dam break's front skips lone droplets): its search refreshes or rebuilds them as a
+    // single process's would be at the step's end.
+    if let Err(e) = m.schedule.run_stages(
+        Stage::Neighbours,
+        Stage::Neighbours,
+        &mut m.world,
+        &mut m.resources,
+    ) {
+        return fail(4.0, &e.to_string());
+    }
     let s = m.resources.expect_mut::<Stats>();
     for (i, k) in SUMMED.iter().enumerate() {
         // Absent everywhere: not set since the start, whose value the mirror holds.
@@ -691,14 +749,14 @@ fn diagnose(
             s.set(k, vals.iter().sum());
         }
     }
+    // The count one process would have logged (the mirror's search counts its own).
     if part.rebuilds > 0 {
         s.set(REBUILDS, part.rebuilds as f64);
+    } else {
+        s.values.remove(REBUILDS);
     }
     if !mu.is_nan() {
         m.resources.insert(MaxViscousRate(mu));
-    }
-    if let Some(ns) = m.resources.get_mut::<NeighbourState>() {
-        ns.frame.refresh_positions(&m.world);
     }
     if let Err(e) = m.diagnose() {
         let text = e.to_string();
