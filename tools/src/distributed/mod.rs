@@ -441,6 +441,18 @@ pub fn refuse(sim: &Simulation) -> Result<(), Failure> {
             )));
         }
     }
+    // The mirror takes the gathered rows in the order of their ids: that must be the order the
+    // particles are stored in (as it is when the ids are given at the start, or by a log).
+    let in_order = sim.world.archetypes().all(|a| {
+        a.get::<&ParticleId>()
+            .is_none_or(|ids| ids.windows(2).all(|w| w[0].0 < w[1].0))
+    });
+    if !in_order {
+        return Err(Failure::input(
+            "a distributed run needs the particles stored in the order of their ids (ids given \
+             by hand out of order): run it on one process",
+        ));
+    }
     if sim.registry().get("inflow").is_some() || sim.registry().get("outflow").is_some() {
         return Err(Failure::input(
             "a distributed run cannot carry open boundaries yet: run it on one process",
