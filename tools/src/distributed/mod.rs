@@ -432,8 +432,8 @@ pub fn refuse(sim: &Simulation) -> Result<(), Failure> {
             "a distributed run cannot carry periodic axes yet: run it on one process",
         ));
     }
-    // Diagnostics that interpolate through the neighbour lists or the ghosts' fits would read
-    // the mirror's, which are not rebuilt.
+    // Diagnostics that read the ghosts' fits or the wall images would read the mirror's, which
+    // are not rebuilt (the mirror runs only its neighbour search).
     for name in ["probes", "wall_forces"] {
         if sim.schedule.contains(name) {
             return Err(Failure::input(format!(
