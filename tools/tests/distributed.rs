@@ -69,6 +69,12 @@ fn show(o: &Output) -> String {
     )
 }
 
+/// `sph compare` finds the logs at `a` and `b` the same, bit for bit.
+fn assert_same(a: &Path, b: &Path, what: &str) {
+    let c = sph().arg("compare").arg(a).arg(b).output().unwrap();
+    assert!(c.status.success(), "{what}: {}", show(&c));
+}
+
 /// The single-process log of `case`, then the same at each of `ranks` processes compared with it.
 fn same_at(case: &str, sets: &[&str], ranks: &[usize]) {
     let one = dir(&format!("{case}-1"));
@@ -85,16 +91,10 @@ fn same_at(case: &str, sets: &[&str], ranks: &[usize]) {
             .output()
             .unwrap();
         assert!(o.status.success(), "{n} processes: {}", show(&o));
-        let c = sph()
-            .arg("compare")
-            .arg(one.join("run.mcap"))
-            .arg(many.join("run.mcap"))
-            .output()
-            .unwrap();
-        assert!(
-            c.status.success(),
-            "{case} {sets:?} at {n} processes differs from one process: {}",
-            show(&c)
+        assert_same(
+            &one.join("run.mcap"),
+            &many.join("run.mcap"),
+            &format!("{case} {sets:?} at {n} processes against one"),
         );
         let _ = std::fs::remove_dir_all(&many);
     }
@@ -144,13 +144,11 @@ fn moving_the_cuts_keeps_the_log() {
         .unwrap();
     assert!(o.status.success(), "{}", show(&o));
     assert!(show(&o).contains("rebalanced     at steps"), "{}", show(&o));
-    let c = sph()
-        .arg("compare")
-        .arg(one.join("run.mcap"))
-        .arg(many.join("run.mcap"))
-        .output()
-        .unwrap();
-    assert!(c.status.success(), "{}", show(&c));
+    assert_same(
+        &one.join("run.mcap"),
+        &many.join("run.mcap"),
+        "one process against many",
+    );
 }
 
 /// A one-process log resumed at 2 processes from one of its frames gives the log a one-process
@@ -181,8 +179,7 @@ fn a_log_resumes_at_another_process_count() {
     };
     let a = resumed(&mut sph(), "one.mcap");
     let b = resumed(&mut mpirun(2), "two.mcap");
-    let c = sph().arg("compare").arg(&a).arg(&b).output().unwrap();
-    assert!(c.status.success(), "{}", show(&c));
+    assert_same(&a, &b, "resumed at one process against two");
 }
 
 /// Every wall treatment of the dam break at 3 processes.
@@ -239,13 +236,11 @@ fn a_divergence_stops_every_process_with_a_readable_log() {
     };
     assert!(line(&o1).is_some(), "{}", show(&o1));
     assert_eq!(line(&o1), line(&o2));
-    let c = sph()
-        .arg("compare")
-        .arg(one.join("run.mcap"))
-        .arg(many.join("run.mcap"))
-        .output()
-        .unwrap();
-    assert!(c.status.success(), "{}", show(&c));
+    assert_same(
+        &one.join("run.mcap"),
+        &many.join("run.mcap"),
+        "one process against many",
+    );
 }
 
 /// Ctrl-C (SIGINT to mpirun, which passes it on) ends the run at a step all processes agree
