@@ -1,7 +1,7 @@
 //! Boundary treatments by name: one vocabulary for every scene's `boundary` field.
 //!
 //! ```text
-//! virtual_type_i(spacing_dx: 0.5, lennard_jones: Some(r0_dx: 0.5, strength: Some(1e-2)))
+//! virtual_type_i(spacing_dx: 0.5, lennard_jones: Some(r0_dx: 0.5, strength: Some(1e-2)), wall_viscosity: 1.0)
 //! virtual_type_ii(values: imposed | mirrored | adami, layers: None, lennard_jones: None, slip: no_slip | free_slip)
 //! repulsive(law: lennard_jones | monaghan_kos, r0_dx: 0.5, strength: None)
 //! dynamic(layers: 2, density: continuity | ghost_node, wall_viscosity: 1.0)
@@ -54,6 +54,10 @@ pub struct VirtualTypeI {
     /// Spacing of the contour particles / dx (0.5: two per spacing, the paper's).
     pub spacing_dx: f64,
     pub lennard_jones: Option<LennardJonesWall>,
+    /// Factor on the artificial viscosity between the fluid and the contour particles (0: the
+    /// walls drag the fluid only through the laminar viscosity, as a real bed does under
+    /// waves; 1: as between fluid particles).
+    pub wall_viscosity: f64,
 }
 
 impl Default for VirtualTypeI {
@@ -61,6 +65,7 @@ impl Default for VirtualTypeI {
         VirtualTypeI {
             spacing_dx: 0.5,
             lennard_jones: None,
+            wall_viscosity: 1.0,
         }
     }
 }
@@ -180,6 +185,16 @@ impl Default for Geometric {
 }
 
 impl Treatment {
+    /// The factor on the artificial viscosity between the fluid and the wall particles (1
+    /// where the treatment has no setting for it).
+    pub fn wall_viscosity(&self) -> f64 {
+        match self {
+            Treatment::Dynamic(d) => d.wall_viscosity,
+            Treatment::VirtualTypeI(t) => t.wall_viscosity,
+            _ => 1.0,
+        }
+    }
+
     /// The treatment's name in scene files.
     pub fn name(&self) -> &'static str {
         match self {
@@ -271,6 +286,12 @@ impl Treatment {
                     return Err((
                         "boundary.virtual_type_i.spacing_dx".into(),
                         format!("must be in (0.05, 1], got {}", t.spacing_dx),
+                    ));
+                }
+                if !(t.wall_viscosity >= 0.0 && t.wall_viscosity.is_finite()) {
+                    return Err((
+                        "boundary.virtual_type_i.wall_viscosity".into(),
+                        format!("must be zero or positive, got {}", t.wall_viscosity),
                     ));
                 }
                 lj(&t.lennard_jones, "virtual_type_i")

@@ -107,6 +107,7 @@ impl CavityBoundary {
                     r0_dx: 0.5,
                     strength: Some(1e-2),
                 }),
+                ..VirtualTypeI::default()
             }),
             CavityBoundary::NoSlipGhosts => Treatment::VirtualTypeII(VirtualTypeII {
                 values: treatment::GhostValues::Adami,

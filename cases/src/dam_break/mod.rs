@@ -271,14 +271,6 @@ impl DamBreak {
         }
     }
 
-    /// The factor on the artificial viscosity at the walls.
-    fn wall_viscosity(&self) -> f64 {
-        match &self.boundary {
-            Treatment::Dynamic(d) => d.wall_viscosity,
-            _ => 1.0,
-        }
-    }
-
     pub fn sound_speed(&self) -> f64 {
         self.fluid.sound_speed(&self.context(1.0, 1, true))
     }
@@ -286,7 +278,7 @@ impl DamBreak {
     /// The fluid's physical parameters.
     pub fn fluid_params(&self) -> FluidParams {
         self.fluid
-            .params(&self.context(1.0, 1, true), self.wall_viscosity())
+            .params(&self.context(1.0, 1, true), self.boundary.wall_viscosity())
     }
 
     /// The tank's corners, counter-clockwise from the bottom left.
@@ -346,7 +338,7 @@ pub fn build_with(p: &DamBreak, dt: f64, stats_every: u64, fused: bool) -> SimRe
     p.check().map_err(|(f, m)| SimError::config(f, m))?;
     let mut sim = Simulation::new();
     let ctx = p.context(dt, stats_every, fused);
-    let plugin = p.fluid.plugin(&ctx, p.wall_viscosity());
+    let plugin = p.fluid.plugin(&ctx, p.boundary.wall_viscosity());
     let dx = p.dx;
     // Hydrostatic start: the EOS pressure is rho0 g (H - y) at t = 0 (the paper's absolute
     // pressure has its hydrostatic part). The masses rho dx^2 keep every volume dx^2, so that a
