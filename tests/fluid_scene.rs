@@ -88,6 +88,7 @@ fn blocks_outside_the_domain_or_in_a_wall_are_refused() {
         velocity: (0.0, 0.0),
         clip: false,
         polygon: Vec::new(),
+        conform: 0,
     });
     let (field, msg) = refused(&p);
     assert_eq!(field, "blocks[1].min");
@@ -100,6 +101,7 @@ fn blocks_outside_the_domain_or_in_a_wall_are_refused() {
         velocity: (0.0, 0.0),
         clip: false,
         polygon: Vec::new(),
+        conform: 0,
     });
     let (field, msg) = refused(&p);
     assert_eq!(field, "blocks[1].min");
@@ -112,6 +114,7 @@ fn blocks_outside_the_domain_or_in_a_wall_are_refused() {
         velocity: (0.0, 0.0),
         clip: false,
         polygon: Vec::new(),
+        conform: 0,
     });
     let (field, msg) = refused(&p);
     assert_eq!(field, "blocks[1].min");
@@ -260,6 +263,48 @@ fn a_clipped_block_fills_water_over_a_beach() {
     );
 }
 
+/// Rows laid along the beach (`conform: 2`) fill the gap the clipped lattice leaves there:
+/// the same example holds the water's whole area, 0.125 m^2 over dx^2 = 1250 particles, to 0.5 %
+/// (the lattice alone holds 2 % less: the test above), every particle on the fluid side, at
+/// least dx/2 from every wall and from every other particle; `conform` without `clip` is
+/// refused by name.
+#[test]
+fn conforming_rows_fill_the_gap_along_a_beach() {
+    let (_, mut p) = example("waves-on-a-beach.ron", &[]);
+    p.blocks[0].conform = 2;
+    p.check().unwrap();
+    let particles = p.particles();
+    let dx = p.dx;
+    let beach = sph_systems::boundary::walls::Segment::new(
+        glam::DVec2::new(1.0, 0.0),
+        glam::DVec2::new(2.0, 0.2),
+    );
+    for (k, (_, x)) in particles.iter().enumerate() {
+        assert!(beach.side(*x) >= 0.0, "{x:?} under the beach");
+        for (_, s) in p.segments() {
+            assert!(
+                s.distance(*x) >= 0.5 * dx - 1e-12,
+                "{x:?} too close to a wall"
+            );
+        }
+        for (_, y) in &particles[k + 1..] {
+            assert!(
+                x.distance(*y) >= 0.5 * dx - 1e-12,
+                "{x:?} and {y:?} overlap"
+            );
+        }
+    }
+    let expected = 0.125 / (dx * dx);
+    let n = particles.len() as f64;
+    assert!(
+        (n / expected - 1.0).abs() < 0.005,
+        "{n} particles, {expected} expected"
+    );
+    p.blocks[0].clip = false;
+    let (field, _) = p.check().expect_err("conform without clip");
+    assert_eq!(field, "blocks[0].conform");
+}
+
 /// A fluid block of any shape: a triangle of water (a wedge against the left wall of the
 /// obstacle example's tank) keeps the lattice points inside it and only those, as many as its
 /// area holds (within the perimeter's half-row, 3 % here), with the hydrostatic start measured
@@ -276,6 +321,7 @@ fn a_polygon_block_fills_only_its_polygon() {
         velocity: (0.0, 0.0),
         clip: false,
         polygon: vec![(0.0, 0.0), (w, 0.0), (0.0, h)],
+        conform: 0,
     }];
     p.check().unwrap();
     let particles = p.particles();
@@ -292,4 +338,27 @@ fn a_polygon_block_fills_only_its_polygon() {
     bad.blocks[0].polygon.truncate(2);
     let (field, _) = bad.check().expect_err("two vertices");
     assert_eq!(field, "blocks[0].polygon");
+}
+
+/// The contour particles of `virtual_type_i` take the factor on the artificial viscosity at the
+/// walls, as dynamic walls do (the pair sums apply it between fluid and any wall particle:
+/// tests/dam_break.rs measures its effect); a negative one is refused by name.
+#[test]
+fn type_i_walls_take_a_wall_viscosity_factor() {
+    use sph_cases::treatment::VirtualTypeI;
+    let (_, mut p) = example("waves-on-a-beach.ron", &[]);
+    p.boundary = Treatment::VirtualTypeI(VirtualTypeI::default());
+    assert_eq!(p.fluid_params().wall_viscosity, 1.0);
+    p.boundary = Treatment::VirtualTypeI(VirtualTypeI {
+        wall_viscosity: 0.25,
+        ..VirtualTypeI::default()
+    });
+    p.check().unwrap();
+    assert_eq!(p.fluid_params().wall_viscosity, 0.25);
+    p.boundary = Treatment::VirtualTypeI(VirtualTypeI {
+        wall_viscosity: -1.0,
+        ..VirtualTypeI::default()
+    });
+    let (field, _) = p.check().unwrap_err();
+    assert_eq!(field, "boundary.virtual_type_i.wall_viscosity");
 }

@@ -334,6 +334,7 @@ fn a_sliding_floor_drags_the_water_as_stokes_first_problem() {
             velocity: (0.0, 0.0),
             clip: false,
             polygon: Vec::new(),
+            conform: 0,
         }];
         let wall = |points: Vec<(f64, f64)>, motion| Wall {
             points,

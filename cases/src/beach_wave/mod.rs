@@ -57,9 +57,18 @@ pub struct BeachWave {
     pub snapshot_time: f64,
     /// The periods over which wave heights are measured, [first, last).
     pub periods: (f64, f64),
+    /// Rows of fluid laid along the beach (see [`fluid_scene::Block::conform`]; 0: none):
+    /// the lattice alone, clipped along the beach, holds 3 % less water than the flume, and
+    /// its still water stands 3.7 mm low at dx = 1 cm.
+    #[serde(default = "two")]
+    pub conform: usize,
     /// The walls' treatment: one whose walls move.
     pub boundary: Treatment,
     pub fluid: FluidSettings,
+}
+
+fn two() -> usize {
+    2
 }
 
 fn v2(x: f64, y: f64) -> (f64, f64) {
@@ -149,6 +158,7 @@ impl BeachWave {
                 velocity: (0.0, 0.0),
                 clip: true,
                 polygon: Vec::new(),
+                conform: self.conform,
             }],
             walls: vec![self.flap(), bed],
             boundary: self.boundary.clone(),

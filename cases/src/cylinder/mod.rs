@@ -161,6 +161,7 @@ impl Cylinder {
                 velocity: (0.0, 0.0),
                 clip: true,
                 polygon: Vec::new(),
+                conform: 0,
             }],
             walls: vec![
                 wall(

@@ -94,6 +94,7 @@ impl EllipticalDrop {
                 velocity: (0.0, 0.0),
                 clip: false,
                 polygon,
+                conform: 0,
             }],
             walls: Vec::new(),
             // No walls: the treatment is never built.

@@ -53,6 +53,14 @@ pub struct Block {
     /// the whole rectangle.
     #[serde(default)]
     pub polygon: Vec<(f64, f64)>,
+    /// With `clip`: `conform` rows of fluid laid along every oblique wall (one that no
+    /// lattice axis follows: a beach, a slope, a curve), at (k + 1/2) dx from it and about dx
+    /// apart along it, in place of the lattice points within `conform` dx of it (0: the
+    /// lattice alone). The lattice clipped along such a wall leaves a gap of dx/2 on average
+    /// between the wall and the fluid, so it holds less water than the block: over the beach
+    /// of `beach-wave` 3 % less, its still water 3.7 mm low at dx = 1 cm.
+    #[serde(default)]
+    pub conform: usize,
 }
 
 impl Block {
@@ -300,6 +308,16 @@ impl FluidScene {
                     return Err((format!("blocks[{i}].polygon[{k}]"), "must be finite".into()));
                 }
             }
+            if b.conform > 0 && !b.clip || b.conform > 8 {
+                return Err((
+                    format!("blocks[{i}].conform"),
+                    format!(
+                        "must be 0 to 8 rows, on a block with `clip: true`, got {}{}",
+                        b.conform,
+                        if b.clip { "" } else { " without clip" }
+                    ),
+                ));
+            }
             count += ((hi - lo) / self.dx)
                 .round()
                 .max(DVec2::ZERO)
@@ -523,10 +541,96 @@ impl FluidScene {
     /// less the points a clipped block drops.
     pub fn particles(&self) -> Vec<(usize, DVec2)> {
         let segments = self.segments();
-        self.lattice()
+        let tol = 1e-9 * self.dx;
+        let mut out: Vec<(usize, DVec2)> = self
+            .lattice()
             .into_iter()
-            .filter(|&(i, x)| !self.blocks[i].clip || self.misplaced(x, &segments).is_none())
-            .collect()
+            .filter(|&(i, x)| {
+                let b = &self.blocks[i];
+                !b.clip
+                    || (self.misplaced(x, &segments).is_none()
+                        && !self.in_conforming_band(x, b.conform, &segments, tol))
+            })
+            .collect();
+        for (i, b) in self.blocks.iter().enumerate() {
+            if b.clip && b.conform > 0 {
+                let rows = self.conforming_rows(i, &segments, &out);
+                out.extend(rows.into_iter().map(|x| (i, x)));
+            }
+        }
+        out
+    }
+
+    /// Whether a lattice point lies within `rows` dx of an oblique wall that is its nearest:
+    /// there the conforming rows take its place.
+    fn in_conforming_band(
+        &self,
+        x: DVec2,
+        rows: usize,
+        segments: &[(usize, Segment)],
+        tol: f64,
+    ) -> bool {
+        if rows == 0 {
+            return false;
+        }
+        let nearest = nearest_wall(x, segments);
+        segments
+            .iter()
+            .filter(|(_, s)| oblique(s))
+            .map(|(_, s)| s.distance(x))
+            .any(|d| d < rows as f64 * self.dx - tol && d <= nearest + tol)
+    }
+
+    /// Block i's rows along its oblique walls (see [`Block::conform`]): row k of each
+    /// segment at (k + 1/2) dx on its fluid side, round(length / dx) points spread evenly
+    /// along it. A point is kept where it lies in the block, is placed rightly (as a lattice
+    /// point), and has this segment among its nearest walls (so that two segments meeting at
+    /// a corner share it); and at least dx/2 from every particle placed before it (`placed`,
+    /// then the rows).
+    fn conforming_rows(
+        &self,
+        i: usize,
+        segments: &[(usize, Segment)],
+        placed: &[(usize, DVec2)],
+    ) -> Vec<DVec2> {
+        let b = &self.blocks[i];
+        let (dx, tol) = (self.dx, 1e-9 * self.dx);
+        let (lo, hi) = self.filled(i);
+        // Placed points by cell of side dx: a point's neighbours within dx/2 lie in the 3 x 3
+        // cells around its own.
+        let cell = |x: DVec2| ((x.x / dx).floor() as i64, (x.y / dx).floor() as i64);
+        let mut grid: std::collections::HashMap<(i64, i64), Vec<DVec2>> = Default::default();
+        for &(_, x) in placed {
+            grid.entry(cell(x)).or_default().push(x);
+        }
+        let mut kept = Vec::new();
+        for (_, s) in segments.iter().filter(|(_, s)| oblique(s)) {
+            let n = (s.length() / dx).round().max(1.0) as usize;
+            for k in 0..b.conform {
+                let d = (k as f64 + 0.5) * dx;
+                for m in 0..n {
+                    let x = s.a + (s.b - s.a) * ((m as f64 + 0.5) / n as f64) + s.normal() * d;
+                    let inside = x.cmpgt(lo).all() && x.cmplt(hi).all() && b.holds(x);
+                    if !(inside
+                        && self.misplaced(x, segments).is_none()
+                        && nearest_wall(x, segments) >= d - tol)
+                    {
+                        continue;
+                    }
+                    let (cx, cy) = cell(x);
+                    let crowded = (cx - 1..=cx + 1)
+                        .flat_map(|a| (cy - 1..=cy + 1).map(move |b| (a, b)))
+                        .filter_map(|c| grid.get(&c))
+                        .flatten()
+                        .any(|y| y.distance(x) < 0.5 * dx - tol);
+                    if !crowded {
+                        grid.entry((cx, cy)).or_default().push(x);
+                        kept.push(x);
+                    }
+                }
+            }
+        }
+        kept
     }
 
     /// Every block's lattice points, each with the index of its block.
@@ -649,14 +753,6 @@ impl FluidScene {
         self.fluid.gravity().length() * self.fluid_height()
     }
 
-    /// The factor on the artificial viscosity at the walls.
-    fn wall_viscosity(&self) -> f64 {
-        match &self.boundary {
-            Treatment::Dynamic(d) => d.wall_viscosity,
-            _ => 1.0,
-        }
-    }
-
     pub fn sound_speed(&self) -> f64 {
         self.fluid.sound_speed(&self.context(1.0, 1))
     }
@@ -664,8 +760,23 @@ impl FluidScene {
     /// The fluid's physical parameters.
     pub fn fluid_params(&self) -> FluidParams {
         self.fluid
-            .params(&self.context(1.0, 1), self.wall_viscosity())
+            .params(&self.context(1.0, 1), self.boundary.wall_viscosity())
     }
+}
+
+/// A segment that no lattice axis follows: along one that does, the lattice lies parallel
+/// to the wall already.
+fn oblique(s: &Segment) -> bool {
+    let n = s.normal();
+    n.x.abs() > 1e-9 && n.y.abs() > 1e-9
+}
+
+/// The distance from x to the nearest wall segment (infinite without walls).
+fn nearest_wall(x: DVec2, segments: &[(usize, Segment)]) -> f64 {
+    segments
+        .iter()
+        .map(|(_, s)| s.distance(x))
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Build the scene. `dt` is the fixed step, or the largest one when adaptive.
@@ -673,7 +784,7 @@ pub fn build(p: &FluidScene, dt: f64, stats_every: u64) -> SimResult<Simulation>
     p.check().map_err(|(f, m)| SimError::config(&f, m))?;
     let mut sim = Simulation::new();
     let ctx = p.context(dt, stats_every);
-    let plugin = p.fluid.plugin(&ctx, p.wall_viscosity());
+    let plugin = p.fluid.plugin(&ctx, p.boundary.wall_viscosity());
     let fluid = plugin.params;
     let dx = p.dx;
     let up = -fluid.gravity.normalize_or_zero();

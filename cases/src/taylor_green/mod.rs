@@ -77,6 +77,7 @@ impl TaylorGreen {
                 velocity: (0.0, 0.0),
                 clip: false,
                 polygon: Vec::new(),
+                conform: 0,
             }],
             walls: Vec::new(),
             // No walls: the treatment is never built.
