@@ -8,8 +8,6 @@
 
 mod bench;
 mod compare;
-#[cfg(feature = "mpi")]
-mod distributed;
 mod export;
 mod frame_table;
 mod inspect;
@@ -21,6 +19,8 @@ mod validate;
 
 use clap::{Parser, Subcommand};
 use sph_cases::{Failure, Registry};
+#[cfg(feature = "mpi")]
+use sph_distributed as distributed;
 use std::path::PathBuf;
 use std::process::ExitCode;
 

@@ -24,10 +24,13 @@
 //! `sph resume` runs the same way from a log's frame, at any number of processes.
 //!
 //! Not yet: open boundaries, periodic axes, probes and wall forces (refused).
+//!
+//! Without the `mpi` feature the crate is empty: the default build needs no MPI.
+
+#![cfg(feature = "mpi")]
 
 mod rows;
 
-use crate::progress::Bar;
 use mpi::collective::SystemOperation;
 use mpi::datatype::{Partition, PartitionMut};
 use mpi::topology::SimpleCommunicator;
@@ -498,7 +501,7 @@ pub fn run(
     scene: &dyn AnyScene,
     (mut sim, mirror): (Simulation, &dyn Fn() -> Result<Simulation, Failure>),
     log: &Path,
-    progress: &Bar,
+    progress: &dyn Progress,
 ) -> Result<Option<RunOutcome>, Failure> {
     let layout = Layout::of(sim.registry(), &sim.world).map_err(Failure::other)?;
     let passes = sim.resources.get::<Passes>().map_or(1, |p| p.0.max(1)) as usize;
@@ -622,7 +625,7 @@ fn stepping_loop(
     part: &mut Part,
     mirror: &mut Option<Simulation>,
     t_end: f64,
-    progress: &Bar,
+    progress: &dyn Progress,
 ) -> Result<RunEnd, Stop> {
     // Process 0's step size for the first step (the mirror started like a single process).
     // Fault injection for the tests: the last process dies (abort, as a crash) at this step.
@@ -721,7 +724,7 @@ fn diagnose(
     gathered: &[Vec<f64>],
     stats: &[Vec<f64>],
     mu: f64,
-    progress: &Bar,
+    progress: &dyn Progress,
 ) -> Vec<f64> {
     let fail = |code: f64, text: &str| {
         let mut w = vec![0.0, code];
