@@ -59,7 +59,7 @@ pub struct BeachWave {
     pub periods: (f64, f64),
     /// Rows of fluid laid along the beach (see [`fluid_scene::Block::conform`]; 0: none):
     /// the lattice alone, clipped along the beach, holds 3 % less water than the flume, and
-    /// its still water stands 3.7 mm low at dx = 1 cm.
+    /// its still water settles 3.9 mm low at dx = 1 cm.
     #[serde(default = "two")]
     pub conform: usize,
     /// The walls' treatment: one whose walls move.

@@ -58,7 +58,7 @@ pub struct Block {
     /// apart along it, in place of the lattice points within `conform` dx of it (0: the
     /// lattice alone). The lattice clipped along such a wall leaves a gap of dx/2 on average
     /// between the wall and the fluid, so it holds less water than the block: over the beach
-    /// of `beach-wave` 3 % less, its still water 3.7 mm low at dx = 1 cm.
+    /// of `beach-wave` 3 % less, its still water settled 3.9 mm low at dx = 1 cm.
     #[serde(default)]
     pub conform: usize,
 }
