@@ -8,10 +8,17 @@
 //! slabs within a halo: a deep halo, `levels` times the support plus the Verlet skin, where
 //! `levels` is the number of systems a step runs before its diagnostics (every pass), so that
 //! whatever a step computes for an owned particle reaches back no farther than the halo. The
-//! processes then exchange once per step, before it: each sends its particles to the process
-//! that owns their slab now and copies to those whose halo they are in; every copy is dropped
-//! and made again. Within a step they do not talk: the halo's outer copies go wrong during the
-//! step, but no owned particle depends on them before the next exchange.
+//! processes talk once per step, before it. Mostly that is a refresh: each owner sends the
+//! current rows of the particles another process holds copies of, in the order of their ids,
+//! and they are written over the copies in place (nothing is spawned, the neighbour lists
+//! stand). When some particle has moved more than a drift (half the support plus skin) since
+//! the last full exchange, or the cuts move, the exchange is full: each process sends its
+//! particles to the process that owns their slab now and copies to those whose halo they are
+//! in, and every copy is dropped and made again. The halo is two drifts deeper than a step
+//! reaches, so that between full exchanges, with owners and copies both drifting, it still
+//! holds what each owned particle depends on. Within a step the processes do not talk: the
+//! halo's outer copies go wrong during the step, but no owned particle depends on them before
+//! the next refresh.
 //!
 //! After the step, process 0 gathers the owned particles into a copy of the whole scene (the
 //! mirror, the rows in the order of their ids, which is the single-process storage order) and
@@ -201,6 +208,18 @@ struct Part {
     timings: [f64; 3],
     /// Steps at which the cuts were moved.
     rebalanced: Vec<u64>,
+    /// The owned particles whose copies each process holds (by process), in the order of
+    /// their ids: the rows of a refresh.
+    send: Vec<Vec<(hecs::Entity, usize)>>,
+    /// This process's copies, by the process that owns them, in the order of their ids.
+    recv: Vec<Vec<(hecs::Entity, usize)>>,
+    /// The owned particles and where each was at the last full exchange.
+    placed: Vec<(hecs::Entity, DVec2)>,
+    /// A full exchange comes when some owned particle has moved farther than this since the
+    /// last one, m (the halo is this much deeper on each side).
+    drift: f64,
+    /// Full exchanges made, the first included.
+    exchanges: u64,
 }
 
 /// The cuts move when the fullest process owns more than this times the mean.
@@ -224,9 +243,9 @@ fn record_pass_positions(world: &mut World, res: &mut Resources) -> SimResult<()
 
 impl Part {
     /// New cuts at the owned particles' x quantiles where one process owns more than
-    /// [`IMBALANCE`] times the mean (a count every step, the positions only then). Which
-    /// process owns a particle never changes its results.
-    fn rebalance(&mut self) {
+    /// [`IMBALANCE`] times the mean (a count every step, the positions only then); whether
+    /// they moved. Which process owns a particle never changes its results.
+    fn rebalance(&mut self) -> bool {
         let xs: Vec<f64> = self
             .sim
             .world
@@ -241,7 +260,7 @@ impl Part {
             .all_gather_into(&(xs.len() as f64), &mut counts[..]);
         let mean = counts.iter().sum::<f64>() / counts.len() as f64;
         if counts.iter().all(|&c| c <= IMBALANCE * mean) {
-            return;
+            return false;
         }
         let all = self.ranks.gather(&xs);
         let mut cuts = if self.ranks.rank == 0 {
@@ -252,6 +271,54 @@ impl Part {
         self.ranks.broadcast(&mut cuts);
         self.slabs.cuts = cuts;
         self.rebalanced.push(self.sim.clock().step);
+        true
+    }
+
+    /// Whether some owned particle has moved farther than `drift` since the last full
+    /// exchange (this process's part of the vote).
+    fn drifted(&self) -> bool {
+        let limit = self.drift * self.drift;
+        self.placed.iter().any(|&(e, x0)| {
+            self.sim
+                .world
+                .get::<&Position>(e)
+                .map_or(true, |x| !((x.0 - x0).length_squared() <= limit))
+        })
+    }
+
+    /// Between full exchanges: every owned particle's current row to the processes that hold
+    /// a copy of it, written over the copy in place (no particle is spawned or moved in
+    /// storage, so the neighbour lists stand).
+    fn refresh(&mut self) -> Result<(), Failure> {
+        let registry = self.sim.registry();
+        let world = &self.sim.world;
+        let entries: Vec<_> = (0..self.layout.sets.len())
+            .map(|s| self.layout.entries(registry, s))
+            .collect();
+        let changed = || {
+            Failure::other(
+                "a particle changed its components during the run: a distributed run cannot carry that yet",
+            )
+        };
+        let mut send = vec![Vec::new(); self.ranks.size];
+        for (out, list) in send.iter_mut().zip(&self.send) {
+            for &(e, set) in list {
+                if !rows::append_entity(world, &entries[set], e, out) {
+                    return Err(changed());
+                }
+            }
+        }
+        let received = self.ranks.all_to_all(&send);
+        for (msg, list) in received.iter().zip(&self.recv) {
+            let mut k = 0;
+            for &(e, set) in list {
+                k += rows::write_entity(world, &entries[set], e, &msg[k..]).ok_or_else(changed)?;
+            }
+            if k != msg.len() {
+                return Err(changed());
+            }
+        }
+        Ok(())
     }
 
     /// Send every owned particle to its owner and its copies to the halos that hold it; spawn
@@ -311,6 +378,11 @@ impl Part {
         world.clear();
         self.anchors.clear();
         let mut builder = hecs::EntityBuilder::new();
+        // The refresh's lists: each copy under the process that owns it now, each owned
+        // particle under the processes whose halo holds it; both sides in the order of the ids.
+        let mut recv: Vec<Vec<(u64, hecs::Entity, usize)>> = vec![Vec::new(); self.ranks.size];
+        let mut send: Vec<Vec<(u64, hecs::Entity, usize)>> = vec![Vec::new(); self.ranks.size];
+        self.placed.clear();
         for msg in &received {
             let mut k = 0;
             while k < msg.len() {
@@ -318,14 +390,35 @@ impl Part {
                 let w = self.layout.widths[set];
                 let values = &msg[k + 2..k + 2 + w];
                 k += 2 + w;
+                let id = self.layout.id(set, values);
+                let x = self.layout.position(set, values);
                 if !is_halo {
-                    let id = self.layout.id(set, values);
                     self.anchors.insert(id, DVec2::new(msg[k], msg[k + 1]));
                     k += 2;
                 }
-                rows::spawn(&mut world, &entries[set], values, is_halo, &mut builder);
+                let e = rows::spawn(&mut world, &entries[set], values, is_halo, &mut builder);
+                if is_halo {
+                    recv[self.slabs.owner(x.x)].push((id, e, set));
+                } else {
+                    self.placed.push((e, x));
+                    for dest in self.slabs.halo_of(x.x, self.ranks.rank) {
+                        send[dest].push((id, e, set));
+                    }
+                }
             }
         }
+        let by_id = |lists: Vec<Vec<(u64, hecs::Entity, usize)>>| {
+            lists
+                .into_iter()
+                .map(|mut l| {
+                    l.sort_unstable_by_key(|r| r.0);
+                    l.into_iter().map(|(_, e, set)| (e, set)).collect()
+                })
+                .collect()
+        };
+        self.recv = by_id(recv);
+        self.send = by_id(send);
+        self.exchanges += 1;
         self.sim.world = world;
         if self.first {
             // What the systems' starts logged was for the whole scene: the mirror has it.
@@ -522,11 +615,14 @@ pub fn run(
         .iter()
         .map(|x| x.0.x)
         .collect();
-    let slabs = Slabs::balanced(xs, ranks.size, levels * (radius + skin));
+    // Between full exchanges a particle moves at most `drift`, and so does its owner's
+    // particle: the halo is 2 drift deeper than what a step reaches.
+    let drift = 0.5 * (radius + skin);
+    let slabs = Slabs::balanced(xs, ranks.size, levels * (radius + skin) + 2.0 * drift);
     if ranks.rank == 0 {
         let cuts: Vec<String> = slabs.cuts.iter().map(|c| format!("{c:.4}")).collect();
         println!(
-            "  slabs          cut at x = {} m; halo {:.4} m ({levels} x (support + skin))",
+            "  slabs          cut at x = {} m; halo {:.4} m ({levels} x (support + skin) + 2 x {drift:.4} m of drift)",
             cuts.join(", "),
             slabs.halo
         );
@@ -556,6 +652,11 @@ pub fn run(
         first: true,
         timings: [0.0; 3],
         rebalanced: Vec::new(),
+        send: Vec::new(),
+        recv: Vec::new(),
+        placed: Vec::new(),
+        drift,
+        exchanges: 0,
     };
     // Process 0's copy of the whole scene, for the diagnostics and the log.
     let mut mirror = if part.ranks.rank == 0 {
@@ -590,7 +691,8 @@ pub fn run(
             n.join(", ")
         );
         println!(
-            "  process 0      exchange {e:.3} s, stepping {a:.3} s, gathering, diagnosing and agreeing {d:.3} s"
+            "  process 0      exchange {e:.3} s ({} full, the other steps refreshing the copies), stepping {a:.3} s, gathering, diagnosing and agreeing {d:.3} s",
+            part.exchanges
         );
         if !part.rebalanced.is_empty() {
             let at: Vec<String> = part.rebalanced.iter().map(|s| s.to_string()).collect();
@@ -645,10 +747,14 @@ fn stepping_loop(
             std::process::abort();
         }
         let t0 = Instant::now();
-        if !part.first {
-            part.rebalance();
+        // A full exchange at the start, when the cuts move, or when some particle has drifted
+        // far enough to leave the halo's margin; otherwise the copies are refreshed in place.
+        let full = part.first || part.rebalance() || part.ranks.any(part.drifted());
+        if full {
+            part.exchange().map_err(Stop::Local)?;
+        } else {
+            part.refresh().map_err(Stop::Local)?;
         }
-        part.exchange().map_err(Stop::Local)?;
         let t1 = Instant::now();
         part.sim.advance().map_err(Stop::Sim)?;
         let t2 = Instant::now();

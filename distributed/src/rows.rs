@@ -128,7 +128,7 @@ pub fn spawn(
     row: &[f64],
     halo: bool,
     builder: &mut hecs::EntityBuilder,
-) {
+) -> hecs::Entity {
     let mut at = 0;
     for &(e, w) in entries {
         e.add_to(builder, &row[at..at + w]);
@@ -137,5 +137,37 @@ pub fn spawn(
     if halo {
         builder.add(Halo);
     }
-    world.spawn(builder.build());
+    world.spawn(builder.build())
+}
+
+/// Append the row of particle `e` (of the set whose entries these are) to `out`; false where
+/// it lacks one of the set's components (it changed its set since it was placed).
+pub fn append_entity(
+    world: &World,
+    entries: &[(&ComponentEntry, usize)],
+    e: hecs::Entity,
+    out: &mut Vec<f64>,
+) -> bool {
+    entries
+        .iter()
+        .filter(|(_, w)| *w > 0)
+        .all(|(c, _)| c.read_one(world, e, out))
+}
+
+/// Overwrite particle `e`'s values with `row` in place; the number of values read, or None
+/// where it lacks one of the set's components.
+pub fn write_entity(
+    world: &World,
+    entries: &[(&ComponentEntry, usize)],
+    e: hecs::Entity,
+    row: &[f64],
+) -> Option<usize> {
+    let mut at = 0;
+    for &(c, w) in entries.iter().filter(|(_, w)| *w > 0) {
+        if !c.write_one(world, e, row.get(at..at + w)?) {
+            return None;
+        }
+        at += w;
+    }
+    Some(at)
 }

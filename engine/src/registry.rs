@@ -5,7 +5,7 @@
 //! in order rebuilds a world whose archetypes, rows and values equal the original bit for bit.
 
 use crate::components::*;
-use hecs::{Archetype, EntityBuilder, World};
+use hecs::{Archetype, Entity, EntityBuilder, World};
 use std::any::TypeId;
 use std::collections::HashMap;
 
@@ -18,12 +18,45 @@ pub struct ComponentEntry {
     write_column: fn(&Archetype, &mut Vec<f64>),
     read_column: fn(&Archetype, &[f64]),
     add: fn(&mut EntityBuilder, &[f64]),
+    read_one: fn(&World, Entity, &mut Vec<f64>) -> bool,
+    write_one: fn(&World, Entity, &[f64]) -> bool,
 }
 
 impl ComponentEntry {
     /// Add this component, read from its `fields.len()` values, to an entity being built.
     pub fn add_to(&self, builder: &mut EntityBuilder, values: &[f64]) {
         (self.add)(builder, values);
+    }
+
+    /// Append the values of this component of entity `e` to `out`; false where `e` has none.
+    pub fn read_one(&self, world: &World, e: Entity, out: &mut Vec<f64>) -> bool {
+        (self.read_one)(world, e, out)
+    }
+
+    /// Set this component of entity `e` from its `fields.len()` values (in place: the entity
+    /// keeps its place in storage); false where `e` has none.
+    pub fn write_one(&self, world: &World, e: Entity, values: &[f64]) -> bool {
+        (self.write_one)(world, e, values)
+    }
+}
+
+fn read_one_impl<T: Logged>(world: &World, e: Entity, out: &mut Vec<f64>) -> bool {
+    match world.get::<&T>(e) {
+        Ok(c) => {
+            c.write(out);
+            true
+        }
+        Err(_) => false,
+    }
+}
+
+fn write_one_impl<T: Logged>(world: &World, e: Entity, values: &[f64]) -> bool {
+    match world.get::<&mut T>(e) {
+        Ok(mut c) => {
+            *c = T::read(values);
+            true
+        }
+        Err(_) => false,
     }
 }
 
@@ -107,6 +140,8 @@ impl ComponentRegistry {
             write_column: write_impl::<T>,
             read_column: read_impl::<T>,
             add: add_impl::<T>,
+            read_one: read_one_impl::<T>,
+            write_one: write_one_impl::<T>,
         });
     }
 
@@ -309,6 +344,29 @@ mod tests {
             b.groups[0].components,
             vec!["fluid", "position", "velocity", "density"]
         );
+    }
+
+    /// One entity's values read and written in place, bit for bit; a component it lacks is
+    /// refused, not invented.
+    #[test]
+    fn one_entity_is_read_and_written_in_place() {
+        let reg = ComponentRegistry::default();
+        let mut w = World::new();
+        let a = w.spawn((Position(DVec2::new(0.1, -0.0)), Density(1000.0)));
+        let b = w.spawn((Position(DVec2::ZERO), Density(0.0)));
+        let (pos, rho) = (reg.get("position").unwrap(), reg.get("density").unwrap());
+        let mut row = Vec::new();
+        assert!(pos.read_one(&w, a, &mut row) && rho.read_one(&w, a, &mut row));
+        assert!(pos.write_one(&w, b, &row[..2]) && rho.write_one(&w, b, &row[2..]));
+        assert_eq!(
+            w.get::<&Position>(b).unwrap().0.y.to_bits(),
+            (-0.0f64).to_bits()
+        );
+        assert_eq!(w.get::<&Density>(b).unwrap().0, 1000.0);
+        let temp = reg.get("temperature").unwrap();
+        assert!(!temp.read_one(&w, a, &mut row));
+        assert!(!temp.write_one(&w, a, &[1.0]));
+        assert!(w.get::<&Temperature>(a).is_err());
     }
 
     #[test]
