@@ -378,11 +378,11 @@ impl Part {
         world.clear();
         self.anchors.clear();
         let mut builder = hecs::EntityBuilder::new();
-        // The refresh's lists: each copy under the process that owns it now, each owned
-        // particle under the processes whose halo holds it; both sides in the order of the ids.
-        let mut recv: Vec<Vec<(u64, hecs::Entity, usize)>> = vec![Vec::new(); self.ranks.size];
-        let mut send: Vec<Vec<(u64, hecs::Entity, usize)>> = vec![Vec::new(); self.ranks.size];
-        self.placed.clear();
+        // Spawned in the order of their ids, so that each process's owned particles are
+        // stored, and gathered, in that order (the mirror's). The refresh's lists follow it:
+        // each copy under the process that owns it now, each owned particle under the
+        // processes whose halo holds it.
+        let mut arrived: Vec<(u64, usize, bool, &[f64], Option<DVec2>)> = Vec::new();
         for msg in &received {
             let mut k = 0;
             while k < msg.len() {
@@ -390,34 +390,31 @@ impl Part {
                 let w = self.layout.widths[set];
                 let values = &msg[k + 2..k + 2 + w];
                 k += 2 + w;
-                let id = self.layout.id(set, values);
-                let x = self.layout.position(set, values);
+                let anchor = (!is_halo).then(|| DVec2::new(msg[k], msg[k + 1]));
                 if !is_halo {
-                    self.anchors.insert(id, DVec2::new(msg[k], msg[k + 1]));
                     k += 2;
                 }
-                let e = rows::spawn(&mut world, &entries[set], values, is_halo, &mut builder);
-                if is_halo {
-                    recv[self.slabs.owner(x.x)].push((id, e, set));
-                } else {
+                arrived.push((self.layout.id(set, values), set, is_halo, values, anchor));
+            }
+        }
+        arrived.sort_unstable_by_key(|a| a.0);
+        self.recv = vec![Vec::new(); self.ranks.size];
+        self.send = vec![Vec::new(); self.ranks.size];
+        self.placed.clear();
+        for (id, set, is_halo, values, anchor) in arrived {
+            let x = self.layout.position(set, values);
+            let e = rows::spawn(&mut world, &entries[set], values, is_halo, &mut builder);
+            match anchor {
+                None => self.recv[self.slabs.owner(x.x)].push((e, set)),
+                Some(a) => {
+                    self.anchors.insert(id, a);
                     self.placed.push((e, x));
                     for dest in self.slabs.halo_of(x.x, self.ranks.rank) {
-                        send[dest].push((id, e, set));
+                        self.send[dest].push((e, set));
                     }
                 }
             }
         }
-        let by_id = |lists: Vec<Vec<(u64, hecs::Entity, usize)>>| {
-            lists
-                .into_iter()
-                .map(|mut l| {
-                    l.sort_unstable_by_key(|r| r.0);
-                    l.into_iter().map(|(_, e, set)| (e, set)).collect()
-                })
-                .collect()
-        };
-        self.recv = by_id(recv);
-        self.send = by_id(send);
         self.exchanges += 1;
         self.sim.world = world;
         if self.first {
@@ -480,41 +477,135 @@ impl Part {
     }
 }
 
-/// The mirror's values from the gathered rows: each set's rows in the order of their ids,
-/// the groups in the mirror's archetype order.
+/// Where each particle's row lies in the mirror's snapshot, by id (group, row), and that
+/// snapshot, kept from step to step (the mirror's storage never changes: the ids were given in
+/// its storage order).
+struct Placement {
+    slots: Slots,
+    snap: Snapshot,
+    /// Each group's set.
+    sets: Vec<usize>,
+    /// Which rows this step's gathered particles have filled.
+    filled: Vec<Vec<bool>>,
+}
+
+impl Placement {
+    fn of(mirror: &Simulation, layout: &Layout) -> Result<Self, Failure> {
+        let snap = mirror.registry().snapshot(&mirror.world);
+        let mut slots = HashMap::with_capacity(snap.particle_count());
+
+        let mut sets = Vec::new();
+        let mut row = Vec::new();
+        for (g, group) in snap.groups.iter().enumerate() {
+            let set = layout.index(&group.components).ok_or_else(|| {
+                Failure::other(format!(
+                    "the mirror holds particles with {:?}",
+                    group.components
+                ))
+            })?;
+            sets.push(set);
+            for r in 0..group.count {
+                row.clear();
+                layout.append_row(group, r, &mut row);
+                if slots
+                    .insert(layout.id(set, &row), (g as u32, r as u32))
+                    .is_some()
+                {
+                    return Err(Failure::other(format!(
+                        "two particles share the id {}",
+                        layout.id(set, &row)
+                    )));
+                }
+            }
+        }
+        let filled = snap.groups.iter().map(|g| vec![false; g.count]).collect();
+        Ok(Placement {
+            slots: Slots::of(slots),
+            snap,
+            sets,
+            filled,
+        })
+    }
+}
+
+/// Ids to places: a table where the ids are dense (as when given at the start), else a map.
+enum Slots {
+    Dense(Vec<(u32, u32)>),
+    Sparse(HashMap<u64, (u32, u32)>),
+}
+
+impl Slots {
+    fn of(map: HashMap<u64, (u32, u32)>) -> Self {
+        let top = map.keys().max().map_or(0, |&m| m as usize + 1);
+        if top > 4 * map.len() + 1024 {
+            return Slots::Sparse(map);
+        }
+        let mut table = vec![(u32::MAX, u32::MAX); top];
+        for (id, at) in map {
+            table[id as usize] = at;
+        }
+        Slots::Dense(table)
+    }
+
+    fn get(&self, id: u64) -> Option<(u32, u32)> {
+        match self {
+            Slots::Dense(t) => t.get(id as usize).copied().filter(|s| s.0 != u32::MAX),
+            Slots::Sparse(m) => m.get(&id).copied(),
+        }
+    }
+}
+
+/// The mirror's values from the gathered rows, each written where its id says (the order of
+/// the ids, which is the single-process storage order).
 fn overwrite_mirror(
     mirror: &mut Simulation,
     layout: &Layout,
     gathered: &[Vec<f64>],
 ) -> Result<(), Failure> {
-    let mut by_set: Vec<Vec<&[f64]>> = vec![Vec::new(); layout.sets.len()];
+    let mut p = match mirror.resources.remove::<Placement>() {
+        Some(p) => p,
+        None => Placement::of(mirror, layout)?,
+    };
+    let unfilled = |what: String| {
+        Failure::other(format!(
+            "the gathered particles do not fill the scene: {what}"
+        ))
+    };
+    p.filled.iter_mut().for_each(|f| f.fill(false));
     for msg in gathered {
         let mut k = 0;
         while k < msg.len() {
             let set = msg[k] as usize;
             let w = layout.widths[set];
-            by_set[set].push(&msg[k + 1..k + 1 + w]);
+            let values = &msg[k + 1..k + 1 + w];
             k += 1 + w;
+            let id = layout.id(set, values);
+            let (g, r) = p
+                .slots
+                .get(id)
+                .ok_or_else(|| unfilled(format!("particle {id} is not in it")))?;
+            let (g, r) = (g as usize, r as usize);
+            if p.sets[g] != set || std::mem::replace(&mut p.filled[g][r], true) {
+                return Err(unfilled(format!(
+                    "particle {id} came twice or changed its components"
+                )));
+            }
+            layout.write_row(set, &mut p.snap.groups[g], r, values);
         }
     }
-    for (set, rows) in by_set.iter_mut().enumerate() {
-        rows.sort_by_key(|r| layout.id(set, r));
+    if let Some(g) = p.filled.iter().position(|f| f.contains(&false)) {
+        return Err(unfilled(format!(
+            "particles with {:?} are missing",
+            p.snap.groups[g].components
+        )));
     }
-    let registry = mirror.resources.expect::<ComponentRegistry>();
-    let snap = registry.snapshot(&mirror.world);
-    let groups = snap
-        .groups
-        .iter()
-        .map(|g| {
-            let set = layout
-                .index(&g.components)
-                .expect("the mirror is the scene");
-            layout.group(set, &by_set[set])
-        })
-        .collect();
-    registry
-        .overwrite(&Snapshot { groups }, &mut mirror.world)
-        .map_err(|m| Failure::other(format!("the gathered particles do not fill the scene: {m}")))
+    mirror
+        .resources
+        .expect::<ComponentRegistry>()
+        .overwrite(&p.snap, &mut mirror.world)
+        .map_err(unfilled)?;
+    mirror.resources.insert(p);
+    Ok(())
 }
 
 /// Refusals: what a distributed run cannot carry yet.

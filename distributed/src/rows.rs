@@ -101,22 +101,16 @@ impl Layout {
             .collect()
     }
 
-    /// A snapshot group of set `set` from its rows (each `widths[set]` values).
-    pub fn group(&self, set: usize, rows: &[&[f64]]) -> sph_engine::registry::Group {
-        let columns = self.columns[set]
-            .iter()
-            .map(|&(_, at, w)| {
-                let mut col = Vec::with_capacity(rows.len() * w);
-                for r in rows {
-                    col.extend_from_slice(&r[at..at + w]);
-                }
-                col
-            })
-            .collect();
-        sph_engine::registry::Group {
-            components: self.sets[set].clone(),
-            count: rows.len(),
-            columns,
+    /// Write `row` (of set `set`) over row `r` of `group`.
+    pub fn write_row(
+        &self,
+        set: usize,
+        group: &mut sph_engine::registry::Group,
+        r: usize,
+        row: &[f64],
+    ) {
+        for (col, &(_, at, w)) in group.columns.iter_mut().zip(&self.columns[set]) {
+            col[r * w..(r + 1) * w].copy_from_slice(&row[at..at + w]);
         }
     }
 }
