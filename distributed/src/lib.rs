@@ -191,6 +191,15 @@ impl Slabs {
     }
 }
 
+/// A particle that came in a full exchange: its row, and its rebuild anchor if it is owned
+/// here (a copy has none).
+struct Arrival<'a> {
+    id: u64,
+    set: usize,
+    values: &'a [f64],
+    anchor: Option<DVec2>,
+}
+
 /// One process's part of the run.
 struct Part {
     ranks: Ranks,
@@ -382,7 +391,7 @@ impl Part {
         // stored, and gathered, in that order (the mirror's). The refresh's lists follow it:
         // each copy under the process that owns it now, each owned particle under the
         // processes whose halo holds it.
-        let mut arrived: Vec<(u64, usize, bool, &[f64], Option<DVec2>)> = Vec::new();
+        let mut arrived: Vec<Arrival> = Vec::new();
         for msg in &received {
             let mut k = 0;
             while k < msg.len() {
@@ -394,16 +403,33 @@ impl Part {
                 if !is_halo {
                     k += 2;
                 }
-                arrived.push((self.layout.id(set, values), set, is_halo, values, anchor));
+                arrived.push(Arrival {
+                    id: self.layout.id(set, values),
+                    set,
+                    values,
+                    anchor,
+                });
             }
         }
-        arrived.sort_unstable_by_key(|a| a.0);
+        arrived.sort_unstable_by_key(|a| a.id);
         self.recv = vec![Vec::new(); self.ranks.size];
         self.send = vec![Vec::new(); self.ranks.size];
         self.placed.clear();
-        for (id, set, is_halo, values, anchor) in arrived {
+        for Arrival {
+            id,
+            set,
+            values,
+            anchor,
+        } in arrived
+        {
             let x = self.layout.position(set, values);
-            let e = rows::spawn(&mut world, &entries[set], values, is_halo, &mut builder);
+            let e = rows::spawn(
+                &mut world,
+                &entries[set],
+                values,
+                anchor.is_none(),
+                &mut builder,
+            );
             match anchor {
                 None => self.recv[self.slabs.owner(x.x)].push((e, set)),
                 Some(a) => {
