@@ -16,12 +16,16 @@ fn sets(pairs: &[(&str, &str)]) -> Vec<(String, String)> {
 
 /// The vortex at n a side to 1 s: the kinetic energy's decay rate over 0 < t <= 1 s.
 fn vortex_decay(n: usize, shifting: &str) -> f64 {
+    vortex_energy(n, &[("shifting", shifting)]).0
+}
+
+/// The same with other settings of the scene: the decay rate, and the largest relative
+/// difference of the kinetic energy from the exact exp(-16 pi^2 nu t) at any logged step.
+fn vortex_energy(n: usize, settings: &[(&str, &str)]) -> (f64, f64) {
     let n = n.to_string();
-    let scene = sph_cases::load::<TaylorGreen>(
-        "taylor-green",
-        &sets(&[("n", &n), ("t_end", "1.0"), ("shifting", shifting)]),
-    )
-    .unwrap();
+    let mut all = vec![("n", n.as_str()), ("t_end", "1.0")];
+    all.extend_from_slice(settings);
+    let scene = sph_cases::load::<TaylorGreen>("taylor-green", &sets(&all)).unwrap();
     let mut sim = TaylorGreen::build(&scene).unwrap();
     sim.start().unwrap();
     let energy = |sim: &Simulation| -> f64 {
@@ -38,7 +42,12 @@ fn vortex_decay(n: usize, shifting: &str) -> f64 {
             series.push((sim.clock().time, energy(&sim)));
         }
     }
-    decay_rate(&series, 1.0).unwrap()
+    let rate = 16.0 * std::f64::consts::PI.powi(2) * 0.01;
+    let worst = series
+        .iter()
+        .map(|&(t, e)| (e / (series[0].1 * (-rate * t).exp()) - 1.0).abs())
+        .fold(0.0, f64::max);
+    (decay_rate(&series, 1.0).unwrap(), worst)
 }
 
 /// At 40 x 40 (Re = 100) the kinetic energy decays at 16 pi^2 nu within 5 %, the bound
@@ -57,6 +66,30 @@ fn the_taylor_green_vortex_decays_at_the_viscous_rate() {
     assert!(
         unshifted / exact - 1.0 > 0.15,
         "without shifting {unshifted}, exact {exact}"
+    );
+}
+
+/// The transport-velocity formulation (Adami et al. 2013) in place of the shifting: at
+/// 40 x 40 the decay rate within 5 % of 16 pi^2 nu (measured -0.8 %; -0.4 % at 50), and the
+/// kinetic energy within 3 % of the exact one at every logged step (measured 1.2 %; at 30 a
+/// side it is 23 % off). Without any regularisation the same scene decays 32 % too fast at 40 (the shifting
+/// test's measure), which the second half checks.
+#[test]
+fn the_transport_velocity_keeps_the_vortex_at_the_viscous_rate() {
+    let exact = 16.0 * std::f64::consts::PI.powi(2) * 0.01;
+    let (rate, worst) = vortex_energy(
+        40,
+        &[("shifting", "None"), ("transport_velocity", "Some(())")],
+    );
+    assert!(
+        (rate / exact - 1.0).abs() < 0.05,
+        "decay rate {rate}, exact {exact}"
+    );
+    assert!(worst < 0.03, "kinetic energy off the exact by {worst}");
+    let bare = vortex_decay(40, "None");
+    assert!(
+        bare / exact - 1.0 > 0.15,
+        "without regularisation {bare}, exact {exact}"
     );
 }
 

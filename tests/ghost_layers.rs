@@ -46,6 +46,7 @@ fn settings() -> FluidSettings {
         turbulence: None,
         shifting: None,
         settling: None,
+        transport_velocity: None,
     }
 }
 

@@ -152,3 +152,29 @@ fn a_wavemaker_resumed_from_a_frame_continues_bit_for_bit() {
         500,
     );
 }
+
+/// The transport-velocity formulation keeps state from step to step (each particle's v~ - v,
+/// which the next steps' momentum reads): logged, so the Taylor-Green vortex with it resumes
+/// bit for bit (at 20 x 20; without the offset in the log its first step after the restore
+/// would take A = 0).
+#[test]
+fn the_transport_velocity_resumes_bit_for_bit() {
+    use sph_cases::case::Case;
+    use sph_cases::taylor_green::TaylorGreen;
+    let sets: Vec<(String, String)> = [
+        ("n", "20"),
+        ("shifting", "None"),
+        ("transport_velocity", "Some(())"),
+    ]
+    .iter()
+    .map(|(k, v)| (k.to_string(), v.to_string()))
+    .collect();
+    let scene = sph_cases::load::<TaylorGreen>("taylor-green", &sets).unwrap();
+    let full = resumes_bit_for_bit("tvf", || TaylorGreen::build(&scene).unwrap(), 25, 200, 75);
+    let carried = full
+        .world
+        .query::<&sph_systems::fluid::transport::TransportOffset>()
+        .iter()
+        .any(|o| o.0 != DVec2::ZERO);
+    assert!(carried, "no particle was carried off its velocity");
+}

@@ -9,6 +9,9 @@ use sph_systems::background_pressure::AddBackgroundPressure;
 use sph_systems::fluid::settling::Settling;
 use sph_systems::fluid::shifting::{ParticleShifting, Shifting};
 use sph_systems::fluid::sps::{Sps, SpsTurbulence};
+use sph_systems::fluid::transport::{
+    give_offsets, TransportOffset, TransportShift, TransportStress, TransportVelocity,
+};
 use sph_systems::fluid::{
     DensityRates, FluidParams, FluidPlugin, Integrator, PressureGradient, PressureModel,
     TimeStepping,
@@ -213,6 +216,26 @@ pub struct FluidSettings {
     /// damped until `until` s ([`sph_systems::fluid::settling`]).
     #[serde(default)]
     pub settling: Option<SettlingSettings>,
+    /// The transport-velocity formulation of Adami et al. (2013) for confined flows (None:
+    /// none); `Some(())` for a background pressure of 5 rho0 c0^2
+    /// ([`sph_systems::fluid::transport`]). Not with `shifting`.
+    #[serde(default)]
+    pub transport_velocity: Option<TransportSettings>,
+}
+
+/// The transport-velocity formulation's settings ([`sph_systems::fluid::transport`]).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TransportSettings {
+    /// The background pressure p_b / (rho0 c0^2) that carries the particles: of the order of
+    /// the reference pressure (Adami et al.); 5 by default, measured on the Taylor-Green
+    /// vortex (docs/validation/general-flows.md: at 1 it decays 37 % too fast at 50 x 50).
+    #[serde(default = "transport_background")]
+    pub background: f64,
+}
+
+fn transport_background() -> f64 {
+    5.0
 }
 
 /// Settling's settings ([`sph_systems::fluid::settling`]).
@@ -421,6 +444,21 @@ impl FluidSettings {
                 }
             }
         }
+        if let Some(tv) = self.transport_velocity {
+            if !(tv.background > 0.0 && tv.background <= 100.0) {
+                return bad(
+                    "transport_velocity.background",
+                    format!("must be in (0, 100] (rho0 c0^2), got {}", tv.background),
+                );
+            }
+            if self.shifting.is_some() {
+                return bad(
+                    "transport_velocity",
+                    "both carry the particles off their velocity: choose it or `shifting`, not both"
+                        .into(),
+                );
+            }
+        }
         if let Some(st) = self.settling {
             for (f, v) in [("until", st.until), ("rate", st.rate)] {
                 if !(v > 0.0 && v.is_finite()) {
@@ -578,6 +616,18 @@ impl FluidSettings {
         if let Some(sh) = self.shifting {
             // After the fluid plugin: moves the positions its integrator has just advanced.
             sim.add_system(Stage::Integrate, ParticleShifting::new(sh.params(ctx.dx)));
+        }
+        if let Some(tv) = self.transport_velocity {
+            let c0 = plugin.params.sound_speed;
+            let params = TransportVelocity {
+                background: tv.background * self.rho0 * c0 * c0,
+            };
+            sim.registry_mut().register::<TransportOffset>();
+            give_offsets(&mut sim.world);
+            // After the fluid plugin: adds to the momentum system's accelerations, and moves
+            // the positions its integrator has just advanced.
+            sim.add_system(Stage::Forces, TransportStress::default());
+            sim.add_system(Stage::Integrate, TransportShift::new(params));
         }
         if let Some(st) = self.settling {
             // After the integrator (and the shifting): damps the velocities the step ends with.

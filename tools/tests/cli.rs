@@ -134,6 +134,10 @@ fn a_fluid_block_outside_its_tank_and_bad_wall_settings_are_refused() {
             "free_surface=Some(threshold: 4, pressure: keep)",
             "free_surface",
         ),
+        (
+            "transport_velocity=Some(background: -1.0)",
+            "transport_velocity.background",
+        ),
     ] {
         let out = sph()
             .args(["run", "dam-break", "-q", "--set", set, "--out"])
@@ -148,6 +152,27 @@ fn a_fluid_block_outside_its_tank_and_bad_wall_settings_are_refused() {
         );
         assert!(!out_dir.exists(), "{set}: something was written");
     }
+    // The Taylor-Green vortex shifts its particles: the transport velocity beside the shifting
+    // is refused, by name.
+    let out = sph()
+        .args([
+            "run",
+            "taylor-green",
+            "-q",
+            "--set",
+            "transport_velocity=Some(())",
+        ])
+        .arg("--out")
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("transport_velocity") && err.contains("shifting"),
+        "{err}"
+    );
+    assert!(!out_dir.exists());
 }
 
 #[test]

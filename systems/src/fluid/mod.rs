@@ -14,6 +14,7 @@ pub mod settling;
 pub mod shifting;
 pub mod sps;
 pub mod timestep;
+pub mod transport;
 
 pub use params::{FluidParams, PressureGradient, PressureModel};
 pub use plugin::{DensityRates, FluidPlugin, Integrator, TimeStepping};
