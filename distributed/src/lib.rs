@@ -209,6 +209,10 @@ struct Part {
     /// Where each owned particle was at the last neighbour rebuild the single process would
     /// have made (by id).
     anchors: HashMap<u64, DVec2>,
+    /// The same anchors in the order of the pass positions (the owned particles' storage
+    /// order, which holds until the next full exchange), with their ids: compared by place,
+    /// not looked up, at every pass.
+    ordered: Option<(Vec<u64>, Vec<DVec2>)>,
     /// Verlet skin^2 / 4 (0: rebuilt at every pass).
     limit: f64,
     rebuilds: u64,
@@ -333,6 +337,7 @@ impl Part {
     /// Send every owned particle to its owner and its copies to the halos that hold it; spawn
     /// what came here (the copies with a [`Halo`]).
     fn exchange(&mut self) -> Result<(), Failure> {
+        self.flush_anchors();
         let registry = self.sim.registry();
         let snap = registry.snapshot(&self.sim.world);
         let halo: Vec<bool> = self
@@ -458,7 +463,9 @@ impl Part {
     }
 
     /// The owned particles' rows, each led by its set.
-    fn owned_rows(&self) -> Vec<f64> {
+    /// The owned particles as blocks, one per component set stored here: [set, count, then
+    /// each column whole] (columns, not rows: packing is a copy of each column).
+    fn owned_blocks(&self) -> Vec<f64> {
         let snap = self.sim.registry().snapshot(&self.sim.world);
         let halo = self
             .sim
@@ -474,10 +481,10 @@ impl Part {
             let set = self
                 .layout
                 .index(&g.components)
-                .expect("checked at the exchange") as f64;
-            for r in 0..g.count {
-                out.push(set);
-                self.layout.append_row(g, r, &mut out);
+                .expect("checked at the exchange");
+            out.extend([set as f64, g.count as f64]);
+            for col in &g.columns {
+                out.extend_from_slice(col);
             }
         }
         out
@@ -488,16 +495,37 @@ impl Part {
     fn count_rebuilds(&mut self) {
         let passes = std::mem::take(&mut self.sim.resources.expect_mut::<PassPositions>().0);
         for now in passes {
+            let aligned = self.ordered.as_ref().is_some_and(|(ids, _)| {
+                ids.len() == now.len() && ids.iter().zip(&now).all(|(a, (b, _))| a == b)
+            });
+            if !aligned {
+                let ids = now.iter().map(|p| p.0).collect();
+                let at = now
+                    .iter()
+                    .map(|(id, _)| self.anchors.get(id).copied().unwrap_or(DVec2::NAN))
+                    .collect();
+                self.ordered = Some((ids, at));
+            }
+            let (_, anchors) = self.ordered.as_mut().expect("set just now");
             let far = self.limit <= 0.0
-                || now.iter().any(|(id, x)| {
-                    let a = self.anchors.get(id).copied().unwrap_or(DVec2::NAN);
-                    !((*x - a).length_squared() <= self.limit)
-                });
+                || now
+                    .iter()
+                    .zip(anchors.iter())
+                    .any(|((_, x), a)| !((*x - *a).length_squared() <= self.limit));
             if self.ranks.any(far) {
                 self.rebuilds += 1;
-                for (id, x) in now {
-                    self.anchors.insert(id, x);
+                for ((_, x), a) in now.iter().zip(anchors.iter_mut()) {
+                    *a = *x;
                 }
+            }
+        }
+    }
+
+    /// The ordered anchors back into the map by id (before a full exchange sends them).
+    fn flush_anchors(&mut self) {
+        if let Some((ids, at)) = self.ordered.take() {
+            for (id, a) in ids.into_iter().zip(at) {
+                self.anchors.insert(id, a);
             }
         }
     }
@@ -581,8 +609,8 @@ impl Slots {
     }
 }
 
-/// The mirror's values from the gathered rows, each written where its id says (the order of
-/// the ids, which is the single-process storage order).
+/// The mirror's values from the gathered blocks, each row written where its id says (the
+/// order of the ids, which is the single-process storage order).
 fn overwrite_mirror(
     mirror: &mut Simulation,
     layout: &Layout,
@@ -598,25 +626,44 @@ fn overwrite_mirror(
         ))
     };
     p.filled.iter_mut().for_each(|f| f.fill(false));
+    let mut places: Vec<usize> = Vec::new();
     for msg in gathered {
         let mut k = 0;
         while k < msg.len() {
-            let set = msg[k] as usize;
-            let w = layout.widths[set];
-            let values = &msg[k + 1..k + 1 + w];
-            k += 1 + w;
-            let id = layout.id(set, values);
-            let (g, r) = p
-                .slots
-                .get(id)
-                .ok_or_else(|| unfilled(format!("particle {id} is not in it")))?;
-            let (g, r) = (g as usize, r as usize);
-            if p.sets[g] != set || std::mem::replace(&mut p.filled[g][r], true) {
-                return Err(unfilled(format!(
-                    "particle {id} came twice or changed its components"
-                )));
+            let (set, n) = (msg[k] as usize, msg[k + 1] as usize);
+            k += 2;
+            let widths = layout.column_widths(set);
+            let ids = &msg[k + layout.id_offset(set, n)..][..n];
+            // Every block's rows land in one group (the set's): find each row's place first,
+            // then copy column by column.
+            let mut group = None;
+            places.clear();
+            for &id in ids {
+                let id = id as u64;
+                let (g, r) = p
+                    .slots
+                    .get(id)
+                    .ok_or_else(|| unfilled(format!("particle {id} is not in it")))?;
+                let (g, r) = (g as usize, r as usize);
+                if p.sets[g] != set
+                    || *group.get_or_insert(g) != g
+                    || std::mem::replace(&mut p.filled[g][r], true)
+                {
+                    return Err(unfilled(format!(
+                        "particle {id} came twice or changed its components"
+                    )));
+                }
+                places.push(r);
             }
-            layout.write_row(set, &mut p.snap.groups[g], r, values);
+            if let Some(g) = group {
+                for (col, &w) in p.snap.groups[g].columns.iter_mut().zip(&widths) {
+                    let src = &msg[k..k + n * w];
+                    for (i, &r) in places.iter().enumerate() {
+                        col[r * w..(r + 1) * w].copy_from_slice(&src[i * w..(i + 1) * w]);
+                    }
+                    k += n * w;
+                }
+            }
         }
     }
     if let Some(g) = p.filled.iter().position(|f| f.contains(&false)) {
@@ -764,6 +811,7 @@ pub fn run(
         layout,
         slabs,
         anchors,
+        ordered: None,
         limit: 0.25 * skin * skin,
         rebuilds: 0,
         first: true,
@@ -895,7 +943,7 @@ fn stepping_loop(
                 .map_or(f64::NAN, |m| m.0),
         );
         let gathered_stats = part.ranks.gather(&local);
-        let gathered = part.ranks.gather(&part.owned_rows());
+        let gathered = part.ranks.gather(&part.owned_blocks());
         // Process 0 diagnoses; the others wait for its word.
         let mut word = Vec::new();
         if let Some(m) = mirror.as_mut() {

@@ -101,17 +101,18 @@ impl Layout {
             .collect()
     }
 
-    /// Write `row` (of set `set`) over row `r` of `group`.
-    pub fn write_row(
-        &self,
-        set: usize,
-        group: &mut sph_engine::registry::Group,
-        r: usize,
-        row: &[f64],
-    ) {
-        for (col, &(_, at, w)) in group.columns.iter_mut().zip(&self.columns[set]) {
-            col[r * w..(r + 1) * w].copy_from_slice(&row[at..at + w]);
-        }
+    /// The widths of set `set`'s data columns, in order.
+    pub fn column_widths(&self, set: usize) -> Vec<usize> {
+        self.columns[set].iter().map(|&(_, _, w)| w).collect()
+    }
+
+    /// Where the id column starts in a column-major block of `n` particles of set `set`.
+    pub fn id_offset(&self, set: usize, n: usize) -> usize {
+        self.columns[set]
+            .iter()
+            .take_while(|&&(_, at, _)| at != self.id_at[set])
+            .map(|&(_, _, w)| w * n)
+            .sum()
     }
 }
 
