@@ -71,17 +71,17 @@ fn period_and_height(series: &[(f64, f64)]) -> (f64, f64) {
 
 /// One run to 7 s (about 20 s of wall time):
 /// - over periods 2 to 3.5 (the ramp over, the reflection from the beach back at the gauges),
-///   the incident height at 0.55-0.75 m from the flap (Goda & Suzuki) lies within 0.75-1.05 of
+///   the incident height at 0.55-0.75 m from the flap (Goda & Suzuki) lies within 0.85-1.05 of
 ///   the 2 cm asked of the flap, and the reflected height under 25 % of it. Measured with the
-///   paper's treatment (type I contours, Lennard-Jones): H_I = 1.64 cm (0.82) and K_r = 0.06 at
-///   this size, 9 particles per depth (1.74 cm with the lattice alone, `conform: 0`); at the
-///   default dx = 1 cm, 0.83 over periods 5-15 with alpha = 0.01 (the gap is resolution, as the dynamic flap's in tests/moving_walls.rs: 0.82
-///   at 10 particles per depth, 0.95 at 20). With the Shepard filter every 30 steps (SPHysics')
-///   it reads 0.68: the filter packs the water (docs/validation/beach-wave.md). A flap that did
-///   not move, or turned by the wrong angle (degrees for radians), falls outside;
+///   paper's treatment (type I contours, Lennard-Jones) and the default Wendland C2 kernel at
+///   h = 2 dx: H_I = 1.90 cm (0.95) and K_r = 0.086 at this size, 9 particles per depth; at the
+///   default dx = 1 cm, 0.965 over periods 5-15. With the paper's cubic spline at h = 1.3 dx it
+///   read 1.64 cm (0.82), outside the band: that kernel loses the wave's height within its first
+///   half metre (docs/validation/beach-wave.md). A flap that did not move, or turned by the wrong
+///   angle (degrees for radians), falls outside too;
 /// - the gauge 1 m from the flap (the beach's toe) sees the flap's period within 5 % and a
-///   height within 25 % of 2 cm over 2.8 to 7 s: measured T = 1.418 s (1.3 % long), H = 1.68 cm
-///   (the first waves of the train; 1.387 s and 1.95 cm with the lattice alone);
+///   height within 25 % of 2 cm over 2.8 to 7 s: measured T = 1.419 s (1.4 % long), H = 2.19 cm
+///   (the first waves of the train, with the beach's reflection);
 /// - no fluid particle is beyond the bed, the flap or the closing wall at any step.
 #[test]
 fn the_flap_makes_the_incident_wave_of_linear_theory() {
@@ -107,7 +107,7 @@ fn the_flap_makes_the_incident_wave_of_linear_theory() {
     eprintln!("H_I = {hi} m, H_R = {hr} m; at 1 m: T = {period} s, H = {height} m");
     let ratio = hi / p.wave_height;
     assert!(
-        (0.75..=1.05).contains(&ratio),
+        (0.85..=1.05).contains(&ratio),
         "incident height {hi} m against {} m ({ratio})",
         p.wave_height
     );
