@@ -24,6 +24,7 @@
 //! a small fraction of dx per step, the quasi-Lagrangian form of Lind et al. It acts in the last
 //! pass of the step, after the integrator, from the positions at that pass's start.
 
+use super::transport::{last_pass, volumes};
 use crate::images::Image;
 use crate::neighbours::{NeighbourPlugin, NeighbourState, Pair};
 use crate::pair_sum::{sum_rows, PairSum, Pairs};
@@ -68,6 +69,7 @@ pub struct ParticleShifting {
     pub params: Shifting,
     out: Vec<Sums>,
     volume: Vec<f64>,
+    mass: Vec<f64>,
 }
 
 impl ParticleShifting {
@@ -76,6 +78,7 @@ impl ParticleShifting {
             params,
             out: Vec::new(),
             volume: Vec::new(),
+            mass: Vec::new(),
         }
     }
 }
@@ -162,22 +165,13 @@ impl System for ParticleShifting {
         vec![Requirement::Plugin(NeighbourPlugin::NAME)]
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
-        let passes = res.get::<Substep>().map_or(1, |s| s.count.max(1));
-        let pass = res.get::<Substep>().map_or(0, |s| s.index);
-        if pass + 1 != passes {
+        if !last_pass(res) {
             return Ok(());
         }
         let dt = res.expect::<Clock>().dt;
         let ns = res.expect::<NeighbourState>();
         let frame = &ns.frame;
-        let rho: Vec<Density> = frame.gather(world, Density(0.0));
-        let mass: Vec<Mass> = frame.gather(world, Mass(0.0));
-        self.volume.clear();
-        self.volume.extend(
-            rho.iter()
-                .zip(&mass)
-                .map(|(r, m)| if r.0 > 0.0 { m.0 / r.0 } else { 0.0 }),
-        );
+        volumes(world, ns, &mut self.volume, &mut self.mass);
         let kernel = ns.kernel;
         let sum = ShiftSum {
             volume: &self.volume,

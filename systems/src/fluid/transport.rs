@@ -113,8 +113,20 @@ impl PairSum for BackgroundSum<'_> {
     }
 }
 
-/// m / rho of each particle of the frame (0 without a density or a mass).
-fn volumes(world: &World, ns: &NeighbourState, volume: &mut Vec<f64>, mass: &mut Vec<f64>) {
+/// Whether this is the step's last integrator pass (or its only one): where the systems that
+/// move the particles after the integrator (shifting, the transport velocity) act.
+pub(crate) fn last_pass(res: &Resources) -> bool {
+    res.get::<Substep>()
+        .is_none_or(|s| s.index + 1 == s.count.max(1))
+}
+
+/// m / rho of each particle of the frame (0 without a density or a mass), and the masses.
+pub(crate) fn volumes(
+    world: &World,
+    ns: &NeighbourState,
+    volume: &mut Vec<f64>,
+    mass: &mut Vec<f64>,
+) {
     let frame = &ns.frame;
     let rho: Vec<Density> = frame.gather(world, Density(0.0));
     let m: Vec<Mass> = frame.gather(world, Mass(0.0));
@@ -146,9 +158,7 @@ impl System for TransportShift {
         Ok(())
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
-        let passes = res.get::<Substep>().map_or(1, |s| s.count.max(1));
-        let pass = res.get::<Substep>().map_or(0, |s| s.index);
-        if pass + 1 != passes {
+        if !last_pass(res) {
             return Ok(());
         }
         let dt = res.expect::<Clock>().dt;
