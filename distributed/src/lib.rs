@@ -462,7 +462,6 @@ impl Part {
         Ok(())
     }
 
-    /// The owned particles' rows, each led by its set.
     /// The owned particles as blocks, one per component set stored here: [set, count, then
     /// each column whole] (columns, not rows: packing is a copy of each column).
     fn owned_blocks(&self) -> Vec<f64> {
