@@ -13,11 +13,12 @@
 
 mod report;
 
-use crate::case::{Case, Scene};
+use crate::case::{Case, Check, Scene};
 use crate::failure::Failure;
 use crate::fluid_scene::{self, Block, FluidScene, Gauge, Wall};
 use crate::report::{Outputs, RunLog};
 use crate::settings::FluidSettings;
+use crate::study::Study;
 use crate::treatment::Treatment;
 use crate::waves;
 use serde::{Deserialize, Serialize};
@@ -276,6 +277,9 @@ impl Case for BeachWave {
     }
     fn report(run: &RunLog<Self>, out: &mut Outputs) -> Result<(), Failure> {
         report::report_run(run, out)
+    }
+    fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failure> {
+        report::validation(quick, study)
     }
 }
 

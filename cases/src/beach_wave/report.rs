@@ -6,10 +6,12 @@
 //! point beside McCowan's and Weggel's breaker indices, the run-up.
 
 use super::BeachWave;
+use crate::case::{Case, Check};
 use crate::failure::Failure;
 use crate::fluid_scene::gauge_key;
 use crate::plot::{self, Axes, FieldPlot, Series, SeriesStyle};
 use crate::report::{Outputs, RunLog};
+use crate::study::Study;
 use crate::waves;
 use sph_engine::prelude::*;
 use std::fmt::Write as _;
@@ -349,4 +351,43 @@ fn surface(run: &RunLog<BeachWave>, out: &mut Outputs) -> Result<(), Failure> {
         },
     )?;
     Ok(())
+}
+
+/// `sph validate`: the incident wave on the flat bed (Goda & Suzuki, the first pair of gauges,
+/// 0.55-0.75 m) against the 2 cm asked of the flap, within 10 % (the bound); quick:
+/// dx = 2 cm with a one-period ramp to 5 s, periods 2-3.5 (before the beach's reflection has
+/// crossed the flume twice), within 15 % (measured 0.95 there, 9 particles per depth; the
+/// paper's cubic spline reads 0.82); full: the built-in 30 s (measured 0.965).
+pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failure> {
+    let mut scene = crate::builtin::<BeachWave>();
+    if quick {
+        scene.case.dx = 0.02;
+        scene.case.ramp_periods = 1.0;
+        scene.case.periods = (2.0, 3.5);
+        scene.case.snapshot_time = 4.9;
+        scene.t_end = 5.0;
+    }
+    let bound = if quick { 0.15 } else { 0.10 };
+    let run = study.run(&scene, "validate-beach-wave")?.log;
+    let p = run.params();
+    let incident = gauge_figures(&run)
+        .first()
+        .and_then(|g| g.incident)
+        .unwrap_or(f64::NAN);
+    let err = incident / p.wave_height - 1.0;
+    Ok(vec![Check {
+        case: BeachWave::NAME.into(),
+        figure: format!(
+            "incident wave height at {:.2}-{:.2} m, dx = {} m, periods {}-{}, relative",
+            p.first_gauge,
+            p.first_gauge + PAIR,
+            p.dx,
+            p.periods.0,
+            p.periods.1
+        ),
+        reference: format!("H = {} m (Biesel's flap stroke)", p.wave_height),
+        value: err,
+        tolerance: format!("|value| <= {bound}"),
+        pass: err.abs() <= bound && run.diverged().is_none(),
+    }])
 }
