@@ -14,7 +14,8 @@
 //! [`TransportOffset`] (logged: a resumed run goes on bit for bit).
 //!
 //! Momentum carried at v~ rather than v adds the divergence of A = rho v (v~ - v) to the
-//! momentum equation, Adami's eq. (9), which [`TransportStress`] adds to the accelerations:
+//! momentum equation (Adami et al.'s extra stress), which [`TransportStress`] adds to the
+//! accelerations:
 //!
 //!   a_a += (1 / m_a) sum_b (V_a^2 + V_b^2) (A_a + A_b) / 2 . grad_a W_ab,
 //!   A . grad W = rho v ((v~ - v) . grad W).
@@ -40,8 +41,9 @@ sph_engine::logged_vec2!(TransportOffset, "transport_offset");
 /// The transport-velocity formulation's constant.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TransportVelocity {
-    /// The background pressure p_b, Pa (Adami et al. take the reference pressure, rho0 c0^2
-    /// for a linear equation of state).
+    /// The background pressure p_b, Pa: of the order of the reference pressure (Adami et
+    /// al.); the scene settings take 5 rho0 c0^2 by default (measured on the Taylor-Green
+    /// vortex).
     pub background: f64,
 }
 
