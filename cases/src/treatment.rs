@@ -185,6 +185,18 @@ impl Default for Geometric {
 }
 
 impl Treatment {
+    /// Whether the treatment holds the fluid to the wall's velocity (no slip): wall particles
+    /// that carry it into the viscous sums (type I contours, no-slip type II ghosts, dynamic
+    /// rows). Reflection planes (their images' velocity reflected) and repulsive walls let the
+    /// fluid slip.
+    pub fn no_slip(&self) -> bool {
+        match self {
+            Treatment::VirtualTypeI(_) | Treatment::Dynamic(_) => true,
+            Treatment::VirtualTypeII(t) => t.slip == Slip::NoSlip,
+            Treatment::Repulsive(_) | Treatment::Geometric(_) => false,
+        }
+    }
+
     /// The factor on the artificial viscosity between the fluid and the wall particles (1
     /// where the treatment has no setting for it).
     pub fn wall_viscosity(&self) -> f64 {

@@ -1,5 +1,6 @@
 //! Small dense linear algebra: the 3 x 3 symmetric systems of first-order fits (moving least
-//! squares about a point, whose moment matrix is sum_j w_j (1, d_j)(1, d_j)^T).
+//! squares about a point, whose moment matrix is sum_j w_j (1, d_j)(1, d_j)^T), and the
+//! Cholesky factor of the larger symmetric positive-definite ones of second-order fits.
 
 use std::ops::{Add, Div, Mul};
 
@@ -63,9 +64,73 @@ impl Inverse3 {
     }
 }
 
+/// The Cholesky factor L (M = L L^T) of a symmetric positive-definite N x N matrix.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cholesky<const N: usize> {
+    l: [[f64; N]; N],
+}
+
+impl<const N: usize> Cholesky<N> {
+    /// The factor of `m`, or None where M is not safely positive definite: a pivot (what is
+    /// left of a diagonal entry once the earlier unknowns are eliminated) at most `min_ratio`
+    /// times the entry itself (for a fit: too few points, or all on a line or a conic, to
+    /// pin down that coefficient).
+    pub fn new(m: &[[f64; N]; N], min_ratio: f64) -> Option<Self> {
+        let mut l = [[0.0; N]; N];
+        for i in 0..N {
+            for j in 0..=i {
+                let s: f64 = (0..j).map(|k| l[i][k] * l[j][k]).sum();
+                if i == j {
+                    let pivot = m[i][i] - s;
+                    if !(pivot > min_ratio * m[i][i].abs()) {
+                        return None;
+                    }
+                    l[i][i] = pivot.sqrt();
+                } else {
+                    l[i][j] = (m[i][j] - s) / l[j][j];
+                }
+            }
+        }
+        Some(Cholesky { l })
+    }
+
+    /// The solution x of M x = b.
+    pub fn solve(&self, b: [f64; N]) -> [f64; N] {
+        let l = &self.l;
+        let mut y = [0.0; N];
+        for i in 0..N {
+            y[i] = (b[i] - (0..i).map(|k| l[i][k] * y[k]).sum::<f64>()) / l[i][i];
+        }
+        let mut x = [0.0; N];
+        for i in (0..N).rev() {
+            x[i] = (y[i] - (i + 1..N).map(|k| l[k][i] * x[k]).sum::<f64>()) / l[i][i];
+        }
+        x
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn cholesky_solves_a_positive_definite_system_and_refuses_a_singular_one() {
+        let m = [
+            [4.0, 1.0, 0.5, 0.0],
+            [1.0, 3.0, 0.25, 0.1],
+            [0.5, 0.25, 2.0, 0.3],
+            [0.0, 0.1, 0.3, 1.5],
+        ];
+        let b = [1.0, -2.0, 0.5, 0.75];
+        let x = Cholesky::new(&m, 1e-8).unwrap().solve(b);
+        for (r, &want) in m.iter().zip(&b) {
+            let got: f64 = r.iter().zip(&x).map(|(a, b)| a * b).sum();
+            assert!((got - want).abs() < 1e-14, "{got} against {want}");
+        }
+        // The third row the sum of the first two: rank 2.
+        let m = [[2.0, 1.0, 3.0], [1.0, 1.0, 2.0], [3.0, 2.0, 5.0]];
+        assert!(Cholesky::new(&m, 1e-8).is_none());
+    }
 
     #[test]
     fn inverts_a_symmetric_matrix() {

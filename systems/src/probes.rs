@@ -10,7 +10,7 @@
 //! (a dry sensor) reads zero. The fit uses the positions of the last neighbour search (the
 //! step's last pass) and the values after the step.
 
-use crate::boundary::mls::PointFit;
+use crate::boundary::mls::{anchored_gradient, PointFit};
 use crate::fluid::FluidParams;
 use crate::neighbours::{NeighbourPlugin, NeighbourState};
 use sph_engine::prelude::*;
@@ -46,6 +46,12 @@ impl FluidColumns {
     /// The fit at x.
     pub fn fit(&self, ns: &NeighbourState, x: DVec2) -> PointFit {
         PointFit::at(ns, &ns.kernel, x, (&self.fluid, &self.mass, &self.rho))
+    }
+
+    /// The weights of the second-order gradient at x where the field's value is known
+    /// ([`anchored_gradient`]).
+    pub fn anchored(&self, ns: &NeighbourState, x: DVec2) -> Option<Vec<(usize, DVec2)>> {
+        anchored_gradient(ns, &ns.kernel, x, (&self.fluid, &self.mass, &self.rho))
     }
 }
 

@@ -6,9 +6,15 @@
 //! n_s the wall's normal into the fluid, mu = rho0 nu, the sample points at the middle of pieces
 //! of the wall line at most dx/2 long, p and grad v at each from the first-order fit of the
 //! fluid particles around it ([`PointFit`], exact for linear fields: the fit reaches the wall
-//! from the fluid's side). It needs no wall particles and no knowledge of how the treatment
-//! pushes, so every treatment is measured the same way; a point with no fluid near is dry (no
-//! force), one where the fluid is too thin for a fit takes Shepard's pressure and no shear.
+//! from the fluid's side). At a no-slip wall the fluid's velocity at the wall is the wall's
+//! own, and grad v comes from the second-order fit through it ([`FluidColumns::anchored`],
+//! exact for quadratic profiles): a boundary layer a few spacings thick is curved across the
+//! support, and the first-order fit averages its gradient there (measured round the DFG
+//! cylinder at D/dx = 10: the viscous drag 1.2 against 1.7 with the cubic spline, 0.9 against
+//! 2.1 with the Wendland kernel at h = 2 dx). It needs no wall particles and no knowledge of
+//! how the treatment pushes, so every treatment is measured the same way; a point with no fluid
+//! near is dry (no force), one where the fluid is too thin for a fit takes Shepard's pressure
+//! and no shear.
 //! Logged every `every` steps as `force_<name>_x`, `_y` (the total), `_pressure_x`, `_pressure_y`,
 //! `_viscous_x`, `_viscous_y`; N per metre of depth.
 
@@ -25,6 +31,9 @@ pub struct ForceWall {
     pub name: String,
     pub segments: Vec<Segment>,
     pub motion: Motion,
+    /// Whether the treatment holds the fluid to the wall's velocity (no slip): the shear then
+    /// comes from the fit through it.
+    pub no_slip: bool,
 }
 
 /// The pressure and viscous parts of a force.
@@ -67,26 +76,43 @@ impl WallForces {
                     let ds = len / n_pieces as f64;
                     let normal = Segment::new(a, b).normal();
                     for k in 0..n_pieces {
-                        let x = a + (b - a) * ((k as f64 + 0.5) / n_pieces as f64);
+                        let frac = (k as f64 + 0.5) / n_pieces as f64;
+                        let x = a + (b - a) * frac;
                         let fit = cols.fit(ns, x);
                         if !fit.is_wet() {
                             continue;
                         }
                         let p = fit.value(|j| params.eos(cols.rho[j].0));
                         f.pressure -= p * normal * ds;
-                        if fit.linear && mu > 0.0 {
-                            let gu = fit.gradient(|j| cols.velocity[j].0.x);
-                            let gv = fit.gradient(|j| cols.velocity[j].0.y);
-                            // tau = mu (grad v + grad v^T); rows (du/dx, du/dy), (dv/dx, dv/dy).
-                            let txx = 2.0 * gu.x;
-                            let tyy = 2.0 * gv.y;
-                            let txy = gu.y + gv.x;
-                            let tn = DVec2::new(
-                                txx * normal.x + txy * normal.y,
-                                txy * normal.x + tyy * normal.y,
-                            );
-                            f.viscous += mu * tn * ds;
+                        if mu == 0.0 {
+                            continue;
                         }
+                        let anchored = w.no_slip.then(|| cols.anchored(ns, x)).flatten();
+                        let (gu, gv) = match anchored {
+                            Some(g) => {
+                                let v_wall = w.motion.at(s.a + (s.b - s.a) * frac, t).1;
+                                let grad = |c: fn(DVec2) -> f64| -> DVec2 {
+                                    g.iter()
+                                        .map(|&(j, gj)| gj * (c(cols.velocity[j].0) - c(v_wall)))
+                                        .sum()
+                                };
+                                (grad(|v| v.x), grad(|v| v.y))
+                            }
+                            None if fit.linear => (
+                                fit.gradient(|j| cols.velocity[j].0.x),
+                                fit.gradient(|j| cols.velocity[j].0.y),
+                            ),
+                            None => continue,
+                        };
+                        // tau = mu (grad v + grad v^T); rows (du/dx, du/dy), (dv/dx, dv/dy).
+                        let txx = 2.0 * gu.x;
+                        let tyy = 2.0 * gv.y;
+                        let txy = gu.y + gv.x;
+                        let tn = DVec2::new(
+                            txx * normal.x + txy * normal.y,
+                            txy * normal.x + tyy * normal.y,
+                        );
+                        f.viscous += mu * tn * ds;
                     }
                 }
                 f

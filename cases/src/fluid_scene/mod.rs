@@ -853,6 +853,7 @@ pub fn build(p: &FluidScene, dt: f64, stats_every: u64) -> SimResult<Simulation>
                     .map(|(_, s)| *s)
                     .collect(),
                 motion: w.motion,
+                no_slip: p.boundary.no_slip(),
             })
         })
         .collect();

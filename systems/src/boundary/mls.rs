@@ -8,7 +8,7 @@
 //! a wall. Mirrored ghosts take their values from it at their mirror images, no-slip ghosts at
 //! theirs, modified dynamic boundary particles from their ghost nodes.
 
-use crate::linalg::Inverse3;
+use crate::linalg::{Cholesky, Inverse3};
 use crate::neighbours::NeighbourState;
 use sph_engine::prelude::*;
 
@@ -86,6 +86,58 @@ fn kernel_terms(kernel: &Kernel, (mass, rho): (&[Mass], &[Density]), terms: &mut
         let (j, d) = (t.0, t.2);
         *t = (j, kernel.w(d.length()) * mass[j].0 / rho[j].0, -d);
     }
+}
+
+/// The least pivot ratio of a second-order fit's moment matrix ([`Cholesky::new`]).
+const SECOND_ORDER_MIN_PIVOT: f64 = 1e-3;
+
+/// The second-order fit of the fluid about a point x where the field's value is known (a
+/// point of a no-slip wall, whose velocity the fluid takes there): f_j - f(x) = g . d_j +
+/// d_j^T H d_j / 2 by least squares over the fluid particles within the support, weighted by
+/// V_j W_j, d_j = x_j - x. Returns the weights g_j of the gradient, grad f(x) = sum_j g_j
+/// (f_j - f(x)), in the order of the ids: exact for quadratic fields, where a first-order fit
+/// about a point on a wall averages a boundary layer's gradient over the support (Poiseuille's
+/// wall shear 5 % low at h = 1.3 dx, 6.5 % at h = 2 dx). None where the fluid near x is too
+/// thin for the five coefficients ([`SECOND_ORDER_MIN_PIVOT`]).
+pub fn anchored_gradient(
+    ns: &NeighbourState,
+    kernel: &Kernel,
+    x: DVec2,
+    (fluid, mass, rho): (&[bool], &[Mass], &[Density]),
+) -> Option<Vec<(usize, DVec2)>> {
+    let mut terms = Vec::new();
+    near_terms(ns, x, fluid, &mut terms);
+    kernel_terms(kernel, (mass, rho), &mut terms);
+    // The basis in d / h, so that the matrix's entries are of one scale.
+    let h = kernel.h;
+    let basis = |d: DVec2| {
+        let (a, b) = (d.x / h, d.y / h);
+        [a, b, 0.5 * a * a, a * b, 0.5 * b * b]
+    };
+    let mut m = [[0.0f64; 5]; 5];
+    for &(_, w, d) in &terms {
+        let e = basis(d);
+        for r in 0..5 {
+            for c in 0..5 {
+                m[r][c] += w * e[r] * e[c];
+            }
+        }
+    }
+    let chol = Cholesky::new(&m, SECOND_ORDER_MIN_PIVOT)?;
+    let rows = [
+        chol.solve([1.0, 0.0, 0.0, 0.0, 0.0]),
+        chol.solve([0.0, 1.0, 0.0, 0.0, 0.0]),
+    ];
+    let dot = |r: &[f64; 5], e: &[f64; 5]| r.iter().zip(e).map(|(a, b)| a * b).sum::<f64>();
+    Some(
+        terms
+            .iter()
+            .map(|&(j, w, d)| {
+                let e = basis(d);
+                (j, w * DVec2::new(dot(&rows[0], &e), dot(&rows[1], &e)) / h)
+            })
+            .collect(),
+    )
 }
 
 /// Turns the terms (j, V_j W_j, x_j - x) of a fit about x into its weights, with the
@@ -200,5 +252,63 @@ impl PointFit {
     /// The gradient of a field at the point (zero where the fit is not linear).
     pub fn gradient(&self, f: impl Fn(usize) -> f64) -> DVec2 {
         self.weights.iter().map(|&(j, _, g)| g * f(j)).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::neighbours::NeighbourSearch;
+
+    /// The fit through a wall point's known value recovers the gradient of a quadratic field
+    /// at the wall from the fluid on one side (a jittered lattice filling y > 0): a boundary
+    /// layer's u = a y - b y^2 with a cross term, to rounding. The first-order fit about the
+    /// same point averages the curvature over the support: it reads du/dy 2.53 against 4.5.
+    #[test]
+    fn the_fit_through_a_wall_point_is_exact_for_a_quadratic_profile() {
+        let dx = 0.02;
+        let kernel = Kernel::with_support(KernelKind::WendlandC2, 4.0 * dx);
+        let (a, b, c) = (3.0, 40.0, 5.0);
+        let field = |x: DVec2| a * x.y - b * x.y * x.y + c * x.x * x.y;
+        let mut world = World::new();
+        let mut seed = 11u64;
+        let mut jitter = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.2 * dx
+        };
+        for i in 0..30 {
+            for j in 0..12 {
+                let x = DVec2::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx)
+                    + DVec2::new(jitter(), jitter());
+                world.spawn((Position(x), Fluid, Mass(dx * dx), Density(1.0)));
+            }
+        }
+        let mut res = Resources::default();
+        res.insert(Stats::default());
+        res.insert(kernel);
+        let mut search = NeighbourSearch::new(kernel, true, 0.0);
+        search.start(&mut world, &mut res).unwrap();
+        let ns = res.expect::<NeighbourState>();
+        let fluid = ns.frame.mask::<Fluid>(&world);
+        let mass = ns.frame.gather(&world, Mass(0.0));
+        let rho = ns.frame.gather(&world, Density(0.0));
+        let pos = ns.frame.positions.clone();
+        let wall = DVec2::new(0.3, 0.0);
+        let g = anchored_gradient(ns, &kernel, wall, (&fluid, &mass, &rho)).unwrap();
+        let grad: DVec2 = g
+            .iter()
+            .map(|&(j, gj)| gj * (field(pos[j]) - field(wall)))
+            .sum();
+        let exact = DVec2::new(c * wall.y, a + c * wall.x);
+        assert!((grad - exact).length() < 1e-9, "{grad} against {exact}");
+        let first = PointFit::at(ns, &kernel, wall, (&fluid, &mass, &rho));
+        let du_dy = first.gradient(|j| field(pos[j])).y;
+        assert!(
+            du_dy < 0.95 * exact.y,
+            "first-order: {du_dy} against {}",
+            exact.y
+        );
     }
 }
