@@ -174,3 +174,77 @@ fn probes_and_wall_forces_read_hydrostatics() {
         assert!(shear < 1e-3 * weight.abs(), "{k} = {shear}");
     }
 }
+
+/// Poiseuille's flow in a periodic channel under the cylinder's own fluid settings
+/// (cases/cylinder.ron at D/dx = 10: the Wendland kernel at h = 2 dx, summation density,
+/// shifting, a background pressure of 0.1 rho0 c0^2, the difference form of the pressure
+/// gradient, mirrored no-slip ghosts), driven by the body force 8 nu U / H^2 that holds it and
+/// started on its parabola. After 1 s:
+/// - the mean speed of every tenth of the channel is within 1 % of U of the parabola's
+///   (measured: within 0.15 %). Checked to fail: with the symmetric form of the pressure
+///   gradient (and the cubic spline) the background pressure acts on the sheared rows of
+///   particles and flattens the parabola within half a second (the tenth next to the floor then
+///   reads 0.020 against 0.055 m/s; in the cylinder's channel the centre fell from 0.295 to
+///   0.23 m/s), which is what made the cylinder's drag 18 % low;
+/// - the shear on the floor and the ceiling (the named walls' viscous force) is mu 4 U / H
+///   within 5 %: a third of the cylinder's drag is viscous, so that keeps its share of the
+///   drag's error under 2 %, inside the benchmark's 3 %. Measured +3.5 % (+2.3 % with the cubic
+///   spline, whose first row of particles runs 1.8 % faster than the parabola: the ghosts' no
+///   slip is not exact, and the fit through the wall's velocity reads it). Checked to fail: the
+///   first-order fit about the wall point reads it 6.5 % low.
+#[test]
+fn the_cylinders_settings_keep_poiseuilles_parabola_and_its_wall_shear() {
+    use sph_cases::cylinder::{Cylinder, HEIGHT};
+    use sph_cases::fluid_scene::{self, PeriodicAxes};
+    let scene = sph_cases::load::<Cylinder>("cylinder", &sets(&[])).unwrap();
+    let c = scene.case.clone();
+    let mut p = c.scene();
+    let l = 0.3;
+    // The floor and the ceiling only, across a periodic length l; no cylinder, no inlet.
+    p.walls.truncate(2);
+    p.walls[0].points = vec![(0.0, 0.0), (l, 0.0)];
+    p.walls[1].points = vec![(l, HEIGHT), (0.0, HEIGHT)];
+    p.blocks[0].max = (l, HEIGHT);
+    p.open.clear();
+    p.probes.clear();
+    p.periodic = PeriodicAxes {
+        x: Some((0.0, l)),
+        y: None,
+    };
+    p.domain = Some(((0.0, 0.0), (l, HEIGHT)));
+    let u = c.peak;
+    p.fluid.gravity = (8.0 * c.fluid.nu * u / (HEIGHT * HEIGHT), 0.0);
+    let parabola = |y: f64| 4.0 * u * y * (HEIGHT - y) / (HEIGHT * HEIGHT);
+    let mut sim =
+        fluid_scene::build_with_field(&p, scene.dt, 1, |x| (DVec2::new(parabola(x.y), 0.0), 0.0))
+            .unwrap();
+    sim.run_until(1.0, |_| {}).unwrap();
+    let bands = 10;
+    let (mut sum, mut n) = (vec![0.0; bands], vec![0usize; bands]);
+    let mut exact = vec![0.0; bands];
+    for (x, v, _) in sim.world.query::<(&Position, &Velocity, &Fluid)>().iter() {
+        let b = ((x.0.y / HEIGHT * bands as f64) as usize).min(bands - 1);
+        sum[b] += v.0.x;
+        exact[b] += parabola(x.0.y);
+        n[b] += 1;
+    }
+    for b in 0..bands {
+        let (got, want) = (sum[b] / n[b] as f64, exact[b] / n[b] as f64);
+        assert!(
+            (got - want).abs() < 0.01 * u,
+            "band {b} (y {:.3}-{:.3} m): mean u {got:.4} m/s, Poiseuille {want:.4}",
+            b as f64 * HEIGHT / bands as f64,
+            (b + 1) as f64 * HEIGHT / bands as f64
+        );
+    }
+    // The fluid drags the floor along (+x) and the ceiling too.
+    let shear = c.fluid.rho0 * c.fluid.nu * 4.0 * u / HEIGHT * l;
+    let stats = sim.resources.expect::<Stats>();
+    for wall in ["floor", "ceiling"] {
+        let got = stats.get(&format!("force_{wall}_viscous_x")).unwrap();
+        assert!(
+            (got / shear - 1.0).abs() < 0.05,
+            "{wall}: viscous force {got:.4e} N/m, Poiseuille's {shear:.4e}"
+        );
+    }
+}

@@ -16,7 +16,7 @@ mod report;
 
 pub use report::{steady_since, Coefficients};
 
-use crate::case::{Case, Scene};
+use crate::case::{Case, Check, Scene};
 use crate::failure::Failure;
 use crate::fluid_scene::{self, Block, FluidScene, Open, PeriodicAxes, Wall};
 use crate::report::{Outputs, RunLog};
@@ -305,5 +305,8 @@ impl Case for Cylinder {
     }
     fn sweep(scene: &Scene<Self>, study: &Study) -> Result<(), Failure> {
         report::sweep(scene, study)
+    }
+    fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failure> {
+        report::validation(quick, study)
     }
 }

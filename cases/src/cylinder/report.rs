@@ -4,7 +4,7 @@
 //! stream lines), and the sweep's convergence chart.
 
 use super::{Cylinder, HEIGHT, WAKE_PROBES, WAKE_STEP};
-use crate::case::Scene;
+use crate::case::{Case, Check, Scene};
 use crate::failure::Failure;
 use crate::plot::{self, Axes, FieldPlot, Series, SeriesStyle};
 use crate::reference::dfg_2d1;
@@ -256,20 +256,32 @@ pub(super) fn report_run(run: &RunLog<Cylinder>, out: &mut Outputs) -> Result<()
 }
 
 fn forces_chart(c: &[Coefficients], path: &std::path::Path) -> Result<(), Failure> {
+    let t_end = c.last().map_or(1.0, |k| k.time);
+    // The start's transient (C_D about 80 at the first steps, the cylinder set into the moving
+    // channel) would set the scale: the chart begins after it, where the run is long enough.
+    let from = if t_end > 2.0 { 0.5 } else { 0.0 };
     let line = |name: &str, f: fn(&Coefficients) -> f64| Series {
         name: name.into(),
-        points: c.iter().map(|k| (k.time, f(k))).collect(),
+        points: c
+            .iter()
+            .filter(|k| k.time >= from)
+            .map(|k| (k.time, f(k)))
+            .collect(),
         style: SeriesStyle::Line,
     };
-    let t_end = c.last().map_or(1.0, |k| k.time);
     let flat = |name: &str, v: f64| Series {
         name: name.into(),
-        points: vec![(0.0, v), (t_end, v)],
+        points: vec![(from, v), (t_end, v)],
         style: SeriesStyle::Dashed,
+    };
+    let x_label = if from > 0.0 {
+        format!("t (s), from {from} s")
+    } else {
+        "t (s)".into()
     };
     let axes = |title: &str, y: &str| Axes {
         title: title.into(),
-        x_label: "t (s)".into(),
+        x_label: x_label.clone(),
         y_label: y.into(),
         log_x: false,
         log_y: false,
@@ -477,4 +489,56 @@ pub(super) fn sweep(scene: &Scene<Cylinder>, study: &Study) -> Result<(), Failur
     let names = out.commit()?;
     println!("  outputs        {}", names.join(", "));
     Ok(())
+}
+
+/// `sph validate`: C_D, dp and the recirculation, means over the last second, against the
+/// middle of the benchmark's bounds. Full: the built-in 10 s at D/dx = 10 against the issue's
+/// bounds (C_D 3 %, dp 5 %; the recirculation 5 %): measured +5.2 %, +7.6 % and -0.4 %, so C_D
+/// and dp are reported as not met. Quick: the same channel to 1.5 s, C_D and dp (the means over
+/// 0.5-1.5 s, the developed start's transient gone by 0.5 s; the recirculation takes seconds
+/// more to grow: -24 % at 1.5 s) within 10 %: measured +7.2 % and +8.1 %; the symmetric
+/// pressure gradient's flattened channel (C_D -18 % at 10 s) fails it.
+pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failure> {
+    let mut scene = crate::builtin::<Cylinder>();
+    if quick {
+        scene.t_end = 1.5;
+    }
+    let run = study.run(&scene, "validate-cylinder")?.log;
+    let f = Figures::of(&run);
+    let ok = f.diverged.is_none();
+    let check = |figure: &str, name: &str, value: f64, bound: f64| {
+        let reference = mid(name);
+        let err = value / reference - 1.0;
+        Check {
+            case: Cylinder::NAME.into(),
+            figure: format!(
+                "{figure}, D/dx = {}, mean over {:.1}-{:.1} s, relative",
+                f.params.d_over_dx,
+                f.t_end - 1.0,
+                f.t_end
+            ),
+            reference: format!("{reference} (Schafer & Turek 1996)"),
+            value: err,
+            tolerance: format!("|value| <= {bound}"),
+            pass: ok && err.abs() <= bound,
+        }
+    };
+    let bounds = if quick {
+        [0.10, 0.10, 0.10]
+    } else {
+        [0.03, 0.05, 0.05]
+    };
+    let mut checks = vec![
+        check("C_D", "c_d", f.cd, bounds[0]),
+        check("p(0.15, 0.2) - p(0.25, 0.2)", "dp", f.dp, bounds[1]),
+    ];
+    if !quick {
+        checks.push(check(
+            "recirculation length",
+            "l_a",
+            f.recirculation,
+            bounds[2],
+        ));
+    }
+    Ok(checks)
 }
