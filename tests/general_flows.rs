@@ -177,15 +177,14 @@ fn probes_and_wall_forces_read_hydrostatics() {
 
 /// Poiseuille's flow in a periodic channel under the cylinder's own fluid settings
 /// (cases/cylinder.ron at D/dx = 10: the Wendland kernel at h = 2 dx, summation density,
-/// shifting, a background pressure of 0.1 rho0 c0^2, the difference form of the pressure
-/// gradient, mirrored no-slip ghosts), driven by the body force 8 nu U / H^2 that holds it and
-/// started on its parabola. After 1 s:
+/// shifting, no background pressure, mirrored no-slip ghosts), driven by the body force
+/// 8 nu U / H^2 that holds it and started on its parabola. After 1 s:
 /// - the mean speed of every tenth of the channel is within 1 % of U of the parabola's
-///   (measured: within 0.15 %). Checked to fail: with the symmetric form of the pressure
-///   gradient (and the cubic spline) the background pressure acts on the sheared rows of
-///   particles and flattens the parabola within half a second (the tenth next to the floor then
-///   reads 0.020 against 0.055 m/s; in the cylinder's channel the centre fell from 0.295 to
-///   0.23 m/s), which is what made the cylinder's drag 18 % low;
+///   (measured: within 0.15 %). Checked to fail: under the cylinder's former settings (the
+///   cubic spline at h = 1.3 dx and a background pressure of 0.1 rho0 c0^2) the background
+///   pressure acts on the sheared rows of particles and flattens the parabola within half a
+///   second (the tenth next to the floor then reads 0.020 against 0.055 m/s; in the cylinder's
+///   channel the centre fell from 0.295 to 0.23 m/s), which made the cylinder's drag 18 % low;
 /// - the shear on the floor and the ceiling (the named walls' viscous force) is mu 4 U / H
 ///   within 5 %: a third of the cylinder's drag is viscous, so that keeps its share of the
 ///   drag's error under 2 %, inside the benchmark's 3 %. Measured +3.5 % (+2.3 % with the cubic

@@ -493,15 +493,15 @@ pub(super) fn sweep(scene: &Scene<Cylinder>, study: &Study) -> Result<(), Failur
 
 /// `sph validate`: C_D, dp and the recirculation, means over the last second, against the
 /// middle of the benchmark's bounds. Full: the built-in 10 s at D/dx = 10 against the issue's
-/// bounds (C_D 3 %, dp 5 %; the recirculation 5 %): measured +5.2 %, +7.6 % and -0.4 %, so C_D
-/// and dp are reported as not met. Quick: the same channel to 1.5 s, C_D and dp (the means over
-/// 0.5-1.5 s, the developed start's transient gone by 0.5 s; the recirculation takes seconds
-/// more to grow: -24 % at 1.5 s) within 10 %: measured +7.2 % and +8.1 %; the symmetric
-/// pressure gradient's flattened channel (C_D -18 % at 10 s) fails it.
+/// bounds (C_D 3 %, dp 5 %, the recirculation 5 %): measured -0.3 %, +3.5 % and -3.7 %. Quick:
+/// the same channel to 2.5 s (the means over 1.5-2.5 s, the developed start's transient gone by
+/// 0.5 s, the recirculation still growing) within 10 %: measured +0.06 %, +0.8 % and -6.3 % (2 minutes at 2 threads). A background
+/// pressure of 0.1 rho0 c0^2 fails it (the recirculation -23 % at 2.5 s, the channel's profile
+/// flattening; its C_D and dp are still right then).
 pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failure> {
     let mut scene = crate::builtin::<Cylinder>();
     if quick {
-        scene.t_end = 1.5;
+        scene.t_end = 2.5;
     }
     let run = study.run(&scene, "validate-cylinder")?.log;
     let f = Figures::of(&run);
@@ -528,17 +528,10 @@ pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failu
     } else {
         [0.03, 0.05, 0.05]
     };
-    let mut checks = vec![
+    let checks = vec![
         check("C_D", "c_d", f.cd, bounds[0]),
         check("p(0.15, 0.2) - p(0.25, 0.2)", "dp", f.dp, bounds[1]),
+        check("recirculation length", "l_a", f.recirculation, bounds[2]),
     ];
-    if !quick {
-        checks.push(check(
-            "recirculation length",
-            "l_a",
-            f.recirculation,
-            bounds[2],
-        ));
-    }
     Ok(checks)
 }
