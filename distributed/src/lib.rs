@@ -20,13 +20,18 @@
 //! halo's outer copies go wrong during the step, but no owned particle depends on them before
 //! the next refresh.
 //!
-//! After the step, process 0 gathers the owned particles into a copy of the whole scene (the
-//! mirror, the rows in the order of their ids, which is the single-process storage order) and
-//! runs the diagnostics and the recorder on it, so that every stat, check and frame is the
-//! single-process one; the step size and whether to stop go back to all. The counts that
-//! systems of the step itself log (reflections, wall images) are counted on the owned particles
-//! and summed; the neighbour rebuilds the single process would have made are found from the
-//! owned particles' moves, pass by pass (their own lists are rebuilt after every exchange).
+//! After the step, the Diagnostics systems that say they run on every process (the divergence
+//! checks, the step size, the leak counts: `System::on_every_process`) run on each over the
+//! particles it owns and agree through `sph_engine::reduction` (minima, maxima, counts: the same
+//! in any order). Only at the steps where another diagnostic or the recorder needs the whole
+//! scene (`System::needs_scene_at`: the stats and frame steps), where the run ends or is
+//! interrupted, or where a check failed somewhere, process 0 gathers the owned particles into a
+//! copy of the whole scene (the mirror, the rows in the order of their ids, which is the
+//! single-process storage order) and runs those on it, so that every stat, check message and
+//! frame is the single-process one. The counts that systems of the step itself log
+//! (reflections, wall images) are counted on the owned particles and summed there; the
+//! neighbour rebuilds the single process would have made are found from the owned particles'
+//! moves, pass by pass (their own lists are rebuilt after every exchange).
 //!
 //! `sph resume` runs the same way from a log's frame, at any number of processes.
 //!
@@ -46,7 +51,9 @@ use rows::Layout;
 use sph_cases::runner::{self, Progress, RunOutcome};
 use sph_cases::{AnyScene, Failure};
 use sph_engine::prelude::*;
+use sph_engine::reduction::{Reduce, Reduction};
 use sph_systems::fluid::momentum::MaxViscousRate;
+use sph_systems::fluid::timestep::StepBound;
 use sph_systems::neighbours::NeighbourState;
 use std::collections::HashMap;
 use std::path::Path;
@@ -148,6 +155,34 @@ impl Ranks {
     }
 }
 
+/// The reductions of [`sph_engine::reduction`] over MPI, on a communicator of their own (so
+/// that they never interleave with the exchange's messages).
+struct MpiReduce(SimpleCommunicator);
+
+// SAFETY: the systems that reduce run one at a time on the thread that steps the simulation
+// (the main thread, which initialised MPI with `Threading::Serialized`); rayon's workers never
+// touch the communicator.
+unsafe impl Send for MpiReduce {}
+unsafe impl Sync for MpiReduce {}
+
+impl Reduce for MpiReduce {
+    fn min(&self, x: f64) -> f64 {
+        let mut out = 0.0f64;
+        self.0.all_reduce_into(&x, &mut out, SystemOperation::min());
+        out
+    }
+    fn max(&self, x: f64) -> f64 {
+        let mut out = 0.0f64;
+        self.0.all_reduce_into(&x, &mut out, SystemOperation::max());
+        out
+    }
+    fn count(&self, n: u64) -> u64 {
+        let mut out = 0u64;
+        self.0.all_reduce_into(&n, &mut out, SystemOperation::sum());
+        out
+    }
+}
+
 fn offsets(counts: &[i32]) -> Vec<i32> {
     counts
         .iter()
@@ -233,6 +268,11 @@ struct Part {
     drift: f64,
     /// Full exchanges made, the first included.
     exchanges: u64,
+    /// The stats the Diagnostics systems that run on every process set (agreed, so the same
+    /// on each), kept apart from the step's own counts.
+    agreed: Stats,
+    /// Steps at which process 0 gathered the scene.
+    gathers: u64,
 }
 
 /// The cuts move when the fullest process owns more than this times the mean.
@@ -518,6 +558,22 @@ impl Part {
                 }
             }
         }
+    }
+
+    /// The Diagnostics systems that run on every process, over the owned particles (the
+    /// checks, the step size, leak counts: they agree through [`Reduction`]), with their stats
+    /// kept apart from the step's own.
+    fn check(&mut self) -> SimResult<()> {
+        let res = &mut self.sim.resources;
+        let own = std::mem::replace(res.expect_mut::<Stats>(), std::mem::take(&mut self.agreed));
+        let done = self.sim.schedule.run_stages_where(
+            (Stage::Diagnostics, Stage::Record),
+            &mut self.sim.world,
+            &mut self.sim.resources,
+            |s| s.on_every_process(),
+        );
+        self.agreed = std::mem::replace(self.sim.resources.expect_mut::<Stats>(), own);
+        done
     }
 
     /// The ordered anchors back into the map by id (before a full exchange sends them).
@@ -821,7 +877,15 @@ pub fn run(
         placed: Vec::new(),
         drift,
         exchanges: 0,
+        agreed: Stats::default(),
+        gathers: 0,
     };
+    // After the start (which every process made on the whole scene, as one process would):
+    // from here the systems that run on every process reduce over the owned particles.
+    let comm = part.ranks.comm.duplicate();
+    part.sim
+        .resources
+        .insert(Reduction(Box::new(MpiReduce(comm))));
     // Process 0's copy of the whole scene, for the diagnostics and the log.
     let mut mirror = if part.ranks.rank == 0 {
         let mut m = mirror()?;
@@ -855,8 +919,8 @@ pub fn run(
             n.join(", ")
         );
         println!(
-            "  process 0      exchange {e:.3} s ({} full, the other steps refreshing the copies), stepping {a:.3} s, gathering, diagnosing and agreeing {d:.3} s",
-            part.exchanges
+            "  process 0      exchange {e:.3} s ({} full, the other steps refreshing the copies), stepping {a:.3} s, checking, gathering and diagnosing {d:.3} s ({} of {steps} steps gathered)",
+            part.exchanges, part.gathers
         );
         if !part.rebalanced.is_empty() {
             let at: Vec<String> = part.rebalanced.iter().map(|s| s.to_string()).collect();
@@ -923,7 +987,8 @@ fn stepping_loop(
         part.sim.advance().map_err(Stop::Sim)?;
         let t2 = Instant::now();
         part.count_rebuilds();
-        // The step's own counts, summed on process 0 (absent where no process set them).
+        // The step's own counts (absent where no process set them), summed on process 0 at a
+        // gather; and whether a step's system set a stat no rule combines.
         let stats = part.sim.stats();
         let mut local: Vec<f64> = SUMMED
             .iter()
@@ -935,6 +1000,35 @@ fn stepping_loop(
                 .keys()
                 .any(|k| !SUMMED.contains(&k.as_str()) && k != REBUILDS),
         ));
+        // The checks and the step size, on every process over its own particles, agreed.
+        let checked = part.check();
+        // Process 0 says whether to gather: a system that sees the whole scene needs it at
+        // this step, the run ends or was interrupted (the last state is logged), or a check
+        // failed somewhere (process 0 then names the particle as one process would).
+        let clock = part.sim.clock();
+        let mut head = vec![0.0];
+        if let Some(m) = mirror.as_ref() {
+            let interrupted = !progress.step(&clock);
+            let needed = m
+                .schedule
+                .any_where((Stage::Diagnostics, Stage::Record), |s| {
+                    !s.on_every_process() && s.needs_scene_at(&clock)
+                });
+            let ends = clock.time >= t_end - 0.5 * clock.dt;
+            head[0] = if interrupted {
+                2.0
+            } else {
+                f64::from(needed || ends)
+            };
+        }
+        part.ranks.broadcast(&mut head);
+        if head[0] == 0.0 && checked.is_ok() {
+            part.timings[0] += (t1 - t0).as_secs_f64();
+            part.timings[1] += (t2 - t1).as_secs_f64();
+            part.timings[2] += t2.elapsed().as_secs_f64();
+            continue;
+        }
+        part.gathers += 1;
         let mu = part.ranks.max(
             part.sim
                 .resources
@@ -946,7 +1040,13 @@ fn stepping_loop(
         // Process 0 diagnoses; the others wait for its word.
         let mut word = Vec::new();
         if let Some(m) = mirror.as_mut() {
-            word = diagnose(m, part, &gathered, &gathered_stats, mu, progress);
+            let failed = checked.is_err();
+            word = diagnose(m, part, (&gathered, &gathered_stats), mu, failed);
+            // Ctrl-C comes before a system's request to stop, as in a single process.
+            if head[0] == 2.0 && (word[1] == 0.0 || word[1] == 2.0) {
+                word.truncate(2);
+                word[1] = 1.0;
+            }
         }
         part.ranks.broadcast(&mut word);
         part.timings[0] += (t1 - t0).as_secs_f64();
@@ -985,16 +1085,17 @@ fn stepping_loop(
 /// The error the mirror stopped on, kept for process 0's outcome.
 struct LastError(SimError);
 
-/// Process 0's step after the stepping: the mirror takes the gathered particles and runs the
-/// diagnostics and the recorder. Returns the word for every process: [dt, what next, text...]
-/// (0 go on, 1 interrupted, 2 stopped by a system, 3 diverged, 4 failed).
+/// Process 0's step after the stepping, at a step it gathers: the mirror takes the gathered
+/// particles and the agreed stats and runs the diagnostics that see the whole scene and the
+/// recorder; all of them where a check `failed` on some process (the mirror's checks then name
+/// the particle). Returns the word for every process: [dt, what next, text...] (0 go on, 1
+/// interrupted, 2 stopped by a system, 3 diverged, 4 failed).
 fn diagnose(
     m: &mut Simulation,
     part: &Part,
-    gathered: &[Vec<f64>],
-    stats: &[Vec<f64>],
+    (gathered, stats): (&[Vec<f64>], &[Vec<f64>]),
     mu: f64,
-    progress: &dyn Progress,
+    failed: bool,
 ) -> Vec<f64> {
     let fail = |code: f64, text: &str| {
         let mut w = vec![0.0, code];
@@ -1012,6 +1113,8 @@ fn diagnose(
         return fail(4.0, &f.message);
     }
     *m.clock_mut() = part.sim.clock();
+    // (The step size is the one the processes agreed, for the next step, as the single
+    // process's later diagnostics and its recorder see it.)
     if let Some(sub) = part.sim.resources.get::<Substep>().copied() {
         m.resources.insert(sub);
     }
@@ -1040,19 +1143,39 @@ fn diagnose(
     } else {
         s.values.remove(REBUILDS);
     }
+    for (k, &v) in &part.agreed.values {
+        s.set(k, v);
+    }
     if !mu.is_nan() {
         m.resources.insert(MaxViscousRate(mu));
     }
-    if let Err(e) = m.diagnose() {
+    if let Some(b) = part.sim.resources.get::<StepBound>().copied() {
+        m.resources.insert(b);
+    }
+    let diagnosed = if failed {
+        // The checks that failed somewhere, on the whole scene: the single process's message.
+        m.diagnose()
+    } else {
+        m.schedule.run_stages_where(
+            (Stage::Diagnostics, Stage::Record),
+            &mut m.world,
+            &mut m.resources,
+            |s| !s.on_every_process(),
+        )
+    };
+    if let Err(e) = diagnosed {
         let text = e.to_string();
         m.resources.insert(LastError(e));
         return fail(3.0, &text);
     }
-    let dt = m.clock().dt;
-    let mut word = vec![dt, 0.0];
-    if !progress.step(&m.clock()) {
-        word[1] = 1.0;
-    } else if let Some(reason) = m.resources.expect_mut::<Control>().stop.take() {
+    if failed {
+        return fail(
+            4.0,
+            "a check failed on a process's own particles but not on the whole scene",
+        );
+    }
+    let mut word = vec![m.clock().dt, 0.0];
+    if let Some(reason) = m.resources.expect_mut::<Control>().stop.take() {
         word[1] = 2.0;
         word.extend(reason.bytes().map(f64::from));
     }

@@ -24,6 +24,7 @@ pub mod error;
 pub mod frame;
 pub mod kernels;
 pub mod log;
+pub mod reduction;
 pub mod registry;
 pub mod requirements;
 pub mod resources;

@@ -66,6 +66,21 @@ pub trait System: Send {
     fn finish(&mut self, _world: &mut World, _res: &mut Resources) -> SimResult<()> {
         Ok(())
     }
+    /// A distributed run's Diagnostics system that runs on every process, over the particles
+    /// each owns (those without [`crate::components::Halo`]), every step, agreeing through
+    /// [`crate::reduction`] on anything global: the step size, the divergence checks. Its
+    /// stats must then be the same on every process. The others run on process 0's copy of
+    /// the whole scene, at the steps [`System::needs_scene_at`] asks for.
+    fn on_every_process(&self) -> bool {
+        false
+    }
+    /// A distributed run's Diagnostics or Record system that sees the whole scene: whether it
+    /// must see it at the step `clock` has just ended (process 0 then gathers every particle).
+    /// Every step unless the system says otherwise (a figure taken every N steps, a frame):
+    /// the gather is the cost of a distributed run that such a system saves.
+    fn needs_scene_at(&self, _clock: &crate::simulation::Clock) -> bool {
+        true
+    }
 }
 
 /// A system made of a closure.
@@ -154,14 +169,36 @@ impl Schedule {
         world: &mut World,
         res: &mut Resources,
     ) -> SimResult<()> {
+        self.run_stages_where((from, to), world, res, |_| true)
+    }
+
+    /// Like [`Schedule::run_stages`], only the systems `pick` takes.
+    pub fn run_stages_where(
+        &mut self,
+        (from, to): (Stage, Stage),
+        world: &mut World,
+        res: &mut Resources,
+        pick: impl Fn(&dyn System) -> bool,
+    ) -> SimResult<()> {
         for ((stage, sys), t) in self.systems.iter_mut().zip(self.times.iter_mut()) {
-            if *stage >= from && *stage <= to {
+            if *stage >= from && *stage <= to && pick(sys.as_ref()) {
                 let t0 = std::time::Instant::now();
                 sys.run(world, res)?;
                 *t += t0.elapsed();
             }
         }
         Ok(())
+    }
+
+    /// Whether some system of the stages `from..=to` that `pick` takes says true.
+    pub fn any_where(
+        &self,
+        (from, to): (Stage, Stage),
+        pick: impl Fn(&dyn System) -> bool,
+    ) -> bool {
+        self.systems
+            .iter()
+            .any(|(stage, sys)| *stage >= from && *stage <= to && pick(sys.as_ref()))
     }
 
     /// Call every system's `start`, in run order.

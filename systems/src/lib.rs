@@ -19,6 +19,7 @@ pub mod images;
 pub mod linalg;
 pub mod neighbours;
 pub mod open_boundary;
+pub mod outside_count;
 pub mod pair_sum;
 pub mod probes;
 pub mod shepard;

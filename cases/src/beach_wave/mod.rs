@@ -326,6 +326,11 @@ impl System for BeachStats {
         }
         Ok(())
     }
+    fn needs_scene_at(&self, clock: &Clock) -> bool {
+        let t = self.params.snapshot_time;
+        clock.step.is_multiple_of(self.every)
+            || (self.snapshot.is_none() && clock.time >= t - 0.5 * clock.dt)
+    }
     fn finish(&mut self, _: &mut World, res: &mut Resources) -> SimResult<()> {
         if let Some(step) = self.snapshot {
             res.get_or_default::<Results>().set("snapshot_step", &step);

@@ -48,6 +48,7 @@ use sph_systems::boundary::no_slip_walls::WallExtrapolation;
 use sph_systems::boundary::walls::Segment;
 use sph_systems::fluid::{FluidParams, Integrator};
 use sph_systems::linalg::Inverse3;
+use sph_systems::outside_count::OutsideCount;
 use sph_systems::{ContourSegment, NoSlipWallPlugin, VirtualTypeIPlugin};
 use std::collections::VecDeque;
 
@@ -570,6 +571,14 @@ pub fn build(p: &Cavity, dt: f64, stats_every: u64) -> SimResult<Simulation> {
     // Renormalising a summation density would only smooth it: the filter goes with continuity
     // (the settings refuse it otherwise).
     p.fluid.add_to(&mut sim, &plugin, &ctx)?;
+    let side = p.side;
+    sim.add_system(
+        Stage::Diagnostics,
+        OutsideCount::new(
+            ("leaked", "leaked_max"),
+            Box::new(move |x| x.x >= 0.0 && x.x <= side && x.y >= 0.0 && x.y <= side),
+        ),
+    );
     sim.add_system(
         Stage::Diagnostics,
         CavityStats {
@@ -579,18 +588,6 @@ pub fn build(p: &Cavity, dt: f64, stats_every: u64) -> SimResult<Simulation> {
         },
     );
     Ok(sim)
-}
-
-/// Fluid particles outside the closed cavity [0, L]^2.
-pub fn count_outside(p: &Cavity, world: &World) -> usize {
-    world
-        .query::<(&Position, &Fluid)>()
-        .iter()
-        .filter(|(x, _)| {
-            let x = x.0;
-            !(x.x >= 0.0 && x.x <= p.side && x.y >= 0.0 && x.y <= p.side)
-        })
-        .count()
 }
 
 /// Kinetic energy per unit depth (J/m) and the largest speed (m/s) of the fluid.
@@ -623,15 +620,12 @@ struct Sample {
 }
 
 impl CavityStats {
-    fn leaks(&self, world: &World, res: &mut Resources) {
-        let now = count_outside(&self.params, world);
-        let l = res.get_or_default::<Leaks>();
-        l.now = now;
-        l.max = l.max.max(now);
-        let max = l.max;
-        let s = res.expect_mut::<Stats>();
-        s.set("leaked", now as f64);
-        s.set("leaked_max", max as f64);
+    /// The leaks as the scene's [`OutsideCount`] counted them this step, for the report.
+    fn leaks(&self, res: &mut Resources) {
+        let s = res.expect::<Stats>();
+        let read = |k| s.get(k).map_or(0, |v| v as usize);
+        let (now, max) = (read("leaked"), read("leaked_max"));
+        *res.get_or_default::<Leaks>() = Leaks { now, max };
     }
 
     fn figures(&mut self, world: &World, res: &mut Resources) {
@@ -724,11 +718,10 @@ impl System for CavityStats {
         "cavity_figures"
     }
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
-        // A resumed run: the steady-state test's kinetic energies and the leak count so far, as
-        // the uninterrupted run logged them (it then stops at the same step).
+        // A resumed run: the steady-state test's kinetic energies so far, as the uninterrupted
+        // run logged them (it then stops at the same step).
         if let Some(logged) = res.get::<LoggedStats>() {
             let energies = logged.series("kinetic_energy");
-            let leaked_max = logged.last("leaked_max");
             for (step, time, kinetic_energy) in energies {
                 if step.is_multiple_of(self.every) {
                     self.history.push_back(Sample {
@@ -738,16 +731,13 @@ impl System for CavityStats {
                     });
                 }
             }
-            if let Some(m) = leaked_max {
-                res.get_or_default::<Leaks>().max = m as usize;
-            }
         }
-        self.leaks(world, res);
+        self.leaks(res);
         self.figures(world, res);
         Ok(())
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
-        self.leaks(world, res);
+        self.leaks(res);
         let clock = *res.expect::<Clock>();
         if clock.step.is_multiple_of(self.every) {
             self.figures(world, res);
@@ -757,8 +747,11 @@ impl System for CavityStats {
         }
         Ok(())
     }
+    fn needs_scene_at(&self, clock: &Clock) -> bool {
+        clock.step.is_multiple_of(self.every)
+    }
     fn finish(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
-        self.leaks(world, res);
+        self.leaks(res);
         // A run that stopped short of steady state is judged by its last complete window too
         // (the mean is taken here, once, not at every logged step).
         if !res.contains::<SteadyAt>() {

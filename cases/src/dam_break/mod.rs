@@ -33,6 +33,7 @@ use sph_systems::boundary::geometric_reflection::GeometricReflectionPlugin;
 use sph_systems::boundary::motion::Motion;
 use sph_systems::boundary::walls::Segment;
 use sph_systems::fluid::{FluidParams, Integrator};
+use sph_systems::outside_count::OutsideCount;
 use sph_systems::NeighbourState;
 
 /// The two families the resolution study tells runs apart by: reflection planes, and walls
@@ -379,12 +380,19 @@ pub fn build_with(p: &DamBreak, dt: f64, stats_every: u64, fused: bool) -> SimRe
         }
     }
     p.fluid.add_to(&mut sim, &plugin, &ctx)?;
+    let (w, h) = (p.tank_width, p.tank_height);
+    sim.add_system(
+        Stage::Diagnostics,
+        OutsideCount::new(
+            ("outside", "outside_max"),
+            Box::new(move |x| x.x >= 0.0 && x.x <= w && x.y >= 0.0 && x.y <= h),
+        ),
+    );
     sim.add_system(
         Stage::Diagnostics,
         DamBreakStats {
             params: p.clone(),
             every: stats_every.max(1),
-            outside_max: 0,
             taken: 0,
             snapshots: Vec::new(),
         },
@@ -464,8 +472,6 @@ pub struct Snapshot {
 pub struct DamBreakStats {
     params: DamBreak,
     every: u64,
-    /// Most fluid particles outside the tank at any step so far.
-    outside_max: usize,
     /// Snapshot times passed.
     taken: usize,
     /// Snapshots taken by this run.
@@ -473,33 +479,23 @@ pub struct DamBreakStats {
 }
 
 impl DamBreakStats {
-    fn update(&mut self, world: &World, res: &mut Resources, all: bool) {
-        let clock = *res.expect::<Clock>();
-        let want_snapshot = self
-            .params
+    /// Whether the step `clock` ends is a snapshot's.
+    fn wants_snapshot(&self, clock: &Clock) -> bool {
+        self.params
             .snapshot_times
             .get(self.taken)
-            .is_some_and(|&t| clock.time >= t - 0.5 * clock.dt);
+            .is_some_and(|&t| clock.time >= t - 0.5 * clock.dt)
+    }
+
+    /// The figures at the stats steps and the snapshots (the leak count, every step, is the
+    /// scene's [`OutsideCount`]).
+    fn update(&mut self, world: &World, res: &mut Resources, all: bool) {
+        let clock = *res.expect::<Clock>();
+        let want_snapshot = self.wants_snapshot(&clock);
         if !(all || want_snapshot || clock.step.is_multiple_of(self.every)) {
-            // Every step: the leak count, cheaply.
-            let out = world
-                .query::<(&Position, &Fluid)>()
-                .iter()
-                .filter(|(x, _)| {
-                    let x = x.0;
-                    !(x.x >= 0.0
-                        && x.x <= self.params.tank_width
-                        && x.y >= 0.0
-                        && x.y <= self.params.tank_height)
-                })
-                .count();
-            self.outside_max = self.outside_max.max(out);
-            res.expect_mut::<Stats>()
-                .set("outside_max", self.outside_max as f64);
             return;
         }
         let f = figures(&self.params, world, res.get::<NeighbourState>());
-        self.outside_max = self.outside_max.max(f.outside);
         if want_snapshot {
             res.get_or_default::<FrameRequest>().0 = true;
             self.snapshots.push(Snapshot {
@@ -511,8 +507,6 @@ impl DamBreakStats {
         let s = res.expect_mut::<Stats>();
         s.set("front", f.front);
         s.set("runup", f.runup);
-        s.set("outside", f.outside as f64);
-        s.set("outside_max", self.outside_max as f64);
         s.set("mass", f.mass);
         s.set("kinetic_energy", f.kinetic);
         s.set("potential_energy", f.potential);
@@ -539,6 +533,9 @@ impl System for DamBreakStats {
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         self.update(world, res, false);
         Ok(())
+    }
+    fn needs_scene_at(&self, clock: &Clock) -> bool {
+        self.wants_snapshot(clock) || clock.step.is_multiple_of(self.every)
     }
     fn finish(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         self.update(world, res, true);

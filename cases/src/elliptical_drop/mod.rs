@@ -236,6 +236,9 @@ impl System for DropStats {
         }
         Ok(())
     }
+    fn needs_scene_at(&self, clock: &Clock) -> bool {
+        clock.step.is_multiple_of(self.every)
+    }
     fn finish(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         self.update(world, res);
         Ok(())

@@ -31,6 +31,7 @@ use sph_systems::boundary::virtual_type_ii::GhostValues;
 use sph_systems::boundary::walls::{Segment, Walls};
 use sph_systems::fluid::{FluidParams, Integrator};
 use sph_systems::open_boundary::{OpenBoundary, OpenBoundaryPlugin, OpenKind};
+use sph_systems::outside_count::OutsideCount;
 use sph_systems::probes::Probes;
 use sph_systems::wall_force::{ForceWall, WallForces};
 
@@ -867,13 +868,20 @@ pub fn build(p: &FluidScene, dt: f64, stats_every: u64) -> SimResult<Simulation>
             },
         );
     }
+    let (lo, hi) = ctx.domain;
+    sim.add_system(
+        Stage::Diagnostics,
+        OutsideCount::new(
+            ("outside", "outside_max"),
+            Box::new(move |x| x.x >= lo.x && x.y >= lo.y && x.x <= hi.x && x.y <= hi.y),
+        ),
+    );
     sim.add_system(
         Stage::Diagnostics,
         SceneStats {
             domain: ctx.domain,
             gravity: fluid.gravity,
             every: stats_every.max(1),
-            outside_max: 0,
             crossed_max: 0,
             gauges: p.gauges.iter().map(|g| (g.x, g.half_width)).collect(),
         },
@@ -1093,14 +1101,13 @@ pub struct WallScene {
     pub push_scale: f64,
 }
 
-/// What the stats channel carries: energies, the fastest particle, the fluid outside the
-/// domain (now and the most at once, counted every step), the fluid beyond a wall (`crossed`,
-/// and `crossed_max` the most at any stats step).
+/// What the stats channel carries: energies, the fastest particle, the fluid beyond a wall
+/// (`crossed`, and `crossed_max` the most at any stats step). The fluid outside the domain (now
+/// and the most at once, counted every step) is the scene's [`OutsideCount`].
 pub struct SceneStats {
     domain: (DVec2, DVec2),
     gravity: DVec2,
     every: u64,
-    outside_max: usize,
     /// The most fluid particles found beyond a wall at a stats step.
     crossed_max: usize,
     /// (x, half width) of each wave gauge.
@@ -1176,17 +1183,13 @@ pub fn crossed(world: &World, outline: Option<&WallOutline>) -> usize {
 impl SceneStats {
     fn update(&mut self, world: &World, res: &mut Resources, all: bool) {
         let step = res.expect::<Clock>().step;
-        let f = figures(world, self.domain, self.gravity);
-        self.outside_max = self.outside_max.max(f.outside);
-        let s = res.expect_mut::<Stats>();
-        s.set("outside_max", self.outside_max as f64);
         if all || step.is_multiple_of(self.every) {
+            let f = figures(world, self.domain, self.gravity);
             let crossed = crossed(world, res.get::<WallOutline>());
             self.crossed_max = self.crossed_max.max(crossed);
             let s = res.expect_mut::<Stats>();
             s.set("crossed", crossed as f64);
             s.set("crossed_max", self.crossed_max as f64);
-            s.set("outside", f.outside as f64);
             s.set("mass", f.mass);
             s.set("kinetic_energy", f.kinetic);
             s.set("potential_energy", f.potential);
@@ -1209,6 +1212,9 @@ impl System for SceneStats {
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         self.update(world, res, false);
         Ok(())
+    }
+    fn needs_scene_at(&self, clock: &Clock) -> bool {
+        clock.step.is_multiple_of(self.every)
     }
     fn finish(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         self.update(world, res, true);

@@ -322,6 +322,13 @@ impl System for Recorder {
         Ok(())
     }
 
+    /// The stats and frame steps (a frame another system requests comes with a system that
+    /// needs the scene then: the request is made in the same step).
+    fn needs_scene_at(&self, clock: &crate::simulation::Clock) -> bool {
+        clock.step.is_multiple_of(self.opts.stats_every.max(1))
+            || clock.step.is_multiple_of(self.opts.frame_every.max(1))
+    }
+
     /// Log the last state, close the file and move it to its final name.
     fn finish(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         if self.writer.is_none() {

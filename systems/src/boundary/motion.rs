@@ -334,6 +334,10 @@ impl System for MoveOutline {
         }
         Ok(())
     }
+    /// A function of the time alone: right whenever it runs.
+    fn needs_scene_at(&self, _: &Clock) -> bool {
+        false
+    }
 }
 
 /// Places every moving particle where its motion has it at the end of the current integrator

@@ -5,6 +5,7 @@
 use super::params::FluidParams;
 use crate::neighbours::NeighbourState;
 use sph_engine::prelude::*;
+use sph_engine::reduction;
 
 pub struct DivergenceCheck {
     /// The domain; a particle more than `margin` outside it has escaped.
@@ -28,6 +29,7 @@ impl System for DivergenceCheck {
         let (lo, hi) = (self.lo - self.margin, self.hi + self.margin);
         let sound = world
             .query::<(&Position, Option<&Velocity>, Option<&Density>, &DensityRate)>()
+            .without::<&Halo>()
             .iter()
             .all(|(x, v, rho, _)| {
                 let ratio = rho.map_or(1.0, |r| r.0 / rho0);
@@ -36,7 +38,9 @@ impl System for DivergenceCheck {
                     && !(x.0.cmplt(lo).any() || x.0.cmpgt(hi).any())
                     && (0.5..=2.0).contains(&ratio)
             });
-        if sound {
+        // Distributed: over the particles each process owns, agreed (a process whose own are
+        // sound stops too, and process 0 then names the particle from the whole scene).
+        if reduction::all(res, sound) {
             return Ok(());
         }
         let frame = &ns.frame;
@@ -52,7 +56,10 @@ impl System for DivergenceCheck {
         };
         // A NaN spreads to every neighbour within a step; the particle whose position went bad
         // is the one nearest the cause, so positions are scanned first, then velocities.
-        let active = frame.by_id().filter(|&i| evolving[i]);
+        let owned = frame.owned(world);
+        let active = frame
+            .by_id()
+            .filter(|&i| evolving[i] && owned.as_ref().is_none_or(|o| o[i]));
         if let Some(i) = active.clone().find(|&i| !x[i].0.is_finite()) {
             return Err(fail(
                 i,
@@ -87,7 +94,18 @@ impl System for DivergenceCheck {
                 ));
             }
         }
+        if sound {
+            return Err(SimError::Diverged {
+                step: clock.step,
+                time: clock.time,
+                particle: u64::MAX,
+                reason: "a particle on another process failed the checks".into(),
+            });
+        }
         Ok(())
+    }
+    fn on_every_process(&self) -> bool {
+        true
     }
 }
 

@@ -8,6 +8,7 @@ use super::momentum::MaxViscousRate;
 use super::params::FluidParams;
 use crate::neighbours::NeighbourState;
 use sph_engine::prelude::*;
+use sph_engine::reduction;
 
 /// The smallest bound met so far and the step at which it was met (for reports).
 #[derive(Clone, Copy, Debug)]
@@ -33,7 +34,8 @@ pub struct TimeStepControl {
 
 impl TimeStepControl {
     /// The bound and the particle (frame index) that sets the force bound (the first by id of
-    /// those with the largest acceleration, or the first with a NaN one).
+    /// those with the largest acceleration, or the first with a NaN one), over the particles
+    /// this process owns (all of them in a single process).
     fn bound(&self, world: &World, res: &Resources) -> (f64, usize) {
         let f = res.expect::<FluidParams>();
         let h = res.expect::<Kernel>().h;
@@ -42,7 +44,9 @@ impl TimeStepControl {
         let mut who = 0usize;
         if let Some(ns) = res.get::<NeighbourState>() {
             let acc = ns.frame.gather(world, Acceleration(DVec2::ZERO));
-            for i in ns.frame.by_id() {
+            let owned = ns.frame.owned(world);
+            let owned = |i: usize| owned.as_ref().is_none_or(|o| o[i]);
+            for i in ns.frame.by_id().filter(|&i| owned(i)) {
                 let m = acc[i].0.length();
                 if m > a_max || m.is_nan() {
                     a_max = m;
@@ -96,10 +100,21 @@ impl System for TimeStepControl {
         }
         Ok(())
     }
+    fn on_every_process(&self) -> bool {
+        true
+    }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         let (b, who) = self.bound(world, res);
         let clock = *res.expect::<Clock>();
-        let allowed = self.cfl * b;
+        let own = self.cfl * b;
+        // Distributed: a NaN anywhere stops every process; the bound is the least of theirs
+        // (each one's viscous rate is its own particles' largest, so the acoustic bound of the
+        // largest is among them).
+        let allowed = if reduction::all(res, !own.is_nan()) {
+            reduction::min(res, own)
+        } else {
+            f64::NAN
+        };
         let min_bound = res
             .get::<StepBound>()
             .map_or(allowed, |s| s.min_bound.min(allowed));
