@@ -252,8 +252,8 @@ struct Part {
     limit: f64,
     rebuilds: u64,
     first: bool,
-    /// Wall time in the exchange, the stepping, and gathering, diagnosing and agreeing, s.
-    timings: [f64; 3],
+    /// Wall time in the exchange, the stepping, the checks, and gathering and diagnosing, s.
+    timings: [f64; 4],
     /// Steps at which the cuts were moved.
     rebalanced: Vec<u64>,
     /// The owned particles whose copies each process holds (by process), in the order of
@@ -870,7 +870,7 @@ pub fn run(
         limit: 0.25 * skin * skin,
         rebuilds: 0,
         first: true,
-        timings: [0.0; 3],
+        timings: [0.0; 4],
         rebalanced: Vec::new(),
         send: Vec::new(),
         recv: Vec::new(),
@@ -909,17 +909,17 @@ pub fn run(
     let local = part.sim.world.len() as f64;
     let counts = part
         .ranks
-        .gather(&[local, part.timings[0], part.timings[1], part.timings[2]]);
+        .gather(&[local, part.timings[0], part.timings[1]]);
     if part.ranks.rank == 0 {
         progress.finish();
         let n: Vec<String> = counts.iter().map(|c| format!("{}", c[0])).collect();
-        let [e, a, d] = part.timings;
+        let [e, a, c, d] = part.timings;
         println!(
             "  processes      {} particles each, halos included, at the end",
             n.join(", ")
         );
         println!(
-            "  process 0      exchange {e:.3} s ({} full, the other steps refreshing the copies), stepping {a:.3} s, checking, gathering and diagnosing {d:.3} s ({} of {steps} steps gathered)",
+            "  process 0      exchange {e:.3} s ({} full, the other steps refreshing the copies), stepping {a:.3} s, checking {c:.3} s, gathering and diagnosing {d:.3} s ({} of {steps} steps gathered)",
             part.exchanges, part.gathers
         );
         if !part.rebalanced.is_empty() {
@@ -1022,10 +1022,11 @@ fn stepping_loop(
             };
         }
         part.ranks.broadcast(&mut head);
+        let t3 = Instant::now();
+        part.timings[0] += (t1 - t0).as_secs_f64();
+        part.timings[1] += (t2 - t1).as_secs_f64();
+        part.timings[2] += (t3 - t2).as_secs_f64();
         if head[0] == 0.0 && checked.is_ok() {
-            part.timings[0] += (t1 - t0).as_secs_f64();
-            part.timings[1] += (t2 - t1).as_secs_f64();
-            part.timings[2] += t2.elapsed().as_secs_f64();
             continue;
         }
         part.gathers += 1;
@@ -1049,9 +1050,7 @@ fn stepping_loop(
             }
         }
         part.ranks.broadcast(&mut word);
-        part.timings[0] += (t1 - t0).as_secs_f64();
-        part.timings[1] += (t2 - t1).as_secs_f64();
-        part.timings[2] += t2.elapsed().as_secs_f64();
+        part.timings[3] += t3.elapsed().as_secs_f64();
         part.sim.clock_mut().dt = word[0];
         match word[1] as i32 {
             0 => {}

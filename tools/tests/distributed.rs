@@ -144,6 +144,18 @@ fn moving_the_cuts_keeps_the_log() {
         .unwrap();
     assert!(o.status.success(), "{}", show(&o));
     assert!(show(&o).contains("rebalanced     at steps"), "{}", show(&o));
+    // Process 0 gathers the scene only where a diagnostic or the log needs it: the stats steps
+    // (every 20th), the snapshots and the end; the checks and the step size are agreed without.
+    let text = show(&o);
+    let (gathered, steps) = text
+        .split_once(" steps gathered)")
+        .and_then(|(head, _)| head.rsplit_once('(')?.1.split_once(" of "))
+        .map(|(g, n)| (g.parse::<u64>().unwrap(), n.parse::<u64>().unwrap()))
+        .expect("the run prints how many steps it gathered");
+    assert!(
+        gathered * 10 < steps,
+        "{gathered} of {steps} steps gathered: {text}"
+    );
     assert_same(
         &one.join("run.mcap"),
         &many.join("run.mcap"),
