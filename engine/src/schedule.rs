@@ -221,3 +221,64 @@ impl Schedule {
         first
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::simulation::{Clock, Stats};
+
+    /// Counts its runs in a stat; runs on every process or needs the scene every `every` steps.
+    struct Counter {
+        name: &'static str,
+        everywhere: bool,
+        every: u64,
+    }
+
+    impl System for Counter {
+        fn name(&self) -> &str {
+            self.name
+        }
+        fn run(&mut self, _: &mut World, res: &mut Resources) -> SimResult<()> {
+            let s = res.expect_mut::<Stats>();
+            let n = s.get(self.name).unwrap_or(0.0);
+            s.set(self.name, n + 1.0);
+            Ok(())
+        }
+        fn on_every_process(&self) -> bool {
+            self.everywhere
+        }
+        fn needs_scene_at(&self, clock: &Clock) -> bool {
+            clock.step.is_multiple_of(self.every)
+        }
+    }
+
+    #[test]
+    fn runs_the_systems_picked_and_asks_which_need_the_scene() {
+        let mut schedule = Schedule::default();
+        let counter = |name, everywhere, every| Counter {
+            name,
+            everywhere,
+            every,
+        };
+        schedule.add(Stage::Diagnostics, counter("check", true, 1));
+        schedule.add(Stage::Diagnostics, counter("figures", false, 20));
+        schedule.add(Stage::Integrate, counter("step", false, 1));
+        let (mut world, mut res) = (World::new(), Resources::default());
+        res.insert(Stats::default());
+        let span = (Stage::Diagnostics, Stage::Record);
+        schedule
+            .run_stages_where(span, &mut world, &mut res, |s| s.on_every_process())
+            .unwrap();
+        let ran = |res: &Resources, k| res.expect::<Stats>().get(k);
+        assert_eq!(ran(&res, "check"), Some(1.0));
+        assert_eq!((ran(&res, "figures"), ran(&res, "step")), (None, None));
+        let needs = |step| {
+            let clock = Clock {
+                step,
+                ..Clock::default()
+            };
+            schedule.any_where(span, |s| !s.on_every_process() && s.needs_scene_at(&clock))
+        };
+        assert!(needs(40) && !needs(41));
+    }
+}
