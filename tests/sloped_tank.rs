@@ -129,7 +129,7 @@ fn treatments() -> Vec<(&'static str, Treatment)> {
 /// the run diverges at step 1.
 ///
 /// Not asserted, measured (printed): the bound of 0.05 sqrt(g H) on the speed at this
-/// spacing is missed by every treatment here (dynamic walls: about 0.3 m/s early, 0.13 m/s late,
+/// spacing is missed by every treatment here (dynamic walls: about 0.39 m/s early, 0.13 m/s late,
 /// along the sloping wall), where dynamic walls in a rectangular tank of the same water reach
 /// 0.062 m/s in the first 0.5 s and 0.016 m/s after (`sph run` of the scene with a box for walls):
 /// the clipped lattice leaves the fluid up to dx from a wall at an angle, and the water settles

@@ -8,8 +8,10 @@
 //!
 //! Layout: `layers` staggered rows along each wall segment, row j at (j + 1) dx/2 outside the
 //! wall line and shifted by dx/2 along it from row j - 1, so that the fluid lattice (first row at
-//! dx/2 inside) continues into the wall and the wall surface lies on the segment.
+//! dx/2 inside) continues into the wall and the wall surface lies on the segment. The chords of
+//! a curve (joined at small turns) are laid as one line by arc length ([`crate::boundary::chains`]).
 
+use crate::boundary::chains::{continues, smooth_chains, Chain};
 use crate::boundary::ghost_node_density::{GhostNode, GhostNodeDensity};
 use crate::boundary::motion::{Motion, Motions, PrescribedMotion};
 use crate::boundary::walls::Segment;
@@ -77,19 +79,25 @@ impl DynamicBoundaryPlugin {
         let lattice = self.density == BoundaryDensityModel::GhostNode;
         let mut out = Vec::new();
         let n_seg = self.walls.len();
-        for (k, s) in self.walls.iter().enumerate() {
-            let along = (s.b - s.a) / s.length();
-            let outward = -s.normal();
-            let n = (s.length() / self.dx).round().max(1.0) as usize;
-            let step = s.length() / n as f64;
+        let tol = 1e-9 * self.dx;
+        // Segments that continue each other at small turns (a curve's chords) are laid as one
+        // line by arc length, so that short chords do not each round to one spacing.
+        for run in smooth_chains(&self.walls, tol) {
+            let k = run.start % n_seg;
+            let closed = run.len() == n_seg && continues(&self.walls, k, tol);
+            let chain = Chain::new(&self.walls, run);
+            let s = chain.first();
+            let n = (chain.length() / self.dx).round().max(1.0) as usize;
+            let step = chain.length() / n as f64;
             let prev = (k + n_seg - 1) % n_seg;
-            let joined = n_seg > 1 && (self.walls[prev].b - s.a).length() < 1e-9 * self.dx;
+            let joined = n_seg > 1 && (self.walls[prev].b - s.a).length() < tol;
             // Corner particles fill the quadrant outside a corner the walls turn left at (the
             // fluid's side is the inside, as in a tank's corner); where they turn right (the
-            // top of a step) both walls' rows already cover the solid there.
+            // top of a step) both walls' rows already cover the solid there. A closed curve
+            // has no corner.
             let before = self.walls[prev].b - self.walls[prev].a;
             let turns_left = before.perp_dot(s.b - s.a) > 1e-9 * before.length() * s.length();
-            let joined_before = joined && turns_left;
+            let joined_before = joined && turns_left && !closed;
             let o2 = -self.walls[prev].normal();
             let depth = |j: usize| {
                 if lattice {
@@ -107,9 +115,13 @@ impl DynamicBoundaryPlugin {
                     (0.0, n + 1)
                 };
                 for i in 0..count {
-                    let x = s.a + along * ((i as f64 + shift) * step) + outward * off;
+                    let (seg, d) = chain.at((i as f64 + shift) * step);
+                    let outward = -seg.normal();
+                    let along = (seg.b - seg.a) / seg.length();
+                    let x = seg.a + along * d + outward * off;
                     out.push((x, x - outward * (2.0 * off)));
                 }
+                let outward = -s.normal();
                 if joined_before && lattice {
                     // The corner's block, row j against every row of the wall before.
                     for m in 0..self.layers {
@@ -385,6 +397,57 @@ mod tests {
                     assert!(
                         (*a - *b).length() > min,
                         "{density:?}: {a:?} and {b:?} closer than {min}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// A half-cylinder bump of 16 chords, each 1.4 dx long, on a floor (the sloped tank's at
+    /// dx = 1.4 cm): every point of the wall line has a boundary particle within 0.75 dx (the
+    /// lattice's farthest, between two particles of the first row at dx/2 outside, is
+    /// sqrt(2)/2 dx) and no two particles are closer than 0.3 dx. Checked to fail with each
+    /// chord rounded to its own spacing: one particle per chord, a point 0.86 dx from the
+    /// nearest, where mDBC walls let the fluid through.
+    #[test]
+    fn a_curve_of_long_chords_is_laid_at_the_spacing() {
+        let (r, dx) = (0.1, 0.014);
+        let mut pts = vec![DVec2::new(-0.3, 0.0), DVec2::new(0.0, 0.0)];
+        for i in 1..16 {
+            let a = std::f64::consts::PI * (1.0 - i as f64 / 16.0);
+            pts.push(DVec2::new(r + r * a.cos(), r * a.sin()));
+        }
+        pts.extend([DVec2::new(2.0 * r, 0.0), DVec2::new(0.5, 0.0)]);
+        let walls: Vec<Segment> = pts.windows(2).map(|w| Segment::new(w[0], w[1])).collect();
+        for density in [
+            BoundaryDensityModel::Continuity,
+            BoundaryDensityModel::GhostNode,
+        ] {
+            let p = DynamicBoundaryPlugin {
+                walls: walls.clone(),
+                dx,
+                layers: 2,
+                rho0: 1000.0,
+                motion: Motion::Fixed,
+                density,
+            };
+            let x = p.positions();
+            for s in &walls[1..17] {
+                for m in 0..=20 {
+                    let w = s.a + (s.b - s.a) * (m as f64 / 20.0);
+                    let near = x.iter().map(|y| y.distance(w)).fold(f64::MAX, f64::min);
+                    assert!(
+                        near < 0.75 * dx,
+                        "{density:?}: {w:?} is {:.2} dx from the nearest",
+                        near / dx
+                    );
+                }
+            }
+            for (i, a) in x.iter().enumerate() {
+                for b in &x[i + 1..] {
+                    assert!(
+                        a.distance(*b) > 0.3 * dx,
+                        "{density:?}: {a:?} and {b:?} overlap"
                     );
                 }
             }

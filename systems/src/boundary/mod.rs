@@ -15,10 +15,12 @@
 //! | geometric reflection | [`geometric_reflection`], [`wall_images`] | planes that reflect paths (and mirror the fluid) |
 //! | periodic sides | [`periodic`] | none: the domain wraps |
 //!
-//! Shared by several treatments: the wall geometry ([`walls`]), the ghost lattice outside a
+//! Shared by several treatments: the wall geometry ([`walls`]; curves laid by arc length,
+//! [`chains`]), the ghost lattice outside a
 //! rectangle ([`ghost_lattice`]), fits of the fluid at a point ([`mls`]) and prescribed wall
 //! motion ([`motion`], which moves boundary particles only).
 
+pub mod chains;
 pub mod dynamic_boundary;
 pub mod geometric_reflection;
 pub mod ghost_lattice;
