@@ -89,6 +89,10 @@ pub struct Row {
     pub value: Option<f64>,
     /// The largest drift of a fluid particle from where it started / dx (the cases at rest).
     pub drift_dx: Option<f64>,
+    /// The cases at rest: the median of the figure over the logged frames of the last second
+    /// (the end's value is one sample of a tank still ringing acoustically: in the sloped tank
+    /// at 1.4 cm under dynamic walls, 0.9 % to 6.5 % of rho0 g H from frame to frame).
+    pub value_median_last_s: Option<f64>,
     /// `ran`, `leaked`, `diverged` or `n/a`.
     pub outcome: String,
     pub reason: String,
@@ -106,6 +110,9 @@ fn plan(case: &str, quick: bool) -> (Vec<f64>, f64) {
         ("dam-break", true) => (vec![0.08, 0.057], 0.5),
         ("dam-break", false) => (vec![0.057, 0.04, 0.0286], 0.5),
         ("sloped-tank", true) => (vec![0.04, 0.03], 1.0),
+        // The sloped tank converges slowly (its lattice is clipped along the slope and the
+        // bump): a finer third level than the other cases.
+        ("sloped-tank", false) => (vec![0.03, 0.02, 0.014], 2.0),
         (_, _) => (vec![0.04, 0.03, 0.02], 2.0),
     }
 }
@@ -278,6 +285,7 @@ fn run_cell(
         metric: metric_of(case).into(),
         value: None,
         drift_dx: None,
+        value_median_last_s: None,
         outcome: "n/a".into(),
         reason: String::new(),
         leaks: None,
@@ -322,9 +330,20 @@ fn run_cell(
                 "still-water" => level * dx,
                 _ => 0.5,
             };
-            let (rms, drift) = at_rest_figures(world, fluid.rho0, fluid.gravity.length(), top, dx);
+            let (rho0, g) = (fluid.rho0, fluid.gravity.length());
+            let (rms, drift) = at_rest_figures(world, rho0, g, top, dx);
             row.value = Some(rms);
             row.drift_dx = Some(drift);
+            let end = outcome.sim.clock().time;
+            let mut late = Vec::new();
+            for (k, f) in log.frames().iter().enumerate() {
+                if f.time >= end - 1.0 {
+                    let (w, _) = log.load_world(outcome.sim.registry(), k)?;
+                    late.push(at_rest_figures(&w, rho0, g, top, dx).0);
+                }
+            }
+            late.sort_by(f64::total_cmp);
+            row.value_median_last_s = late.get(late.len() / 2).copied();
         }
         "cavity" => {
             let u = stat(&log, "ghia_u_max_dev", None);
@@ -514,7 +533,7 @@ fn opt(v: Option<f64>) -> String {
 /// matrix.csv: one row per run.
 pub fn csv(rows: &[Row]) -> String {
     let mut s = String::from(
-        "case,treatment,dx,particles,steps,wall_s,particle_steps_per_s,metric,value,drift_dx,outcome,reason,leaks,stable_dt_ratio\n",
+        "case,treatment,dx,particles,steps,wall_s,particle_steps_per_s,metric,value,drift_dx,value_median_last_s,outcome,reason,leaks,stable_dt_ratio\n",
     );
     for r in rows {
         let dx = if r.dx.is_finite() {
@@ -523,7 +542,7 @@ pub fn csv(rows: &[Row]) -> String {
             String::new()
         };
         s.push_str(&format!(
-            "{},{},{dx},{},{},{:.3},{:.4e},{},{},{},{},\"{}\",{},{}\n",
+            "{},{},{dx},{},{},{:.3},{:.4e},{},{},{},{},{},\"{}\",{},{}\n",
             r.case,
             r.treatment,
             r.particles,
@@ -533,6 +552,7 @@ pub fn csv(rows: &[Row]) -> String {
             r.metric,
             opt(r.value),
             opt(r.drift_dx),
+            opt(r.value_median_last_s),
             r.outcome,
             r.reason.replace('"', "'"),
             r.leaks.map(|n| n.to_string()).unwrap_or_default(),

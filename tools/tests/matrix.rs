@@ -14,7 +14,7 @@ fn temp_dir(tag: &str) -> PathBuf {
     d
 }
 
-const COLUMNS: &str = "case,treatment,dx,particles,steps,wall_s,particle_steps_per_s,metric,value,drift_dx,outcome,reason,leaks,stable_dt_ratio";
+const COLUMNS: &str = "case,treatment,dx,particles,steps,wall_s,particle_steps_per_s,metric,value,drift_dx,value_median_last_s,outcome,reason,leaks,stable_dt_ratio";
 
 /// Still water, the dam break and the sloped tank take any treatment (type II ghosts round the
 /// tank, or the others along its walls). The mirrored
@@ -66,7 +66,7 @@ fn a_reduced_matrix_writes_its_table_and_charts() {
     };
     for t in ["dynamic", "virtual_type_ii(mirrored)"] {
         let r = find("still-water", t);
-        assert_eq!(r[10], "ran", "{r:?}");
+        assert_eq!(r[11], "ran", "{r:?}");
         let rms: f64 = r[8].parse().unwrap();
         assert!(rms > 0.0 && rms.is_finite(), "{r:?}");
     }
@@ -80,18 +80,18 @@ fn a_reduced_matrix_writes_its_table_and_charts() {
     // Type II ghosts are fixed: the sloped tank runs them (it has no moving wall).
     let r = find("sloped-tank", "virtual_type_ii(mirrored)");
     assert!(
-        ["ran", "leaked", "diverged"].contains(&r[10].as_str()),
+        ["ran", "leaked", "diverged"].contains(&r[11].as_str()),
         "{r:?}"
     );
     // Type II ghosts in the dam break: run, with a figure or where it failed.
     let r = find("dam-break", "virtual_type_ii(mirrored)");
     assert!(
-        ["ran", "leaked", "diverged"].contains(&r[10].as_str()),
+        ["ran", "leaked", "diverged"].contains(&r[11].as_str()),
         "{r:?}"
     );
-    assert!(!r[8].is_empty() || !r[11].is_empty(), "{r:?}");
+    assert!(!r[8].is_empty() || !r[12].is_empty(), "{r:?}");
     let r = find("dam-break", "dynamic");
-    assert_eq!(r[10], "ran");
+    assert_eq!(r[11], "ran");
     // No geometric run to measure the front against: the front itself.
     assert_eq!(r[7], "front_0.4s_m");
     // A treatment a case cannot build: a row with `n/a` and the case's reason, and nothing run.
