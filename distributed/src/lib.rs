@@ -339,9 +339,11 @@ impl Part {
         })
     }
 
-    /// Between full exchanges: every owned particle's current row to the processes that hold
-    /// a copy of it, written over the copy in place (no particle is spawned or moved in
-    /// storage, so the neighbour lists stand).
+    /// Between full exchanges: every owned particle's current values to the processes that
+    /// hold a copy of it, written over the copy in place (no particle is spawned or moved in
+    /// storage, so the neighbour lists stand). Set by set, component by component (one borrow
+    /// of a component's storage per column, not one per particle and component); both sides
+    /// keep each set's particles in the order of their lists.
     fn refresh(&mut self) -> Result<(), Failure> {
         let registry = self.sim.registry();
         let world = &self.sim.world;
@@ -353,10 +355,17 @@ impl Part {
                 "a particle changed its components during the run: a distributed run cannot carry that yet",
             )
         };
+        let by_set = |list: &[(hecs::Entity, usize)]| {
+            let mut sets = vec![Vec::new(); entries.len()];
+            for &(e, set) in list {
+                sets[set].push(e);
+            }
+            sets
+        };
         let mut send = vec![Vec::new(); self.ranks.size];
         for (out, list) in send.iter_mut().zip(&self.send) {
-            for &(e, set) in list {
-                if !rows::append_entity(world, &entries[set], e, out) {
+            for (set, es) in by_set(list).iter().enumerate() {
+                if !rows::append_columns(world, &entries[set], es, out) {
                     return Err(changed());
                 }
             }
@@ -364,8 +373,9 @@ impl Part {
         let received = self.ranks.all_to_all(&send);
         for (msg, list) in received.iter().zip(&self.recv) {
             let mut k = 0;
-            for &(e, set) in list {
-                k += rows::write_entity(world, &entries[set], e, &msg[k..]).ok_or_else(changed)?;
+            for (set, es) in by_set(list).iter().enumerate() {
+                k +=
+                    rows::write_columns(world, &entries[set], es, &msg[k..]).ok_or_else(changed)?;
             }
             if k != msg.len() {
                 return Err(changed());

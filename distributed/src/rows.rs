@@ -135,34 +135,37 @@ pub fn spawn(
     world.spawn(builder.build())
 }
 
-/// Append the row of particle `e` (of the set whose entries these are) to `out`; false where
-/// it lacks one of the set's components (it changed its set since it was placed).
-pub fn append_entity(
+/// Append the values of `entities` (all of the set whose entries these are) column by column:
+/// each component's values for every one of them, in order; false where one lacks one of the
+/// set's components (it changed its set since it was placed).
+pub fn append_columns(
     world: &World,
     entries: &[(&ComponentEntry, usize)],
-    e: hecs::Entity,
+    entities: &[hecs::Entity],
     out: &mut Vec<f64>,
 ) -> bool {
     entries
         .iter()
         .filter(|(_, w)| *w > 0)
-        .all(|(c, _)| c.read_one(world, e, out))
+        .all(|(c, _)| c.read_many(world, entities, out))
 }
 
-/// Overwrite particle `e`'s values with `row` in place; the number of values read, or None
-/// where it lacks one of the set's components.
-pub fn write_entity(
+/// Overwrite the values of `entities` in place from `values` laid out as
+/// [`append_columns`] writes them; the number of values read, or None where one lacks one of
+/// the set's components.
+pub fn write_columns(
     world: &World,
     entries: &[(&ComponentEntry, usize)],
-    e: hecs::Entity,
-    row: &[f64],
+    entities: &[hecs::Entity],
+    values: &[f64],
 ) -> Option<usize> {
     let mut at = 0;
     for &(c, w) in entries.iter().filter(|(_, w)| *w > 0) {
-        if !c.write_one(world, e, row.get(at..at + w)?) {
+        let n = w * entities.len();
+        if !c.write_many(world, entities, values.get(at..at + n)?) {
             return None;
         }
-        at += w;
+        at += n;
     }
     Some(at)
 }

@@ -18,8 +18,8 @@ pub struct ComponentEntry {
     write_column: fn(&Archetype, &mut Vec<f64>),
     read_column: fn(&Archetype, &[f64]),
     add: fn(&mut EntityBuilder, &[f64]),
-    read_one: fn(&World, Entity, &mut Vec<f64>) -> bool,
-    write_one: fn(&World, Entity, &[f64]) -> bool,
+    read_many: fn(&World, &[Entity], &mut Vec<f64>) -> bool,
+    write_many: fn(&World, &[Entity], &[f64]) -> bool,
 }
 
 impl ComponentEntry {
@@ -28,36 +28,45 @@ impl ComponentEntry {
         (self.add)(builder, values);
     }
 
-    /// Append the values of this component of entity `e` to `out`; false where `e` has none.
-    pub fn read_one(&self, world: &World, e: Entity, out: &mut Vec<f64>) -> bool {
-        (self.read_one)(world, e, out)
+    /// Append the values of this component of each of `entities`, in order, to `out`; false
+    /// where one has none. One borrow of the component's storage for all of them.
+    pub fn read_many(&self, world: &World, entities: &[Entity], out: &mut Vec<f64>) -> bool {
+        (self.read_many)(world, entities, out)
     }
 
-    /// Set this component of entity `e` from its `fields.len()` values (in place: the entity
-    /// keeps its place in storage); false where `e` has none.
-    pub fn write_one(&self, world: &World, e: Entity, values: &[f64]) -> bool {
-        (self.write_one)(world, e, values)
+    /// Set this component of each of `entities` from consecutive runs of `fields.len()`
+    /// values (in place: the entities keep their places in storage); false where one has
+    /// none, or where the values are not one run per entity.
+    pub fn write_many(&self, world: &World, entities: &[Entity], values: &[f64]) -> bool {
+        (self.write_many)(world, entities, values)
     }
 }
 
-fn read_one_impl<T: Logged>(world: &World, e: Entity, out: &mut Vec<f64>) -> bool {
-    match world.get::<&T>(e) {
-        Ok(c) => {
-            c.write(out);
-            true
-        }
-        Err(_) => false,
-    }
+fn read_many_impl<T: Logged>(world: &World, entities: &[Entity], out: &mut Vec<f64>) -> bool {
+    let mut q = world.query::<&T>();
+    let view = q.view();
+    entities
+        .iter()
+        .all(|&e| view.get(e).map(|c| c.write(out)).is_some())
 }
 
-fn write_one_impl<T: Logged>(world: &World, e: Entity, values: &[f64]) -> bool {
-    match world.get::<&mut T>(e) {
-        Ok(mut c) => {
-            *c = T::read(values);
-            true
-        }
-        Err(_) => false,
+fn write_many_impl<T: Logged>(world: &World, entities: &[Entity], values: &[f64]) -> bool {
+    let w = T::FIELDS.len();
+    if values.len() != w * entities.len() {
+        return false;
     }
+    let mut q = world.query::<&mut T>();
+    let mut view = q.view();
+    entities
+        .iter()
+        .enumerate()
+        .all(|(i, &e)| match view.get_mut(e) {
+            Some(c) => {
+                *c = T::read(&values[i * w..(i + 1) * w]);
+                true
+            }
+            None => false,
+        })
 }
 
 fn has_impl<T: Logged>(a: &Archetype) -> bool {
@@ -140,8 +149,8 @@ impl ComponentRegistry {
             write_column: write_impl::<T>,
             read_column: read_impl::<T>,
             add: add_impl::<T>,
-            read_one: read_one_impl::<T>,
-            write_one: write_one_impl::<T>,
+            read_many: read_many_impl::<T>,
+            write_many: write_many_impl::<T>,
         });
     }
 
@@ -346,26 +355,33 @@ mod tests {
         );
     }
 
-    /// One entity's values read and written in place, bit for bit; a component it lacks is
-    /// refused, not invented.
+    /// Entities' values read and written in place, bit for bit, component by component; a
+    /// component one lacks is refused, not invented.
     #[test]
-    fn one_entity_is_read_and_written_in_place() {
+    fn entities_are_read_and_written_in_place() {
         let reg = ComponentRegistry::default();
         let mut w = World::new();
         let a = w.spawn((Position(DVec2::new(0.1, -0.0)), Density(1000.0)));
         let b = w.spawn((Position(DVec2::ZERO), Density(0.0)));
         let (pos, rho) = (reg.get("position").unwrap(), reg.get("density").unwrap());
-        let mut row = Vec::new();
-        assert!(pos.read_one(&w, a, &mut row) && rho.read_one(&w, a, &mut row));
-        assert!(pos.write_one(&w, b, &row[..2]) && rho.write_one(&w, b, &row[2..]));
+        let mut cols = Vec::new();
+        assert!(pos.read_many(&w, &[a, b], &mut cols) && rho.read_many(&w, &[a, b], &mut cols));
+        assert_eq!(cols.len(), 6);
+        // b takes a's values and a takes b's.
+        assert!(pos.write_many(&w, &[b, a], &cols[..4]) && rho.write_many(&w, &[b, a], &cols[4..]));
         assert_eq!(
             w.get::<&Position>(b).unwrap().0.y.to_bits(),
             (-0.0f64).to_bits()
         );
         assert_eq!(w.get::<&Density>(b).unwrap().0, 1000.0);
+        assert_eq!(w.get::<&Density>(a).unwrap().0, 0.0);
+        assert!(
+            !rho.write_many(&w, &[a, b], &cols[4..5]),
+            "one value for two"
+        );
         let temp = reg.get("temperature").unwrap();
-        assert!(!temp.read_one(&w, a, &mut row));
-        assert!(!temp.write_one(&w, a, &[1.0]));
+        assert!(!temp.read_many(&w, &[a], &mut cols));
+        assert!(!temp.write_many(&w, &[a], &[1.0]));
         assert!(w.get::<&Temperature>(a).is_err());
     }
 
