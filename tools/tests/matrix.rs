@@ -19,7 +19,7 @@ const COLUMNS: &str = "case,treatment,dx,particles,steps,wall_s,particle_steps_p
 /// Still water, the dam break and the sloped tank take any treatment (type II ghosts round the
 /// tank, or the others along its walls). The mirrored
 /// ghosts' RMS pressure error at 20 x 20 after 1 s must stay under 2 % of rho g H (measured
-/// 0.03 %; the imposed ghosts of the paper, 1.2 %, would pass too: the bound is there to catch
+/// 0.05 %; the imposed ghosts of the paper, 1.2 %, would pass too: the bound is there to catch
 /// a broken figure, not to rank treatments); the dynamic walls' figure is only checked to be
 /// there (measured 0.80 % at 20 x 20 over 2 s in the full matrix, damped as the sloped tank).
 #[test]
