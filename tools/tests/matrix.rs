@@ -17,8 +17,8 @@ fn temp_dir(tag: &str) -> PathBuf {
 const COLUMNS: &str = "case,treatment,dx,particles,steps,wall_s,particle_steps_per_s,metric,value,drift_dx,value_median_last_s,outcome,reason,leaks,stable_dt_ratio";
 
 /// Still water, the dam break and the sloped tank take any treatment (type II ghosts round the
-/// tank, or the others along its walls). The mirrored
-/// ghosts' RMS pressure error at 20 x 20 after 1 s must stay under 2 % of rho g H (measured
+/// tank, or the others along its walls). The mirrored ghosts' RMS pressure error at 20 x 20
+/// after 1 s, and its median over the frames, must stay under 2 % of rho g H (measured
 /// 0.05 %; the imposed ghosts of the paper, 1.2 %, would pass too: the bound is there to catch
 /// a broken figure, not to rank treatments); the dynamic walls' figure is only checked to be
 /// there (measured 0.80 % at 20 x 20 over 2 s in the full matrix, damped as the sloped tank).
@@ -69,14 +69,16 @@ fn a_reduced_matrix_writes_its_table_and_charts() {
         assert_eq!(r[11], "ran", "{r:?}");
         let rms: f64 = r[8].parse().unwrap();
         assert!(rms > 0.0 && rms.is_finite(), "{r:?}");
+        // The median over the frames of the last second (here the whole 1 s run): read back
+        // from the log's frames, so it is there and a figure of the same kind.
+        let median: f64 = r[10].parse().unwrap();
+        assert!(median > 0.0 && median.is_finite(), "{r:?}");
     }
-    let mirrored: f64 = find("still-water", "virtual_type_ii(mirrored)")[8]
-        .parse()
-        .unwrap();
-    assert!(
-        mirrored < 0.02,
-        "still water, mirrored ghosts: RMS {mirrored}"
-    );
+    let mirrored = find("still-water", "virtual_type_ii(mirrored)");
+    for (what, k) in [("at the end", 8), ("median over the last second", 10)] {
+        let rms: f64 = mirrored[k].parse().unwrap();
+        assert!(rms < 0.02, "still water, mirrored ghosts: RMS {what} {rms}");
+    }
     // Type II ghosts are fixed: the sloped tank runs them (it has no moving wall).
     let r = find("sloped-tank", "virtual_type_ii(mirrored)");
     assert!(
