@@ -256,11 +256,12 @@ struct Part {
     timings: [f64; 4],
     /// Steps at which the cuts were moved.
     rebalanced: Vec<u64>,
-    /// The owned particles whose copies each process holds (by process), in the order of
-    /// their ids: the rows of a refresh.
-    send: Vec<Vec<(hecs::Entity, usize)>>,
-    /// This process's copies, by the process that owns them, in the order of their ids.
-    recv: Vec<Vec<(hecs::Entity, usize)>>,
+    /// The owned particles whose copies each process holds, by process and then by set, in
+    /// the order of their ids: what a refresh sends.
+    send: Vec<Vec<Vec<hecs::Entity>>>,
+    /// This process's copies, by the process that owns them and then by set, in the order of
+    /// their ids.
+    recv: Vec<Vec<Vec<hecs::Entity>>>,
     /// The owned particles and where each was at the last full exchange.
     placed: Vec<(hecs::Entity, DVec2)>,
     /// A full exchange comes when some owned particle has moved farther than this since the
@@ -355,16 +356,9 @@ impl Part {
                 "a particle changed its components during the run: a distributed run cannot carry that yet",
             )
         };
-        let by_set = |list: &[(hecs::Entity, usize)]| {
-            let mut sets = vec![Vec::new(); entries.len()];
-            for &(e, set) in list {
-                sets[set].push(e);
-            }
-            sets
-        };
         let mut send = vec![Vec::new(); self.ranks.size];
         for (out, list) in send.iter_mut().zip(&self.send) {
-            for (set, es) in by_set(list).iter().enumerate() {
+            for (set, es) in list.iter().enumerate() {
                 if !rows::append_columns(world, &entries[set], es, out) {
                     return Err(changed());
                 }
@@ -373,7 +367,7 @@ impl Part {
         let received = self.ranks.all_to_all(&send);
         for (msg, list) in received.iter().zip(&self.recv) {
             let mut k = 0;
-            for (set, es) in by_set(list).iter().enumerate() {
+            for (set, es) in list.iter().enumerate() {
                 k +=
                     rows::write_columns(world, &entries[set], es, &msg[k..]).ok_or_else(changed)?;
             }
@@ -467,8 +461,9 @@ impl Part {
             }
         }
         arrived.sort_unstable_by_key(|a| a.id);
-        self.recv = vec![Vec::new(); self.ranks.size];
-        self.send = vec![Vec::new(); self.ranks.size];
+        let by_set = vec![Vec::new(); self.layout.sets.len()];
+        self.recv = vec![by_set.clone(); self.ranks.size];
+        self.send = vec![by_set; self.ranks.size];
         self.placed.clear();
         for Arrival {
             id,
@@ -486,12 +481,12 @@ impl Part {
                 &mut builder,
             );
             match anchor {
-                None => self.recv[self.slabs.owner(x.x)].push((e, set)),
+                None => self.recv[self.slabs.owner(x.x)][set].push(e),
                 Some(a) => {
                     self.anchors.insert(id, a);
                     self.placed.push((e, x));
                     for dest in self.slabs.halo_of(x.x, self.ranks.rank) {
-                        self.send[dest].push((e, set));
+                        self.send[dest][set].push(e);
                     }
                 }
             }

@@ -38,9 +38,11 @@ pub fn smooth_chains(walls: &[Segment], tol: f64) -> Vec<Range<usize>> {
 /// `tol` at a turn below [`SMOOTH_TURN_DEG`].
 pub fn continues(walls: &[Segment], k: usize, tol: f64) -> bool {
     let n = walls.len();
-    let p = &walls[(k + n - 1) % n];
-    let s = &walls[k];
-    if n < 2 || (p.b - s.a).length() >= tol {
+    if n < 2 {
+        return false;
+    }
+    let (p, s) = (&walls[(k + n - 1) % n], &walls[k]);
+    if (p.b - s.a).length() >= tol {
         return false;
     }
     let (u, v) = (p.b - p.a, s.b - s.a);
