@@ -43,7 +43,7 @@ pub mod prelude {
     pub use crate::registry::{ComponentRegistry, Snapshot};
     pub use crate::requirements::Requirement;
     pub use crate::resources::Resources;
-    pub use crate::schedule::{system, Stage, System};
+    pub use crate::schedule::{system, Neighbourhood, Stage, System};
     pub use crate::simulation::{
         Clock, Control, ParticleIds, Passes, Plugin, RunEnd, Simulation, Stats, Substep,
     };

@@ -81,12 +81,69 @@ pub trait System: Send {
     fn needs_scene_at(&self, _clock: &crate::simulation::Clock) -> bool {
         true
     }
+    /// A stepping system (`Neighbours` to `BoundaryPost`): which particles its run reads, as
+    /// a distributed run needs to know it. Each process holds copies of the other processes'
+    /// particles near its own; it refreshes them before a system that reads them after some
+    /// system wrote values from neighbours (which the copies, missing their own far
+    /// neighbours, get wrong), and holds copies as far as the farthest system reaches. The
+    /// default, a sum over the neighbour lists, is safe for any system; saying less saves
+    /// refreshes, and a system that reads farther must say how far (called once, after
+    /// `start`).
+    fn neighbourhood(&self, _world: &World, _res: &Resources) -> Neighbourhood {
+        Neighbourhood::Sums { beyond: 0.0 }
+    }
+}
+
+/// How far a stepping system's run reads from each particle (see [`System::neighbourhood`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Neighbourhood {
+    /// Each particle's own values only (an equation of state, an integrator, a reflection).
+    Own,
+    /// The neighbours' values, writing nothing to a particle from them (the neighbour search,
+    /// a system that only keeps what it read for a later one).
+    Reads,
+    /// Each particle's values from the others' within one neighbour-list radius and `beyond`
+    /// metres more (a fit at a point that far away, such as a ghost's image; or a second
+    /// pair sum over the first one's results in the same run, `beyond` = the radius).
+    Sums { beyond: f64 },
+}
+
+impl Neighbourhood {
+    /// Whether the system needs the copies current before it runs.
+    pub fn reads(self) -> bool {
+        !matches!(self, Neighbourhood::Own)
+    }
+    /// Whether the system leaves the copies wrong (until the next refresh).
+    pub fn writes(self) -> bool {
+        matches!(self, Neighbourhood::Sums { .. })
+    }
+    /// How far past one neighbour-list radius it reads, m.
+    pub fn beyond(self) -> f64 {
+        match self {
+            Neighbourhood::Sums { beyond } => beyond.max(0.0),
+            _ => 0.0,
+        }
+    }
 }
 
 /// A system made of a closure.
 pub struct FnSystem<F> {
     name: String,
     f: F,
+    neighbourhood: Neighbourhood,
+}
+
+impl<F> FnSystem<F> {
+    /// Says the closure reads and writes each particle's own values only.
+    pub fn own(mut self) -> Self {
+        self.neighbourhood = Neighbourhood::Own;
+        self
+    }
+    /// Says how far the closure reads (see [`System::neighbourhood`]).
+    pub fn reading(mut self, neighbourhood: Neighbourhood) -> Self {
+        self.neighbourhood = neighbourhood;
+        self
+    }
 }
 
 impl<F> System for FnSystem<F>
@@ -99,6 +156,9 @@ where
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         (self.f)(world, res)
     }
+    fn neighbourhood(&self, _world: &World, _res: &Resources) -> Neighbourhood {
+        self.neighbourhood
+    }
 }
 
 /// Wrap a closure as a system.
@@ -109,6 +169,7 @@ where
     FnSystem {
         name: name.into(),
         f,
+        neighbourhood: Neighbourhood::Sums { beyond: 0.0 },
     }
 }
 
@@ -188,6 +249,40 @@ impl Schedule {
             }
         }
         Ok(())
+    }
+
+    /// Like [`Schedule::run_stages`], calling `before` with each system before it runs (a
+    /// distributed run refreshes its copies there).
+    pub fn run_stages_with(
+        &mut self,
+        (from, to): (Stage, Stage),
+        world: &mut World,
+        res: &mut Resources,
+        before: &mut dyn FnMut(&dyn System, &mut World, &mut Resources) -> SimResult<()>,
+    ) -> SimResult<()> {
+        for ((stage, sys), t) in self.systems.iter_mut().zip(self.times.iter_mut()) {
+            if *stage >= from && *stage <= to {
+                before(sys.as_ref(), world, res)?;
+                let t0 = std::time::Instant::now();
+                sys.run(world, res)?;
+                *t += t0.elapsed();
+            }
+        }
+        Ok(())
+    }
+
+    /// Each system of the stages `from..=to` with its [`Neighbourhood`], in run order.
+    pub fn neighbourhoods(
+        &self,
+        (from, to): (Stage, Stage),
+        world: &World,
+        res: &Resources,
+    ) -> Vec<(String, Neighbourhood)> {
+        self.systems
+            .iter()
+            .filter(|(stage, _)| *stage >= from && *stage <= to)
+            .map(|(_, sys)| (sys.name().to_string(), sys.neighbourhood(world, res)))
+            .collect()
     }
 
     /// Whether some system of the stages `from..=to` that `pick` takes says true.

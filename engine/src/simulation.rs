@@ -268,6 +268,14 @@ impl Simulation {
     /// per integrator pass, then the clock moves on (a distributed run's processes each do this
     /// on their own particles; one of them then diagnoses the whole).
     pub fn advance(&mut self) -> SimResult<()> {
+        self.advance_with(&mut |_, _, _| Ok(()))
+    }
+
+    /// [`Simulation::advance`], calling `before` with each system before it runs.
+    pub fn advance_with(
+        &mut self,
+        before: &mut dyn FnMut(&dyn System, &mut World, &mut Resources) -> SimResult<()>,
+    ) -> SimResult<()> {
         self.start()?;
         if !(self.clock().dt > 0.0) {
             return Err(SimError::config(
@@ -281,11 +289,11 @@ impl Simulation {
                 index,
                 count: passes,
             });
-            self.schedule.run_stages(
-                Stage::Neighbours,
-                Stage::BoundaryPost,
+            self.schedule.run_stages_with(
+                (Stage::Neighbours, Stage::BoundaryPost),
                 &mut self.world,
                 &mut self.resources,
+                before,
             )?;
         }
         {

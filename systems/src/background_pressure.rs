@@ -28,6 +28,9 @@ impl System for AddBackgroundPressure {
     fn name(&self) -> &str {
         "background_pressure"
     }
+    fn neighbourhood(&self, _: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Own
+    }
     fn requires(&self) -> Vec<Requirement> {
         // It must follow the equation of state in the State stage.
         vec![Requirement::After(FluidPlugin::NAME)]

@@ -22,6 +22,7 @@ pub mod open_boundary;
 pub mod outside_count;
 pub mod pair_sum;
 pub mod probes;
+pub mod reach;
 pub mod shepard;
 pub mod summation_density;
 pub mod wall_force;

@@ -31,6 +31,8 @@ pub struct NeighbourState {
     /// Incremented at each rebuild of the lists only (not at each refresh, as `version` is), so
     /// that systems caching per-list data (candidates within support + skin) know when to redo it.
     pub builds: u64,
+    /// The particles never move: the lists are built once (no rebuild is counted).
+    pub static_particles: bool,
 }
 
 /// One pair (a, b) within the kernel support: b, x_ab = x_a - x_b, and the kernel gradient
@@ -265,6 +267,7 @@ impl NeighbourSearch {
             version,
             skin: self.skin,
             builds,
+            static_particles: self.static_particles,
         });
         Ok(())
     }
@@ -314,6 +317,9 @@ fn sort_rows(list: &mut NeighbourList, frame: &ParticleFrame) {
 impl System for NeighbourSearch {
     fn name(&self) -> &str {
         "neighbour_search"
+    }
+    fn neighbourhood(&self, _: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Reads
     }
 
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {

@@ -289,6 +289,9 @@ impl System for BoundaryDensity {
     fn name(&self) -> &str {
         "dynamic_boundary_density"
     }
+    fn neighbourhood(&self, _: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Own
+    }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         let dt = res.expect::<Clock>().dt;
         let pass = res.get::<Substep>().map_or((0, 1), |s| (s.index, s.count));

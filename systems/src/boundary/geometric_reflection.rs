@@ -104,6 +104,9 @@ impl System for PathStart {
     fn name(&self) -> &str {
         "reflection_path_start"
     }
+    fn neighbourhood(&self, _: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Own
+    }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         let mut starts = res.remove::<PathStarts>().unwrap_or_default();
         starts.0.clear();
@@ -208,6 +211,9 @@ impl Reflect {
 impl System for Reflect {
     fn name(&self) -> &str {
         "geometric_reflection"
+    }
+    fn neighbourhood(&self, _: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Own
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         let Some(starts) = res.remove::<PathStarts>() else {

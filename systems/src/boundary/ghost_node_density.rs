@@ -57,6 +57,12 @@ impl System for GhostNodeDensity {
     fn name(&self) -> &str {
         "ghost_node_density"
     }
+    /// The fit about each ghost node, which lies twice the particle's depth into the fluid.
+    fn neighbourhood(&self, world: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Sums {
+            beyond: crate::reach::farthest::<GhostNode>(world, |_, n| n.0),
+        }
+    }
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         self.run(world, res)
     }

@@ -153,6 +153,12 @@ impl System for MirrorTemperatures {
     fn name(&self) -> &str {
         "mirror_temperatures"
     }
+    /// The particle at each ghost's image.
+    fn neighbourhood(&self, world: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Sums {
+            beyond: crate::reach::farthest::<TemperatureMirror>(world, |_, m| m.image),
+        }
+    }
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         self.resolve(world, res.expect::<NeighbourState>())?;
         self.run(world, res)

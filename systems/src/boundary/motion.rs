@@ -349,6 +349,9 @@ impl System for MoveBoundaries {
     fn name(&self) -> &str {
         "move_boundaries"
     }
+    fn neighbourhood(&self, _: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Own
+    }
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         // The state at the start time (a restored run: the logged time).
         let t = res.expect::<Clock>().time;

@@ -98,6 +98,9 @@ impl System for MoveGhostImages {
     fn name(&self) -> &str {
         "move_ghost_images"
     }
+    fn neighbourhood(&self, _: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Own
+    }
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         place(world, res, res.expect::<Clock>().time);
         Ok(())

@@ -156,6 +156,9 @@ impl System for PrescribedWallVelocity {
     fn name(&self) -> &str {
         "no_slip_wall_velocities"
     }
+    fn neighbourhood(&self, _: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Own
+    }
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         self.run(world, res)
     }
@@ -196,6 +199,16 @@ impl GhostValues {
 impl System for GhostValues {
     fn name(&self) -> &str {
         "no_slip_wall_values"
+    }
+    /// Mirrored ghosts fit the fluid about their images inside the rectangle.
+    fn neighbourhood(&self, world: &World, _: &Resources) -> Neighbourhood {
+        let beyond = match self.extrapolation {
+            WallExtrapolation::Mirror => {
+                crate::reach::farthest::<WallVelocity>(world, |x, _| self.image(x))
+            }
+            _ => 0.0,
+        };
+        Neighbourhood::Sums { beyond }
     }
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         self.run(world, res)

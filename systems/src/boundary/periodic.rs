@@ -14,6 +14,9 @@ impl System for PeriodicWrap {
     fn name(&self) -> &str {
         "periodic_wrap"
     }
+    fn neighbourhood(&self, _: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Own
+    }
     fn run(&mut self, world: &mut World, _res: &mut Resources) -> SimResult<()> {
         for x in world.query_mut::<&mut Position>() {
             x.0 = self.periodicity.wrap(x.0);

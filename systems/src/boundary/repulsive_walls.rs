@@ -173,6 +173,9 @@ impl System for WallPush {
     fn name(&self) -> &str {
         "repulsive_walls"
     }
+    fn neighbourhood(&self, _: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Own
+    }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         if self.moving.is_some() {
             // The forces of pass i of n are those of the state at t + dt i / n.

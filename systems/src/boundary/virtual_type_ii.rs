@@ -305,6 +305,12 @@ impl System for MirrorGhosts {
             "mirror_ghost_velocities"
         }
     }
+    /// The fit about each ghost's image.
+    fn neighbourhood(&self, world: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Sums {
+            beyond: crate::reach::farthest::<GhostMirror>(world, |_, m| m.image),
+        }
+    }
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         self.run(world, res)
     }

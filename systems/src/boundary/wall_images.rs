@@ -304,6 +304,9 @@ impl System for WallImageBuilder {
     fn name(&self) -> &str {
         "wall_images"
     }
+    fn neighbourhood(&self, _: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Reads
+    }
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         // The start-of-run passes (equation of state, free surface) see the images too.
         self.run(world, res)

@@ -10,6 +10,9 @@ impl System for EquationOfState {
     fn name(&self) -> &str {
         "equation_of_state"
     }
+    fn neighbourhood(&self, _: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Own
+    }
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         self.run(world, res)
     }

@@ -67,6 +67,9 @@ impl System for Euler {
     fn name(&self) -> &str {
         "euler"
     }
+    fn neighbourhood(&self, _: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Own
+    }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         first_order_step(world, res.expect::<Clock>().dt, false);
         Ok(())
@@ -84,6 +87,9 @@ pub struct SemiImplicitEuler;
 impl System for SemiImplicitEuler {
     fn name(&self) -> &str {
         "semi_implicit_euler"
+    }
+    fn neighbourhood(&self, _: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Own
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         first_order_step(world, res.expect::<Clock>().dt, true);
@@ -132,6 +138,9 @@ pub struct Symplectic;
 impl System for Symplectic {
     fn name(&self) -> &str {
         "symplectic"
+    }
+    fn neighbourhood(&self, _: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Own
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         two_pass(world, res, LastDrift::FromHalfStep);
@@ -197,6 +206,9 @@ pub struct PredictorCorrector;
 impl System for PredictorCorrector {
     fn name(&self) -> &str {
         "predictor_corrector"
+    }
+    fn neighbourhood(&self, _: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Own
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         two_pass(world, res, LastDrift::FromStart);

@@ -591,6 +591,9 @@ impl System for Gravity {
     fn name(&self) -> &str {
         "gravity"
     }
+    fn neighbourhood(&self, _: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Own
+    }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         let g = res.expect::<FluidParams>().gravity;
         for (a, _) in world.query_mut::<(&mut Acceleration, &Fluid)>() {

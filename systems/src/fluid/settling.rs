@@ -25,6 +25,9 @@ impl System for Settling {
     fn name(&self) -> &str {
         "settling"
     }
+    fn neighbourhood(&self, _: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Own
+    }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         // After the last pass of the step: the velocities the step ends with.
         let s = res.get::<Substep>().copied().unwrap_or_default();

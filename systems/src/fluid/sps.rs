@@ -89,6 +89,14 @@ impl System for SpsTurbulence {
     fn name(&self) -> &str {
         "sps_turbulence"
     }
+    /// Two pair sums in one run: the strain rates, then the divergence of the neighbours'
+    /// stresses (which read their own neighbours).
+    fn neighbourhood(&self, _: &World, res: &Resources) -> Neighbourhood {
+        let beyond = res
+            .get::<NeighbourState>()
+            .map_or(f64::INFINITY, |ns| ns.radius + ns.skin);
+        Neighbourhood::Sums { beyond }
+    }
     fn start(&mut self, _: &mut World, _: &mut Resources) -> SimResult<()> {
         let s = &self.sps;
         for (field, v) in [("cs", s.cs), ("ci", s.ci), ("delta", s.delta)] {

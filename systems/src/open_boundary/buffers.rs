@@ -130,6 +130,9 @@ impl System for BufferMotion {
     fn name(&self) -> &str {
         "open_boundary_motion"
     }
+    fn neighbourhood(&self, _: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Own
+    }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         let dt = res.expect::<Clock>().dt;
         let sub = res.get::<Substep>().copied().unwrap_or_default();
