@@ -5,20 +5,21 @@
 //! Each process builds the whole scene, then keeps the particles of its slab (the cuts at the
 //! x quantiles of the particles at the start, equal counts; moved to the owned particles'
 //! quantiles when one process owns more than 1.2 times the mean) and copies of those of the other
-//! slabs within a halo: a deep halo, `levels` times the support plus the Verlet skin, where
-//! `levels` is the number of systems a step runs before its diagnostics (every pass), so that
-//! whatever a step computes for an owned particle reaches back no farther than the halo. The
-//! processes talk once per step, before it. Mostly that is a refresh: each owner sends the
-//! current rows of the particles another process holds copies of, in the order of their ids,
-//! and they are written over the copies in place (nothing is spawned, the neighbour lists
-//! stand). When some particle has moved more than a drift (half the support plus skin) since
-//! the last full exchange, or the cuts move, the exchange is full: each process sends its
-//! particles to the process that owns their slab now and copies to those whose halo they are
-//! in, and every copy is dropped and made again. The halo is two drifts deeper than a step
-//! reaches, so that between full exchanges, with owners and copies both drifting, it still
-//! holds what each owned particle depends on. Within a step the processes do not talk: the
-//! halo's outer copies go wrong during the step, but no owned particle depends on them before
-//! the next refresh.
+//! slabs within a thin halo: the support plus the Verlet skin, plus how far the farthest stepping
+//! system reads past its neighbour lists (`System::neighbourhood`: a ghost's fit at its image,
+//! a second sum over a first one's results), plus two drifts. Copies are refreshed in place:
+//! each owner sends the current rows of the particles another process holds copies of, in the
+//! order of their ids, and they are written over the copies (nothing is spawned, the neighbour
+//! lists stand). That happens before each step, and within the step before each system that
+//! reads its neighbours once some system has summed over neighbours since the last refresh
+//! (its results are wrong on the outer copies, which miss their own far neighbours); systems
+//! that only touch each particle's own values (an equation of state, an integrator) need none.
+//! All processes run the same schedule, so they refresh at the same points. When some particle
+//! has moved more than a drift (half the support plus skin) since the last full exchange, or
+//! the cuts move, the exchange at the step's start is full: each process sends its particles
+//! to the process that owns their slab now and copies to those whose halo they are in, and
+//! every copy is dropped and made again. The two drifts of extra depth are what owners and
+//! copies may each move between full exchanges.
 //!
 //! After the step, the Diagnostics systems that say they run on every process (the divergence
 //! checks, the step size, the leak counts: `System::on_every_process`) run on each over the
@@ -29,7 +30,9 @@
 //! copy of the whole scene (the mirror, the rows in the order of their ids, which is the
 //! single-process storage order) and runs those on it, so that every stat, check message and
 //! frame is the single-process one. The counts that systems of the step itself log
-//! (reflections, wall images) are counted on the owned particles and summed there; the
+//! (reflections, wall images) are counted on the owned particles and summed there, and the
+//! largest viscous and temperature rates (the step bound, the heat plate's steady state) taken
+//! over the owned particles and then over the processes; the
 //! neighbour rebuilds the single process would have made are found from the owned particles'
 //! moves, pass by pass (their own lists are rebuilt after every exchange).
 //!
@@ -54,6 +57,7 @@ use sph_engine::prelude::*;
 use sph_engine::reduction::{Reduce, Reduction};
 use sph_systems::fluid::momentum::MaxViscousRate;
 use sph_systems::fluid::timestep::StepBound;
+use sph_systems::heat::MaxTemperatureRate;
 use sph_systems::neighbours::NeighbourState;
 use std::collections::HashMap;
 use std::path::Path;
@@ -235,6 +239,10 @@ struct Arrival<'a> {
     anchor: Option<DVec2>,
 }
 
+/// Particles by set, each set's in the order of their ids: what a refresh sends to, or
+/// receives from, one process.
+type ByProcess = Vec<Vec<hecs::Entity>>;
+
 /// One process's part of the run.
 struct Part {
     ranks: Ranks,
@@ -258,10 +266,10 @@ struct Part {
     rebalanced: Vec<u64>,
     /// The owned particles whose copies each process holds, by process and then by set, in
     /// the order of their ids: what a refresh sends.
-    send: Vec<Vec<Vec<hecs::Entity>>>,
+    send: Vec<ByProcess>,
     /// This process's copies, by the process that owns them and then by set, in the order of
     /// their ids.
-    recv: Vec<Vec<Vec<hecs::Entity>>>,
+    recv: Vec<ByProcess>,
     /// The owned particles and where each was at the last full exchange.
     placed: Vec<(hecs::Entity, DVec2)>,
     /// A full exchange comes when some owned particle has moved farther than this since the
@@ -269,6 +277,8 @@ struct Part {
     drift: f64,
     /// Full exchanges made, the first included.
     exchanges: u64,
+    /// Refreshes of the copies made (at the step starts and within the steps).
+    refreshes: u64,
     /// The stats the Diagnostics systems that run on every process set (agreed, so the same
     /// on each), kept apart from the step's own counts.
     agreed: Stats,
@@ -340,42 +350,16 @@ impl Part {
         })
     }
 
-    /// Between full exchanges: every owned particle's current values to the processes that
-    /// hold a copy of it, written over the copy in place (no particle is spawned or moved in
-    /// storage, so the neighbour lists stand). Set by set, component by component (one borrow
-    /// of a component's storage per column, not one per particle and component); both sides
-    /// keep each set's particles in the order of their lists.
-    fn refresh(&mut self) -> Result<(), Failure> {
-        let registry = self.sim.registry();
-        let world = &self.sim.world;
-        let entries: Vec<_> = (0..self.layout.sets.len())
-            .map(|s| self.layout.entries(registry, s))
-            .collect();
-        let changed = || {
-            Failure::other(
-                "a particle changed its components during the run: a distributed run cannot carry that yet",
-            )
-        };
-        let mut send = vec![Vec::new(); self.ranks.size];
-        for (out, list) in send.iter_mut().zip(&self.send) {
-            for (set, es) in list.iter().enumerate() {
-                if !rows::append_columns(world, &entries[set], es, out) {
-                    return Err(changed());
-                }
-            }
-        }
-        let received = self.ranks.all_to_all(&send);
-        for (msg, list) in received.iter().zip(&self.recv) {
-            let mut k = 0;
-            for (set, es) in list.iter().enumerate() {
-                k +=
-                    rows::write_columns(world, &entries[set], es, &msg[k..]).ok_or_else(changed)?;
-            }
-            if k != msg.len() {
-                return Err(changed());
-            }
-        }
-        Ok(())
+    /// The copies refreshed (see [`refresh`]).
+    fn refresh(&self) -> Result<(), Failure> {
+        let lists = (&self.send[..], &self.recv[..]);
+        refresh(
+            &self.ranks,
+            &self.layout,
+            lists,
+            &self.sim.world,
+            self.sim.registry(),
+        )
     }
 
     /// Send every owned particle to its owner and its copies to the halos that hold it; spawn
@@ -538,6 +522,14 @@ impl Part {
     /// particles' moves (agreed across processes pass by pass).
     fn count_rebuilds(&mut self) {
         let passes = std::mem::take(&mut self.sim.resources.expect_mut::<PassPositions>().0);
+        let fixed = self
+            .sim
+            .resources
+            .get::<NeighbourState>()
+            .is_none_or(|ns| ns.static_particles);
+        if fixed {
+            return; // one process builds the lists once and counts nothing
+        }
         for now in passes {
             let aligned = self.ordered.as_ref().is_some_and(|(ids, _)| {
                 ids.len() == now.len() && ids.iter().zip(&now).all(|(a, (b, _))| a == b)
@@ -808,6 +800,87 @@ pub fn agree(ranks: &Ranks, ok: Result<(), Failure>) -> Result<(), Failure> {
     }
 }
 
+/// Between full exchanges, and within a step before a system that reads the copies after
+/// one that left them wrong: every owned particle's current values to the processes that
+/// hold a copy of it, written over the copy in place (no particle is spawned or moved in
+/// storage, so the neighbour lists stand). Set by set, component by component (one borrow
+/// of a component's storage per column, not one per particle and component); both sides
+/// keep each set's particles in the order of their lists. Collective: every process calls
+/// it at the same point of the step.
+fn refresh(
+    ranks: &Ranks,
+    layout: &Layout,
+    (send_lists, recv_lists): (&[ByProcess], &[ByProcess]),
+    world: &World,
+    registry: &ComponentRegistry,
+) -> Result<(), Failure> {
+    let entries: Vec<_> = (0..layout.sets.len())
+        .map(|s| layout.entries(registry, s))
+        .collect();
+    let changed = || {
+        Failure::other(
+            "a particle changed its components during the run: a distributed run cannot carry that yet",
+        )
+    };
+    let mut send = vec![Vec::new(); ranks.size];
+    for (out, list) in send.iter_mut().zip(send_lists) {
+        for (set, es) in list.iter().enumerate() {
+            if !rows::append_columns(world, &entries[set], es, out) {
+                return Err(changed());
+            }
+        }
+    }
+    let received = ranks.all_to_all(&send);
+    for (msg, list) in received.iter().zip(recv_lists) {
+        let mut k = 0;
+        for (set, es) in list.iter().enumerate() {
+            k += rows::write_columns(world, &entries[set], es, &msg[k..]).ok_or_else(changed)?;
+        }
+        if k != msg.len() {
+            return Err(changed());
+        }
+    }
+    Ok(())
+}
+
+/// The process's part of a step: the stepping passes, with the copies refreshed before each
+/// system that reads them once some system has left them wrong (`dirty`, false just after a
+/// refresh or an exchange); the refreshes made and their time.
+fn advance(part: &mut Part) -> Result<(u64, f64), Stop> {
+    let Part {
+        ranks,
+        sim,
+        layout,
+        send,
+        recv,
+        ..
+    } = part;
+    let (mut dirty, mut count, mut time) = (false, 0u64, 0.0);
+    let mut failed = None;
+    let stepped = sim.advance_with(&mut |sys, world, res| {
+        let n = sys.neighbourhood(world, res);
+        if n.reads() && dirty {
+            let t0 = Instant::now();
+            let registry = res.expect::<ComponentRegistry>();
+            if let Err(f) = refresh(ranks, layout, (send, recv), world, registry) {
+                let e = SimError::config("distributed", f.message.clone());
+                failed = Some(f);
+                return Err(e);
+            }
+            count += 1;
+            time += t0.elapsed().as_secs_f64();
+            dirty = false;
+        }
+        dirty |= n.writes();
+        Ok(())
+    });
+    match (stepped, failed) {
+        (_, Some(f)) => Err(Stop::Local(f)),
+        (Err(e), None) => Err(Stop::Sim(e)),
+        (Ok(()), None) => Ok((count, time)),
+    }
+}
+
 /// Run `scene` on every process of `ranks`, logging to `log` on process 0; the outcome there.
 /// `sim` is the scene built and started (each process holds all of it at first), and not
 /// refused by [`refuse`].
@@ -821,18 +894,21 @@ pub fn run(
     progress: &dyn Progress,
 ) -> Result<Option<RunOutcome>, Failure> {
     let layout = Layout::of(sim.registry(), &sim.world).map_err(Failure::other)?;
-    let passes = sim.resources.get::<Passes>().map_or(1, |p| p.0.max(1)) as usize;
     let (radius, skin) = sim
         .resources
         .get::<NeighbourState>()
         .map_or((0.0, 0.0), |ns| (ns.radius, ns.skin));
-    let stepping = sim
+    // The copies reach as far as the farthest stepping system reads past the neighbour lists.
+    let (farthest, beyond) = sim
         .schedule
-        .list()
-        .iter()
-        .filter(|(stage, _)| *stage < Stage::Diagnostics)
-        .count();
-    let levels = (passes * stepping + 1) as f64;
+        .neighbourhoods(
+            (Stage::Neighbours, Stage::BoundaryPost),
+            &sim.world,
+            &sim.resources,
+        )
+        .into_iter()
+        .map(|(name, n)| (name, n.beyond()))
+        .fold((String::new(), 0.0), |a, b| if b.1 > a.1 { b } else { a });
     let xs: Vec<f64> = sim
         .world
         .query::<&Position>()
@@ -840,13 +916,18 @@ pub fn run(
         .map(|x| x.0.x)
         .collect();
     // Between full exchanges a particle moves at most `drift`, and so does its owner's
-    // particle: the halo is 2 drift deeper than what a step reaches.
+    // particle: the halo is 2 drift deeper than what a system reads.
     let drift = 0.5 * (radius + skin);
-    let slabs = Slabs::balanced(xs, ranks.size, levels * (radius + skin) + 2.0 * drift);
+    let slabs = Slabs::balanced(xs, ranks.size, radius + skin + beyond + 2.0 * drift);
     if ranks.rank == 0 {
         let cuts: Vec<String> = slabs.cuts.iter().map(|c| format!("{c:.4}")).collect();
+        let reach = if beyond > 0.0 {
+            format!(" + {beyond:.4} m read beyond ({farthest})")
+        } else {
+            String::new()
+        };
         println!(
-            "  slabs          cut at x = {} m; halo {:.4} m ({levels} x (support + skin) + 2 x {drift:.4} m of drift)",
+            "  slabs          cut at x = {} m; halo {:.4} m (support + skin{reach} + 2 x {drift:.4} m of drift)",
             cuts.join(", "),
             slabs.halo
         );
@@ -863,7 +944,7 @@ pub fn run(
     sim.resources.insert(PassPositions::default());
     sim.add_system(
         Stage::Neighbours,
-        system("pass_positions", record_pass_positions),
+        system("pass_positions", record_pass_positions).own(),
     );
     let mut part = Part {
         ranks,
@@ -882,6 +963,7 @@ pub fn run(
         placed: Vec::new(),
         drift,
         exchanges: 0,
+        refreshes: 0,
         agreed: Stats::default(),
         gathers: 0,
     };
@@ -924,8 +1006,8 @@ pub fn run(
             n.join(", ")
         );
         println!(
-            "  process 0      exchange {e:.3} s ({} full, the other steps refreshing the copies), stepping {a:.3} s, checking {c:.3} s, gathering and diagnosing {d:.3} s ({} of {steps} steps gathered)",
-            part.exchanges, part.gathers
+            "  process 0      exchange {e:.3} s ({} full, {} refreshes of the copies), stepping {a:.3} s, checking {c:.3} s, gathering and diagnosing {d:.3} s ({} of {steps} steps gathered)",
+            part.exchanges, part.refreshes, part.gathers
         );
         if !part.rebalanced.is_empty() {
             let at: Vec<String> = part.rebalanced.iter().map(|s| s.to_string()).collect();
@@ -987,9 +1069,11 @@ fn stepping_loop(
             part.exchange().map_err(Stop::Local)?;
         } else {
             part.refresh().map_err(Stop::Local)?;
+            part.refreshes += 1;
         }
         let t1 = Instant::now();
-        part.sim.advance().map_err(Stop::Sim)?;
+        let (refreshes, refreshing) = advance(part)?;
+        part.refreshes += refreshes;
         let t2 = Instant::now();
         part.count_rebuilds();
         // The step's own counts (absent where no process set them), summed on process 0 at a
@@ -1005,6 +1089,13 @@ fn stepping_loop(
                 .keys()
                 .any(|k| !SUMMED.contains(&k.as_str()) && k != REBUILDS),
         ));
+        // The largest temperature rate over the owned particles, and where a NaN one is.
+        let heat = part.sim.resources.get::<MaxTemperatureRate>();
+        local.push(heat.map_or(f64::NAN, |h| h.rate));
+        local.push(
+            heat.and_then(|h| h.nan_at)
+                .map_or(f64::INFINITY, |id| id as f64),
+        );
         // The checks and the step size, on every process over its own particles, agreed.
         let checked = part.check();
         // Process 0 says whether to gather: a system that sees the whole scene needs it at
@@ -1028,8 +1119,8 @@ fn stepping_loop(
         }
         part.ranks.broadcast(&mut head);
         let t3 = Instant::now();
-        part.timings[0] += (t1 - t0).as_secs_f64();
-        part.timings[1] += (t2 - t1).as_secs_f64();
+        part.timings[0] += (t1 - t0).as_secs_f64() + refreshing;
+        part.timings[1] += (t2 - t1).as_secs_f64() - refreshing;
         part.timings[2] += (t3 - t2).as_secs_f64();
         if head[0] == 0.0 && checked.is_ok() {
             continue;
@@ -1153,6 +1244,9 @@ fn diagnose(
     if !mu.is_nan() {
         m.resources.insert(MaxViscousRate(mu));
     }
+    if let Some(heat) = max_temperature_rate(stats) {
+        m.resources.insert(heat);
+    }
     if let Some(b) = part.sim.resources.get::<StepBound>().copied() {
         m.resources.insert(b);
     }
@@ -1184,6 +1278,37 @@ fn diagnose(
         word.extend(reason.bytes().map(f64::from));
     }
     word
+}
+
+/// The largest temperature rate over every process (NaN where one is NaN, at the smallest such
+/// id), from the two values after the flag in each process's gathered stats; None where no
+/// process has heat conduction.
+fn max_temperature_rate(stats: &[Vec<f64>]) -> Option<MaxTemperatureRate> {
+    let at = SUMMED.len() + 1;
+    let rates: Vec<(f64, f64)> = stats
+        .iter()
+        .map(|v| (v[at], v[at + 1]))
+        .filter(|&(r, id)| !r.is_nan() || id.is_finite())
+        .collect();
+    if rates.is_empty() {
+        return None;
+    }
+    let nan_at = rates
+        .iter()
+        .filter(|(r, _)| r.is_nan())
+        .map(|&(_, id)| id)
+        .fold(f64::INFINITY, f64::min);
+    Some(if nan_at.is_finite() {
+        MaxTemperatureRate {
+            rate: f64::NAN,
+            nan_at: Some(nan_at as u64),
+        }
+    } else {
+        MaxTemperatureRate {
+            rate: rates.iter().map(|&(r, _)| r).fold(0.0, f64::max),
+            nan_at: None,
+        }
+    })
 }
 
 fn bytes_of(values: &[f64]) -> Vec<u8> {

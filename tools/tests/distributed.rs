@@ -1,6 +1,7 @@
 //! Distributed runs (the `mpi` feature): `mpirun -n N sph run` writes the single-process log,
 //! bit for bit (`sph compare` exits 0), at 2, 3 and 4 processes (oversubscribed on a small
-//! machine), for the dam break under every wall treatment and the cavity, with the cuts moving,
+//! machine), for the dam break under every wall treatment, the cavity and the heat plate, with
+//! the cuts moving,
 //! and `sph resume` at another process count; and its faults: a
 //! divergence ends every process with exit code 3 and a complete log, Ctrl-C closes the log,
 //! a process that dies takes the job down without a hang. Skipped (with a note) where
@@ -113,7 +114,8 @@ fn the_dam_break_logs_the_same_at_any_process_count() {
     same_at("dam-break", &["dx=0.08", "t_end=0.3"], &[2, 3, 4]);
     same_at("dam-break", &["dx=0.02", "t_end=0.005"], &[4]);
     // Treatments whose step runs pair loops on values of the same step (ghost fits, two
-    // passes): with a halo of one support instead of the deep one these differ (checked).
+    // passes): without the copies refreshed between such loops within the step these differ
+    // (checked).
     for b in [
         "boundary=dynamic",
         "boundary=virtual_type_ii(values: mirrored)",
@@ -212,13 +214,24 @@ fn every_treatment_logs_the_same_distributed() {
     }
 }
 
-/// The cavity (contour particles with Lennard-Jones, summation density) at 2 and 3 processes.
+/// The cavity (contour particles with Lennard-Jones, summation density) at 2, 3 and 4 processes.
 #[test]
 fn the_cavity_logs_the_same_at_any_process_count() {
     if !have_mpirun() {
         return;
     }
-    same_at("cavity", &["t_end=0.003"], &[2, 3]);
+    same_at("cavity", &["t_end=0.003"], &[2, 3, 4]);
+}
+
+/// The heat plate to its steady state at 2 and 3 processes: the largest temperature rate is
+/// over every process's own particles (before, the run never saw its steady state and went on
+/// to t_end, and the rebuild count of its fixed particles was logged: both caught here).
+#[test]
+fn the_heat_plate_stops_at_the_same_step_at_any_process_count() {
+    if !have_mpirun() {
+        return;
+    }
+    same_at("heat-plate", &["n_p=20", "steady_tolerance=1.0"], &[2, 3]);
 }
 
 /// A run that diverges stops every process with exit code 3, names the step and the particle
