@@ -233,17 +233,25 @@ impl System for HeatConduction {
             let (s, e) = (wts.offsets[row] as usize, wts.offsets[row + 1] as usize);
             *r = weighted_sum(&wts.cols[s..e], &wts.w[s..e], temps) - wts.diag[row] * ta;
         });
-        let max_rate = row_rates.iter().fold(0.0f64, |m, r| {
-            if r.is_nan() || m.is_nan() {
-                f64::NAN
-            } else {
-                m.max(r.abs())
-            }
-        });
+        // Over the particles this process owns (a distributed run's copies may be wrong).
+        let owned = ns.frame.owned(world);
+        let mine = |i: usize| owned.as_ref().is_none_or(|o| o[i]);
+        let max_rate = wts
+            .rows
+            .iter()
+            .zip(&row_rates)
+            .filter(|(&i, _)| mine(i as usize))
+            .fold(0.0f64, |m, (_, r)| {
+                if r.is_nan() || m.is_nan() {
+                    f64::NAN
+                } else {
+                    m.max(r.abs())
+                }
+            });
         // The particle a NaN rate is first seen at, by id, for the divergence message.
         let nan_at = max_rate.is_nan().then(|| {
             let row = |i: usize| wts.rows.binary_search(&(i as u32)).ok();
-            let nan = |i: &usize| row(*i).is_some_and(|k| row_rates[k].is_nan());
+            let nan = |i: &usize| mine(*i) && row(*i).is_some_and(|k| row_rates[k].is_nan());
             ns.frame
                 .by_id()
                 .find(nan)
@@ -297,6 +305,9 @@ pub struct EulerTemperature;
 impl System for EulerTemperature {
     fn name(&self) -> &str {
         "euler_temperature"
+    }
+    fn neighbourhood(&self, _: &World, _: &Resources) -> Neighbourhood {
+        Neighbourhood::Own
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         let dt = res.expect::<Clock>().dt;
