@@ -185,12 +185,14 @@ impl System for ParticleShifting {
         let rows = frame.mask::<Fluid>(world);
         sum_rows(ns, &rows, &sum, &mut self.out);
         // The speed scale: the fastest fluid particle now (a maximum: the same at any thread
-        // count).
+        // count, and over the processes of a distributed run, each over the particles it owns).
         let u = world
-            .query::<(&Velocity, &Fluid)>()
+            .query::<(&Velocity, &Fluid, Option<&Halo>)>()
             .iter()
-            .map(|(v, _)| v.0.length())
+            .filter(|(_, _, h)| h.is_none())
+            .map(|(v, _, _)| v.0.length())
             .fold(0.0, f64::max);
+        let u = sph_engine::reduction::max(res, u);
         let periodicity = ns.periodicity;
         let mut x: Vec<Position> = frame.gather(world, Position(DVec2::ZERO));
         for ((x, s), &fluid) in x.iter_mut().zip(&self.out).zip(&rows) {
