@@ -279,6 +279,8 @@ struct Part {
     exchanges: u64,
     /// Refreshes of the copies made (at the step starts and within the steps).
     refreshes: u64,
+    /// Wall time in the full exchanges (the votes for them included), s.
+    full_s: f64,
     /// The stats the Diagnostics systems that run on every process set (agreed, so the same
     /// on each), kept apart from the step's own counts.
     agreed: Stats,
@@ -964,6 +966,7 @@ pub fn run(
         drift,
         exchanges: 0,
         refreshes: 0,
+        full_s: 0.0,
         agreed: Stats::default(),
         gathers: 0,
     };
@@ -1006,8 +1009,8 @@ pub fn run(
             n.join(", ")
         );
         println!(
-            "  process 0      exchange {e:.3} s ({} full, {} refreshes of the copies), stepping {a:.3} s, checking {c:.3} s, gathering and diagnosing {d:.3} s ({} of {steps} steps gathered)",
-            part.exchanges, part.refreshes, part.gathers
+            "  process 0      exchange {e:.3} s ({} full in {:.3} s, {} refreshes of the copies), stepping {a:.3} s, checking {c:.3} s, gathering and diagnosing {d:.3} s ({} of {steps} steps gathered)",
+            part.exchanges, part.full_s, part.refreshes, part.gathers
         );
         if !part.rebalanced.is_empty() {
             let at: Vec<String> = part.rebalanced.iter().map(|s| s.to_string()).collect();
@@ -1067,6 +1070,7 @@ fn stepping_loop(
         let full = part.first || part.rebalance() || part.ranks.any(part.drifted());
         if full {
             part.exchange().map_err(Stop::Local)?;
+            part.full_s += t0.elapsed().as_secs_f64();
         } else {
             part.refresh().map_err(Stop::Local)?;
             part.refreshes += 1;
