@@ -7,6 +7,7 @@
 //! repulsion; repulsive walls that only push; type II ghost layers along the walls), the fluid
 //! of the `fluid` settings.
 
+mod conform;
 mod report;
 
 use crate::case::{Case, Scene};
@@ -56,8 +57,8 @@ pub struct Block {
     pub polygon: Vec<(f64, f64)>,
     /// With `clip`: `conform` rows of fluid laid along every oblique wall (one that no
     /// lattice axis follows: a beach, a slope, a curve), at (k + 1/2) dx from it and about dx
-    /// apart along it, in place of the lattice points within `conform` dx of it (0: the
-    /// lattice alone). The lattice clipped along such a wall leaves a gap of dx/2 on average
+    /// apart along it (a curve's chords taken as one line), in place of the lattice points
+    /// within `conform` dx of it (0: the lattice alone). The lattice clipped along such a wall leaves a gap of dx/2 on average
     /// between the wall and the fluid, so it holds less water than the block: over the beach
     /// of `beach-wave` 3 % less, its still water settled 3.9 mm low at dx = 1 cm.
     #[serde(default)]
@@ -582,12 +583,12 @@ impl FluidScene {
             .any(|d| d < rows as f64 * self.dx - tol && d <= nearest + tol)
     }
 
-    /// Block i's rows along its oblique walls (see [`Block::conform`]): row k of each
-    /// segment at (k + 1/2) dx on its fluid side, round(length / dx) points spread evenly
-    /// along it. A point is kept where it lies in the block, is placed rightly (as a lattice
-    /// point), and has this segment among its nearest walls (so that two segments meeting at
-    /// a corner share it); and at least dx/2 from every particle placed before it (`placed`,
-    /// then the rows).
+    /// Block i's rows along its oblique walls (see [`Block::conform`]): row k at (k + 1/2) dx
+    /// on the fluid side of each run of walls that continue each other at small turns (a
+    /// curve's chords as one line), about dx apart along it ([`conform::offset_rows`]). A
+    /// point is kept where it lies in the block, is placed rightly (as a lattice point), is
+    /// no nearer any wall than its row's offset, and lies at least dx/2 from every particle
+    /// placed before it (`placed`, then the rows).
     fn conforming_rows(
         &self,
         i: usize,
@@ -605,29 +606,26 @@ impl FluidScene {
             grid.entry(cell(x)).or_default().push(x);
         }
         let mut kept = Vec::new();
-        for (_, s) in segments.iter().filter(|(_, s)| oblique(s)) {
-            let n = (s.length() / dx).round().max(1.0) as usize;
-            for k in 0..b.conform {
-                let d = (k as f64 + 0.5) * dx;
-                for m in 0..n {
-                    let x = s.a + (s.b - s.a) * ((m as f64 + 0.5) / n as f64) + s.normal() * d;
-                    let inside = x.cmpgt(lo).all() && x.cmplt(hi).all() && b.holds(x);
-                    if !(inside
-                        && self.misplaced(x, segments).is_none()
-                        && nearest_wall(x, segments) >= d - tol)
-                    {
-                        continue;
-                    }
-                    let (cx, cy) = cell(x);
-                    let crowded = (cx - 1..=cx + 1)
-                        .flat_map(|a| (cy - 1..=cy + 1).map(move |b| (a, b)))
-                        .filter_map(|c| grid.get(&c))
-                        .flatten()
-                        .any(|y| y.distance(x) < 0.5 * dx - tol);
-                    if !crowded {
-                        grid.entry((cx, cy)).or_default().push(x);
-                        kept.push(x);
-                    }
+        let walls: Vec<Segment> = segments.iter().map(|(_, s)| *s).collect();
+        for k in 0..b.conform {
+            let d = (k as f64 + 0.5) * dx;
+            for x in conform::offset_rows(&walls, d, dx, tol, oblique) {
+                let inside = x.cmpgt(lo).all() && x.cmplt(hi).all() && b.holds(x);
+                if !(inside
+                    && self.misplaced(x, segments).is_none()
+                    && nearest_wall(x, segments) >= d - tol)
+                {
+                    continue;
+                }
+                let (cx, cy) = cell(x);
+                let crowded = (cx - 1..=cx + 1)
+                    .flat_map(|a| (cy - 1..=cy + 1).map(move |b| (a, b)))
+                    .filter_map(|c| grid.get(&c))
+                    .flatten()
+                    .any(|y| y.distance(x) < 0.5 * dx - tol);
+                if !crowded {
+                    grid.entry((cx, cy)).or_default().push(x);
+                    kept.push(x);
                 }
             }
         }
