@@ -19,7 +19,7 @@ const H: f64 = 0.5;
 const G: f64 = 9.81;
 
 struct Figures {
-    /// Fastest fluid particle over the run, and over its second half, m/s.
+    /// Fastest fluid particle after the damped start, and over the second half of that, m/s.
     max_speed: f64,
     late_speed: f64,
     /// RMS of (p - rho0 g (H - y)) / (rho0 g H) over the fluid below the top row, at the end.
@@ -33,10 +33,15 @@ struct Figures {
 /// The sloped tank at dx = 4 cm with `boundary`, stepped by the symplectic scheme at 0.2 of the
 /// stability bound (every treatment alike: the free-form scene's `auto` gives reflection planes
 /// Euler at a fixed step, the paper's choice for the dam break, under which water at rest gains
-/// energy: measured 1,329 -> 1,431 J/m in 1 s in a plain rectangular tank).
-fn at_rest(boundary: Treatment, t_end: f64) -> Figures {
+/// energy: measured 1,329 -> 1,431 J/m in 1 s in a plain rectangular tank). The scene's damped
+/// start lasts `settle` s (none at 0); the speeds are those after it.
+fn at_rest(boundary: Treatment, settle: f64, t_end: f64) -> Figures {
     let (scene, mut p): (_, FluidScene) = example("sloped-tank.ron", &[("dx", "0.04")]);
     p.boundary = boundary;
+    p.fluid.settling = p.fluid.settling.filter(|_| settle > 0.0).map(|mut s| {
+        s.until = settle;
+        s
+    });
     p.fluid.integrator = Integrator::Symplectic.into();
     p.fluid.time_step = TimeStep::Adaptive {
         cfl: 0.2,
@@ -53,8 +58,10 @@ fn at_rest(boundary: Treatment, t_end: f64) -> Figures {
         }
         let t = sim.clock().time;
         for (v, _) in sim.world.query::<(&Velocity, &Fluid)>().iter() {
-            max_speed = max_speed.max(v.0.length());
-            if t > 0.5 * t_end {
+            if t > settle {
+                max_speed = max_speed.max(v.0.length());
+            }
+            if t > 0.5 * (settle + t_end) {
                 late_speed = late_speed.max(v.0.length());
             }
         }
@@ -128,18 +135,18 @@ fn treatments() -> Vec<(&'static str, Treatment)> {
 /// walls' range at dx (their former default) the Lennard-Jones push sends the first row off and
 /// the run diverges at step 1.
 ///
-/// Not asserted, measured (printed): the issue's bound of 0.05 sqrt(g H) on the speed at this
-/// spacing is missed by every treatment here (dynamic walls: about 0.39 m/s early, 0.13 m/s late,
-/// along the sloping wall), where dynamic walls in a rectangular tank of the same water reach
-/// 0.062 m/s in the first 0.5 s and 0.016 m/s after (`sph run` of the scene with a box for walls):
-/// the clipped lattice leaves the fluid up to dx from a wall at an angle, and the water settles
-/// into the gap. See the issue notes.
+/// Not asserted, measured (printed): from the undamped start the issue's bound of 0.05
+/// sqrt(g H) on the speed at this spacing is missed by every treatment here (dynamic walls:
+/// 0.17 m/s early, 0.045 late, with the rows along the slope and the bump; 0.39 and 0.13 with the
+/// lattice alone), where dynamic walls in a rectangular tank of the same water reach 0.062 m/s
+/// in the first 0.5 s and 0.016 m/s after: the water settles into the walls' gaps first (the
+/// test below damps that start).
 #[test]
 fn every_treatment_runs_the_sloped_tank_without_leaking() {
     let bound = 0.05 * (G * H).sqrt();
     let mut failed = Vec::new();
     for (name, t) in treatments() {
-        let f = at_rest(t, 1.0);
+        let f = at_rest(t, 0.0, 1.0);
         println!(
             "{name:<26} max speed {:.4} m/s, after 0.5 s {:.4} (0.05 sqrt(gH) = {bound:.4}), p rms {:.4} rho g H, crossed {}{}",
             f.max_speed,
@@ -148,15 +155,48 @@ fn every_treatment_runs_the_sloped_tank_without_leaking() {
             f.crossed,
             f.stopped.as_deref().map(|s| format!(", stopped: {s}")).unwrap_or_default()
         );
-        // Type II ghosts along the walls are not impermeable here yet: measured, one fluid
-        // particle gets into the bump at its right foot, (0.495, 0.025), from t = 0.21 s (the
-        // bump's radius is 2.5 dx: its ghost layers are thin). An open failure of the ghost
-        // layers, reported in the matrix and the notes, not a tolerance: only its run is held to
-        // not diverging.
+        // Type II ghosts along the walls are not impermeable here yet: measured, fluid
+        // particles get into the bump at its feet (5 at most with the rows round the bump, 2
+        // with the lattice alone; its radius is 2.5 dx: its ghost layers are thin). An open
+        // failure of the ghost layers, reported in the matrix and the notes, not a tolerance:
+        // only its run is held to not diverging.
         let may_leak = name.starts_with("virtual_type_ii");
         if f.stopped.is_some() || (f.crossed > 0 && !may_leak) {
             failed.push(name);
         }
     }
     assert!(failed.is_empty(), "diverged or leaked: {failed:?}");
+}
+
+/// Damped for 1 s (the scene's own start), then let go for 1 s: the fastest fluid particle
+/// stays under the issue's 0.05 sqrt(g H) under dynamic walls (DBC and mDBC). Measured, with
+/// the rows laid along the slope and round the bump (`conform: 2`): DBC 0.057 m/s, mDBC 0.020
+/// (the lattice alone, clipped to the walls: 0.095 and 0.103, just under). Checked to fail
+/// without the damped start (the test above: DBC 0.166 m/s, mDBC 0.352 in the first second,
+/// as the water settles into the walls' gaps). The other treatments are printed,
+/// not held to it: they miss it at this spacing, each by a particle at a corner or the bump
+/// (geometric 0.75 m/s in the slope's foot, type I 0.24 and the repulsive walls 0.23-0.50 by
+/// the floor and the bump, type II 0.114 and 5 particles into the bump): see the issue notes.
+#[test]
+fn settled_water_stays_still_against_the_sloping_wall() {
+    let bound = 0.05 * (G * H).sqrt();
+    let mut failed = Vec::new();
+    for (name, t) in treatments() {
+        let f = at_rest(t, 1.0, 2.0);
+        println!(
+            "{name:<26} after the damping: max speed {:.4} m/s (0.05 sqrt(gH) = {bound:.4}), p rms {:.4} rho g H, crossed {}{}",
+            f.max_speed,
+            f.p_rms,
+            f.crossed,
+            f.stopped.as_deref().map(|s| format!(", stopped: {s}")).unwrap_or_default()
+        );
+        let held = name.starts_with("dynamic");
+        if f.stopped.is_some() || (held && !(f.max_speed < bound && f.crossed == 0)) {
+            failed.push(name);
+        }
+    }
+    assert!(
+        failed.is_empty(),
+        "diverged, or faster than 0.05 sqrt(g H): {failed:?}"
+    );
 }

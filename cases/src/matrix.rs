@@ -221,6 +221,11 @@ fn build(
             s.case.dx = level;
             s.case.boundary = t.clone();
             common_fluid(&mut s.case.fluid, true);
+            // The scene's damped start, over the first half of the run (the quick matrix's
+            // second included): the figures are the undamped second half's.
+            if let Some(settling) = s.case.fluid.settling.as_mut() {
+                settling.until = 0.5 * t_end;
+            }
             fixed(&mut s.dt, &mut s.case.fluid, step);
             boxed(s, t_end, level)
         }
