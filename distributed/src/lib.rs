@@ -38,7 +38,10 @@
 //!
 //! `sph resume` runs the same way from a log's frame, at any number of processes.
 //!
-//! Not yet: open boundaries, periodic axes, probes and wall forces (refused).
+//! Periodic axes: along x the first and the last slab meet across the seam (their halos wrap
+//! round it); along y nothing changes.
+//!
+//! Not yet: open boundaries, probes and wall forces (refused).
 //!
 //! Without the `mpi` feature the crate is empty: the default build needs no MPI.
 
@@ -53,6 +56,7 @@ use mpi::traits::*;
 use rows::Layout;
 use sph_cases::runner::{self, Progress, RunOutcome};
 use sph_cases::{AnyScene, Failure};
+use sph_engine::cell_grid::{Periodic, Periodicity};
 use sph_engine::prelude::*;
 use sph_engine::reduction::{Reduce, Reduction};
 use sph_systems::fluid::momentum::MaxViscousRate;
@@ -198,34 +202,54 @@ fn offsets(counts: &[i32]) -> Vec<i32> {
         .collect()
 }
 
-/// The slabs: process r owns x in [cuts[r - 1], cuts[r]).
+/// The slabs: process r owns x in [cuts[r - 1], cuts[r]). Along a periodic x the first and
+/// the last slab meet across the seam, and each one's halo wraps round it (a periodic y needs
+/// nothing: every slab holds the whole height, and the neighbour search takes the minimum
+/// image).
 struct Slabs {
     cuts: Vec<f64>,
     halo: f64,
+    period: Option<Periodic>,
 }
 
 impl Slabs {
     /// Cuts at the quantiles of `xs` (equal counts per slab).
-    fn balanced(mut xs: Vec<f64>, size: usize, halo: f64) -> Self {
+    fn balanced(mut xs: Vec<f64>, size: usize, halo: f64, period: Option<Periodic>) -> Self {
         xs.sort_by(f64::total_cmp);
         let cuts = (1..size).map(|r| xs[r * xs.len() / size]).collect();
-        Slabs { cuts, halo }
+        Slabs { cuts, halo, period }
+    }
+
+    /// `x` in the periodic domain (itself without a periodic x).
+    fn wrapped(&self, x: f64) -> f64 {
+        self.period.map_or(x, |p| p.wrap(DVec2::new(x, 0.0)).x)
     }
 
     fn owner(&self, x: f64) -> usize {
+        let x = self.wrapped(x);
         self.cuts.partition_point(|&c| c <= x)
     }
 
     /// The processes other than `owner` whose halo holds x.
     fn halo_of(&self, x: f64, owner: usize) -> impl Iterator<Item = usize> + '_ {
+        let x = self.wrapped(x);
+        let (start, end) = self.period.map_or((f64::NEG_INFINITY, f64::INFINITY), |p| {
+            (p.origin, p.origin + p.period)
+        });
+        // x itself, and along a periodic x its images a period either side.
+        let shifts = match self.period {
+            None => &[0.0][..],
+            Some(_) => &[0.0, -1.0, 1.0][..],
+        };
+        let period = self.period.map_or(0.0, |p| p.period);
         (0..=self.cuts.len()).filter(move |&r| {
-            let lo = if r == 0 {
-                f64::NEG_INFINITY
-            } else {
-                self.cuts[r - 1]
-            };
-            let hi = self.cuts.get(r).copied().unwrap_or(f64::INFINITY);
-            r != owner && x >= lo - self.halo && x < hi + self.halo
+            let lo = if r == 0 { start } else { self.cuts[r - 1] };
+            let hi = self.cuts.get(r).copied().unwrap_or(end);
+            r != owner
+                && shifts.iter().any(|s| {
+                    let x = x + s * period;
+                    x >= lo - self.halo && x < hi + self.halo
+                })
         })
     }
 }
@@ -330,7 +354,13 @@ impl Part {
         }
         let all = self.ranks.gather(&xs);
         let mut cuts = if self.ranks.rank == 0 {
-            Slabs::balanced(all.concat(), self.ranks.size, self.slabs.halo).cuts
+            Slabs::balanced(
+                all.concat(),
+                self.ranks.size,
+                self.slabs.halo,
+                self.slabs.period,
+            )
+            .cuts
         } else {
             Vec::new()
         };
@@ -344,11 +374,11 @@ impl Part {
     /// exchange (this process's part of the vote).
     fn drifted(&self) -> bool {
         let limit = self.drift * self.drift;
+        let periodicity = periodicity(&self.sim);
         self.placed.iter().any(|&(e, x0)| {
-            self.sim
-                .world
-                .get::<&Position>(e)
-                .map_or(true, |x| !((x.0 - x0).length_squared() <= limit))
+            self.sim.world.get::<&Position>(e).map_or(true, |x| {
+                !(periodicity.delta(x.0, x0).length_squared() <= limit)
+            })
         })
     }
 
@@ -524,6 +554,7 @@ impl Part {
     /// particles' moves (agreed across processes pass by pass).
     fn count_rebuilds(&mut self) {
         let passes = std::mem::take(&mut self.sim.resources.expect_mut::<PassPositions>().0);
+        let periodicity = periodicity(&self.sim);
         let fixed = self
             .sim
             .resources
@@ -545,11 +576,13 @@ impl Part {
                 self.ordered = Some((ids, at));
             }
             let (_, anchors) = self.ordered.as_mut().expect("set just now");
+            // The moves as the single process's search takes them (across a seam, the
+            // minimum image).
             let far = self.limit <= 0.0
                 || now
                     .iter()
                     .zip(anchors.iter())
-                    .any(|((_, x), a)| !((*x - *a).length_squared() <= self.limit));
+                    .any(|((_, x), a)| !(periodicity.delta(*x, *a).length_squared() <= self.limit));
             if self.ranks.any(far) {
                 self.rebuilds += 1;
                 for ((_, x), a) in now.iter().zip(anchors.iter_mut()) {
@@ -735,17 +768,16 @@ fn overwrite_mirror(
     Ok(())
 }
 
+/// The scene's periodic axes (none for most).
+fn periodicity(sim: &Simulation) -> Periodicity {
+    sim.resources
+        .get::<Periodicity>()
+        .copied()
+        .unwrap_or_default()
+}
+
 /// Refusals: what a distributed run cannot carry yet.
 pub fn refuse(sim: &Simulation) -> Result<(), Failure> {
-    if sim
-        .resources
-        .get::<sph_engine::cell_grid::Periodicity>()
-        .is_some_and(|p| !p.is_none())
-    {
-        return Err(Failure::input(
-            "a distributed run cannot carry periodic axes yet: run it on one process",
-        ));
-    }
     // Diagnostics that read the ghosts' fits or the wall images would read the mirror's, which
     // are not rebuilt (the mirror runs only its neighbour search).
     for name in ["probes", "wall_forces"] {
@@ -920,7 +952,9 @@ pub fn run(
     // Between full exchanges a particle moves at most `drift`, and so does its owner's
     // particle: the halo is 2 drift deeper than what a system reads.
     let drift = 0.5 * (radius + skin);
-    let slabs = Slabs::balanced(xs, ranks.size, radius + skin + beyond + 2.0 * drift);
+    let period = periodicity(&sim).x;
+    let halo = radius + skin + beyond + 2.0 * drift;
+    let slabs = Slabs::balanced(xs, ranks.size, halo, period);
     if ranks.rank == 0 {
         let cuts: Vec<String> = slabs.cuts.iter().map(|c| format!("{c:.4}")).collect();
         let reach = if beyond > 0.0 {

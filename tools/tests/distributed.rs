@@ -1,7 +1,7 @@
 //! Distributed runs (the `mpi` feature): `mpirun -n N sph run` writes the single-process log,
 //! bit for bit (`sph compare` exits 0), at 2, 3 and 4 processes (oversubscribed on a small
-//! machine), for the dam break under every wall treatment, the cavity and the heat plate, with
-//! the cuts moving,
+//! machine), for the dam break under every wall treatment, the cavity, the heat plate and
+//! periodic axes (the Taylor-Green vortex, a periodic channel), with the cuts moving,
 //! and `sph resume` at another process count; and its faults: a
 //! divergence ends every process with exit code 3 and a complete log, Ctrl-C closes the log,
 //! a process that dies takes the job down without a hang. Skipped (with a note) where
@@ -47,6 +47,8 @@ fn mpirun_with(n: usize, options: &[&str]) -> Command {
 }
 
 fn dir(name: &str) -> PathBuf {
+    // A scene file's path names its case: one folder, not a tree.
+    let name = name.replace('/', "_");
     let d = std::env::temp_dir().join(format!("sph-distributed-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
@@ -233,6 +235,59 @@ fn the_heat_plate_stops_at_the_same_step_at_any_process_count() {
     }
     same_at("heat-plate", &["n_p=20", "steady_tolerance=1.0"], &[2, 3]);
 }
+
+/// Periodic axes: the Taylor-Green vortex (periodic in x and y, particle shifting) at 2, 3 and
+/// 4 processes, and a channel periodic along x, driven along it by a body force, at 2 and 3:
+/// its fluid crosses the seam from the last slab into the first (1.2 m/s at the end, over a
+/// 1 m period). Checked to fail with the halos not wrapped round the seam (19 of 20 frames
+/// differed at 2 processes).
+#[test]
+fn periodic_axes_log_the_same_at_any_process_count() {
+    if !have_mpirun() {
+        return;
+    }
+    same_at(
+        "taylor-green",
+        &["n=30", "t_end=0.3", "frame_every=20"],
+        &[2, 3, 4],
+    );
+    let scene = dir("periodic-channel-scene");
+    std::fs::create_dir_all(&scene).unwrap();
+    let file = scene.join("channel.ron");
+    std::fs::write(&file, PERIODIC_CHANNEL).unwrap();
+    same_at(&file.display().to_string(), &[], &[2, 3]);
+    let _ = std::fs::remove_dir_all(&scene);
+}
+
+/// A channel periodic along x between two dynamic walls, pushed along x by a body force.
+const PERIODIC_CHANNEL: &str = r#"Scene(
+    case: fluid(
+        dx: 0.05,
+        blocks: [(min: (0.0, 0.0), max: (1.0, 0.5))],
+        walls: [
+            (points: [(0.0, 0.0), (1.0, 0.0)]),
+            (points: [(1.0, 0.5), (0.0, 0.5)]),
+        ],
+        periodic: (x: Some(0.0, 1.0)),
+        boundary: dynamic(layers: 2),
+        domain: Some((0.0, -0.2), (1.0, 0.7)),
+        fluid: (
+            rho0: 1000.0,
+            stiffness: sound_speed(20.0),
+            nu: 1e-2,
+            gravity: (2.0, 0.0),
+            kernel: cubic,
+            support_dx: 2.6,
+            initial_density: uniform,
+            time_step: adaptive(cfl: 0.2),
+        ),
+    ),
+    dt: 1e-3,
+    t_end: 0.6,
+    frame_every: 50,
+    stats_every: 10,
+)
+"#;
 
 /// A run that diverges stops every process with exit code 3, names the step and the particle
 /// as one process does, and leaves the same complete log.
