@@ -99,6 +99,73 @@ struct Plane {
     /// b - a.
     d: DVec2,
     reflect: [f64; 4],
+    /// The corner gaps at its ends a and b ([`Gap`]), where there is one.
+    ends: [Option<Gap>; 2],
+}
+
+/// This wall's half of the sector that the one-wall images leave empty behind an obtuse
+/// concave corner. Each wall mirrors only the sources beside it (past the end of a wall
+/// piece, at a convex corner, a mirror image would land in the fluid), so behind a concave
+/// corner of interior angle theta between 90 and 180 degrees a sector of 180 - theta is left
+/// empty (60 degrees at the sloped tank's 120-degree corner): a particle in the corner has a
+/// support that much short, a low density and pressure, and the fluid pushes it into the
+/// corner. There the sources past the end are mirrored too, each wall filling its half of the
+/// sector (split along its bisector), so that the two walls' images tile it from 120 degrees
+/// up. Between 90 and 120 they fill only 2 (theta - 90) of it (the rest would take images of
+/// images); a right angle is filled by the corner images, an acute one is not filled.
+#[derive(Clone, Copy, Debug)]
+struct Gap {
+    /// The corner.
+    c: DVec2,
+    /// The sector's bisector, pointing away from the fluid.
+    g: DVec2,
+    /// The sign of `g.perp_dot(x - c)` on this wall's half.
+    sign: f64,
+}
+
+impl Gap {
+    /// The gap of walls `k` and then `m` meeting at `c`, as (k's half, m's half), where `m`
+    /// turns into the fluid at an obtuse angle.
+    fn between(k: &Plane, m: &Plane, c: DVec2) -> Option<(Gap, Gap)> {
+        let concave = k.n.dot(m.d) > 0.0;
+        if !concave || k.n.dot(m.n) < RIGHT_ANGLE {
+            return None;
+        }
+        let g = (-k.n - m.n).normalize();
+        let half = |n: DVec2| Gap {
+            c,
+            g,
+            sign: g.perp_dot(-n).signum(),
+        };
+        Some((half(k.n), half(m.n)))
+    }
+
+    /// Whether an image at `x` lies in this wall's half.
+    fn holds(&self, x: DVec2) -> bool {
+        self.g.perp_dot(x - self.c) * self.sign > 0.0
+    }
+}
+
+/// The planes of `segments`, each with the gaps at the concave corners where a segment ends at
+/// the start of another (the walls' polylines: the same point, bit for bit).
+fn planes(segments: &[Segment]) -> Vec<Plane> {
+    let key = |p: DVec2| (p.x.to_bits(), p.y.to_bits());
+    let starts: std::collections::HashMap<_, usize> = segments
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (key(s.a), i))
+        .collect();
+    let mut planes: Vec<Plane> = segments.iter().map(Plane::new).collect();
+    for (k, s) in segments.iter().enumerate() {
+        let Some(&m) = starts.get(&key(s.b)) else {
+            continue;
+        };
+        if let Some((gk, gm)) = Gap::between(&planes[k], &planes[m], s.b) {
+            planes[k].ends[1] = Some(gk);
+            planes[m].ends[0] = Some(gm);
+        }
+    }
+    planes
 }
 
 impl Plane {
@@ -109,7 +176,20 @@ impl Plane {
             n,
             d: s.b - s.a,
             reflect: reflection(n),
+            ends: [None; 2],
         }
+    }
+
+    /// Whether the image of `x` across this wall (`image`) is made: `x` beside the wall, or
+    /// past an end at a concave corner's [`Gap`] with its image in this wall's half of it.
+    #[inline]
+    fn mirrors(&self, x: DVec2, image: DVec2) -> bool {
+        let t = (x - self.a).dot(self.d) / self.d.length_squared();
+        if (0.0..=1.0).contains(&t) {
+            return true;
+        }
+        let end = if t < 0.0 { self.ends[0] } else { self.ends[1] };
+        end.is_some_and(|g| g.holds(image))
     }
 
     /// As [`Segment::side`].
@@ -259,16 +339,17 @@ fn images_of(
         if c.m == ONE_WALL {
             let source = b == a || ns.in_support(ns.delta(a, b).length_squared());
             let side = wk.side(xb);
+            let image = wk.mirror(xb);
             once = (source
                 && near.contains(&k)
                 && side >= 0.0
                 && side < reach - wk.side(xa)
-                && wk.projects_onto(xb))
-            .then(|| (wk.mirror(xb), offset(k, wk.reflect, xb)));
+                && wk.mirrors(xb, image))
+            .then(|| (image, offset(k, wk.reflect, xb)));
             if let Some((image, o)) = once {
                 push(b, image, wk.reflect, o);
             }
-        } else if let Some((image, o)) = once {
+        } else if let Some((image, o)) = once.filter(|_| wk.projects_onto(xb)) {
             let m = c.m as usize;
             let wm = &planes[m];
             if near.contains(&m) && wm.beside(xb) {
@@ -330,7 +411,7 @@ impl System for WallImageBuilder {
         }
         if self.index.is_none() {
             self.index = Some(NearWalls::new(&walls, kernel.support()));
-            self.planes = walls.segments.iter().map(Plane::new).collect();
+            self.planes = planes(&walls.segments);
         }
         let planes = &self.planes;
         let index = self.index.as_ref().expect("built above");
@@ -496,6 +577,88 @@ mod tests {
             total += got.len();
         }
         total
+    }
+
+    /// At an obtuse concave corner (a floor, then a wall rising at `angle` from it: the fluid's
+    /// interior angle 180 - angle), a fluid particle next to the corner has the kernel sum of an
+    /// interior one, sum over itself, its neighbours and the images of V W, V = dx^2 (on a
+    /// lattice 20 to a support radius: within 1 % inside), and no image lands in the fluid.
+    /// The 2 % allows for the lattice clipped along the sloping wall (measured: 0.991 to 0.997
+    /// of the interior sum). Checked to fail with the sources past each wall's end not
+    /// mirrored: at the 150-degree corner the sum was 0.929 (a twelfth of the support empty;
+    /// a sixth at 120 degrees). Between 90
+    /// and 120 degrees the sources past the ends cannot fill the gap (at 100 degrees the sum
+    /// is 0.85): not asserted.
+    #[test]
+    fn an_obtuse_corner_gives_a_full_support() {
+        for degrees in [30.0f64, 50.0, 60.0] {
+            let (sin, cos) = degrees.to_radians().sin_cos();
+            let top = DVec2::new(0.5 * cos, 0.5 * sin) / sin.max(0.5);
+            let segments = vec![
+                Segment::new(DVec2::new(-0.5, 0.0), DVec2::ZERO),
+                Segment::new(DVec2::ZERO, top),
+            ];
+            let kernel = Kernel::with_support(KernelKind::Cubic, 0.1);
+            let dx = 0.005;
+            let mut world = World::new();
+            for i in -60..60 {
+                for j in 0..60 {
+                    let x = DVec2::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx);
+                    // Off the walls' lines (a point on one is its own image).
+                    if segments.iter().all(|s| s.side(x) > 1e-9) {
+                        world.spawn((Position(x), Fluid));
+                    }
+                }
+            }
+            let mut res = Resources::default();
+            res.insert(Stats::default());
+            res.insert(kernel);
+            res.insert(Walls::new(segments.clone()).unwrap());
+            let mut search = NeighbourSearch::new(kernel, false, 0.2 * kernel.support());
+            search.start(&mut world, &mut res).unwrap();
+            WallImageBuilder::new().start(&mut world, &mut res).unwrap();
+            let ns = res.expect::<NeighbourState>();
+            let x = &ns.frame.positions;
+            let nearest = |p: DVec2| {
+                (0..x.len())
+                    .min_by(|&a, &b| (x[a] - p).length().total_cmp(&(x[b] - p).length()))
+                    .unwrap()
+            };
+            let sum = |a: usize| {
+                let real: f64 = std::iter::once(0.0)
+                    .chain(
+                        ns.list
+                            .of(a)
+                            .iter()
+                            .map(|&b| ns.delta(a, b as usize).length()),
+                    )
+                    .map(|r| kernel.w(r))
+                    .sum();
+                let images: f64 = ns
+                    .images
+                    .of(a)
+                    .iter()
+                    .map(|im| kernel.w(im.delta.length()))
+                    .sum();
+                (real + images) * dx * dx
+            };
+            let interior = sum(nearest(DVec2::new(-0.15, 0.15)));
+            assert!((interior - 1.0).abs() < 0.01, "interior sum {interior}");
+            let corner = sum(nearest(DVec2::new(-0.5 * dx, 0.5 * dx)));
+            assert!(
+                (corner / interior - 1.0).abs() < 0.02,
+                "{degrees} degrees: the corner's sum is {corner}, the interior's {interior}"
+            );
+            for (a, &xa) in x.iter().enumerate() {
+                for im in ns.images.of(a) {
+                    let at = xa - im.delta;
+                    assert!(
+                        segments.iter().any(|s| s.side(at) < 0.0),
+                        "{degrees} degrees: an image at {at:?} in the fluid"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
