@@ -41,7 +41,7 @@
 //! Periodic axes: along x the first and the last slab meet across the seam (their halos wrap
 //! round it); along y nothing changes.
 //!
-//! Not yet: open boundaries, probes and wall forces (refused).
+//! Not yet: open boundaries (refused).
 //!
 //! Without the `mpi` feature the crate is empty: the default build needs no MPI.
 
@@ -778,15 +778,6 @@ fn periodicity(sim: &Simulation) -> Periodicity {
 
 /// Refusals: what a distributed run cannot carry yet.
 pub fn refuse(sim: &Simulation) -> Result<(), Failure> {
-    // Diagnostics that read the ghosts' fits or the wall images would read the mirror's, which
-    // are not rebuilt (the mirror runs only its neighbour search).
-    for name in ["probes", "wall_forces"] {
-        if sim.schedule.contains(name) {
-            return Err(Failure::input(format!(
-                "a distributed run cannot carry `{name}` yet: run it on one process"
-            )));
-        }
-    }
     // The mirror takes the gathered rows in the order of their ids: that must be the order the
     // particles are stored in (as it is when the ids are given at the start, or by a log).
     let in_order = sim.world.archetypes().all(|a| {

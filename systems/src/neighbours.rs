@@ -194,11 +194,18 @@ impl NeighbourState {
     }
 
     /// Call `f(j, x - x_j)` for every particle j within the search radius of the point `x`.
-    pub fn for_each_near(&self, x: DVec2, mut f: impl FnMut(usize, DVec2)) {
+    pub fn for_each_near(&self, x: DVec2, f: impl FnMut(usize, DVec2)) {
+        self.for_each_near_in(x, &self.frame.positions, f)
+    }
+
+    /// As [`NeighbourState::for_each_near`], the particles at `positions` (in frame order):
+    /// where they are now, after the step, which is less than the skin from where the grid
+    /// was built (so none within the radius is missed).
+    pub fn for_each_near_in(&self, x: DVec2, positions: &[DVec2], mut f: impl FnMut(usize, DVec2)) {
         let r2 = self.radius * self.radius;
         let x = self.periodicity.wrap(x);
         self.grid.for_each_candidate(x, |j| {
-            let d = self.periodicity.delta(x, self.frame.positions[j as usize]);
+            let d = self.periodicity.delta(x, positions[j as usize]);
             if d.length_squared() < r2 {
                 f(j as usize, d);
             }

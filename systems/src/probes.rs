@@ -7,8 +7,9 @@
 //! the free surface where a Shepard average is biased by the cut support. The pressure is the
 //! equation of state's (the physical pressure, whichever pressure the momentum equation uses:
 //! the modified pressure and a background pressure are left out). A point with no fluid near
-//! (a dry sensor) reads zero. The fit uses the positions of the last neighbour search (the
-//! step's last pass) and the values after the step.
+//! (a dry sensor) reads zero. The fit is of the state after the step: the particles' positions
+//! and values then (found through the last neighbour search's grid, which they have moved less
+//! than the skin from).
 
 use crate::boundary::mls::{anchored_gradient, PointFit};
 use crate::fluid::FluidParams;
@@ -26,6 +27,10 @@ pub fn probe_keys(i: usize) -> [String; 3] {
 
 /// What the fluid particles carry, in frame order, for fits of their fields.
 pub struct FluidColumns {
+    /// Where the particles are after the step (the neighbour search's frame holds where
+    /// they were at the step's last pass): the fit is of the state the step ends in, which
+    /// is also all that a distributed run's gathered scene knows.
+    pub position: Vec<DVec2>,
     pub fluid: Vec<bool>,
     pub mass: Vec<Mass>,
     pub rho: Vec<Density>,
@@ -36,6 +41,11 @@ impl FluidColumns {
     pub fn gather(world: &World, ns: &NeighbourState) -> Self {
         let frame = &ns.frame;
         FluidColumns {
+            position: frame
+                .gather(world, Position(DVec2::ZERO))
+                .iter()
+                .map(|x| x.0)
+                .collect(),
             fluid: frame.mask::<Fluid>(world),
             mass: frame.gather(world, Mass(0.0)),
             rho: frame.gather(world, Density(0.0)),
@@ -45,13 +55,25 @@ impl FluidColumns {
 
     /// The fit at x.
     pub fn fit(&self, ns: &NeighbourState, x: DVec2) -> PointFit {
-        PointFit::at(ns, &ns.kernel, x, (&self.fluid, &self.mass, &self.rho))
+        let columns = (
+            &self.position[..],
+            &self.fluid[..],
+            &self.mass[..],
+            &self.rho[..],
+        );
+        PointFit::at(ns, &ns.kernel, x, columns)
     }
 
     /// The weights of the second-order gradient at x where the field's value is known
     /// ([`anchored_gradient`]).
     pub fn anchored(&self, ns: &NeighbourState, x: DVec2) -> Option<Vec<(usize, DVec2)>> {
-        anchored_gradient(ns, &ns.kernel, x, (&self.fluid, &self.mass, &self.rho))
+        let columns = (
+            &self.position[..],
+            &self.fluid[..],
+            &self.mass[..],
+            &self.rho[..],
+        );
+        anchored_gradient(ns, &ns.kernel, x, columns)
     }
 }
 
@@ -99,6 +121,9 @@ impl System for Probes {
     }
     fn requires(&self) -> Vec<Requirement> {
         vec![Requirement::Plugin(NeighbourPlugin::NAME)]
+    }
+    fn needs_scene_at(&self, clock: &Clock) -> bool {
+        clock.step.is_multiple_of(self.every.max(1))
     }
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         self.update(world, res);

@@ -144,6 +144,9 @@ impl System for WallForces {
     fn requires(&self) -> Vec<Requirement> {
         vec![Requirement::Plugin(NeighbourPlugin::NAME)]
     }
+    fn needs_scene_at(&self, clock: &Clock) -> bool {
+        clock.step.is_multiple_of(self.every.max(1))
+    }
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         self.update(world, res);
         Ok(())

@@ -1,7 +1,8 @@
 //! Distributed runs (the `mpi` feature): `mpirun -n N sph run` writes the single-process log,
 //! bit for bit (`sph compare` exits 0), at 2, 3 and 4 processes (oversubscribed on a small
-//! machine), for the dam break under every wall treatment, the cavity, the heat plate and
-//! periodic axes (the Taylor-Green vortex, a periodic channel), with the cuts moving,
+//! machine), for the dam break under every wall treatment, the cavity, the heat plate,
+//! periodic axes (the Taylor-Green vortex, a periodic channel), probes and wall forces, with
+//! the cuts moving,
 //! and `sph resume` at another process count; and its faults: a
 //! divergence ends every process with exit code 3 and a complete log, Ctrl-C closes the log,
 //! a process that dies takes the job down without a hang. Skipped (with a note) where
@@ -257,6 +258,23 @@ fn periodic_axes_log_the_same_at_any_process_count() {
     std::fs::write(&file, PERIODIC_CHANNEL).unwrap();
     same_at(&file.display().to_string(), &[], &[2, 3]);
     let _ = std::fs::remove_dir_all(&scene);
+}
+
+/// Probes and the forces on named walls (the example tank: four probes, three walls) at 2 and 3
+/// processes: process 0 fits them in its gathered scene at the particles' positions after the
+/// step, as one process does (before, one process fitted at the positions of the step's last
+/// pass, which no gathered scene holds: every probe and force differed, in the 7th or 8th
+/// digit).
+#[test]
+fn probes_and_wall_forces_log_the_same_at_any_process_count() {
+    if !have_mpirun() {
+        return;
+    }
+    let scene = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../cases/examples/tank-probes.ron"
+    );
+    same_at(scene, &["t_end=0.2"], &[2, 3]);
 }
 
 /// A channel periodic along x between two dynamic walls, pushed along x by a body force.

@@ -68,8 +68,19 @@ pub(crate) fn mls_extrapolation_weights(
 /// Appends to `terms` the fluid particles within the support of `x`, (j, 0, x - x_j), in the
 /// order of their ids.
 pub(crate) fn near_terms(ns: &NeighbourState, x: DVec2, fluid: &[bool], terms: &mut Vec<Term>) {
+    near_terms_in(ns, x, &ns.frame.positions, fluid, terms)
+}
+
+/// As [`near_terms`], the particles at `positions` (in frame order).
+fn near_terms_in(
+    ns: &NeighbourState,
+    x: DVec2,
+    positions: &[DVec2],
+    fluid: &[bool],
+    terms: &mut Vec<Term>,
+) {
     let start = terms.len();
-    ns.for_each_near(x, |j, d| {
+    ns.for_each_near_in(x, positions, |j, d| {
         if fluid[j] {
             terms.push((j, 0.0, d));
         }
@@ -103,10 +114,10 @@ pub fn anchored_gradient(
     ns: &NeighbourState,
     kernel: &Kernel,
     x: DVec2,
-    (fluid, mass, rho): (&[bool], &[Mass], &[Density]),
+    (positions, fluid, mass, rho): (&[DVec2], &[bool], &[Mass], &[Density]),
 ) -> Option<Vec<(usize, DVec2)>> {
     let mut terms = Vec::new();
-    near_terms(ns, x, fluid, &mut terms);
+    near_terms_in(ns, x, positions, fluid, &mut terms);
     kernel_terms(kernel, (mass, rho), &mut terms);
     // The basis in d / h, so that the matrix's entries are of one scale.
     let h = kernel.h;
@@ -182,17 +193,18 @@ pub struct PointFit {
 }
 
 impl PointFit {
-    /// The fit at x from the fluid particles (`fluid` marks them) within the support, in the
-    /// order of their ids; linear where det(M) / (M00 M11 M22) reaches the extrapolation's
-    /// bound (a point on a wall or a free surface qualifies: see [`EXTRAPOLATION_MIN_DET`]).
+    /// The fit at x from the fluid particles (`fluid` marks them) at `positions` (in frame
+    /// order) within the support, in the order of their ids; linear where det(M) / (M00 M11
+    /// M22) reaches the extrapolation's bound (a point on a wall or a free surface qualifies:
+    /// see [`EXTRAPOLATION_MIN_DET`]).
     pub fn at(
         ns: &NeighbourState,
         kernel: &Kernel,
         x: DVec2,
-        (fluid, mass, rho): (&[bool], &[Mass], &[Density]),
+        (positions, fluid, mass, rho): (&[DVec2], &[bool], &[Mass], &[Density]),
     ) -> PointFit {
         let mut terms = Vec::new();
-        near_terms(ns, x, fluid, &mut terms);
+        near_terms_in(ns, x, positions, fluid, &mut terms);
         kernel_terms(kernel, (mass, rho), &mut terms);
         let mut m = [[0.0f64; 3]; 3];
         let mut sum = 0.0;
@@ -296,14 +308,14 @@ mod tests {
         let rho = ns.frame.gather(&world, Density(0.0));
         let pos = ns.frame.positions.clone();
         let wall = DVec2::new(0.3, 0.0);
-        let g = anchored_gradient(ns, &kernel, wall, (&fluid, &mass, &rho)).unwrap();
+        let g = anchored_gradient(ns, &kernel, wall, (&pos, &fluid, &mass, &rho)).unwrap();
         let grad: DVec2 = g
             .iter()
             .map(|&(j, gj)| gj * (field(pos[j]) - field(wall)))
             .sum();
         let exact = DVec2::new(c * wall.y, a + c * wall.x);
         assert!((grad - exact).length() < 1e-9, "{grad} against {exact}");
-        let first = PointFit::at(ns, &kernel, wall, (&fluid, &mass, &rho));
+        let first = PointFit::at(ns, &kernel, wall, (&pos, &fluid, &mass, &rho));
         let du_dy = first.gradient(|j| field(pos[j])).y;
         assert!(
             du_dy < 0.95 * exact.y,
