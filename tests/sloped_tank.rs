@@ -34,10 +34,14 @@ struct Figures {
 /// stability bound (every treatment alike: the free-form scene's `auto` gives reflection planes
 /// Euler at a fixed step, the paper's choice for the dam break, under which water at rest gains
 /// energy: measured 1,329 -> 1,431 J/m in 1 s in a plain rectangular tank). The scene's damped
-/// start lasts `settle` s (none at 0); the speeds are those after it.
-fn at_rest(boundary: Treatment, settle: f64, t_end: f64) -> Figures {
+/// start lasts `settle` s (none at 0); the speeds are those after it. Without `bump`, the
+/// bump's points are taken out of the wall line: still water against the 30-degree wall alone.
+fn at_rest(boundary: Treatment, bump: bool, settle: f64, t_end: f64) -> Figures {
     let (scene, mut p): (_, FluidScene) = example("sloped-tank.ron", &[("dx", "0.04")]);
     p.boundary = boundary;
+    if !bump {
+        p.walls[0].points.retain(|&(x, _)| !(x > 0.3 && x < 0.5));
+    }
     p.fluid.settling = p.fluid.settling.filter(|_| settle > 0.0).map(|mut s| {
         s.until = settle;
         s
@@ -146,7 +150,7 @@ fn every_treatment_runs_the_sloped_tank_without_leaking() {
     let bound = 0.05 * (G * H).sqrt();
     let mut failed = Vec::new();
     for (name, t) in treatments() {
-        let f = at_rest(t, 0.0, 1.0);
+        let f = at_rest(t, true, 0.0, 1.0);
         println!(
             "{name:<26} max speed {:.4} m/s, after 0.5 s {:.4} (0.05 sqrt(gH) = {bound:.4}), p rms {:.4} rho g H, crossed {}{}",
             f.max_speed,
@@ -182,7 +186,7 @@ fn settled_water_stays_still_against_the_sloping_wall() {
     let bound = 0.05 * (G * H).sqrt();
     let mut failed = Vec::new();
     for (name, t) in treatments() {
-        let f = at_rest(t, 1.0, 2.0);
+        let f = at_rest(t, true, 1.0, 2.0);
         println!(
             "{name:<26} after the damping: max speed {:.4} m/s (0.05 sqrt(gH) = {bound:.4}), p rms {:.4} rho g H, crossed {}{}",
             f.max_speed,
@@ -191,6 +195,38 @@ fn settled_water_stays_still_against_the_sloping_wall() {
             f.stopped.as_deref().map(|s| format!(", stopped: {s}")).unwrap_or_default()
         );
         let held = name.starts_with("dynamic");
+        if f.stopped.is_some() || (held && !(f.max_speed < bound && f.crossed == 0)) {
+            failed.push(name);
+        }
+    }
+    assert!(
+        failed.is_empty(),
+        "diverged, or faster than 0.05 sqrt(g H): {failed:?}"
+    );
+}
+
+/// The bound on the 30-degree wall alone (the tank without its bump): damped for 1 s,
+/// then let go for 1 s, the fastest fluid particle under 0.05 sqrt(g H) for the wall particles
+/// (DBC, mDBC), the type I contours with Lennard-Jones and the mirrored type II ghosts.
+/// Measured: DBC 0.050 m/s, mDBC 0.016, type I 0.031, type II 0.016. Printed, not held to it:
+/// reflection planes 0.165 (particles of the floor row sinking onto the floor by the slope;
+/// 0.70 in the slope's foot before the corner's images were completed), repulsive
+/// Lennard-Jones 0.65 (at the contact lines), Monaghan-Kos 0.33 (a particle by the floor):
+/// walls that only push, in no sum, leave the fluid by them short of support.
+#[test]
+fn settled_water_stays_still_against_a_30_degree_wall() {
+    let bound = 0.05 * (G * H).sqrt();
+    let mut failed = Vec::new();
+    for (name, t) in treatments() {
+        let f = at_rest(t, false, 1.0, 2.0);
+        println!(
+            "{name:<26} no bump, after the damping: max speed {:.4} m/s (0.05 sqrt(gH) = {bound:.4}), p rms {:.4} rho g H, crossed {}{}",
+            f.max_speed,
+            f.p_rms,
+            f.crossed,
+            f.stopped.as_deref().map(|s| format!(", stopped: {s}")).unwrap_or_default()
+        );
+        let held = name.starts_with("dynamic") || name.starts_with("virtual_type");
         if f.stopped.is_some() || (held && !(f.max_speed < bound && f.crossed == 0)) {
             failed.push(name);
         }
