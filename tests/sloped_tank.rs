@@ -178,31 +178,13 @@ fn every_treatment_runs_the_sloped_tank_without_leaking() {
 /// (the lattice alone, clipped to the walls: 0.095 and 0.103, just under). Checked to fail
 /// without the damped start (the test above: DBC 0.166 m/s, mDBC 0.352 in the first second,
 /// as the water settles into the walls' gaps). The other treatments are printed,
-/// not held to it: they miss it at this spacing, each by a particle at a corner or the bump
-/// (geometric 0.75 m/s in the slope's foot, type I 0.24 and the repulsive walls 0.23-0.50 by
-/// the floor and the bump, type II 0.114 and 5 particles into the bump): see the issue notes.
+/// not held to it: they miss it at this spacing, by the floor, the bump or a corner
+/// (geometric 0.20 m/s, 0.77 in the slope's foot before the corner's images were completed;
+/// type I 0.25 and the repulsive walls 0.23-0.52; type II 0.114 and 5 particles into the
+/// bump): see the issue notes.
 #[test]
 fn settled_water_stays_still_against_the_sloping_wall() {
-    let bound = 0.05 * (G * H).sqrt();
-    let mut failed = Vec::new();
-    for (name, t) in treatments() {
-        let f = at_rest(t, true, 1.0, 2.0);
-        println!(
-            "{name:<26} after the damping: max speed {:.4} m/s (0.05 sqrt(gH) = {bound:.4}), p rms {:.4} rho g H, crossed {}{}",
-            f.max_speed,
-            f.p_rms,
-            f.crossed,
-            f.stopped.as_deref().map(|s| format!(", stopped: {s}")).unwrap_or_default()
-        );
-        let held = name.starts_with("dynamic");
-        if f.stopped.is_some() || (held && !(f.max_speed < bound && f.crossed == 0)) {
-            failed.push(name);
-        }
-    }
-    assert!(
-        failed.is_empty(),
-        "diverged, or faster than 0.05 sqrt(g H): {failed:?}"
-    );
+    settled_under_the_bound(true, |name| name.starts_with("dynamic"));
 }
 
 /// The issue's bound on the 30-degree wall alone (the tank without its bump): damped for 1 s,
@@ -215,19 +197,27 @@ fn settled_water_stays_still_against_the_sloping_wall() {
 /// walls that only push, in no sum, leave the fluid by them short of support.
 #[test]
 fn settled_water_stays_still_against_a_30_degree_wall() {
+    settled_under_the_bound(false, |name| {
+        name.starts_with("dynamic") || name.starts_with("virtual_type")
+    });
+}
+
+/// Every treatment damped for 1 s and let go for 1 s (with or without the bump): those that
+/// `held` names must keep the fastest fluid particle under 0.05 sqrt(g H) with none across a
+/// wall; none may diverge; the others are printed.
+fn settled_under_the_bound(bump: bool, held: fn(&str) -> bool) {
     let bound = 0.05 * (G * H).sqrt();
     let mut failed = Vec::new();
     for (name, t) in treatments() {
-        let f = at_rest(t, false, 1.0, 2.0);
+        let f = at_rest(t, bump, 1.0, 2.0);
         println!(
-            "{name:<26} no bump, after the damping: max speed {:.4} m/s (0.05 sqrt(gH) = {bound:.4}), p rms {:.4} rho g H, crossed {}{}",
+            "{name:<26} bump {bump}, after the damping: max speed {:.4} m/s (0.05 sqrt(gH) = {bound:.4}), p rms {:.4} rho g H, crossed {}{}",
             f.max_speed,
             f.p_rms,
             f.crossed,
             f.stopped.as_deref().map(|s| format!(", stopped: {s}")).unwrap_or_default()
         );
-        let held = name.starts_with("dynamic") || name.starts_with("virtual_type");
-        if f.stopped.is_some() || (held && !(f.max_speed < bound && f.crossed == 0)) {
+        if f.stopped.is_some() || (held(name) && !(f.max_speed < bound && f.crossed == 0)) {
             failed.push(name);
         }
     }
