@@ -179,7 +179,7 @@ fn every_treatment_runs_the_sloped_tank_without_leaking() {
 /// without the damped start (the test above: DBC 0.166 m/s, mDBC 0.352 in the first second,
 /// as the water settles into the walls' gaps). The other treatments are printed,
 /// not held to it: they miss it at this spacing, by the floor, the bump or a corner
-/// (geometric 0.20 m/s, 0.77 in the slope's foot before the corner's images were completed;
+/// (geometric 0.17 m/s, 0.77 in the slope's foot before the corner's images were completed;
 /// type I 0.25 and the repulsive walls 0.23-0.52; type II 0.114 and 5 particles into the
 /// bump): see the issue notes.
 #[test]

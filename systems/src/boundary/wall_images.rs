@@ -101,7 +101,14 @@ struct Plane {
     reflect: [f64; 4],
     /// The corner gaps at its ends a and b ([`Gap`]), where there is one.
     ends: [Option<Gap>; 2],
+    /// At a convex joint of a curve's chords at its end b, the next chord's start and
+    /// direction: the sources beside neither chord (in the wedge between their normals) are
+    /// mirrored across this one.
+    wedge: Option<(DVec2, DVec2)>,
 }
+
+/// Chords that turn by less than this at a convex joint are one curve to the images.
+const SMOOTH_TURN_COS: f64 = 0.94; // cos 20 degrees
 
 /// This wall's half of the sector that the one-wall images leave empty behind an obtuse
 /// concave corner. Each wall mirrors only the sources beside it (past the end of a wall
@@ -163,6 +170,10 @@ fn planes(segments: &[Segment]) -> Vec<Plane> {
         if let Some((gk, gm)) = Gap::between(&planes[k], &planes[m], s.b) {
             planes[k].ends[1] = Some(gk);
             planes[m].ends[0] = Some(gm);
+        } else if planes[k].n.dot(planes[m].d) < 0.0
+            && planes[k].n.dot(planes[m].n) > SMOOTH_TURN_COS
+        {
+            planes[k].wedge = Some((planes[m].a, planes[m].d));
         }
     }
     planes
@@ -177,16 +188,25 @@ impl Plane {
             d: s.b - s.a,
             reflect: reflection(n),
             ends: [None; 2],
+            wedge: None,
         }
     }
 
-    /// Whether the image of `x` across this wall (`image`) is made: `x` beside the wall, or
-    /// past an end at a concave corner's [`Gap`] with its image in this wall's half of it.
+    /// Whether the image of `x` across this wall (`image`) is made: `x` beside the wall, past
+    /// an end at a concave corner's [`Gap`] with its image in this wall's half of it, or past
+    /// its end b at a curve's convex joint and before the next chord's start (the wedge).
     #[inline]
     fn mirrors(&self, x: DVec2, image: DVec2) -> bool {
         let t = (x - self.a).dot(self.d) / self.d.length_squared();
         if (0.0..=1.0).contains(&t) {
             return true;
+        }
+        if t > 1.0 {
+            if let Some((a, d)) = self.wedge {
+                if (x - a).dot(d) < 0.0 {
+                    return true;
+                }
+            }
         }
         let end = if t < 0.0 { self.ends[0] } else { self.ends[1] };
         end.is_some_and(|g| g.holds(image))
@@ -327,7 +347,10 @@ fn images_of(
     // distance test, rounded differently, would keep).
     // A point is mirrored across a wall only when it lies beside it (projects onto the
     // segment): past the end of a wall piece, at a convex corner (the top of a block on the
-    // floor), its mirror image would land in the fluid.
+    // floor), its mirror image would land in the fluid. Two exceptions ([`Plane::mirrors`]):
+    // past the end at an obtuse concave corner, into the wall's half of the gap behind it
+    // ([`Gap`]); and at a convex joint of a curve's chords, the wedge between the two normals
+    // (beside neither chord), across the first chord.
     // The walls taking part are those within the support of a now (`near`).
     let reach = kernel.support() * (1.0 + 1e-9);
     // The one-wall image of the current (b, k) and whether it passed its tests.
@@ -657,6 +680,82 @@ mod tests {
                         "{degrees} degrees: an image at {at:?} in the fluid"
                     );
                 }
+            }
+        }
+    }
+
+    /// Over a convex curve of chords (a half-disk on a floor, 16 chords turning 11.25 degrees
+    /// each), a fluid particle just outside a joint, beside neither chord (in the wedge between
+    /// their normals), has its own mirror image across the first of them, and each of its
+    /// neighbours in the wedge theirs; no image lands in the fluid. Checked to fail with the
+    /// wedge's sources not mirrored (no image of the particle). The sloped tank's reflection
+    /// planes measure what it does: the fluid over its bump 19-24 % below hydrostatic without
+    /// it, 1.3 % with it at 1.4 cm (docs/validation/matrix.md).
+    #[test]
+    fn the_joints_of_a_curve_mirror_the_wedge_between_their_normals() {
+        let (r, c) = (0.1, DVec2::new(0.1, 0.0));
+        let mut pts = vec![DVec2::new(-0.05, 0.0)];
+        pts.extend((0..=16).map(|k| {
+            let a = std::f64::consts::PI * (1.0 - k as f64 / 16.0);
+            c + r * DVec2::new(a.cos(), a.sin())
+        }));
+        pts.push(DVec2::new(0.25, 0.0));
+        let segments: Vec<Segment> = pts.windows(2).map(|w| Segment::new(w[0], w[1])).collect();
+        let kernel = Kernel::with_support(KernelKind::Cubic, 0.04);
+        let dx = 0.002;
+        let in_bump = |x: DVec2| segments[1..17].iter().all(|s| s.side(x) < 1e-9);
+        let mut world = World::new();
+        for i in -25..125 {
+            for j in 0..125 {
+                let x = DVec2::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx);
+                if !in_bump(x) && segments.iter().all(|s| s.distance(x) > 1e-9) {
+                    world.spawn((Position(x), Fluid));
+                }
+            }
+        }
+        // Just outside three joints, on their bisectors.
+        let joints = [4, 8, 12].map(|k| pts[1 + k]);
+        for &j in &joints {
+            world.spawn((Position(j + (j - c).normalize() * (0.3 * dx)), Fluid));
+        }
+        let mut res = Resources::default();
+        res.insert(Stats::default());
+        res.insert(kernel);
+        res.insert(Walls::new(segments.clone()).unwrap());
+        let mut search = NeighbourSearch::new(kernel, false, 0.2 * kernel.support());
+        search.start(&mut world, &mut res).unwrap();
+        WallImageBuilder::new().start(&mut world, &mut res).unwrap();
+        let ns = res.expect::<NeighbourState>();
+        let x = &ns.frame.positions;
+        let beside = |s: &Segment, p: DVec2| (0.0..=1.0).contains(&s.along(p));
+        for (&k, &j) in [4usize, 8, 12].iter().zip(&joints) {
+            let a = (0..x.len())
+                .min_by(|&p, &q| (x[p] - j).length().total_cmp(&(x[q] - j).length()))
+                .unwrap();
+            let (before, after) = (&segments[k], &segments[k + 1]);
+            // Every source within the support in the wedge (a itself included) has an image.
+            let wedge: Vec<usize> = std::iter::once(a)
+                .chain(ns.list.of(a).iter().map(|&b| b as usize))
+                .filter(|&b| (x[a] - x[b]).length() < kernel.support())
+                .filter(|&b| !beside(before, x[b]) && !beside(after, x[b]))
+                .filter(|&b| (x[b] - j).length() < 0.5 * kernel.support())
+                .collect();
+            assert!(
+                wedge.contains(&a),
+                "joint {k}: the particle is in the wedge"
+            );
+            for b in wedge {
+                assert!(
+                    ns.images.of(a).iter().any(|im| im.b as usize == b),
+                    "joint {k}: no image of the wedge's particle at {:?}",
+                    x[b]
+                );
+            }
+        }
+        for (a, &xa) in x.iter().enumerate() {
+            for im in ns.images.of(a) {
+                let at = xa - im.delta;
+                assert!(at.y < 0.0 || in_bump(at), "an image at {at:?} in the fluid");
             }
         }
     }
