@@ -602,6 +602,18 @@ mod tests {
         total
     }
 
+    /// The neighbour lists and the image table of the fluid in `world` by `segments`.
+    fn imaged(world: &mut World, segments: &[Segment], kernel: Kernel) -> Resources {
+        let mut res = Resources::default();
+        res.insert(Stats::default());
+        res.insert(kernel);
+        res.insert(Walls::new(segments.to_vec()).unwrap());
+        let mut search = NeighbourSearch::new(kernel, false, 0.2 * kernel.support());
+        search.start(world, &mut res).unwrap();
+        WallImageBuilder::new().start(world, &mut res).unwrap();
+        res
+    }
+
     /// At an obtuse concave corner (a floor, then a wall rising at `angle` from it: the fluid's
     /// interior angle 180 - angle), a fluid particle next to the corner has the kernel sum of an
     /// interior one, sum over itself, its neighbours and the images of V W, V = dx^2 (on a
@@ -633,13 +645,7 @@ mod tests {
                     }
                 }
             }
-            let mut res = Resources::default();
-            res.insert(Stats::default());
-            res.insert(kernel);
-            res.insert(Walls::new(segments.clone()).unwrap());
-            let mut search = NeighbourSearch::new(kernel, false, 0.2 * kernel.support());
-            search.start(&mut world, &mut res).unwrap();
-            WallImageBuilder::new().start(&mut world, &mut res).unwrap();
+            let res = imaged(&mut world, &segments, kernel);
             let ns = res.expect::<NeighbourState>();
             let x = &ns.frame.positions;
             let nearest = |p: DVec2| {
@@ -718,13 +724,7 @@ mod tests {
         for &j in &joints {
             world.spawn((Position(j + (j - c).normalize() * (0.3 * dx)), Fluid));
         }
-        let mut res = Resources::default();
-        res.insert(Stats::default());
-        res.insert(kernel);
-        res.insert(Walls::new(segments.clone()).unwrap());
-        let mut search = NeighbourSearch::new(kernel, false, 0.2 * kernel.support());
-        search.start(&mut world, &mut res).unwrap();
-        WallImageBuilder::new().start(&mut world, &mut res).unwrap();
+        let res = imaged(&mut world, &segments, kernel);
         let ns = res.expect::<NeighbourState>();
         let x = &ns.frame.positions;
         let beside = |s: &Segment, p: DVec2| (0.0..=1.0).contains(&s.along(p));
