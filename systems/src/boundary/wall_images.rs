@@ -10,6 +10,7 @@
 //! loops that take images add the image terms of a row after the real ones
 //! ([`crate::pair_sum`] says which do).
 
+use crate::boundary::chains::SMOOTH_TURN_DEG;
 use crate::boundary::walls::{NearWalls, Segment, Walls};
 use crate::images::{Image, ImagePairs};
 use crate::neighbours::NeighbourState;
@@ -107,9 +108,6 @@ struct Plane {
     wedge: Option<(DVec2, DVec2)>,
 }
 
-/// Chords that turn by less than this at a convex joint are one curve to the images.
-const SMOOTH_TURN_COS: f64 = 0.94; // cos 20 degrees
-
 /// This wall's half of the sector that the one-wall images leave empty behind an obtuse
 /// concave corner. Each wall mirrors only the sources beside it (past the end of a wall
 /// piece, at a convex corner, a mirror image would land in the fluid), so behind a concave
@@ -171,7 +169,7 @@ fn planes(segments: &[Segment]) -> Vec<Plane> {
             planes[k].ends[1] = Some(gk);
             planes[m].ends[0] = Some(gm);
         } else if planes[k].n.dot(planes[m].d) < 0.0
-            && planes[k].n.dot(planes[m].n) > SMOOTH_TURN_COS
+            && planes[k].n.dot(planes[m].n) > SMOOTH_TURN_DEG.to_radians().cos()
         {
             planes[k].wedge = Some((planes[m].a, planes[m].d));
         }
@@ -192,24 +190,21 @@ impl Plane {
         }
     }
 
-    /// Whether the image of `x` across this wall (`image`) is made: `x` beside the wall, past
-    /// an end at a concave corner's [`Gap`] with its image in this wall's half of it, or past
-    /// its end b at a curve's convex joint and before the next chord's start (the wedge).
+    /// The image of `x` across this wall where it is made: `x` beside the wall, past an end at
+    /// a concave corner's [`Gap`] with its image in this wall's half of it, or past its end b
+    /// at a curve's convex joint and before the next chord's start (the wedge).
     #[inline]
-    fn mirrors(&self, x: DVec2, image: DVec2) -> bool {
+    fn image_of(&self, x: DVec2) -> Option<DVec2> {
         let t = (x - self.a).dot(self.d) / self.d.length_squared();
+        let image = self.mirror(x);
         if (0.0..=1.0).contains(&t) {
-            return true;
+            return Some(image);
         }
-        if t > 1.0 {
-            if let Some((a, d)) = self.wedge {
-                if (x - a).dot(d) < 0.0 {
-                    return true;
-                }
-            }
+        if t > 1.0 && self.wedge.is_some_and(|(a, d)| (x - a).dot(d) < 0.0) {
+            return Some(image);
         }
         let end = if t < 0.0 { self.ends[0] } else { self.ends[1] };
-        end.is_some_and(|g| g.holds(image))
+        end.is_some_and(|g| g.holds(image)).then_some(image)
     }
 
     /// As [`Segment::side`].
@@ -347,7 +342,7 @@ fn images_of(
     // distance test, rounded differently, would keep).
     // A point is mirrored across a wall only when it lies beside it (projects onto the
     // segment): past the end of a wall piece, at a convex corner (the top of a block on the
-    // floor), its mirror image would land in the fluid. Two exceptions ([`Plane::mirrors`]):
+    // floor), its mirror image would land in the fluid. Two exceptions ([`Plane::image_of`]):
     // past the end at an obtuse concave corner, into the wall's half of the gap behind it
     // ([`Gap`]); and at a convex joint of a curve's chords, the wedge between the two normals
     // (beside neither chord), across the first chord.
@@ -362,13 +357,10 @@ fn images_of(
         if c.m == ONE_WALL {
             let source = b == a || ns.in_support(ns.delta(a, b).length_squared());
             let side = wk.side(xb);
-            let image = wk.mirror(xb);
-            once = (source
-                && near.contains(&k)
-                && side >= 0.0
-                && side < reach - wk.side(xa)
-                && wk.mirrors(xb, image))
-            .then(|| (image, offset(k, wk.reflect, xb)));
+            once = (source && near.contains(&k) && side >= 0.0 && side < reach - wk.side(xa))
+                .then(|| wk.image_of(xb))
+                .flatten()
+                .map(|image| (image, offset(k, wk.reflect, xb)));
             if let Some((image, o)) = once {
                 push(b, image, wk.reflect, o);
             }
