@@ -41,7 +41,11 @@
 //! Periodic axes: along x the first and the last slab meet across the seam (their halos wrap
 //! round it); along y nothing changes.
 //!
-//! Not yet: open boundaries (refused).
+//! The particle set changes only in the Structure stage at a step's start (open boundaries'
+//! inflow and outflow, see [`sph_engine::structure`]): every process runs it on its own
+//! particles, the systems deciding one plan from all of them; process 0's copy of the scene
+//! replays the plans, so its storage order stays the single process's; and the exchange that
+//! follows is a full one (the new particles to their owners, every copy made again).
 //!
 //! Without the `mpi` feature the crate is empty: the default build needs no MPI.
 
@@ -59,6 +63,7 @@ use sph_cases::{AnyScene, Failure};
 use sph_engine::cell_grid::{Periodic, Periodicity};
 use sph_engine::prelude::*;
 use sph_engine::reduction::{Reduce, Reduction};
+use sph_engine::structure::{Replay, Restructured};
 use sph_systems::fluid::momentum::MaxViscousRate;
 use sph_systems::fluid::timestep::StepBound;
 use sph_systems::heat::MaxTemperatureRate;
@@ -188,6 +193,22 @@ impl Reduce for MpiReduce {
         let mut out = 0u64;
         self.0.all_reduce_into(&n, &mut out, SystemOperation::sum());
         out
+    }
+    fn gather_all(&self, local: &[f64]) -> Vec<f64> {
+        let size = self.0.size() as usize;
+        let mut counts = vec![0i32; size];
+        self.0
+            .all_gather_into(&(local.len() as i32), &mut counts[..]);
+        let displs = offsets(&counts);
+        let mut buf = vec![0.0f64; counts.iter().sum::<i32>() as usize];
+        {
+            let mut rp = PartitionMut::new(&mut buf[..], &counts[..], &displs[..]);
+            self.0.all_gather_varcount_into(local, &mut rp);
+        }
+        buf
+    }
+    fn is_first(&self) -> bool {
+        self.0.rank() == 0
     }
 }
 
@@ -407,18 +428,14 @@ impl Part {
             .filter(|a| !a.is_empty())
             .map(|a| a.has::<Halo>())
             .collect();
+        self.agree_on_sets(&snap, &halo)?;
         let mut send = vec![Vec::new(); self.ranks.size];
         let mut row = Vec::new();
         for (g, &is_halo) in snap.groups.iter().zip(&halo) {
             if is_halo {
                 continue; // its owner sends it again
             }
-            let set = self.layout.index(&g.components).ok_or_else(|| {
-                Failure::other(format!(
-                    "particles with {:?} appeared during the run: a distributed run cannot carry them yet",
-                    g.components
-                ))
-            })?;
+            let set = self.layout.index(&g.components).expect("agreed just now");
             for r in 0..g.count {
                 row.clear();
                 self.layout.append_row(g, r, &mut row);
@@ -551,8 +568,9 @@ impl Part {
     }
 
     /// The rebuilds the single process would have made in this step's passes, from the owned
-    /// particles' moves (agreed across processes pass by pass).
-    fn count_rebuilds(&mut self) {
+    /// particles' moves (agreed across processes pass by pass); at the first pass of a step
+    /// whose particle set changed, one in any case.
+    fn count_rebuilds(&mut self, restructured: bool) {
         let passes = std::mem::take(&mut self.sim.resources.expect_mut::<PassPositions>().0);
         let periodicity = periodicity(&self.sim);
         let fixed = self
@@ -563,7 +581,7 @@ impl Part {
         if fixed {
             return; // one process builds the lists once and counts nothing
         }
-        for now in passes {
+        for (pass, now) in passes.into_iter().enumerate() {
             let aligned = self.ordered.as_ref().is_some_and(|(ids, _)| {
                 ids.len() == now.len() && ids.iter().zip(&now).all(|(a, (b, _))| a == b)
             });
@@ -578,7 +596,8 @@ impl Part {
             let (_, anchors) = self.ordered.as_mut().expect("set just now");
             // The moves as the single process's search takes them (across a seam, the
             // minimum image).
-            let far = self.limit <= 0.0
+            let far = (restructured && pass == 0)
+                || self.limit <= 0.0
                 || now
                     .iter()
                     .zip(anchors.iter())
@@ -606,6 +625,70 @@ impl Part {
         );
         self.agreed = std::mem::replace(self.sim.resources.expect_mut::<Stats>(), own);
         done
+    }
+
+    /// The step's Structure stage on this process's own particles (its systems decide one plan
+    /// from every process's, see [`sph_engine::structure`]), with what they set in the stats
+    /// left to process 0's copy of the scene, which replays the plans; whether the particle
+    /// set changed (the same answer on every process).
+    fn restructure(&mut self, mirror: &mut Option<Simulation>) -> Result<bool, Stop> {
+        let own = std::mem::take(self.sim.resources.expect_mut::<Stats>());
+        let done = self.sim.restructure();
+        *self.sim.resources.expect_mut::<Stats>() = own;
+        done.map_err(Stop::Sim)?;
+        let Some(plans) = self
+            .sim
+            .resources
+            .remove::<Restructured>()
+            .filter(|r| !r.0.is_empty())
+        else {
+            return Ok(false);
+        };
+        if let Some(m) = mirror.as_mut() {
+            m.resources.insert(Replay(plans.0));
+            let replayed = m.restructure();
+            m.resources.remove::<Replay>();
+            // The rows moved: the places by id are found again at the next gather.
+            m.resources.remove::<Placement>();
+            replayed.map_err(Stop::Sim)?;
+        }
+        Ok(true)
+    }
+
+    /// Component sets that appeared during the run (a fluid particle that joined an outlet's
+    /// buffer), added to every process's layout in one order: each process's new ones, process
+    /// by process. Collective: every exchange calls it.
+    fn agree_on_sets(&mut self, snap: &Snapshot, halo: &[bool]) -> Result<(), Failure> {
+        let mine: Vec<String> = snap
+            .groups
+            .iter()
+            .zip(halo)
+            .filter(|(g, &h)| !h && self.layout.index(&g.components).is_none())
+            .map(|(g, _)| g.components.join(","))
+            .collect();
+        let text: Vec<f64> = mine.join(";").bytes().map(f64::from).collect();
+        let gathered = self.ranks.gather(&text);
+        let mut all: Vec<f64> = gathered
+            .iter()
+            .filter(|t| !t.is_empty())
+            .map(|t| String::from_utf8_lossy(&bytes_of(t)).into_owned())
+            .collect::<Vec<_>>()
+            .join(";")
+            .bytes()
+            .map(f64::from)
+            .collect();
+        self.ranks.broadcast(&mut all);
+        let all = String::from_utf8_lossy(&bytes_of(&all)).into_owned();
+        let registry = self.sim.resources.expect::<ComponentRegistry>();
+        for set in all.split(';').filter(|s| !s.is_empty()) {
+            let components: Vec<String> = set.split(',').map(str::to_string).collect();
+            if self.layout.index(&components).is_none() {
+                self.layout
+                    .add(registry, &components)
+                    .map_err(Failure::other)?;
+            }
+        }
+        Ok(())
     }
 
     /// The ordered anchors back into the map by id (before a full exchange sends them).
@@ -776,28 +859,6 @@ fn periodicity(sim: &Simulation) -> Periodicity {
         .unwrap_or_default()
 }
 
-/// Refusals: what a distributed run cannot carry yet.
-pub fn refuse(sim: &Simulation) -> Result<(), Failure> {
-    // The mirror takes the gathered rows in the order of their ids: that must be the order the
-    // particles are stored in (as it is when the ids are given at the start, or by a log).
-    let in_order = sim.world.archetypes().all(|a| {
-        a.get::<&ParticleId>()
-            .is_none_or(|ids| ids.windows(2).all(|w| w[0].0 < w[1].0))
-    });
-    if !in_order {
-        return Err(Failure::input(
-            "a distributed run needs the particles stored in the order of their ids (ids given \
-             by hand out of order): run it on one process",
-        ));
-    }
-    if sim.registry().get("inflow").is_some() || sim.registry().get("outflow").is_some() {
-        return Err(Failure::input(
-            "a distributed run cannot carry open boundaries yet: run it on one process",
-        ));
-    }
-    Ok(())
-}
-
 /// The processes of this run if `mpirun` started more than one (Open MPI's environment says
 /// so before MPI is initialised: a plain `sph run` never starts MPI).
 pub fn launched() -> bool {
@@ -882,7 +943,7 @@ fn advance(part: &mut Part) -> Result<(u64, f64), Stop> {
     } = part;
     let (mut dirty, mut count, mut time) = (false, 0u64, 0.0);
     let mut failed = None;
-    let stepped = sim.advance_with(&mut |sys, world, res| {
+    let stepped = sim.advance_passes_with(&mut |sys, world, res| {
         let n = sys.neighbourhood(world, res);
         if n.reads() && dirty {
             let t0 = Instant::now();
@@ -907,8 +968,7 @@ fn advance(part: &mut Part) -> Result<(u64, f64), Stop> {
 }
 
 /// Run `scene` on every process of `ranks`, logging to `log` on process 0; the outcome there.
-/// `sim` is the scene built and started (each process holds all of it at first), and not
-/// refused by [`refuse`].
+/// `sim` is the scene built and started (each process holds all of it at first).
 /// `mirror` builds process 0's copy the same way (a scene built and started, or a log's frame
 /// restored).
 pub fn run(
@@ -1090,21 +1150,30 @@ fn stepping_loop(
             std::process::abort();
         }
         let t0 = Instant::now();
-        // A full exchange at the start, when the cuts move, or when some particle has drifted
-        // far enough to leave the halo's margin; otherwise the copies are refreshed in place.
-        let full = part.first || part.rebalance() || part.ranks.any(part.drifted());
+        // A full exchange at the start, when the particle set changed, when the cuts move, or
+        // when some particle has drifted far enough to leave the halo's margin; otherwise the
+        // copies are refreshed in place.
+        let first = part.first;
+        if first {
+            part.exchange().map_err(Stop::Local)?;
+        }
+        let restructured = part.restructure(mirror)?;
+        let moved = !first && part.rebalance();
+        let full = restructured || moved || (!first && part.ranks.any(part.drifted()));
         if full {
             part.exchange().map_err(Stop::Local)?;
-            part.full_s += t0.elapsed().as_secs_f64();
-        } else {
+        } else if !first {
             part.refresh().map_err(Stop::Local)?;
             part.refreshes += 1;
+        }
+        if first || full {
+            part.full_s += t0.elapsed().as_secs_f64();
         }
         let t1 = Instant::now();
         let (refreshes, refreshing) = advance(part)?;
         part.refreshes += refreshes;
         let t2 = Instant::now();
-        part.count_rebuilds();
+        part.count_rebuilds(restructured);
         // The step's own counts (absent where no process set them), summed on process 0 at a
         // gather; and whether a step's system set a stat no rule combines.
         let stats = part.sim.stats();

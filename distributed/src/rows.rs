@@ -5,8 +5,8 @@
 use sph_engine::prelude::*;
 use sph_engine::registry::ComponentEntry;
 
-/// The component sets of a scene (the full world's archetypes, in order) and where a row of
-/// each holds its id and position.
+/// The component sets of a scene (the full world's archetypes at the start, in order, then
+/// those that appear during the run) and where a row of each holds its id and position.
 pub struct Layout {
     pub sets: Vec<Vec<String>>,
     /// Values per row, per set.
@@ -29,37 +29,47 @@ impl Layout {
             x_at: Vec::new(),
         };
         for g in &snap.groups {
-            if layout.index(&g.components).is_some() {
-                continue;
+            if layout.index(&g.components).is_none() {
+                layout.add(registry, &g.components)?;
             }
-            let mut cols = Vec::new();
-            let (mut at, mut id_at, mut x_at) = (0, None, None);
-            for name in &g.components {
-                let e = registry.get(name).expect("snapshot names are registered");
-                if e.fields.is_empty() {
-                    continue;
-                }
-                match name.as_str() {
-                    "id" => id_at = Some(at),
-                    "position" => x_at = Some(at),
-                    _ => {}
-                }
-                cols.push((name.clone(), at, e.fields.len()));
-                at += e.fields.len();
-            }
-            let (Some(i), Some(x)) = (id_at, x_at) else {
-                return Err(format!(
-                    "particles with {:?} have no id or no position",
-                    g.components
-                ));
-            };
-            layout.sets.push(g.components.clone());
-            layout.widths.push(at);
-            layout.columns.push(cols);
-            layout.id_at.push(i);
-            layout.x_at.push(x);
         }
         Ok(layout)
+    }
+
+    /// Add the set of `components` (names in registry order).
+    pub fn add(
+        &mut self,
+        registry: &ComponentRegistry,
+        components: &[String],
+    ) -> Result<(), String> {
+        let mut cols = Vec::new();
+        let (mut at, mut id_at, mut x_at) = (0, None, None);
+        for name in components {
+            let e = registry
+                .get(name)
+                .ok_or_else(|| format!("component `{name}` is not registered"))?;
+            if e.fields.is_empty() {
+                continue;
+            }
+            match name.as_str() {
+                "id" => id_at = Some(at),
+                "position" => x_at = Some(at),
+                _ => {}
+            }
+            cols.push((name.clone(), at, e.fields.len()));
+            at += e.fields.len();
+        }
+        let (Some(i), Some(x)) = (id_at, x_at) else {
+            return Err(format!(
+                "particles with {components:?} have no id or no position"
+            ));
+        };
+        self.sets.push(components.to_vec());
+        self.widths.push(at);
+        self.columns.push(cols);
+        self.id_at.push(i);
+        self.x_at.push(x);
+        Ok(())
     }
 
     pub fn index(&self, components: &[String]) -> Option<usize> {

@@ -32,6 +32,7 @@ pub mod ron_value;
 pub mod scene;
 pub mod schedule;
 pub mod simulation;
+pub mod structure;
 
 /// The names most code needs.
 pub mod prelude {

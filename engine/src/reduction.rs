@@ -3,9 +3,11 @@
 //! the step size, the divergence checks, the leak counts. A single process has no
 //! [`Reduction`]; every helper is then the identity, so such a system reads the same in both.
 //!
-//! Only order-free reductions are offered: a minimum, a maximum, whether all agree, a count.
-//! A floating-point sum depends on the order of its terms, so sums of energies or masses are
-//! left to the systems that see the whole scene (gathered in the order of the particle ids).
+//! Only order-free reductions are offered: a minimum, a maximum, whether all agree, a count,
+//! and every process's values gathered on every process (in process order: a system that
+//! gathers sorts what it got, by particle id, before it uses it). A floating-point sum depends
+//! on the order of its terms, so sums of energies or masses are left to the systems that see
+//! the whole scene (gathered in the order of the particle ids).
 //! Every process must make the same calls in the same order (they are collective): a system
 //! must not reduce on one process and skip it on another.
 
@@ -17,6 +19,11 @@ pub trait Reduce: Send + Sync {
     fn max(&self, x: f64) -> f64;
     /// A sum of whole numbers: exact, so the same whatever the order.
     fn count(&self, n: u64) -> u64;
+    /// Every process's `local`, one after the other in process order, on every process.
+    fn gather_all(&self, local: &[f64]) -> Vec<f64>;
+    /// Whether this is the first process (where a change made once, as a new particle, is
+    /// made).
+    fn is_first(&self) -> bool;
 }
 
 /// The run's reductions, where it is distributed.
@@ -42,6 +49,19 @@ pub fn count(res: &Resources, n: u64) -> u64 {
     res.get::<Reduction>().map_or(n, |r| r.0.count(n))
 }
 
+/// Every process's `local` on every process, in process order (`local` itself on one).
+pub fn gather_all(res: &Resources, local: Vec<f64>) -> Vec<f64> {
+    match res.get::<Reduction>() {
+        Some(r) => r.0.gather_all(&local),
+        None => local,
+    }
+}
+
+/// Whether this is the first process of the run (always, on a single process).
+pub fn is_first(res: &Resources) -> bool {
+    res.get::<Reduction>().is_none_or(|r| r.0.is_first())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -58,6 +78,12 @@ mod tests {
         fn count(&self, n: u64) -> u64 {
             n + 3
         }
+        fn gather_all(&self, local: &[f64]) -> Vec<f64> {
+            [local, &[5.0, 3.0]].concat()
+        }
+        fn is_first(&self) -> bool {
+            false
+        }
     }
 
     #[test]
@@ -68,7 +94,11 @@ mod tests {
             (4.0, 4.0, 4)
         );
         assert!(all(&res, true) && !all(&res, false));
+        assert_eq!(gather_all(&res, vec![4.0]), vec![4.0]);
+        assert!(is_first(&res));
         res.insert(Reduction(Box::new(Pair)));
+        assert_eq!(gather_all(&res, vec![4.0]), vec![4.0, 5.0, 3.0]);
+        assert!(!is_first(&res));
         assert_eq!(
             (min(&res, 4.0), max(&res, 4.0), count(&res, 4)),
             (3.0, 5.0, 7)

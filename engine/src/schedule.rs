@@ -9,6 +9,9 @@ use serde::{Deserialize, Serialize};
 /// The stages of a time step, in the order they run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 pub enum Stage {
+    /// Add, remove or regroup particles (open boundaries): once a step, before the first
+    /// pass (see [`crate::structure`]).
+    Structure,
     /// Build the particle frame and neighbour lists.
     Neighbours,
     /// Impose Dirichlet values, move wavemakers, mirror ghosts.
@@ -32,7 +35,8 @@ pub enum Stage {
 }
 
 impl Stage {
-    pub const ALL: [Stage; 10] = [
+    pub const ALL: [Stage; 11] = [
+        Stage::Structure,
         Stage::Neighbours,
         Stage::BoundaryPre,
         Stage::Density,

@@ -264,18 +264,26 @@ impl Simulation {
         self.diagnose()
     }
 
-    /// The first half of [`Simulation::step`]: the stages `Neighbours` to `BoundaryPost` once
-    /// per integrator pass, then the clock moves on (a distributed run's processes each do this
+    /// The first half of [`Simulation::step`]: the Structure stage, the stages `Neighbours` to
+    /// `BoundaryPost` once per integrator pass, then the clock moves on (a distributed run's processes each do this
     /// on their own particles; one of them then diagnoses the whole).
     pub fn advance(&mut self) -> SimResult<()> {
         self.advance_with(&mut |_, _, _| Ok(()))
     }
 
-    /// [`Simulation::advance`], calling `before` with each system before it runs.
+    /// [`Simulation::advance`], calling `before` with each system of the passes before it runs.
     pub fn advance_with(
         &mut self,
         before: &mut dyn FnMut(&dyn System, &mut World, &mut Resources) -> SimResult<()>,
     ) -> SimResult<()> {
+        self.restructure()?;
+        self.advance_passes_with(before)
+    }
+
+    /// The step's [`Stage::Structure`]: the particle set changes (once a step, before the
+    /// first pass). A distributed run calls it on its own, then
+    /// [`Simulation::advance_passes_with`].
+    pub fn restructure(&mut self) -> SimResult<()> {
         self.start()?;
         if !(self.clock().dt > 0.0) {
             return Err(SimError::config(
@@ -283,6 +291,27 @@ impl Simulation {
                 format!("time step must be positive, got {}", self.clock().dt),
             ));
         }
+        let passes = self.resources.get::<Passes>().map_or(1, |p| p.0.max(1));
+        self.resources.insert(Substep {
+            index: 0,
+            count: passes,
+        });
+        self.resources.remove::<crate::structure::Restructured>();
+        self.schedule.run_stages(
+            Stage::Structure,
+            Stage::Structure,
+            &mut self.world,
+            &mut self.resources,
+        )
+    }
+
+    /// The passes of a step after its [`Stage::Structure`]: the stages `Neighbours` to
+    /// `BoundaryPost` once per integrator pass, then the clock moves on.
+    pub fn advance_passes_with(
+        &mut self,
+        before: &mut dyn FnMut(&dyn System, &mut World, &mut Resources) -> SimResult<()>,
+    ) -> SimResult<()> {
+        self.start()?;
         let passes = self.resources.get::<Passes>().map_or(1, |p| p.0.max(1));
         for index in 0..passes {
             self.resources.insert(Substep {

@@ -217,7 +217,6 @@ fn distributed_outcome(
     let ranks = Ranks::new(universe.world());
     let root = ranks.rank == 0;
     let sim = build()?;
-    distributed::refuse(&sim)?;
     let ready = if root {
         let dir = folder_of(log_path);
         refuse_to_overwrite(log_path, force).and_then(|()| {

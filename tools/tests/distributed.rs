@@ -277,6 +277,68 @@ fn probes_and_wall_forces_log_the_same_at_any_process_count() {
     same_at(scene, &["t_end=0.2"], &[2, 3]);
 }
 
+/// Open boundaries: particles enter at an inlet and leave at an outlet at every step, the same
+/// ones with the same ids at any process count. The example channel (a uniform inflow, an outlet
+/// at p = 0) at 2 and 4 processes and the DFG cylinder at 3 (its parabolic inlet and
+/// non-reflecting outlet, no-slip ghosts round the cylinder and the walls); then the cylinder's
+/// log, whose particles are no longer stored in the order of their ids, resumed at 2 processes
+/// against a one-process resume.
+#[test]
+fn open_boundaries_log_the_same_at_any_process_count() {
+    if !have_mpirun() {
+        return;
+    }
+    let channel = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../cases/examples/channel-inflow.ron"
+    );
+    same_at(channel, &["t_end=0.5", "frame_every=50"], &[2, 4]);
+    let one = dir("cylinder-resume");
+    let o = sph()
+        .args(run_args(
+            "cylinder",
+            &["t_end=0.15", "frame_every=25"],
+            &one,
+        ))
+        .args(["--threads", "1"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", show(&o));
+    let three = dir("cylinder-3");
+    let o = mpirun(3)
+        .args(run_args(
+            "cylinder",
+            &["t_end=0.15", "frame_every=25"],
+            &three,
+        ))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", show(&o));
+    assert_same(
+        &one.join("run.mcap"),
+        &three.join("run.mcap"),
+        "the cylinder at 3 processes against one",
+    );
+    let log = one.join("run.mcap");
+    let resumed = |cmd: &mut Command, name: &str| {
+        let path = one.join(name);
+        let o = cmd
+            .arg("resume")
+            .arg(&log)
+            .args(["--frame", "3", "--until", "0.2", "-q", "--out"])
+            .arg(&path)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", show(&o));
+        path
+    };
+    let a = resumed(&mut sph(), "one.mcap");
+    let b = resumed(&mut mpirun(2), "two.mcap");
+    assert_same(&a, &b, "the cylinder resumed at one process against two");
+    let _ = std::fs::remove_dir_all(&one);
+    let _ = std::fs::remove_dir_all(&three);
+}
+
 /// A channel periodic along x between two dynamic walls, pushed along x by a body force.
 const PERIODIC_CHANNEL: &str = r#"Scene(
     case: fluid(

@@ -1,5 +1,5 @@
 //! The open boundaries' systems: the buffers' values (each pass), their motion (each pass),
-//! the particles entering and leaving (once a step, before the neighbour search) and the mass
+//! the particles entering and leaving (once a step, in the Structure stage) and the mass
 //! fluxes (every stats step).
 
 use super::{lost_key, Inflow, Line, OpenBoundary, OpenKind, Outflow};
@@ -10,6 +10,8 @@ use crate::neighbours::NeighbourState;
 use crate::probes::FluidColumns;
 use sph_engine::log::LoggedStats;
 use sph_engine::prelude::*;
+use sph_engine::{reduction, structure};
+use std::collections::HashMap;
 
 /// BoundaryPre: the inlets' velocities (the profile, ramped) and pressures (the fluid's at
 /// the mirror image), the outlets' velocities (the fluid's at the mirror image) and pressures
@@ -22,6 +24,14 @@ pub struct BufferValues {
 impl System for BufferValues {
     fn name(&self) -> &str {
         "open_boundary_values"
+    }
+    /// Each buffer particle takes the fluid's values at its mirror image across the line, up
+    /// to twice the buffer's depth away.
+    fn neighbourhood(&self, _: &World, _: &Resources) -> Neighbourhood {
+        let reach = self.lines.iter().map(|l| l.reach).fold(0.0, f64::max);
+        Neighbourhood::Sums {
+            beyond: 2.0 * reach,
+        }
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         let ns = res.expect::<NeighbourState>();
@@ -147,9 +157,11 @@ impl System for BufferMotion {
     }
 }
 
-/// Neighbours (first, at the first pass): the particles that cross a line change sides, those
-/// beyond an outlet's buffer go, and each inlet lane whose rearmost particle has moved a spacing
-/// gets a new one behind it.
+/// Structure (once a step, before the first pass): the particles that cross a line change
+/// sides, those beyond an outlet's buffer go, and each inlet lane whose rearmost particle has
+/// moved a spacing gets a new one behind it. Decided from the buffers' particles and the fluid
+/// beyond a line, gathered from every process and taken in the order of their ids
+/// ([`Transitions`]), then applied there (see [`sph_engine::structure`]).
 pub struct BufferTransitions {
     boundaries: Vec<OpenBoundary>,
     lines: Vec<Line>,
@@ -184,18 +196,318 @@ impl BufferTransitions {
             }
         }
     }
+
+    /// The boundary whose line a fluid particle at x has crossed: an outlet's line, or the far
+    /// end of an inlet's buffer (a particle pushed back into an inlet's buffer stays fluid
+    /// there, and is pushed out again by the buffer's pressure).
+    fn crossed(&self, x: DVec2) -> Option<u32> {
+        self.lines
+            .iter()
+            .zip(&self.boundaries)
+            .position(|(l, b)| {
+                let beyond = match b.kind {
+                    OpenKind::Outflow { .. } => 0.0,
+                    OpenKind::Inflow { .. } => l.reach,
+                };
+                l.beside(x) && l.depth(x) > beyond
+            })
+            .map(|i| i as u32)
+    }
+
+    /// This process's part of what the plan is decided from (its own particles: no copy), as
+    /// [`Row`]s, with the entities by id.
+    fn listed(&self, world: &World) -> (Vec<f64>, Vec<(u64, hecs::Entity)>) {
+        let (mut out, mut at) = (Vec::new(), Vec::new());
+        let mut push = |e: hecs::Entity, row: Row| {
+            at.push((row.id, e));
+            row.write(&mut out);
+        };
+        for (e, id, x, v, m, f) in world
+            .query::<(
+                hecs::Entity,
+                &ParticleId,
+                &Position,
+                &Velocity,
+                &Mass,
+                &Inflow,
+            )>()
+            .without::<&Halo>()
+            .iter()
+        {
+            push(
+                e,
+                Row::new(INFLOW, id.0, x.0, f.boundary).moving(v.0, m.0, f.lane),
+            );
+        }
+        for (e, id, x, f) in world
+            .query::<(hecs::Entity, &ParticleId, &Position, &Outflow)>()
+            .without::<&Halo>()
+            .iter()
+        {
+            push(e, Row::new(OUTFLOW, id.0, x.0, f.boundary));
+        }
+        for (e, id, x, _) in world
+            .query::<(hecs::Entity, &ParticleId, &Position, &Fluid)>()
+            .without::<&Halo>()
+            .iter()
+        {
+            if let Some(i) = self.crossed(x.0) {
+                push(e, Row::new(BEYOND, id.0, x.0, i));
+            }
+        }
+        (out, at)
+    }
+
+    /// The step's plan from every process's rows.
+    fn plan(&self, rows: &[f64], res: &Resources) -> Transitions {
+        let mut rows: Vec<Row> = rows.chunks_exact(Row::WIDTH).map(Row::read).collect();
+        rows.sort_unstable_by_key(|r| (r.kind, r.id));
+        let lines = &self.lines;
+        let mut plan = Transitions::default();
+        let mut rear: Vec<Vec<Option<Rear>>> = lines.iter().map(|l| vec![None; l.lanes]).collect();
+        for r in &rows {
+            let line = &lines[r.boundary as usize];
+            let d = line.depth(r.x);
+            match r.kind {
+                INFLOW if d <= 0.0 => plan.entered.push((r.id, r.x)),
+                INFLOW => {
+                    let slot = &mut rear[r.boundary as usize][r.lane as usize];
+                    if slot.is_none_or(|(dr, ..)| d > dr) {
+                        *slot = Some((d, r.x, r.v, r.m));
+                    }
+                }
+                OUTFLOW if d <= 0.0 => plan.left.push((r.id, true)),
+                OUTFLOW if d > line.reach => plan.left.push((r.id, false)),
+                BEYOND => plan.crossed.push((r.id, r.boundary)),
+                _ => {}
+            }
+        }
+        let params = *res.expect::<FluidParams>();
+        for (i, (b, line)) in self.boundaries.iter().zip(lines).enumerate() {
+            if !matches!(b.kind, OpenKind::Inflow { .. }) {
+                continue;
+            }
+            for (j, slot) in rear[i].iter().enumerate() {
+                // An empty lane (all its particles entered at once) starts again at the back.
+                let (mut d, mut x, v, m) = slot.unwrap_or((
+                    line.reach + 0.5 * self.dx,
+                    line.lane_point(j, line.reach + 0.5 * self.dx),
+                    DVec2::ZERO,
+                    params.rho0 * line.step * self.dx,
+                ));
+                // Rows are born dx apart, the last at (layers - 1/2) dx.
+                while d + self.dx <= line.reach - 0.5 * self.dx + 1e-9 * self.dx {
+                    d += self.dx;
+                    x -= self.dx * line.n;
+                    plan.born.push(Born {
+                        boundary: i as u32,
+                        lane: j as u32,
+                        x,
+                        v,
+                        m,
+                    });
+                }
+            }
+        }
+        plan
+    }
+
+    /// Make the plan's changes to the particles of `world` that `at` names (by id), in the
+    /// plan's order; the new particles only where `spawn` (the first process), their ids on
+    /// every process.
+    fn apply(
+        &mut self,
+        plan: &Transitions,
+        at: &HashMap<u64, hecs::Entity>,
+        spawn: bool,
+        world: &mut World,
+        res: &mut Resources,
+    ) {
+        for (id, x) in &plan.entered {
+            if let Some(&e) = at.get(id) {
+                world.remove_one::<Inflow>(e).expect("listed");
+                world
+                    .insert(
+                        e,
+                        (
+                            Fluid,
+                            Acceleration(DVec2::ZERO),
+                            DensityRate(0.0),
+                            Origin(*x),
+                        ),
+                    )
+                    .expect("listed");
+            }
+        }
+        let mut lost = false;
+        for &(id, i) in &plan.crossed {
+            let outlet = matches!(self.boundaries[i as usize].kind, OpenKind::Outflow { .. });
+            if !outlet {
+                self.lost[i as usize] += 1;
+                lost = true;
+            }
+            let Some(&e) = at.get(&id) else { continue };
+            if outlet {
+                world
+                    .remove::<(Fluid, Acceleration, DensityRate)>(e)
+                    .expect("listed");
+                world
+                    .insert_one(e, Outflow { boundary: i })
+                    .expect("listed");
+            } else {
+                world.despawn(e).expect("listed");
+            }
+        }
+        for (id, back) in &plan.left {
+            let Some(&e) = at.get(id) else { continue };
+            if *back {
+                world.remove_one::<Outflow>(e).expect("listed");
+                world
+                    .insert(e, (Fluid, Acceleration(DVec2::ZERO), DensityRate(0.0)))
+                    .expect("listed");
+            } else {
+                world.despawn(e).expect("listed");
+            }
+        }
+        let params = *res.expect::<FluidParams>();
+        let ids = res.expect_mut::<ParticleIds>();
+        for b in &plan.born {
+            let id = ids.allocate();
+            if !spawn {
+                continue;
+            }
+            let mut e = hecs::EntityBuilder::new();
+            e.add(Position(b.x))
+                .add(Velocity(b.v))
+                .add(Mass(b.m))
+                .add(Density(params.rho0))
+                .add(Pressure(0.0))
+                .add(Inflow {
+                    boundary: b.boundary,
+                    lane: b.lane,
+                })
+                .add(id);
+            if self.two_pass {
+                e.add(StepStart::default());
+            }
+            world.spawn(e.build());
+        }
+        if lost {
+            self.publish(res);
+        }
+        if !plan.is_empty() {
+            // Groups can keep their sizes while their rows change (one in, one out).
+            let epoch = res.get::<StructureEpoch>().map_or(0, |e| e.0);
+            res.insert(StructureEpoch(epoch + 1));
+        }
+    }
 }
 
 /// A lane's rearmost particle: (depth, position, velocity, mass).
 type Rear = (f64, DVec2, DVec2, f64);
 
-/// (id, entity, position, boundary) of each particle kept, sorted by id: the order every change
-/// is made in.
-type Listed = Vec<(u64, hecs::Entity, DVec2, u32)>;
+/// What a plan is decided from: an inlet's particle, an outlet's, or a fluid particle beyond a
+/// line (and which).
+const INFLOW: u8 = 0;
+const OUTFLOW: u8 = 1;
+const BEYOND: u8 = 2;
 
-fn sorted(mut v: Listed) -> Listed {
-    v.sort_unstable_by_key(|t| t.0);
-    v
+/// One particle of what the plan is decided from, sent between processes as f64 values.
+#[derive(Clone, Copy, Debug)]
+struct Row {
+    kind: u8,
+    id: u64,
+    x: DVec2,
+    boundary: u32,
+    /// An inlet particle's velocity, mass and lane.
+    v: DVec2,
+    m: f64,
+    lane: u32,
+}
+
+impl Row {
+    const WIDTH: usize = 9;
+
+    fn new(kind: u8, id: u64, x: DVec2, boundary: u32) -> Self {
+        Row {
+            kind,
+            id,
+            x,
+            boundary,
+            v: DVec2::ZERO,
+            m: 0.0,
+            lane: 0,
+        }
+    }
+
+    fn moving(self, v: DVec2, m: f64, lane: u32) -> Self {
+        Row { v, m, lane, ..self }
+    }
+
+    fn write(&self, out: &mut Vec<f64>) {
+        out.extend([
+            f64::from(self.kind),
+            self.id as f64,
+            self.x.x,
+            self.x.y,
+            self.v.x,
+            self.v.y,
+            self.m,
+            f64::from(self.boundary),
+            f64::from(self.lane),
+        ]);
+    }
+
+    fn read(v: &[f64]) -> Self {
+        Row {
+            kind: v[0] as u8,
+            id: v[1] as u64,
+            x: DVec2::new(v[2], v[3]),
+            v: DVec2::new(v[4], v[5]),
+            m: v[6],
+            boundary: v[7] as u32,
+            lane: v[8] as u32,
+        }
+    }
+}
+
+/// A step's changes at the open boundaries, each list in the order of the ids (the new
+/// particles by boundary, lane and row), applied in this order.
+#[derive(Clone, Debug, Default)]
+pub struct Transitions {
+    /// Inlet particles that reached the fluid, with their positions (their origins).
+    entered: Vec<(u64, DVec2)>,
+    /// Fluid beyond a line: into that outlet's buffer, or lost through that inlet.
+    crossed: Vec<(u64, u32)>,
+    /// Outlet particles back in the fluid (true) or beyond the buffer (false).
+    left: Vec<(u64, bool)>,
+    born: Vec<Born>,
+}
+
+/// A new inlet particle.
+#[derive(Clone, Copy, Debug)]
+struct Born {
+    boundary: u32,
+    lane: u32,
+    x: DVec2,
+    v: DVec2,
+    m: f64,
+}
+
+impl Transitions {
+    fn is_empty(&self) -> bool {
+        self.entered.is_empty()
+            && self.crossed.is_empty()
+            && self.left.is_empty()
+            && self.born.is_empty()
+    }
+
+    /// The ids the plan changes.
+    fn ids(&self) -> impl Iterator<Item = u64> + '_ {
+        let entered = self.entered.iter().map(|t| t.0);
+        let crossed = self.crossed.iter().map(|t| t.0);
+        entered.chain(crossed).chain(self.left.iter().map(|t| t.0))
+    }
 }
 
 impl System for BufferTransitions {
@@ -213,157 +525,31 @@ impl System for BufferTransitions {
         Ok(())
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
-        if res.get::<Substep>().is_some_and(|s| s.index > 0) {
+        let name = self.name().to_string();
+        if structure::replaying(res) {
+            // Another world's plan (a distributed run's whole scene): the particles by id.
+            let Some(plan) = structure::replayed::<Transitions>(res, &name) else {
+                return Ok(());
+            };
+            let wanted: std::collections::HashSet<u64> = plan.ids().collect();
+            let at = world
+                .query::<(hecs::Entity, &ParticleId)>()
+                .iter()
+                .filter(|(_, id)| wanted.contains(&id.0))
+                .map(|(e, id)| (id.0, e))
+                .collect();
+            self.apply(&plan, &at, true, world, res);
             return Ok(());
         }
-        let before = world.len();
-        let mut regrouped = false;
-        let lines = &self.lines;
-        let inflows = sorted(
-            world
-                .query::<(hecs::Entity, &ParticleId, &Position, &Inflow)>()
-                .iter()
-                .map(|(e, id, x, f)| (id.0, e, x.0, f.boundary))
-                .collect(),
-        );
-        let outflows = sorted(
-            world
-                .query::<(hecs::Entity, &ParticleId, &Position, &Outflow)>()
-                .iter()
-                .map(|(e, id, x, f)| (id.0, e, x.0, f.boundary))
-                .collect(),
-        );
-        // Fluid particles beside a line and beyond it, with the boundary they crossed: an
-        // outlet's line, or the far end of an inlet's buffer (a particle pushed back into an
-        // inlet's buffer stays fluid there, and is pushed out again by the buffer's pressure).
-        let boundaries = &self.boundaries;
-        let crossed = |x: DVec2| {
-            lines
-                .iter()
-                .zip(boundaries)
-                .position(|(l, b)| {
-                    let beyond = match b.kind {
-                        OpenKind::Outflow { .. } => 0.0,
-                        OpenKind::Inflow { .. } => l.reach,
-                    };
-                    l.beside(x) && l.depth(x) > beyond
-                })
-                .map(|i| i as u32)
-        };
-        let fluid = sorted(
-            world
-                .query::<(hecs::Entity, &ParticleId, &Position, &Fluid)>()
-                .iter()
-                .filter_map(|(e, id, x, _)| crossed(x.0).map(|i| (id.0, e, x.0, i)))
-                .collect(),
-        );
-        let mut lost = false;
-        // Inlet particles that reached the fluid.
-        for &(_, e, x, i) in &inflows {
-            if lines[i as usize].depth(x) <= 0.0 {
-                regrouped = true;
-                world.remove_one::<Inflow>(e).expect("queried");
-                world
-                    .insert(
-                        e,
-                        (
-                            Fluid,
-                            Acceleration(DVec2::ZERO),
-                            DensityRate(0.0),
-                            Origin(x),
-                        ),
-                    )
-                    .expect("queried");
-            }
+        let (local, at) = self.listed(world);
+        let rows = reduction::gather_all(res, local);
+        let plan = self.plan(&rows, res);
+        if plan.is_empty() {
+            return Ok(());
         }
-        // Fluid beyond a line: into an outlet's buffer, or lost through an inlet.
-        for &(_, e, _, i) in &fluid {
-            regrouped = true;
-            match self.boundaries[i as usize].kind {
-                OpenKind::Outflow { .. } => {
-                    world
-                        .remove::<(Fluid, Acceleration, DensityRate)>(e)
-                        .expect("queried");
-                    world
-                        .insert_one(e, Outflow { boundary: i })
-                        .expect("queried");
-                }
-                OpenKind::Inflow { .. } => {
-                    world.despawn(e).expect("queried");
-                    self.lost[i as usize] += 1;
-                    lost = true;
-                }
-            }
-        }
-        // Outlet particles back in the fluid, or beyond the buffer.
-        for &(_, e, x, i) in &outflows {
-            let d = lines[i as usize].depth(x);
-            regrouped |= d <= 0.0 || d > lines[i as usize].reach;
-            if d <= 0.0 {
-                world.remove_one::<Outflow>(e).expect("queried");
-                world
-                    .insert(e, (Fluid, Acceleration(DVec2::ZERO), DensityRate(0.0)))
-                    .expect("queried");
-            } else if d > lines[i as usize].reach {
-                world.despawn(e).expect("queried");
-            }
-        }
-        // New particles behind each lane's rearmost one.
-        let mut rear: Vec<Vec<Option<Rear>>> = lines.iter().map(|l| vec![None; l.lanes]).collect();
-        for (x, v, m, f) in world
-            .query::<(&Position, &Velocity, &Mass, &Inflow)>()
-            .iter()
-        {
-            let d = lines[f.boundary as usize].depth(x.0);
-            let slot = &mut rear[f.boundary as usize][f.lane as usize];
-            if slot.is_none_or(|(dr, ..)| d > dr) {
-                *slot = Some((d, x.0, v.0, m.0));
-            }
-        }
-        let params = *res.expect::<FluidParams>();
-        let ids = res.expect_mut::<ParticleIds>();
-        for (i, (b, line)) in self.boundaries.iter().zip(lines).enumerate() {
-            if !matches!(b.kind, OpenKind::Inflow { .. }) {
-                continue;
-            }
-            for (j, slot) in rear[i].iter().enumerate() {
-                // An empty lane (all its particles entered at once) starts again at the back.
-                let (mut d, mut x, v, m) = slot.unwrap_or((
-                    line.reach + 0.5 * self.dx,
-                    line.lane_point(j, line.reach + 0.5 * self.dx),
-                    DVec2::ZERO,
-                    params.rho0 * line.step * self.dx,
-                ));
-                // Rows are born dx apart, the last at (layers - 1/2) dx.
-                while d + self.dx <= line.reach - 0.5 * self.dx + 1e-9 * self.dx {
-                    d += self.dx;
-                    x -= self.dx * line.n;
-                    let mut e = hecs::EntityBuilder::new();
-                    e.add(Position(x))
-                        .add(Velocity(v))
-                        .add(Mass(m))
-                        .add(Density(params.rho0))
-                        .add(Pressure(0.0))
-                        .add(Inflow {
-                            boundary: i as u32,
-                            lane: j as u32,
-                        })
-                        .add(ids.allocate());
-                    if self.two_pass {
-                        e.add(StepStart::default());
-                    }
-                    world.spawn(e.build());
-                }
-            }
-        }
-        if lost {
-            self.publish(res);
-        }
-        if regrouped || world.len() != before {
-            // Groups can keep their sizes while their rows change (one in, one out).
-            let epoch = res.get::<StructureEpoch>().map_or(0, |e| e.0);
-            res.insert(StructureEpoch(epoch + 1));
-        }
+        let at = at.into_iter().collect();
+        self.apply(&plan, &at, reduction::is_first(res), world, res);
+        structure::record(res, &name, plan);
         Ok(())
     }
 }
@@ -424,6 +610,9 @@ impl System for OpenFlux {
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         self.update(world, res);
         Ok(())
+    }
+    fn needs_scene_at(&self, clock: &Clock) -> bool {
+        clock.step.is_multiple_of(self.every)
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         if res.expect::<Clock>().step.is_multiple_of(self.every) {

@@ -28,8 +28,9 @@
 //! (whose pressure pushes it out again); one that reaches the buffer's far end is removed, and
 //! counted (`open_<i>_lost`: a flow leaving through an inlet has no buffer to leave by).
 //!
-//! The particle set changes only at the start of a step, before the neighbour search, in the
-//! order of the particles' ids, so that a run gives the same log at any thread count; new ids come
+//! The particle set changes only at the start of a step, before the neighbour search (the
+//! Structure stage), in the order of the particles' ids, so that a run gives the same log at
+//! any thread count and at any number of processes; new ids come
 //! from [`ParticleIds`], which the log records where it is not one past the largest id, so that a
 //! run resumed from any frame creates the same particles with the same ids. Every stats step logs
 //! each boundary's mass flux through its line, `open_<i>_mass_flux` (kg/s per unit depth, into
@@ -351,8 +352,8 @@ impl Plugin for OpenBoundaryPlugin {
                 }
             }
         }
-        sim.add_system_first(
-            Stage::Neighbours,
+        sim.add_system(
+            Stage::Structure,
             BufferTransitions::new(self.boundaries.clone(), lines.clone(), self.dx, two_pass),
         );
         sim.add_system(
