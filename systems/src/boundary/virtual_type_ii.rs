@@ -15,6 +15,7 @@ use crate::boundary::mls::mls_weights;
 use crate::boundary::moving_ghosts::MovingImage;
 use crate::fluid::{FluidParams, PressureModel};
 use crate::neighbours::{NeighbourPlugin, NeighbourState};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
 
@@ -276,15 +277,26 @@ fn build_images(world: &World, ns: &NeighbourState, kernel: &Kernel) -> GhostIma
     let fluid = crate::open_boundary::fluid_values(frame, world);
     let mass = frame.gather(world, Mass(0.0));
     let rho = frame.gather(world, Density(1.0));
-    let mut ghosts = Vec::new();
-    let mut terms = Vec::new();
-    for g in (0..frame.len()).filter(|&i| is_ghost[i]) {
-        let rule = rules[g];
+    // Each ghost's fit on its own (in parallel: the fits are independent, and each one's
+    // arithmetic is the same on any thread), then laid end to end in frame order.
+    let at: Vec<usize> = (0..frame.len()).filter(|&i| is_ghost[i]).collect();
+    let fits: Vec<Vec<(usize, f64, DVec2)>> = at
+        .par_iter()
+        .with_min_len(64)
+        .map(|&g| {
+            let mut t = Vec::new();
+            mls_weights(ns, kernel, rules[g].image, (&fluid, &mass, &rho), &mut t);
+            t
+        })
+        .collect();
+    let mut ghosts = Vec::with_capacity(at.len());
+    let mut terms = Vec::with_capacity(fits.iter().map(Vec::len).sum());
+    for (&g, fit) in at.iter().zip(fits) {
         let start = terms.len();
-        mls_weights(ns, kernel, rule.image, (&fluid, &mass, &rho), &mut terms);
+        terms.extend(fit);
         ghosts.push(ImageOf {
             g,
-            rule,
+            rule: rules[g],
             normal: has_normal[g].then_some(normals[g].0),
             moving: is_moving[g].then_some(moving[g]),
             range: start..terms.len(),
