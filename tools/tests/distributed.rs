@@ -181,13 +181,19 @@ fn a_log_resumes_at_another_process_count() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", show(&o));
-    let log = one.join("run.mcap");
+    resumes_the_same(&one, ("4", "0.4"), "resumed at one process against two");
+}
+
+/// The log in `folder` resumed from `frame` until `until` on one process and at 2 processes:
+/// the same log.
+fn resumes_the_same(folder: &Path, (frame, until): (&str, &str), what: &str) {
+    let log = folder.join("run.mcap");
     let resumed = |cmd: &mut Command, name: &str| {
-        let path = one.join(name);
+        let path = folder.join(name);
         let o = cmd
             .arg("resume")
             .arg(&log)
-            .args(["--frame", "4", "--until", "0.4", "-q", "--out"])
+            .args(["--frame", frame, "--until", until, "-q", "--out"])
             .arg(&path)
             .output()
             .unwrap();
@@ -196,7 +202,7 @@ fn a_log_resumes_at_another_process_count() {
     };
     let a = resumed(&mut sph(), "one.mcap");
     let b = resumed(&mut mpirun(2), "two.mcap");
-    assert_same(&a, &b, "resumed at one process against two");
+    assert_same(&a, &b, what);
 }
 
 /// Every wall treatment of the dam break at 3 processes.
@@ -319,22 +325,11 @@ fn open_boundaries_log_the_same_at_any_process_count() {
         &three.join("run.mcap"),
         "the cylinder at 3 processes against one",
     );
-    let log = one.join("run.mcap");
-    let resumed = |cmd: &mut Command, name: &str| {
-        let path = one.join(name);
-        let o = cmd
-            .arg("resume")
-            .arg(&log)
-            .args(["--frame", "3", "--until", "0.2", "-q", "--out"])
-            .arg(&path)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", show(&o));
-        path
-    };
-    let a = resumed(&mut sph(), "one.mcap");
-    let b = resumed(&mut mpirun(2), "two.mcap");
-    assert_same(&a, &b, "the cylinder resumed at one process against two");
+    resumes_the_same(
+        &one,
+        ("3", "0.2"),
+        "the cylinder resumed at one process against two",
+    );
     let _ = std::fs::remove_dir_all(&one);
     let _ = std::fs::remove_dir_all(&three);
 }
