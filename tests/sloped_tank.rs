@@ -189,16 +189,18 @@ fn settled_water_stays_still_against_the_sloping_wall() {
 
 /// The bound on the 30-degree wall alone (the tank without its bump): damped for 1 s,
 /// then let go for 1 s, the fastest fluid particle under 0.05 sqrt(g H) for the wall particles
-/// (DBC, mDBC), the type I contours with Lennard-Jones and the mirrored type II ghosts.
-/// Measured: DBC 0.050 m/s, mDBC 0.016, type I 0.031, type II 0.016. Printed, not held to it:
-/// reflection planes 0.165 (particles of the floor row sinking onto the floor by the slope;
-/// 0.70 in the slope's foot before the corner's images were completed), repulsive
-/// Lennard-Jones 0.65 (at the contact lines), Monaghan-Kos 0.33 (a particle by the floor):
-/// walls that only push, in no sum, leave the fluid by them short of support.
+/// (DBC, mDBC), the type I contours with Lennard-Jones, the mirrored type II ghosts and the
+/// reflection planes. Measured: DBC 0.050 m/s, mDBC 0.016, type I 0.031, type II 0.016,
+/// reflection planes 0.024. Checked to fail: with the wall images carrying their source's
+/// pressure and density unchanged (not continued hydrostatically across the wall) the
+/// reflection planes read 0.165 (the floor row sinks onto the floor and bounces there).
+/// Printed, not held to it: repulsive Lennard-Jones 0.65 (a floor-row particle bouncing on the
+/// push), Monaghan-Kos 0.33 (a particle by the left wall): walls that only push, in no sum,
+/// leave the fluid by them short of support.
 #[test]
 fn settled_water_stays_still_against_a_30_degree_wall() {
     settled_under_the_bound(false, |name| {
-        name.starts_with("dynamic") || name.starts_with("virtual_type")
+        name.starts_with("dynamic") || name.starts_with("virtual_type") || name == "geometric"
     });
 }
 

@@ -19,9 +19,24 @@ pub struct Image {
     /// Added to the reflected velocity: (I - R) v_wall for a moving wall (zero at rest), so
     /// that the image's velocity relative to the wall is the source's, reflected.
     pub offset: DVec2,
+    /// x_b' - x_b (from the particle imaged to its image): under gravity, how far down the
+    /// image's hydrostatic pressure continues the source's ([`Image::hydrostatic`]).
+    pub shift: DVec2,
 }
 
 impl Image {
+    /// The image's pressure and density over the source's, continued hydrostatically across
+    /// the wall: rho0 g . (x_b' - x_b) and that over c0^2 (`rho0_g` = rho0 g, `inv_c2` =
+    /// 1 / c0^2). A mirror of the values alone would give the image the source's pressure and
+    /// density: the pressure gradient would vanish at the wall, and the density diffusion,
+    /// which takes the hydrostatic difference out of each pair's, would drain the rows by the
+    /// wall; under gravity they sink onto it.
+    #[inline]
+    pub fn hydrostatic(&self, rho0_g: DVec2, inv_c2: f64) -> (f64, f64) {
+        let dp = rho0_g.dot(self.shift);
+        (dp, dp * inv_c2)
+    }
+
     /// The image's velocity for b's velocity `v`.
     #[inline]
     pub fn velocity(&self, v: DVec2) -> DVec2 {

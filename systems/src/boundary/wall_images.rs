@@ -319,6 +319,7 @@ fn images_of(
                 f: kernel.f_over_r(r),
                 reflect,
                 offset,
+                shift: image - ns.frame.positions[b],
             });
         }
     };
@@ -761,6 +762,7 @@ mod tests {
             f: 0.0,
             reflect: r,
             offset: DVec2::ZERO,
+            shift: DVec2::ZERO,
         };
         assert_eq!(img.velocity(DVec2::new(1.0, -2.0)), DVec2::new(1.0, 2.0));
         let corner = Image {

@@ -22,6 +22,9 @@ pub(crate) struct RateTerms {
     /// rho0 / c0^2 and g, for the hydrostatic part of the density difference.
     pub(crate) hydro_scale: f64,
     pub(crate) gravity: DVec2,
+    /// Whether wall images carry the hydrostatic continuation of their source's density
+    /// ([`FluidParams::hydrostatic_images`]).
+    pub(crate) hydrostatic_images: bool,
 }
 
 impl RateTerms {
@@ -33,6 +36,7 @@ impl RateTerms {
             // kh = 5 cm; a power per pair would cost more than the rest of the loop).
             hydro_scale: f.rho0 / (f.sound_speed * f.sound_speed),
             gravity: f.gravity,
+            hydrostatic_images: f.hydrostatic_images().is_some(),
         }
     }
 
@@ -145,8 +149,8 @@ struct RateRow {
 
 impl ContinuitySum<'_> {
     #[inline(always)]
-    fn add(&self, row: &mut RateRow, b: usize, x_ab: DVec2, fr: f64, v_b: DVec2) {
-        let (m_b, rho_b) = (self.mass[b].0, self.rho[b].0);
+    fn add(&self, row: &mut RateRow, (b, rho_b): (usize, f64), x_ab: DVec2, fr: f64, v_b: DVec2) {
+        let m_b = self.mass[b].0;
         let r2 = x_ab.length_squared();
         let (d, diff) = self.terms.pair(
             (m_b, m_b / rho_b),
@@ -177,12 +181,19 @@ impl PairSum for ContinuitySum<'_> {
     }
     #[inline(always)]
     fn pair(&self, row: &mut RateRow, p: &Pair) {
-        self.add(row, p.b, p.x_ab, p.f, self.vel[p.b].0);
+        self.add(row, (p.b, self.rho[p.b].0), p.x_ab, p.f, self.vel[p.b].0);
     }
     #[inline(always)]
     fn image(&self, row: &mut RateRow, im: &Image) {
         let b = im.b as usize;
-        self.add(row, b, im.delta, im.f, im.velocity(self.vel[b].0));
+        // The image's density continued hydrostatically, as the momentum loop's.
+        let drho = if self.terms.hydrostatic_images {
+            self.terms.hydro_scale * self.terms.gravity.dot(im.shift)
+        } else {
+            0.0
+        };
+        let rho_b = self.rho[b].0 + drho;
+        self.add(row, (b, rho_b), im.delta, im.f, im.velocity(self.vel[b].0));
     }
     fn finish(&self, row: RateRow, out: &mut DensityRate) {
         *out = DensityRate(self.terms.rate(row.d, row.diff));

@@ -108,6 +108,7 @@ impl System for Momentum {
         let av_wall = av * f.wall_viscosity;
         let wall_factor = f.wall_viscosity != 1.0;
         let cspm = f.pressure_gradient == PressureGradient::Cspm;
+        let hydrostatic_images = f.hydrostatic_images();
         self.out.clear();
         self.out.resize(frame.len(), RowOut::default());
         // (The scratch: this task's pair list, see NeighbourState::pairs_into.)
@@ -129,6 +130,7 @@ impl System for Momentum {
                 av,
                 av_wall,
                 two_nu,
+                hydrostatic_images,
             };
             // Fluid rows of the dam break and free-form scenes go through the SIMD lanes
             // (`row_sums_lanes`); the others through the scalar loop. A scaled viscosity
@@ -228,8 +230,8 @@ fn row_sums<const FORM: u8, const WALL_FACTOR: bool>(
         acc.pair::<FORM, WALL_FACTOR>(ctx, b, p.x_ab, p.f, b.v);
     }
     for im in ns.images.of(a) {
-        let b = &nb[im.b as usize];
-        acc.pair::<FORM, WALL_FACTOR>(ctx, b, im.delta, im.f, im.velocity(b.v));
+        let b = imaged(&nb[im.b as usize], im, ctx.hydrostatic_images);
+        acc.pair::<FORM, WALL_FACTOR>(ctx, &b, im.delta, im.f, im.velocity(b.v));
     }
     acc
 }
@@ -314,8 +316,8 @@ fn row_sums_lanes<const WALL_FACTOR: bool, const DIFFUSION: bool, const CUBIC: b
         acc.pair2::<WALL_FACTOR, DIFFUSION, CUBIC>(input(p), LaneInput::null(ctx.na));
     }
     let image = |im: &Image| {
-        let b = &nb[im.b as usize];
-        LaneInput::new(b, im.delta, im.f, im.velocity(b.v))
+        let b = imaged(&nb[im.b as usize], im, ctx.hydrostatic_images);
+        LaneInput::new(&b, im.delta, im.f, im.velocity(b.v))
     };
     let images = ns.images.of(a);
     let mut chunks = images.chunks_exact(2);
@@ -482,6 +484,29 @@ struct PairContext<'a> {
     /// av for a pair with a boundary particle.
     av_wall: f64,
     two_nu: f64,
+    /// (rho0 g, 1 / c0^2) where the wall images continue the pressure hydrostatically (the
+    /// absolute pressure under gravity; see [`Image::hydrostatic`]).
+    hydrostatic_images: Option<(DVec2, f64)>,
+}
+
+/// b's data as its image `im` carries it: the source's, with the pressure and density
+/// continued hydrostatically across the wall where `hydro` says so.
+#[inline(always)]
+fn imaged(b: &NeighbourData, im: &Image, hydro: Option<(DVec2, f64)>) -> NeighbourData {
+    match hydro {
+        None => *b,
+        Some((rho0_g, inv_c2)) => {
+            let (dp, drho) = im.hydrostatic(rho0_g, inv_c2);
+            let (p, rho) = (b.p + dp, b.rho + drho);
+            NeighbourData {
+                vol: b.m / rho,
+                p,
+                p_rho2: p / (rho * rho),
+                rho,
+                ..*b
+            }
+        }
+    }
 }
 
 /// The sums of one particle's row.

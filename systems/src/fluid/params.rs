@@ -109,6 +109,19 @@ impl FluidParams {
         self.density_for(self.rho0 * self.gravity.length() * (self.surface - y).max(0.0))
     }
 
+    /// (rho0 g, 1 / c0^2) where wall images continue the source's pressure and density
+    /// hydrostatically across the wall ([`crate::images::Image::hydrostatic`]): under gravity
+    /// with the absolute pressure. (The modified pressure has no hydrostatic part to continue;
+    /// its images keep the mirrored values, as before.)
+    pub fn hydrostatic_images(&self) -> Option<(DVec2, f64)> {
+        (self.pressure == PressureModel::Absolute && self.gravity != DVec2::ZERO).then(|| {
+            (
+                self.rho0 * self.gravity,
+                1.0 / (self.sound_speed * self.sound_speed),
+            )
+        })
+    }
+
     /// Smoothing parameter of the viscous terms, eta^2 = 0.01 h^2.
     pub fn eta2(h: f64) -> f64 {
         0.01 * h * h
