@@ -574,7 +574,9 @@ pub(super) fn bench(scene: &Scene<DamBreak>, steps: u64) -> Vec<Scene<DamBreak>>
 /// finest run of the resolution study (docs/validation/dam-break.md: 2.363 m at dx = 1 cm,
 /// geometric walls) and below the shallow-water bound; the mass kept. Measured (`sph validate
 /// [--quick]`): 2.287 m at 8 cm (-3.2 %), 2.324 m at 4 cm (-1.7 %), converging on the finest run
-/// (2.346 m at 2.86 cm, -0.7 %); tolerances 5 % and 3 %. Martin & Moyce's front is 12-20 %
+/// (2.346 m at 2.86 cm, -0.7 %); tolerances 5 % and 3 %. (Since the wall images continue the
+/// pressure hydrostatically, 8289bfe: 2.289 m at 8 cm, 2.352 m at 2.86 cm; the finest run was not
+/// repeated.) Martin & Moyce's front is 12-20 %
 /// behind every SPH code's (the experiment's gate and friction; the peers' too), so it is
 /// not the reference checked here.
 pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failure> {
