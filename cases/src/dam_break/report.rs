@@ -571,14 +571,13 @@ pub(super) fn bench(scene: &Scene<DamBreak>, steps: u64) -> Vec<Scene<DamBreak>>
 }
 
 /// `sph validate`: the built-in dam break at a coarse spacing to 0.4 s: the front against the
-/// finest run of the resolution study (docs/validation/dam-break.md: 2.363 m at dx = 1 cm,
-/// geometric walls) and below the shallow-water bound; the mass kept. Measured (`sph validate
-/// [--quick]`): 2.287 m at 8 cm (-3.2 %), 2.324 m at 4 cm (-1.7 %), converging on the finest run
-/// (2.346 m at 2.86 cm, -0.7 %); tolerances 5 % and 3 %. (Since the wall images continue the
-/// pressure hydrostatically, 8289bfe: 2.289 m at 8 cm, 2.352 m at 2.86 cm; the finest run was not
-/// repeated.) Martin & Moyce's front is 12-20 %
-/// behind every SPH code's (the experiment's gate and friction; the peers' too), so it is
-/// not the reference checked here.
+/// finest run of the resolution study (docs/validation/dam-break.md: 2.370 m at dx = 1 cm,
+/// geometric walls, since their images continue the pressure hydrostatically, 8289bfe; 2.363 m
+/// before) and below the shallow-water bound; the mass kept. Measured (`sph validate
+/// [--quick]`): 2.289 m at 8 cm (-3.4 %), 2.328 m at 4 cm (-1.8 %), converging on the finest run (2.352 m at 2.86 cm,
+/// -0.8 %); tolerances 5 % and 3 %. Martin & Moyce's front is 12-20 % behind every SPH code's
+/// (the experiment's gate and friction; the peers' too), so it is not the reference checked
+/// here.
 pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failure> {
     let mut base = crate::builtin::<DamBreak>();
     let dx = if quick { 0.08 } else { 0.04 };
@@ -591,7 +590,7 @@ pub(super) fn validation(quick: bool, study: &Study) -> Result<Vec<Check>, Failu
     let f = Finished::new(label_of(run.params()), &run);
     let fig = figures(&f);
     let front = fig.front_04.unwrap_or(f64::NAN);
-    let converged = 2.363;
+    let converged = 2.370;
     let ritter = ritter_front(run.params(), 0.4);
     let tol = if quick { 0.05 } else { 0.03 };
     Ok(vec![
