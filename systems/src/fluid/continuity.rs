@@ -22,9 +22,9 @@ pub(crate) struct RateTerms {
     /// rho0 / c0^2 and g, for the hydrostatic part of the density difference.
     pub(crate) hydro_scale: f64,
     pub(crate) gravity: DVec2,
-    /// Whether wall images carry the hydrostatic continuation of their source's density
-    /// ([`FluidParams::hydrostatic_images`]).
-    pub(crate) hydrostatic_images: bool,
+    /// (rho0 g, 1 / c0^2) where wall images carry the hydrostatic continuation of their
+    /// source's pressure and density ([`FluidParams::hydrostatic_images`]).
+    pub(crate) hydrostatic_images: Option<(DVec2, f64)>,
 }
 
 impl RateTerms {
@@ -36,7 +36,7 @@ impl RateTerms {
             // kh = 5 cm; a power per pair would cost more than the rest of the loop).
             hydro_scale: f.rho0 / (f.sound_speed * f.sound_speed),
             gravity: f.gravity,
-            hydrostatic_images: f.hydrostatic_images().is_some(),
+            hydrostatic_images: f.hydrostatic_images(),
         }
     }
 
@@ -187,11 +187,10 @@ impl PairSum for ContinuitySum<'_> {
     fn image(&self, row: &mut RateRow, im: &Image) {
         let b = im.b as usize;
         // The image's density continued hydrostatically, as the momentum loop's.
-        let drho = if self.terms.hydrostatic_images {
-            self.terms.hydro_scale * self.terms.gravity.dot(im.shift)
-        } else {
-            0.0
-        };
+        let drho = self
+            .terms
+            .hydrostatic_images
+            .map_or(0.0, |(rho0_g, inv_c2)| im.hydrostatic(rho0_g, inv_c2).1);
         let rho_b = self.rho[b].0 + drho;
         self.add(row, (b, rho_b), im.delta, im.f, im.velocity(self.vel[b].0));
     }

@@ -108,7 +108,6 @@ impl System for Momentum {
         let av_wall = av * f.wall_viscosity;
         let wall_factor = f.wall_viscosity != 1.0;
         let cspm = f.pressure_gradient == PressureGradient::Cspm;
-        let hydrostatic_images = f.hydrostatic_images();
         self.out.clear();
         self.out.resize(frame.len(), RowOut::default());
         // (The scratch: this task's pair list, see NeighbourState::pairs_into.)
@@ -130,7 +129,6 @@ impl System for Momentum {
                 av,
                 av_wall,
                 two_nu,
-                hydrostatic_images,
             };
             // Fluid rows of the dam break and free-form scenes go through the SIMD lanes
             // (`row_sums_lanes`); the others through the scalar loop. A scaled viscosity
@@ -230,7 +228,7 @@ fn row_sums<const FORM: u8, const WALL_FACTOR: bool>(
         acc.pair::<FORM, WALL_FACTOR>(ctx, b, p.x_ab, p.f, b.v);
     }
     for im in ns.images.of(a) {
-        let b = imaged(&nb[im.b as usize], im, ctx.hydrostatic_images);
+        let b = imaged(&nb[im.b as usize], im, ctx.terms.hydrostatic_images);
         acc.pair::<FORM, WALL_FACTOR>(ctx, &b, im.delta, im.f, im.velocity(b.v));
     }
     acc
@@ -316,7 +314,7 @@ fn row_sums_lanes<const WALL_FACTOR: bool, const DIFFUSION: bool, const CUBIC: b
         acc.pair2::<WALL_FACTOR, DIFFUSION, CUBIC>(input(p), LaneInput::null(ctx.na));
     }
     let image = |im: &Image| {
-        let b = imaged(&nb[im.b as usize], im, ctx.hydrostatic_images);
+        let b = imaged(&nb[im.b as usize], im, ctx.terms.hydrostatic_images);
         LaneInput::new(&b, im.delta, im.f, im.velocity(b.v))
     };
     let images = ns.images.of(a);
@@ -484,9 +482,6 @@ struct PairContext<'a> {
     /// av for a pair with a boundary particle.
     av_wall: f64,
     two_nu: f64,
-    /// (rho0 g, 1 / c0^2) where the wall images continue the pressure hydrostatically (the
-    /// absolute pressure under gravity; see [`Image::hydrostatic`]).
-    hydrostatic_images: Option<(DVec2, f64)>,
 }
 
 /// b's data as its image `im` carries it: the source's, with the pressure and density
