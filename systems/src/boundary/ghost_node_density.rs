@@ -182,11 +182,15 @@ mod tests {
     use super::*;
     use crate::neighbours::NeighbourSearch;
 
-    /// Fluid on a jittered lattice filling y > 0 with a linear density field; returns the
-    /// resources (with the neighbour state) and the field.
+    /// Fluid on a jittered lattice filling y > 0 with a linear density field (cubic spline,
+    /// h = 1.3 dx); returns the resources (with the neighbour state) and the field.
     fn half_plane() -> (World, Resources, impl Fn(DVec2) -> f64) {
+        layer(Kernel::with_support(KernelKind::Cubic, 2.6 * 0.02), 10)
+    }
+
+    /// As [`half_plane`], `rows` rows deep, with `kernel`.
+    fn layer(kernel: Kernel, rows: usize) -> (World, Resources, impl Fn(DVec2) -> f64) {
         let dx = 0.02;
-        let kernel = Kernel::with_support(KernelKind::Cubic, 2.6 * dx);
         let field = |x: DVec2| 1000.0 + 30.0 * x.x - 50.0 * x.y;
         let mut world = World::new();
         let mut seed = 7u64;
@@ -197,7 +201,7 @@ mod tests {
             ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.2 * dx
         };
         for i in 0..20 {
-            for j in 0..10 {
+            for j in 0..rows {
                 let x = DVec2::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx)
                     + DVec2::new(jitter(), jitter());
                 world.spawn((
@@ -270,6 +274,43 @@ mod tests {
         assert!(
             value > field(DVec2::new(0.2, 0.2)),
             "{value}: not extrapolated"
+        );
+    }
+
+    /// The Wendland kernel at h = 2 dx (the beach wave's) reaches twice as far: a corner node
+    /// half a spacing inside a right-angled fluid edge still extrapolates (kernel sum 0.47),
+    /// and the hydrostatic field continues through the wall as with the cubic spline.
+    #[test]
+    fn the_wider_kernel_still_continues_the_field_at_a_corner() {
+        let (world, res, field) = layer(Kernel::with_support(KernelKind::WendlandC2, 0.08), 10);
+        for (ghost, particle) in [
+            (DVec2::new(0.2, 0.01), DVec2::new(0.2, -0.07)),
+            (DVec2::new(0.01, 0.01), DVec2::new(-0.01, -0.01)),
+        ] {
+            let (_, value) = fit(&world, &res, ghost, particle);
+            assert!(
+                (value - field(particle)).abs() < 1e-9 * field(particle),
+                "{ghost:?} -> {particle:?}: {value} against {}",
+                field(particle)
+            );
+        }
+    }
+
+    /// Under water one particle deep (a beach's shoreline) the node's support is mostly empty
+    /// (kernel sum 0.37 with the Wendland kernel at h = 2 dx), though the determinant's test
+    /// passes: no extrapolation, Shepard's average at the node. Extrapolated, the fit's
+    /// gradient amplified the fluid's density noise until the wall's density tripled.
+    #[test]
+    fn under_a_film_the_node_takes_the_average() {
+        let (world, res, field) = layer(Kernel::with_support(KernelKind::WendlandC2, 0.08), 1);
+        let (terms, value) = fit(&world, &res, DVec2::new(0.2, 0.01), DVec2::new(0.2, -0.01));
+        let sum: f64 = terms.iter().map(|t| t.1).sum();
+        assert!((sum - 1.0).abs() < 1e-12, "Shepard weights sum to 1: {sum}");
+        assert!(terms.iter().all(|t| t.1 > 0.0), "and are all positive");
+        let (lo, hi) = (field(DVec2::new(0.12, 0.02)), field(DVec2::new(0.28, 0.0)));
+        assert!(
+            value > lo && value < hi,
+            "{value}: within the film's values {lo}..{hi}, not extrapolated"
         );
     }
 }

@@ -24,6 +24,17 @@ pub(crate) type Term = (usize, f64, DVec2);
 /// 1e-8 of interpolation, the dam break diverging).
 const EXTRAPOLATION_MIN_DET: f64 = 0.1;
 
+/// The least kernel sum sum_j V_j W(x - x_j) over the fluid at a point from which a fit is
+/// extrapolated ([`mls_extrapolation_weights`]). On a square lattice the sum is 0.50 half a
+/// spacing beyond a flat fluid edge and 0.47 / 0.58 (Wendland C2 at h = 2 dx / cubic spline at
+/// h = 1.3 dx) at a node half a spacing inside a right-angled one, a tank's corner; it is 0.37
+/// at the ghost node of a beach's bed particle under water a particle deep at the shoreline,
+/// from which the fit's gradient, extrapolated a spacing down, amplified the fluid's density
+/// noise until the wall's density grew threefold in 2.5 ms (mDBC, the beach wave with the
+/// Wendland kernel). The determinant's test alone ([`EXTRAPOLATION_MIN_DET`]) depends on the
+/// kernel's width: it let that node through.
+const EXTRAPOLATION_MIN_KERNEL_SUM: f64 = 0.45;
+
 /// Appends to `terms` the weights (fluid frame index j, w_j, x_j - x) with which first-order
 /// moving least squares interpolates the fluid at the point `x`: f(x) = sum_j w_j f_j, exact
 /// for linear fields. Where the fit is poorly conditioned ([`EXTRAPOLATION_MIN_DET`]: a mirror
@@ -61,6 +72,10 @@ pub(crate) fn mls_extrapolation_weights(
     kernel_terms(kernel, (mass, rho), terms);
     let d = at - x;
     fit_weights(terms, |m| {
+        // m[0][0] is the kernel sum at x.
+        if m[0][0] < EXTRAPOLATION_MIN_KERNEL_SUM {
+            return None;
+        }
         Inverse3::new(m, EXTRAPOLATION_MIN_DET).map(|inv| inv.solve([1.0, d.x, d.y]))
     });
 }
