@@ -115,11 +115,20 @@ impl BeachWave {
             .collect()
     }
 
-    /// The flap, hinged on the bed: its foot half a spacing above the hinge, so that its
-    /// particles never sit on the bed's (the foot barely moves).
+    /// The flap, hinged on the bed. Walls of particles on the contour (type I, repulsive,
+    /// geometric) start it half a spacing above the hinge, so that its particles never sit on
+    /// the bed's (the foot barely moves); walls of layers laid outward (dynamic, type II) start
+    /// it at the hinge, so that its layers meet the bed's behind the hinge: from half a spacing
+    /// up they left a hole a spacing wide in the corner, through which the corner's fluid
+    /// particle went under the bed within 0.05 s (mDBC) or 3 s (DBC).
     fn flap(&self) -> Wall {
+        let layered = matches!(
+            self.boundary,
+            Treatment::Dynamic(_) | Treatment::VirtualTypeII(_)
+        );
+        let foot = if layered { 0.0 } else { 0.5 * self.dx };
         Wall {
-            points: vec![v2(0.0, self.wall_top), v2(0.0, 0.5 * self.dx)],
+            points: vec![v2(0.0, self.wall_top), v2(0.0, foot)],
             closed: false,
             motion: Motion::Flap {
                 pivot: (0.0, 0.0),
