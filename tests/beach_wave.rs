@@ -147,3 +147,47 @@ fn the_flap_moves_under_mirrored_ghosts() {
         "{moving} of {ghosts} ghosts move"
     );
 }
+
+/// Layered walls (dynamic rows, type II ghosts) close the corner at the flap's hinge: a wall
+/// particle sits at every lattice site behind the flap and under the bed near the hinge. With
+/// the flap's layers starting half a spacing up, the site (-dx/2, dx/2) was empty and the
+/// corner's fluid particle went through it, under the bed (mDBC within 0.05 s).
+#[test]
+fn layered_walls_close_the_corner_at_the_hinge() {
+    use sph_engine::prelude::*;
+    for boundary in [
+        "dynamic(density: ghost_node, layers: 2)",
+        "dynamic(layers: 2)",
+        "virtual_type_ii(values: mirrored)",
+    ] {
+        let sets = [
+            ("boundary".to_string(), boundary.to_string()),
+            ("dx".to_string(), "0.02".to_string()),
+        ];
+        let scene = sph_cases::load::<BeachWave>("beach-wave", &sets).unwrap();
+        let sim = BeachWave::build(&scene).unwrap();
+        let dx = 0.02;
+        let walls: Vec<DVec2> = sim
+            .world
+            .query::<(&Position, Option<&Fluid>)>()
+            .iter()
+            .filter(|(_, f)| f.is_none())
+            .map(|(x, _)| x.0)
+            .collect();
+        for site in [
+            DVec2::new(-0.5, 0.5),
+            DVec2::new(-0.5, 1.5),
+            DVec2::new(-0.5, -0.5),
+        ] {
+            let site = site * dx;
+            let nearest = walls
+                .iter()
+                .map(|w| (*w - site).length())
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                nearest < 0.3 * dx,
+                "{boundary}: no wall particle near {site:?} (nearest {nearest} m)"
+            );
+        }
+    }
+}
