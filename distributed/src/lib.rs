@@ -64,6 +64,7 @@ use sph_engine::cell_grid::{Periodic, Periodicity};
 use sph_engine::prelude::*;
 use sph_engine::reduction::{Reduce, Reduction};
 use sph_engine::structure::{Replay, Restructured};
+use sph_systems::boundary::walls::{Segment, Walls};
 use sph_systems::fluid::momentum::MaxViscousRate;
 use sph_systems::fluid::timestep::StepBound;
 use sph_systems::heat::MaxTemperatureRate;
@@ -244,6 +245,18 @@ impl Slabs {
     /// `x` in the periodic domain (itself without a periodic x).
     fn wrapped(&self, x: f64) -> f64 {
         self.period.map_or(x, |p| p.wrap(DVec2::new(x, 0.0)).x)
+    }
+
+    /// Where process r holds particles, owned or copies, until the next full exchange: its
+    /// slab, the halo and a drift either side.
+    fn held(&self, r: usize, drift: f64) -> (f64, f64) {
+        let lo = if r == 0 {
+            f64::NEG_INFINITY
+        } else {
+            self.cuts[r - 1]
+        };
+        let hi = self.cuts.get(r).copied().unwrap_or(f64::INFINITY);
+        (lo - self.halo - drift, hi + self.halo + drift)
     }
 
     fn owner(&self, x: f64) -> usize {
@@ -1069,6 +1082,7 @@ pub fn run(
     } else {
         None
     };
+    hold_walls(&mut part, mirror.as_ref());
     let t_end = scene.t_end();
     if part.ranks.rank == 0 {
         progress.start(t_end);
@@ -1082,9 +1096,14 @@ pub fn run(
         return Err(f);
     }
     let local = part.sim.world.len() as f64;
+    let held = part
+        .sim
+        .resources
+        .get::<Walls>()
+        .map_or(f64::NAN, |w| w.segments.len() as f64);
     let counts = part
         .ranks
-        .gather(&[local, part.timings[0], part.timings[1]]);
+        .gather(&[local, part.timings[0], part.timings[1], held]);
     if part.ranks.rank == 0 {
         progress.finish();
         let n: Vec<String> = counts.iter().map(|c| format!("{}", c[0])).collect();
@@ -1097,6 +1116,14 @@ pub fn run(
             "  process 0      exchange {e:.3} s ({} full in {:.3} s, {} refreshes of the copies), stepping {a:.3} s, checking {c:.3} s, gathering and diagnosing {d:.3} s ({} of {steps} steps gathered)",
             part.exchanges, part.full_s, part.refreshes, part.gathers
         );
+        if let Some(whole) = mirror.as_ref().and_then(|m| m.resources.get::<Walls>()) {
+            let n: Vec<String> = counts.iter().map(|c| format!("{}", c[3])).collect();
+            println!(
+                "  walls          {} of {} segments held by each process",
+                n.join(", "),
+                whole.segments.len()
+            );
+        }
         if !part.rebalanced.is_empty() {
             let at: Vec<String> = part.rebalanced.iter().map(|s| s.to_string()).collect();
             println!("  rebalanced     at steps {}", at.join(", "));
@@ -1159,6 +1186,9 @@ fn stepping_loop(
         }
         let restructured = part.restructure(mirror)?;
         let moved = !first && part.rebalance();
+        if moved {
+            hold_walls(part, mirror.as_ref());
+        }
         let full = restructured || moved || (!first && part.ranks.any(part.drifted()));
         if full {
             part.exchange().map_err(Stop::Local)?;
@@ -1273,6 +1303,56 @@ fn stepping_loop(
             }
         }
     }
+}
+
+/// Each process holds the fixed wall segments (reflection planes) near the part of the scene it
+/// holds particles in, the moving ones all: process 0 sends each its part of the mirror's
+/// whole walls, at the start and whenever the cuts move. A segment is held where it comes
+/// within twice the support plus skin of the slab, its halo and a drift (where a held
+/// particle can be until the next full exchange): far more than any wall's reach (a
+/// reflection within a step's move, the images within the support, a plane's gap with the
+/// next one at their shared end). Along a periodic x every process holds them all.
+fn hold_walls(part: &mut Part, mirror: Option<&Simulation>) {
+    if part.sim.resources.get::<Walls>().is_none() || part.slabs.period.is_some() {
+        return;
+    }
+    // drift = (support + skin) / 2.
+    let reach = 4.0 * part.drift;
+    let ranges: Vec<(f64, f64)> = (0..part.ranks.size)
+        .map(|r| part.slabs.held(r, part.drift))
+        .collect();
+    let send: Vec<Vec<f64>> = match mirror {
+        Some(m) => {
+            let whole = m.resources.expect::<Walls>();
+            ranges
+                .iter()
+                .map(|&range| {
+                    whole
+                        .needed_in(range, reach)
+                        .into_iter()
+                        .flat_map(|k| {
+                            let s = whole.segments[k];
+                            [whole.ids()[k] as f64, s.a.x, s.a.y, s.b.x, s.b.y]
+                        })
+                        .collect()
+                })
+                .collect()
+        }
+        None => vec![Vec::new(); part.ranks.size],
+    };
+    let got = part.ranks.all_to_all(&send);
+    let fixed = got[0]
+        .chunks_exact(5)
+        .map(|r| {
+            let s = Segment::new(DVec2::new(r[1], r[2]), DVec2::new(r[3], r[4]));
+            (r[0] as usize, s)
+        })
+        .collect();
+    let rank = part.ranks.rank;
+    part.sim
+        .resources
+        .expect_mut::<Walls>()
+        .hold(fixed, ranges[rank], reach);
 }
 
 /// The error the mirror stopped on, kept for process 0's outcome.

@@ -419,11 +419,12 @@ impl System for WallImageBuilder {
             let c = *res.expect::<Clock>();
             let (pass, passes) = res.get::<Substep>().map_or((0, 1), |s| (s.index, s.count));
             walls.place(c.time + c.dt * pass as f64 / passes as f64);
-            if walls.version != self.version {
-                self.version = walls.version;
-                self.index = None;
-                self.candidates.builds = None;
-            }
+        }
+        // Moved walls, or another part of them held (a distributed run's new cuts).
+        if walls.version != self.version {
+            self.version = walls.version;
+            self.index = None;
+            self.candidates.builds = None;
         }
         if self.index.is_none() {
             self.index = Some(NearWalls::new(&walls, kernel.support()));

@@ -195,8 +195,16 @@ fn meets(p: DVec2, q: DVec2) -> bool {
 type Indexed = GeomWithData<Line<[f64; 2]>, usize>;
 
 /// The wall segments of a scene, with an R-tree over them.
+///
+/// In a distributed run a process holds only the segments near its part of the scene
+/// ([`Walls::hold`]): `segments` are then those, in the order of their indices in the whole
+/// scene (`ids`), so every query lists them in the same order as over the whole.
 pub struct Walls {
     pub segments: Vec<Segment>,
+    /// Each held segment's index in the whole scene's list (0, 1, ... when whole).
+    ids: Vec<usize>,
+    /// Where segments may be missing: beyond this distance of the part held (None: whole).
+    held: Option<Held>,
     tree: RTree<Indexed>,
     /// Moving segments: (index, where it rests, its motion); empty when every wall is fixed.
     moving: Vec<(usize, Segment, Motion)>,
@@ -219,14 +227,11 @@ impl Walls {
                 ));
             }
         }
-        let items = segments
-            .iter()
-            .enumerate()
-            .map(|(i, s)| GeomWithData::new(Line::new(s.a.to_array(), s.b.to_array()), i))
-            .collect();
         Ok(Walls {
+            ids: (0..segments.len()).collect(),
+            held: None,
+            tree: tree_of(&segments),
             segments,
-            tree: RTree::bulk_load(items),
             moving: Vec::new(),
             placed_at: 0.0,
             version: 0,
@@ -266,13 +271,7 @@ impl Walls {
         for &(i, rest, m) in &self.moving {
             self.segments[i] = Segment::new(m.at(rest.a, t).0, m.at(rest.b, t).0);
         }
-        let items = self
-            .segments
-            .iter()
-            .enumerate()
-            .map(|(i, s)| GeomWithData::new(Line::new(s.a.to_array(), s.b.to_array()), i))
-            .collect();
-        self.tree = RTree::bulk_load(items);
+        self.tree = tree_of(&self.segments);
         self.placed_at = t;
         self.version += 1;
     }
@@ -304,11 +303,69 @@ impl Walls {
         out.sort_unstable();
     }
 
-    /// Distance from `x` to the nearest segment (infinite without walls).
+    /// Distance from `x` to the nearest segment (infinite without walls); where only part of
+    /// the walls is held, at most the reach within which every segment is held (a segment
+    /// not held may be nearer than the nearest one held, but not nearer than that).
     pub fn clearance(&self, x: DVec2) -> f64 {
-        self.tree
+        let d = self
+            .tree
             .nearest_neighbor(x.to_array())
-            .map_or(f64::INFINITY, |g| self.segments[g.data].distance(x))
+            .map_or(f64::INFINITY, |g| self.segments[g.data].distance(x));
+        self.held.map_or(d, |h| d.min(h.reach))
+    }
+
+    /// The segments' indices in the whole scene's list, in the order held.
+    pub fn ids(&self) -> &[usize] {
+        &self.ids
+    }
+
+    /// The indices (in this list) of the fixed segments a process needs that holds particles
+    /// at `lo <= x < hi`: those whose extent along x comes within `reach` of it. Moving
+    /// segments are held by every process and not listed.
+    pub fn needed_in(&self, (lo, hi): (f64, f64), reach: f64) -> Vec<usize> {
+        let moving = |i: usize| self.moving.iter().any(|(k, _, _)| *k == i);
+        (0..self.segments.len())
+            .filter(|&i| !moving(i))
+            .filter(|&i| {
+                let s = &self.segments[i];
+                s.a.x.max(s.b.x) >= lo - reach && s.a.x.min(s.b.x) < hi + reach
+            })
+            .collect()
+    }
+
+    /// Hold only `fixed` (whole-scene index, segment) and the moving segments already held:
+    /// the part of the walls within `reach` of the particles at `x_range` (see
+    /// [`Walls::needed_in`]). Everything a held particle within the range asks of the walls
+    /// is then what the whole walls answer.
+    pub fn hold(&mut self, fixed: Vec<(usize, Segment)>, x_range: (f64, f64), reach: f64) {
+        // (whole-scene index, where it is now, where it rests and how it moves).
+        type Entry = (usize, Segment, Option<(Segment, Motion)>);
+        let mut all: Vec<Entry> = fixed
+            .into_iter()
+            .map(|(id, s)| (id, s, None))
+            .chain(
+                self.moving
+                    .iter()
+                    .map(|&(k, rest, m)| (self.ids[k], self.segments[k], Some((rest, m)))),
+            )
+            .collect();
+        all.sort_by_key(|t| t.0);
+        self.ids = all.iter().map(|t| t.0).collect();
+        self.segments = all.iter().map(|t| t.1).collect();
+        self.moving = all
+            .iter()
+            .enumerate()
+            .filter_map(|(k, t)| t.2.map(|(rest, m)| (k, rest, m)))
+            .collect();
+        self.tree = tree_of(&self.segments);
+        self.held = Some(Held { x_range, reach });
+        self.version += 1;
+    }
+
+    /// The x range within `reach` of which every segment is held (None: all are).
+    pub fn held_range(&self) -> Option<(f64, f64)> {
+        self.held
+            .map(|h| (h.x_range.0 - h.reach, h.x_range.1 + h.reach))
     }
 
     /// Indices of the segments within `r` of `x`, in increasing order.
@@ -316,6 +373,22 @@ impl Walls {
         self.near_box(x, x, r, out);
         out.retain(|&i| self.segments[i].distance(x) < r);
     }
+}
+
+/// The part of the walls a process holds: every segment within `reach` of x in `x_range`.
+#[derive(Clone, Copy, Debug)]
+struct Held {
+    x_range: (f64, f64),
+    reach: f64,
+}
+
+fn tree_of(segments: &[Segment]) -> RTree<Indexed> {
+    let items = segments
+        .iter()
+        .enumerate()
+        .map(|(i, s)| GeomWithData::new(Line::new(s.a.to_array(), s.b.to_array()), i))
+        .collect();
+    RTree::bulk_load(items)
 }
 
 /// Which wall segments lie within a fixed radius of each cell of a grid (cells one radius
@@ -349,6 +422,12 @@ impl NearWalls {
         }
         lo -= DVec2::splat(radius);
         hi += DVec2::splat(radius);
+        // Where only part of the walls is held, the grid covers that part only (no particle
+        // held lies beyond it).
+        if let Some((x0, x1)) = walls.held_range() {
+            lo.x = lo.x.max(x0 - radius);
+            hi.x = hi.x.min(x1 + radius).max(lo.x);
+        }
         // At most about 4e6 cells; wider scenes get wider cells.
         let cell = radius.max(((hi - lo).x * (hi - lo).y / 4e6).sqrt());
         let nx = ((hi - lo).x / cell).ceil() as usize + 1;
@@ -517,6 +596,48 @@ mod tests {
                 w.within(x, 0.3, &mut a);
                 near.within(&w, x, &mut b);
                 assert_eq!(a, b, "at {x:?}");
+            }
+        }
+    }
+
+    /// Held in part, the walls answer every query from within the range held as the whole
+    /// walls do (the same segments, by their whole-scene indices, in the same order), and say
+    /// no more than the reach for the clearance; the cell index covers the part held only.
+    #[test]
+    fn walls_held_in_part_answer_as_the_whole_within_the_range() {
+        // A saw-tooth floor of 20 segments from x = 0 to 2 m.
+        let p = |i: usize| DVec2::new(0.1 * i as f64, 0.03 * (i % 2) as f64);
+        let whole = Walls::new((0..20).map(|i| Segment::new(p(i), p(i + 1))).collect()).unwrap();
+        let (range, reach) = ((0.8, 1.1), 0.12);
+        let fixed = whole
+            .needed_in(range, reach)
+            .into_iter()
+            .map(|k| (whole.ids()[k], whole.segments[k]))
+            .collect();
+        let mut part = Walls::new(whole.segments.clone()).unwrap();
+        part.hold(fixed, range, reach);
+        assert!(part.segments.len() < 8, "{} held", part.segments.len());
+        let (near_whole, near_part) = (NearWalls::new(&whole, 0.1), NearWalls::new(&part, 0.1));
+        assert!(
+            near_part.nx < near_whole.nx / 2,
+            "{} of {}",
+            near_part.nx,
+            near_whole.nx
+        );
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for i in 0..=30 {
+            for j in 0..5 {
+                let x = DVec2::new(0.8 + 0.01 * i as f64, 0.02 * j as f64 + 0.005);
+                whole.within(x, 0.1, &mut a);
+                part.within(x, 0.1, &mut b);
+                let b_ids: Vec<usize> = b.iter().map(|&k| part.ids()[k]).collect();
+                assert_eq!(a, b_ids, "within at {x:?}");
+                near_whole.within(&whole, x, &mut a);
+                near_part.within(&part, x, &mut b);
+                let b_ids: Vec<usize> = b.iter().map(|&k| part.ids()[k]).collect();
+                assert_eq!(a, b_ids, "the cell index at {x:?}");
+                let c = whole.clearance(x).min(reach);
+                assert_eq!(part.clearance(x), c, "clearance at {x:?}");
             }
         }
     }
