@@ -64,7 +64,7 @@ use sph_engine::cell_grid::{Periodic, Periodicity};
 use sph_engine::prelude::*;
 use sph_engine::reduction::{Reduce, Reduction};
 use sph_engine::structure::{Replay, Restructured};
-use sph_systems::boundary::walls::{Segment, Walls};
+use sph_systems::boundary::walls::{Segment, WallSets, Walls};
 use sph_systems::fluid::momentum::MaxViscousRate;
 use sph_systems::fluid::timestep::StepBound;
 use sph_systems::heat::MaxTemperatureRate;
@@ -1096,11 +1096,8 @@ pub fn run(
         return Err(f);
     }
     let local = part.sim.world.len() as f64;
-    let held = part
-        .sim
-        .resources
-        .get::<Walls>()
-        .map_or(f64::NAN, |w| w.segments.len() as f64);
+    let mut held = 0.0;
+    each_wall_set(&mut part.sim.resources, |w| held += w.segments.len() as f64);
     let counts = part
         .ranks
         .gather(&[local, part.timings[0], part.timings[1], held]);
@@ -1116,12 +1113,15 @@ pub fn run(
             "  process 0      exchange {e:.3} s ({} full in {:.3} s, {} refreshes of the copies), stepping {a:.3} s, checking {c:.3} s, gathering and diagnosing {d:.3} s ({} of {steps} steps gathered)",
             part.exchanges, part.full_s, part.refreshes, part.gathers
         );
-        if let Some(whole) = mirror.as_ref().and_then(|m| m.resources.get::<Walls>()) {
+        let mut whole = 0;
+        if let Some(m) = mirror.as_mut() {
+            each_wall_set(&mut m.resources, |w| whole += w.segments.len());
+        }
+        if whole > 0 {
             let n: Vec<String> = counts.iter().map(|c| format!("{}", c[3])).collect();
             println!(
-                "  walls          {} of {} segments held by each process",
+                "  walls          {} of {whole} segments held by each process",
                 n.join(", "),
-                whole.segments.len()
             );
         }
         if !part.rebalanced.is_empty() {
@@ -1305,15 +1305,18 @@ fn stepping_loop(
     }
 }
 
-/// Each process holds the fixed wall segments (reflection planes) near the part of the scene it
-/// holds particles in, the moving ones all: process 0 sends each its part of the mirror's
-/// whole walls, at the start and whenever the cuts move. A segment is held where it comes
-/// within twice the support plus skin of the slab, its halo and a drift (where a held
-/// particle can be until the next full exchange): far more than any wall's reach (a
+/// Each process holds the fixed wall segments (reflection planes, repulsive walls) near the
+/// part of the scene it holds particles in, the moving ones all: process 0 sends each its part
+/// of the mirror's whole walls, at the start and whenever the cuts move. A segment is held
+/// where it comes within twice the support plus skin of the slab, its halo and a drift (where
+/// a held particle can be until the next full exchange): farther than any wall reaches (a
 /// reflection within a step's move, the images within the support, a plane's gap with the
-/// next one at their shared end). Along a periodic x every process holds them all.
+/// next one at their shared end, a repulsive wall's range, which the support exceeds). Along
+/// a periodic x every process holds them all.
 fn hold_walls(part: &mut Part, mirror: Option<&Simulation>) {
-    if part.sim.resources.get::<Walls>().is_none() || part.slabs.period.is_some() {
+    let mut sets = 0;
+    each_wall_set(&mut part.sim.resources, |_| sets += 1);
+    if sets == 0 || part.slabs.period.is_some() {
         return;
     }
     // drift = (support + skin) / 2.
@@ -1321,38 +1324,46 @@ fn hold_walls(part: &mut Part, mirror: Option<&Simulation>) {
     let ranges: Vec<(f64, f64)> = (0..part.ranks.size)
         .map(|r| part.slabs.held(r, part.drift))
         .collect();
-    let send: Vec<Vec<f64>> = match mirror {
-        Some(m) => {
-            let whole = m.resources.expect::<Walls>();
-            ranges
-                .iter()
-                .map(|&range| {
-                    whole
-                        .needed_in(range, reach)
-                        .into_iter()
-                        .flat_map(|k| {
-                            let s = whole.segments[k];
-                            [whole.ids()[k] as f64, s.a.x, s.a.y, s.b.x, s.b.y]
-                        })
-                        .collect()
-                })
-                .collect()
+    // Rows of (set, index in the whole set, a, b) for each process.
+    let mut send = vec![Vec::new(); part.ranks.size];
+    if let Some(m) = mirror {
+        let whole: Vec<&Walls> = m
+            .resources
+            .get::<Walls>()
+            .into_iter()
+            .chain(m.resources.get::<WallSets>().into_iter().flat_map(|w| &w.0))
+            .collect();
+        for (rows, &range) in send.iter_mut().zip(&ranges) {
+            for (set, w) in whole.iter().enumerate() {
+                for k in w.needed_in(range, reach) {
+                    let s = w.segments[k];
+                    rows.extend([set as f64, w.ids()[k] as f64, s.a.x, s.a.y, s.b.x, s.b.y]);
+                }
+            }
         }
-        None => vec![Vec::new(); part.ranks.size],
-    };
+    }
     let got = part.ranks.all_to_all(&send);
-    let fixed = got[0]
-        .chunks_exact(5)
-        .map(|r| {
-            let s = Segment::new(DVec2::new(r[1], r[2]), DVec2::new(r[3], r[4]));
-            (r[0] as usize, s)
-        })
-        .collect();
-    let rank = part.ranks.rank;
-    part.sim
-        .resources
-        .expect_mut::<Walls>()
-        .hold(fixed, ranges[rank], reach);
+    let mut fixed = vec![Vec::new(); sets];
+    for r in got[0].chunks_exact(6) {
+        let s = Segment::new(DVec2::new(r[2], r[3]), DVec2::new(r[4], r[5]));
+        fixed[r[0] as usize].push((r[1] as usize, s));
+    }
+    let range = ranges[part.ranks.rank];
+    let mut fixed = fixed.into_iter();
+    each_wall_set(&mut part.sim.resources, |w| {
+        w.hold(fixed.next().expect("one list per set"), range, reach)
+    });
+}
+
+/// Runs `f` on each of the scene's wall segment sets in turn: the reflection planes'
+/// [`Walls`], then the [`WallSets`].
+fn each_wall_set(res: &mut Resources, mut f: impl FnMut(&mut Walls)) {
+    if let Some(w) = res.get_mut::<Walls>() {
+        f(w);
+    }
+    if let Some(sets) = res.get_mut::<WallSets>() {
+        sets.0.iter_mut().for_each(f);
+    }
 }
 
 /// The error the mirror stopped on, kept for process 0's outcome.

@@ -170,12 +170,12 @@ fn moving_the_cuts_keeps_the_log() {
 
 /// A one-process log resumed at 2 processes from one of its frames gives the log a one-process
 /// resume gives.
-/// Reflection planes are held where they are needed: the sloped tank (20 wall segments: its
-/// bump is a polyline) with geometric walls at 3 processes, where the last slab holds only
-/// the segments near it, logs the same as one process (with every process holding them all
-/// and no particle needing them there, a wrong choice of the held ones would show only as a
-/// changed log: checked by holding only the segments within 1 mm of each slab, which changed
-/// 10 of 11 frames).
+/// Wall segments are held where they are needed: the sloped tank (20 wall segments: its bump
+/// is a polyline) with reflection planes and with repulsive walls at 3 processes, where the
+/// last slab holds only the segments near it, logs the same as one process. (With only the
+/// segments within 1 mm of each slab held, 10 of the 11 frames differed with reflection
+/// planes; the repulsive walls' short range, r0 = dx/2, left their log the same under that
+/// change, and with no segment held 10 of 11 frames differed.)
 #[test]
 fn wall_segments_are_held_where_they_are_needed() {
     if !have_mpirun() {
@@ -185,44 +185,47 @@ fn wall_segments_are_held_where_they_are_needed() {
         env!("CARGO_MANIFEST_DIR"),
         "/../cases/examples/sloped-tank.ron"
     );
-    let sets = ["boundary=geometric", "t_end=0.3"];
-    let (one, many) = (dir("walls-held-1"), dir("walls-held-3"));
-    let o = sph()
-        .args(run_args(case, &sets, &one))
-        .args(["--threads", "1"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", show(&o));
-    let o = mpirun(3)
-        .args(run_args(case, &sets, &many))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", show(&o));
-    let out = show(&o);
-    let line = out
-        .lines()
-        .find(|l| l.trim_start().starts_with("walls "))
-        .unwrap_or_else(|| panic!("no walls line: {out}"));
-    // "walls          19, 19, 5 of 20 segments held by each process"
-    let words: Vec<&str> = line.split_whitespace().collect();
-    let of = words.iter().position(|w| *w == "of").expect("of");
-    let whole: usize = words[of + 1].parse().unwrap();
-    let held: Vec<usize> = words[1..of]
-        .iter()
-        .map(|w| w.trim_end_matches(',').parse().unwrap())
-        .collect();
-    assert_eq!(held.len(), 3, "{line}");
-    assert!(
-        held.iter().any(|&h| h < whole) && held.iter().all(|&h| h > 0),
-        "{line}"
-    );
-    assert_same(
-        &one.join("run.mcap"),
-        &many.join("run.mcap"),
-        "sloped tank, 3 processes",
-    );
-    let _ = std::fs::remove_dir_all(&one);
-    let _ = std::fs::remove_dir_all(&many);
+    for boundary in ["geometric", "repulsive(law: lennard_jones)"] {
+        let b = format!("boundary={boundary}");
+        let sets = [b.as_str(), "t_end=0.3"];
+        let (one, many) = (dir("walls-held-1"), dir("walls-held-3"));
+        let o = sph()
+            .args(run_args(case, &sets, &one))
+            .args(["--threads", "1"])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", show(&o));
+        let o = mpirun(3)
+            .args(run_args(case, &sets, &many))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", show(&o));
+        let out = show(&o);
+        let line = out
+            .lines()
+            .find(|l| l.trim_start().starts_with("walls "))
+            .unwrap_or_else(|| panic!("{boundary}: no walls line: {out}"));
+        // "walls          19, 19, 5 of 20 segments held by each process"
+        let words: Vec<&str> = line.split_whitespace().collect();
+        let of = words.iter().position(|w| *w == "of").expect("of");
+        let whole: usize = words[of + 1].parse().unwrap();
+        let held: Vec<usize> = words[1..of]
+            .iter()
+            .map(|w| w.trim_end_matches(',').parse().unwrap())
+            .collect();
+        assert_eq!(held.len(), 3, "{line}");
+        assert!(
+            held.iter().any(|&h| h < whole) && held.iter().all(|&h| h > 0),
+            "{boundary}: {line}"
+        );
+        assert_same(
+            &one.join("run.mcap"),
+            &many.join("run.mcap"),
+            &format!("sloped tank, {boundary}, 3 processes"),
+        );
+        let _ = std::fs::remove_dir_all(&one);
+        let _ = std::fs::remove_dir_all(&many);
+    }
 }
 
 #[test]

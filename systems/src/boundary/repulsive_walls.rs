@@ -15,7 +15,7 @@
 //! per segment.
 
 use crate::boundary::motion::{Motion, Motions, MovingOutline};
-use crate::boundary::walls::{show_walls, NearWalls, Segment, Walls};
+use crate::boundary::walls::{show_walls, NearWalls, Segment, WallSets, Walls};
 use sph_engine::prelude::*;
 
 /// The force law of a repulsive wall.
@@ -93,8 +93,8 @@ impl Plugin for RepulsiveWallPlugin {
         self.motion
             .validate()
             .map_err(|(field, why)| SimError::config(format!("motion.{field}"), why))?;
-        let walls = Walls::new(self.walls.clone())?;
-        let near = NearWalls::new(&walls, self.r0);
+        let walls = Walls::with_motions(self.walls.clone(), &vec![self.motion; self.walls.len()])?;
+        let set = WallSets::add(sim, walls);
         let motion = (!self.motion.is_fixed()).then(|| Motions::add(sim, self.motion));
         for line in show_walls(sim, "walls", &self.walls) {
             if let Some(motion) = motion {
@@ -104,12 +104,11 @@ impl Plugin for RepulsiveWallPlugin {
         sim.add_system(
             Stage::BoundaryForces,
             WallPush {
-                walls,
-                near,
+                set,
+                near: None,
                 force: self.force,
                 r0: self.r0,
                 strength: self.strength,
-                moving: motion.map(|_| (self.motion, self.walls.clone())),
             },
         );
         Ok(())
@@ -118,40 +117,30 @@ impl Plugin for RepulsiveWallPlugin {
 
 /// Adds the walls' push to each fluid particle's acceleration (BoundaryForces).
 struct WallPush {
-    walls: Walls,
-    near: NearWalls,
+    /// The walls: this set of the [`WallSets`] resource.
+    set: usize,
+    /// The cell index over them, and the walls' version it was built for.
+    near: Option<(NearWalls, u64)>,
     force: WallForce,
     r0: f64,
     strength: f64,
-    /// A moving plugin's motion and its walls at rest.
-    moving: Option<(Motion, Vec<Segment>)>,
 }
 
 impl WallPush {
-    /// Put moving walls where their motion has them at time t (a few segments: the index is
-    /// rebuilt, which costs less than a step's pushes).
-    fn place(&mut self, t: f64) -> SimResult<()> {
-        let Some((motion, rest)) = &self.moving else {
-            return Ok(());
-        };
-        let at = |p: DVec2| motion.at(p, t).0;
-        let now = rest
-            .iter()
-            .map(|s| Segment::new(at(s.a), at(s.b)))
-            .collect();
-        self.walls = Walls::new(now)?;
-        self.near = NearWalls::new(&self.walls, self.r0);
-        Ok(())
-    }
-
     /// The push on a particle at `x`: from the nearest point of each wall within r0, in the
     /// walls' order, a point shared by two of them counted once.
-    fn push(&self, x: DVec2, found: &mut Vec<usize>, points: &mut Vec<DVec2>) -> DVec2 {
-        self.near.within(&self.walls, x, found);
+    fn push(
+        &self,
+        (walls, near): (&Walls, &NearWalls),
+        x: DVec2,
+        found: &mut Vec<usize>,
+        points: &mut Vec<DVec2>,
+    ) -> DVec2 {
+        near.within(walls, x, found);
         points.clear();
         let mut a = DVec2::ZERO;
         for &i in found.iter() {
-            let s = &self.walls.segments[i];
+            let s = &walls.segments[i];
             let t = s.along(x).clamp(0.0, 1.0);
             let p = s.a + t * (s.b - s.a);
             if points.iter().any(|q| (*q - p).length() <= 1e-12 * self.r0) {
@@ -177,15 +166,21 @@ impl System for WallPush {
         Neighbourhood::Own
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
-        if self.moving.is_some() {
-            // The forces of pass i of n are those of the state at t + dt i / n.
-            let c = *res.expect::<Clock>();
-            let (i, n) = res.get::<Substep>().map_or((0, 1), |s| (s.index, s.count));
-            self.place(c.time + c.dt * i as f64 / n as f64)?;
+        // The forces of pass i of n are those of the state at t + dt i / n (moving walls are
+        // placed there; a few segments: the index is rebuilt, which costs less than a step's
+        // pushes).
+        let c = *res.expect::<Clock>();
+        let (i, n) = res.get::<Substep>().map_or((0, 1), |s| (s.index, s.count));
+        let walls = &mut res.expect_mut::<WallSets>().0[self.set];
+        walls.place(c.time + c.dt * i as f64 / n as f64);
+        let walls = &res.expect::<WallSets>().0[self.set];
+        if self.near.as_ref().is_none_or(|(_, v)| *v != walls.version) {
+            self.near = Some((NearWalls::new(walls, self.r0), walls.version));
         }
+        let near = &self.near.as_ref().expect("built above").0;
         let (mut found, mut points) = (Vec::new(), Vec::new());
         for (x, a, _) in world.query_mut::<(&Position, &mut Acceleration, &Fluid)>() {
-            a.0 += self.push(x.0, &mut found, &mut points);
+            a.0 += self.push((walls, near), x.0, &mut found, &mut points);
         }
         Ok(())
     }
@@ -199,14 +194,13 @@ mod tests {
         let w = Walls::new(walls).unwrap();
         let near = NearWalls::new(&w, 0.1);
         let p = WallPush {
-            walls: w,
-            near,
+            set: 0,
+            near: None,
             force,
             r0: 0.1,
             strength: 2.0,
-            moving: None,
         };
-        p.push(x, &mut Vec::new(), &mut Vec::new())
+        p.push((&w, &near), x, &mut Vec::new(), &mut Vec::new())
     }
 
     #[test]
@@ -267,21 +261,22 @@ mod tests {
         let lift = Motion::Translation {
             velocity: (0.0, 0.01),
         };
-        let w = Walls::new(floor.clone()).unwrap();
-        let near = NearWalls::new(&w, 0.1);
-        let mut p = WallPush {
-            walls: w,
-            near,
+        let mut w = Walls::with_motions(floor, &[lift]).unwrap();
+        let p = WallPush {
+            set: 0,
+            near: None,
             force: WallForce::PAPER,
             r0: 0.1,
             strength: 2.0,
-            moving: Some((lift, floor)),
         };
         let x = DVec2::new(0.0, 0.05);
-        p.place(0.0).unwrap();
-        let at_rest = p.push(x, &mut Vec::new(), &mut Vec::new());
-        p.place(4.0).unwrap();
-        let raised = p.push(x, &mut Vec::new(), &mut Vec::new());
+        let mut push_at = |t: f64| {
+            w.place(t);
+            let near = NearWalls::new(&w, 0.1);
+            p.push((&w, &near), x, &mut Vec::new(), &mut Vec::new())
+        };
+        let at_rest = push_at(0.0);
+        let raised = push_at(4.0);
         let want = WallForce::PAPER.magnitude(0.01, 0.1, 2.0);
         assert!(
             (raised.y - want).abs() < 1e-9 * want,

@@ -375,6 +375,25 @@ impl Walls {
     }
 }
 
+/// The segment sets of walls whose segments are no particles and no reflection planes (the
+/// repulsive walls: one set per plugin), kept in a resource rather than in their systems so
+/// that a distributed run can give each process its part of them, as of the [`Walls`]
+/// resource of the reflection planes.
+#[derive(Default)]
+pub struct WallSets(pub Vec<Walls>);
+
+impl WallSets {
+    /// Adds `walls` to the simulation's sets; returns its index.
+    pub fn add(sim: &mut Simulation, walls: Walls) -> usize {
+        if sim.resources.get::<WallSets>().is_none() {
+            sim.resources.insert(WallSets::default());
+        }
+        let sets = sim.resources.expect_mut::<WallSets>();
+        sets.0.push(walls);
+        sets.0.len() - 1
+    }
+}
+
 /// The part of the walls a process holds: every segment within `reach` of x in `x_range`.
 #[derive(Clone, Copy, Debug)]
 struct Held {
