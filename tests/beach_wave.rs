@@ -2,6 +2,7 @@
 //! wave that Biesel's transfer function asks for, with its period, the reflection from the beach
 //! is small, and no fluid particle crosses the bed or the flap.
 
+mod common;
 use sph_cases::beach_wave::BeachWave;
 use sph_cases::case::Case;
 use sph_cases::fluid_scene;
@@ -167,13 +168,7 @@ fn layered_walls_close_the_corner_at_the_hinge() {
         let scene = sph_cases::load::<BeachWave>("beach-wave", &sets).unwrap();
         let sim = BeachWave::build(&scene).unwrap();
         let dx = 0.02;
-        let walls: Vec<DVec2> = sim
-            .world
-            .query::<(&Position, Option<&Fluid>)>()
-            .iter()
-            .filter(|(_, f)| f.is_none())
-            .map(|(x, _)| x.0)
-            .collect();
+        let walls = common::wall_positions(&sim.world);
         for site in [
             DVec2::new(-0.5, 0.5),
             DVec2::new(-0.5, 1.5),

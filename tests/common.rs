@@ -57,3 +57,14 @@ pub fn fluid_example(
     let p = scene.case.clone();
     (scene, p)
 }
+
+/// Where the particles that are not fluid (the walls' particles) are.
+#[allow(dead_code)]
+pub fn wall_positions(world: &World) -> Vec<DVec2> {
+    world
+        .query::<(&Position, Option<&Fluid>)>()
+        .iter()
+        .filter(|(_, f)| f.is_none())
+        .map(|(x, _)| x.0)
+        .collect()
+}

@@ -1,6 +1,7 @@
 //! Periodic boundaries: a uniform flow in a periodic channel stays uniform, and the neighbour
 //! search across the seam counts the same pairs as an explicitly tiled domain.
 
+mod common;
 use sph_engine::cell_grid::{CellGrid, Periodic, Periodicity};
 use sph_engine::prelude::*;
 use sph_systems::boundary::periodic::PeriodicPlugin;
@@ -177,13 +178,7 @@ fn wall_rows_across_a_periodic_seam_have_no_repeats() {
         ("virtual_type_ii(values: mirrored)", 20, 6),
     ] {
         let sim = periodic_channel(boundary).unwrap();
-        let walls: Vec<DVec2> = sim
-            .world
-            .query::<(&Position, Option<&Fluid>)>()
-            .iter()
-            .filter(|(_, f)| f.is_none())
-            .map(|(x, _)| x.0)
-            .collect();
+        let walls = common::wall_positions(&sim.world);
         assert_eq!(walls.len(), per_row * rows, "{boundary}");
         for (i, a) in walls.iter().enumerate() {
             for b in &walls[i + 1..] {

@@ -239,6 +239,30 @@ mod tests {
         (terms, value)
     }
 
+    /// The fit from `ghost` gives the linear `field`'s value at `particle` (to rounding).
+    fn assert_continues(
+        world: &World,
+        res: &Resources,
+        field: &impl Fn(DVec2) -> f64,
+        ghost: DVec2,
+        particle: DVec2,
+    ) {
+        let (_, value) = fit(world, res, ghost, particle);
+        assert!(
+            (value - field(particle)).abs() < 1e-9 * field(particle),
+            "{ghost:?} -> {particle:?}: {value} against {}",
+            field(particle)
+        );
+    }
+
+    /// The weights are Shepard's: positive, summing to 1.
+    fn assert_shepard(terms: &[(usize, f64, DVec2)]) {
+        assert!(!terms.is_empty());
+        let sum: f64 = terms.iter().map(|t| t.1).sum();
+        assert!((sum - 1.0).abs() < 1e-12, "Shepard weights sum to 1: {sum}");
+        assert!(terms.iter().all(|t| t.1 > 0.0), "and are all positive");
+    }
+
     /// The fit about a ghost node inside the fluid, evaluated at the boundary particle behind
     /// the wall, continues a linear field exactly (to rounding): that is what lets a wall carry
     /// the hydrostatic pressure of the water above it.
@@ -251,12 +275,7 @@ mod tests {
             // A corner particle's node, through the corner point (0, 0).
             (DVec2::new(0.01, 0.01), DVec2::new(-0.01, -0.01)),
         ] {
-            let (_, value) = fit(&world, &res, ghost, particle);
-            assert!(
-                (value - field(particle)).abs() < 1e-9 * field(particle),
-                "{ghost:?} -> {particle:?}: {value} against {}",
-                field(particle)
-            );
+            assert_continues(&world, &res, &field, ghost, particle);
         }
     }
 
@@ -267,10 +286,7 @@ mod tests {
         let (world, res, field) = half_plane();
         // The top row is at y = 0.19; the node a spacing above it.
         let (terms, value) = fit(&world, &res, DVec2::new(0.2, 0.21), DVec2::new(0.2, 0.25));
-        assert!(!terms.is_empty());
-        let sum: f64 = terms.iter().map(|t| t.1).sum();
-        assert!((sum - 1.0).abs() < 1e-12, "Shepard weights sum to 1: {sum}");
-        assert!(terms.iter().all(|t| t.1 > 0.0), "and are all positive");
+        assert_shepard(&terms);
         assert!(
             value > field(DVec2::new(0.2, 0.2)),
             "{value}: not extrapolated"
@@ -287,12 +303,7 @@ mod tests {
             (DVec2::new(0.2, 0.01), DVec2::new(0.2, -0.07)),
             (DVec2::new(0.01, 0.01), DVec2::new(-0.01, -0.01)),
         ] {
-            let (_, value) = fit(&world, &res, ghost, particle);
-            assert!(
-                (value - field(particle)).abs() < 1e-9 * field(particle),
-                "{ghost:?} -> {particle:?}: {value} against {}",
-                field(particle)
-            );
+            assert_continues(&world, &res, &field, ghost, particle);
         }
     }
 
@@ -304,9 +315,7 @@ mod tests {
     fn under_a_film_the_node_takes_the_average() {
         let (world, res, field) = layer(Kernel::with_support(KernelKind::WendlandC2, 0.08), 1);
         let (terms, value) = fit(&world, &res, DVec2::new(0.2, 0.01), DVec2::new(0.2, -0.01));
-        let sum: f64 = terms.iter().map(|t| t.1).sum();
-        assert!((sum - 1.0).abs() < 1e-12, "Shepard weights sum to 1: {sum}");
-        assert!(terms.iter().all(|t| t.1 > 0.0), "and are all positive");
+        assert_shepard(&terms);
         let (lo, hi) = (field(DVec2::new(0.12, 0.02)), field(DVec2::new(0.28, 0.0)));
         assert!(
             value > lo && value < hi,
