@@ -79,8 +79,10 @@ fn assert_same(a: &Path, b: &Path, what: &str) {
     assert!(c.status.success(), "{what}: {}", show(&c));
 }
 
-/// The single-process log of `case`, then the same at each of `ranks` processes compared with it.
-fn same_at(case: &str, sets: &[&str], ranks: &[usize]) {
+/// The single-process log of `case`, then the same at each of `ranks` processes compared with it;
+/// returns what each distributed run printed.
+fn same_at(case: &str, sets: &[&str], ranks: &[usize]) -> Vec<String> {
+    let mut printed = Vec::new();
     let one = dir(&format!("{case}-1"));
     let o = sph()
         .args(run_args(case, sets, &one))
@@ -100,9 +102,11 @@ fn same_at(case: &str, sets: &[&str], ranks: &[usize]) {
             &many.join("run.mcap"),
             &format!("{case} {sets:?} at {n} processes against one"),
         );
+        printed.push(show(&o));
         let _ = std::fs::remove_dir_all(&many);
     }
     let _ = std::fs::remove_dir_all(&one);
+    printed
 }
 
 /// The dam break at a coarse spacing at 2, 3 and 4 processes (each one's halo reaches across
@@ -168,8 +172,6 @@ fn moving_the_cuts_keeps_the_log() {
     );
 }
 
-/// A one-process log resumed at 2 processes from one of its frames gives the log a one-process
-/// resume gives.
 /// Wall segments are held where they are needed: the sloped tank (20 wall segments: its bump
 /// is a polyline) with reflection planes and with repulsive walls at 3 processes, where the
 /// last slab holds only the segments near it, logs the same as one process. (With only the
@@ -187,20 +189,7 @@ fn wall_segments_are_held_where_they_are_needed() {
     );
     for boundary in ["geometric", "repulsive(law: lennard_jones)"] {
         let b = format!("boundary={boundary}");
-        let sets = [b.as_str(), "t_end=0.3"];
-        let (one, many) = (dir("walls-held-1"), dir("walls-held-3"));
-        let o = sph()
-            .args(run_args(case, &sets, &one))
-            .args(["--threads", "1"])
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", show(&o));
-        let o = mpirun(3)
-            .args(run_args(case, &sets, &many))
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", show(&o));
-        let out = show(&o);
+        let out = same_at(case, &[b.as_str(), "t_end=0.3"], &[3]).remove(0);
         let line = out
             .lines()
             .find(|l| l.trim_start().starts_with("walls "))
@@ -218,16 +207,11 @@ fn wall_segments_are_held_where_they_are_needed() {
             held.iter().any(|&h| h < whole) && held.iter().all(|&h| h > 0),
             "{boundary}: {line}"
         );
-        assert_same(
-            &one.join("run.mcap"),
-            &many.join("run.mcap"),
-            &format!("sloped tank, {boundary}, 3 processes"),
-        );
-        let _ = std::fs::remove_dir_all(&one);
-        let _ = std::fs::remove_dir_all(&many);
     }
 }
 
+/// A one-process log resumed at 2 processes from one of its frames gives the log a one-process
+/// resume gives.
 #[test]
 fn a_log_resumes_at_another_process_count() {
     if !have_mpirun() {
