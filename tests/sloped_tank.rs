@@ -173,35 +173,33 @@ fn every_treatment_runs_the_sloped_tank_without_leaking() {
 }
 
 /// Damped for 1 s (the scene's own start), then let go for 1 s: the fastest fluid particle
-/// stays under the issue's 0.05 sqrt(g H) under dynamic walls (DBC and mDBC). Measured, with
-/// the rows laid along the slope and round the bump (`conform: 2`): DBC 0.057 m/s, mDBC 0.020
-/// (the lattice alone, clipped to the walls: 0.095 and 0.103, just under). Checked to fail
-/// without the damped start (the test above: DBC 0.166 m/s, mDBC 0.352 in the first second,
-/// as the water settles into the walls' gaps). The other treatments are printed,
-/// not held to it: they miss it at this spacing, by the floor, the bump or a corner
-/// (geometric 0.17 m/s, 0.77 in the slope's foot before the corner's images were completed;
-/// type I 0.25 and the repulsive walls 0.23-0.52; type II 0.114 and 5 particles into the
-/// bump): see the issue notes.
+/// stays under the issue's 0.05 sqrt(g H) under dynamic walls (DBC and mDBC) and repulsive
+/// walls (with their wall pressure). Measured, with the rows laid along the slope and round the
+/// bump (`conform: 2`): DBC 0.057 m/s, mDBC 0.020, repulsive Lennard-Jones 0.038, Monaghan-Kos
+/// 0.041 (the lattice alone, clipped to the walls: DBC 0.095 and mDBC 0.103, just under).
+/// Checked to fail without the damped start (the test above: DBC 0.166 m/s, mDBC 0.352 in the
+/// first second, as the water settles into the walls' gaps). The other treatments are printed,
+/// not held to it: they miss it at this spacing by the bump's convex chords (geometric 0.18 m/s,
+/// type I 0.25; type II 0.114 and 5 particles into the bump): see the issue notes.
 #[test]
 fn settled_water_stays_still_against_the_sloping_wall() {
-    settled_under_the_bound(true, |name| name.starts_with("dynamic"));
+    settled_under_the_bound(true, |name| {
+        name.starts_with("dynamic") || name.starts_with("repulsive")
+    });
 }
 
 /// The issue's bound on the 30-degree wall alone (the tank without its bump): damped for 1 s,
-/// then let go for 1 s, the fastest fluid particle under 0.05 sqrt(g H) for the wall particles
-/// (DBC, mDBC), the type I contours with Lennard-Jones, the mirrored type II ghosts and the
-/// reflection planes. Measured: DBC 0.050 m/s, mDBC 0.016, type I 0.031, type II 0.016,
-/// reflection planes 0.024. Checked to fail: with the wall images carrying their source's
-/// pressure and density unchanged (not continued hydrostatically across the wall) the
-/// reflection planes read 0.165 (the floor row sinks onto the floor and bounces there).
-/// Printed, not held to it: repulsive Lennard-Jones 0.65 (a floor-row particle bouncing on the
-/// push), Monaghan-Kos 0.33 (a particle by the left wall): walls that only push, in no sum,
-/// leave the fluid by them short of support.
+/// then let go for 1 s, the fastest fluid particle under 0.05 sqrt(g H) for every treatment.
+/// Measured: DBC 0.050 m/s, mDBC 0.016, type I 0.031, type II 0.016, reflection planes 0.024,
+/// repulsive Lennard-Jones 0.027 and Monaghan-Kos 0.038. Checked to fail: with the wall
+/// images carrying their source's pressure and density unchanged (not continued
+/// hydrostatically across the wall) the reflection planes read 0.165 (the floor row sinks onto
+/// the floor and bounces there); with the repulsive walls' push alone (`wall_pressure: false`)
+/// Lennard-Jones reads 0.64 (a second-row particle falls into the floor row) and Monaghan-Kos
+/// 0.32: walls in no sum leave the fluid by them short of the pressure beyond.
 #[test]
 fn settled_water_stays_still_against_a_30_degree_wall() {
-    settled_under_the_bound(false, |name| {
-        name.starts_with("dynamic") || name.starts_with("virtual_type") || name == "geometric"
-    });
+    settled_under_the_bound(false, |_| true);
 }
 
 /// Every treatment damped for 1 s and let go for 1 s (with or without the bump): those that

@@ -127,17 +127,24 @@ pub struct Repulsive {
     pub r0_dx: f64,
     /// Strength, m^2/s^2 (None: the scene's own scale).
     pub strength: Option<f64>,
+    /// The walls give back the pressure force of the fluid they take out of each particle's
+    /// support, and its share of the continuity sum (sph_systems::boundary::support_deficit);
+    /// false: the push alone, which at depth lets the rows by a wall settle into one another
+    /// (still water against a 30-degree wall: 0.64 m/s after a damped start with
+    /// Lennard-Jones pushes, 0.027 with the wall pressure; `tests/sloped_tank.rs`).
+    pub wall_pressure: bool,
 }
 
 impl Default for Repulsive {
     /// r0 = dx/2: the push starts where the fluid's first row starts (dx/2 from the walls), so
     /// the water at rest starts without a kick (r0 = dx sends the first row off at ~1e6 m/s^2
-    /// with Lennard-Jones: measured, the sloped tank diverges at step 1).
+    /// with Lennard-Jones: measured, the sloped tank diverges at step 1); the wall pressure on.
     fn default() -> Self {
         Repulsive {
             law: RepulsiveLaw::LennardJones,
             r0_dx: 0.5,
             strength: None,
+            wall_pressure: true,
         }
     }
 }
@@ -225,10 +232,14 @@ impl Treatment {
         match self {
             Treatment::VirtualTypeI(t) if t.lennard_jones.is_some() => "virtual_type_i+lj".into(),
             Treatment::VirtualTypeII(t) => format!("virtual_type_ii({})", t.values.name()),
-            Treatment::Repulsive(t) => match t.law {
-                RepulsiveLaw::LennardJones => "repulsive(lennard_jones)".into(),
-                RepulsiveLaw::MonaghanKos => "repulsive(monaghan_kos)".into(),
-            },
+            Treatment::Repulsive(t) => {
+                let law = match t.law {
+                    RepulsiveLaw::LennardJones => "lennard_jones",
+                    RepulsiveLaw::MonaghanKos => "monaghan_kos",
+                };
+                let only = if t.wall_pressure { "" } else { "+push_only" };
+                format!("repulsive({law}){only}")
+            }
             Treatment::Dynamic(t) if t.density == BoundaryDensityModel::GhostNode => {
                 "dynamic(ghost_node)".into()
             }
@@ -246,10 +257,14 @@ impl Treatment {
             Treatment::VirtualTypeII(t) => {
                 format!("type II ghost layers, {} values", t.values.name())
             }
-            Treatment::Repulsive(t) => match t.law {
-                RepulsiveLaw::LennardJones => "repulsive walls (Lennard-Jones)".into(),
-                RepulsiveLaw::MonaghanKos => "repulsive walls (Monaghan-Kos)".into(),
-            },
+            Treatment::Repulsive(t) => {
+                let law = match t.law {
+                    RepulsiveLaw::LennardJones => "Lennard-Jones",
+                    RepulsiveLaw::MonaghanKos => "Monaghan-Kos",
+                };
+                let only = if t.wall_pressure { "" } else { ", push only" };
+                format!("repulsive walls ({law}{only})")
+            }
             Treatment::Dynamic(t) => match t.density {
                 BoundaryDensityModel::Continuity => "dynamic boundary particles".into(),
                 BoundaryDensityModel::GhostNode => "dynamic boundary particles (mDBC)".into(),

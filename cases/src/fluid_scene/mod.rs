@@ -1028,6 +1028,7 @@ pub fn add_walls(
                     r0: t.r0_dx * dx,
                     strength: t.strength.unwrap_or(push_scale),
                     motion,
+                    wall_pressure: t.wall_pressure,
                 })?;
             }
             Ok(())

@@ -34,6 +34,7 @@ pub mod moving_ghosts;
 pub mod no_slip_walls;
 pub mod periodic;
 pub mod repulsive_walls;
+pub mod support_deficit;
 pub mod virtual_type_i;
 pub mod virtual_type_ii;
 pub mod wall_images;

@@ -13,9 +13,17 @@
 //!
 //! A point shared by two segments (a convex corner seen from the fluid) pushes once, not once
 //! per segment.
+//!
+//! With `wall_pressure` the walls also give back the pressure force of the fluid they take out
+//! of each particle's support ([`crate::boundary::support_deficit`]): the push then only has to
+//! keep particles off the wall, not hold the whole pressure deficit (which, at depth, leaves the
+//! rows by a wall settling into one another).
 
 use crate::boundary::motion::{Motion, Motions, MovingOutline};
+use crate::boundary::support_deficit::{PairPressure, SupportDeficit};
 use crate::boundary::walls::{show_walls, NearWalls, Segment, WallSets, Walls};
+use crate::fluid::params::{FluidParams, PressureGradient};
+use rayon::prelude::*;
 use sph_engine::prelude::*;
 
 /// The force law of a repulsive wall.
@@ -60,6 +68,8 @@ pub struct RepulsiveWallPlugin {
     /// How the walls move (`Motion::Fixed` at rest; one plugin per motion). The push is taken
     /// from where the walls are at the start of each integrator pass.
     pub motion: Motion,
+    /// Give back the pressure force of the fluid beyond the walls (module doc).
+    pub wall_pressure: bool,
 }
 
 impl Plugin for RepulsiveWallPlugin {
@@ -109,6 +119,7 @@ impl Plugin for RepulsiveWallPlugin {
                 force: self.force,
                 r0: self.r0,
                 strength: self.strength,
+                fill: self.wall_pressure.then(Fill::default),
             },
         );
         Ok(())
@@ -124,6 +135,63 @@ struct WallPush {
     force: WallForce,
     r0: f64,
     strength: f64,
+    /// The wall pressure, if given back.
+    fill: Option<Fill>,
+}
+
+/// The wall pressure's tables (built at the first run, from the scene's kernel) and its own
+/// cell index over the walls, at the kernel's support.
+#[derive(Default)]
+struct Fill {
+    deficit: Option<SupportDeficit>,
+    near: Option<(NearWalls, u64)>,
+}
+
+impl Fill {
+    /// Adds the wall pressure's acceleration and density rate to each fluid particle.
+    fn give_back(&mut self, world: &mut World, res: &Resources, walls: &Walls) {
+        let f = *res.expect::<FluidParams>();
+        let deficit = self
+            .deficit
+            .get_or_insert_with(|| SupportDeficit::new(res.expect::<Kernel>()));
+        if self.near.as_ref().is_none_or(|(_, v)| *v != walls.version) {
+            self.near = Some((NearWalls::new(walls, deficit.radius()), walls.version));
+        }
+        let near = &self.near.as_ref().expect("built above").0;
+        // The symmetric sum sees a uniform pressure's deficit, the difference forms only
+        // the hydrostatic part; CSPM's normalisation already makes up for both.
+        let pair = match f.pressure_gradient {
+            PressureGradient::Symmetric => PairPressure::Sum,
+            PressureGradient::Difference => PairPressure::Difference,
+            PressureGradient::Cspm => return,
+        };
+        let rho0_g = f.hydrostatic_images().map(|h| h.0);
+        // Each particle on its own (in parallel: the same arithmetic on any thread).
+        let mut rows: Vec<_> = world
+            .query_mut::<(
+                &Position,
+                &Velocity,
+                &Pressure,
+                &Density,
+                &mut Acceleration,
+                &mut DensityRate,
+                &Fluid,
+            )>()
+            .into_iter()
+            .collect();
+        rows.par_iter_mut().with_min_len(64).for_each_init(
+            Vec::new,
+            |found, (x, v, p, rho, a, rate, _)| {
+                near.within(walls, x.0, found);
+                if !found.is_empty() {
+                    let (dv, drho) =
+                        deficit.give_back((walls, found), (x.0, v.0), (p.0, rho.0), pair, rho0_g);
+                    a.0 += dv;
+                    rate.0 += drho;
+                }
+            },
+        );
+    }
 }
 
 impl WallPush {
@@ -182,6 +250,9 @@ impl System for WallPush {
         for (x, a, _) in world.query_mut::<(&Position, &mut Acceleration, &Fluid)>() {
             a.0 += self.push((walls, near), x.0, &mut found, &mut points);
         }
+        if let Some(fill) = &mut self.fill {
+            fill.give_back(world, res, walls);
+        }
         Ok(())
     }
 }
@@ -199,6 +270,7 @@ mod tests {
             force,
             r0: 0.1,
             strength: 2.0,
+            fill: None,
         };
         p.push((&w, &near), x, &mut Vec::new(), &mut Vec::new())
     }
@@ -268,6 +340,7 @@ mod tests {
             force: WallForce::PAPER,
             r0: 0.1,
             strength: 2.0,
+            fill: None,
         };
         let x = DVec2::new(0.0, 0.05);
         let mut push_at = |t: f64| {
@@ -295,6 +368,7 @@ mod tests {
             r0: 0.0,
             strength: 1.0,
             motion: Motion::Fixed,
+            wall_pressure: false,
         };
         assert!(bad.build(&mut sim).unwrap_err().to_string().contains("r0"));
         let bad = RepulsiveWallPlugin {
@@ -303,6 +377,7 @@ mod tests {
             r0: 0.1,
             strength: 1.0,
             motion: Motion::Fixed,
+            wall_pressure: false,
         };
         assert!(bad.build(&mut sim).unwrap_err().to_string().contains("n1"));
     }
