@@ -175,8 +175,8 @@ fn every_treatment_runs_the_sloped_tank_without_leaking() {
 /// Damped for 1 s (the scene's own start), then let go for 1 s: the fastest fluid particle
 /// stays under the 0.05 sqrt(g H) under dynamic walls (DBC and mDBC) and repulsive
 /// walls (with their wall pressure). Measured, with the rows laid along the slope and round the
-/// bump (`conform: 2`): DBC 0.057 m/s, mDBC 0.020, repulsive Lennard-Jones 0.038, Monaghan-Kos
-/// 0.041 (the lattice alone, clipped to the walls: DBC 0.095 and mDBC 0.103, just under).
+/// bump (`conform: 2`): DBC 0.057 m/s, mDBC 0.020, repulsive Lennard-Jones 0.032, Monaghan-Kos
+/// 0.024 (the lattice alone, clipped to the walls: DBC 0.095 and mDBC 0.103, just under).
 /// Checked to fail without the damped start (the test above: DBC 0.166 m/s, mDBC 0.352 in the
 /// first second, as the water settles into the walls' gaps). The other treatments are printed,
 /// not held to it: they miss it at this spacing by the bump's convex chords (geometric 0.18 m/s,
@@ -191,7 +191,7 @@ fn settled_water_stays_still_against_the_sloping_wall() {
 /// The bound on the 30-degree wall alone (the tank without its bump): damped for 1 s,
 /// then let go for 1 s, the fastest fluid particle under 0.05 sqrt(g H) for every treatment.
 /// Measured: DBC 0.050 m/s, mDBC 0.016, type I 0.031, type II 0.016, reflection planes 0.024,
-/// repulsive Lennard-Jones 0.027 and Monaghan-Kos 0.038. Checked to fail: with the wall
+/// repulsive Lennard-Jones 0.017 and Monaghan-Kos 0.015. Checked to fail: with the wall
 /// images carrying their source's pressure and density unchanged (not continued
 /// hydrostatically across the wall) the reflection planes read 0.165 (the floor row sinks onto
 /// the floor and bounces there); with the repulsive walls' push alone (`wall_pressure: false`)

@@ -131,7 +131,7 @@ pub struct Repulsive {
     /// support, and its share of the continuity sum (sph_systems::boundary::support_deficit);
     /// false: the push alone, which at depth lets the rows by a wall settle into one another
     /// (still water against a 30-degree wall: 0.64 m/s after a damped start with
-    /// Lennard-Jones pushes, 0.027 with the wall pressure; `tests/sloped_tank.rs`).
+    /// Lennard-Jones pushes, 0.017 with the wall pressure; `tests/sloped_tank.rs`).
     pub wall_pressure: bool,
 }
 

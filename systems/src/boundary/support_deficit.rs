@@ -17,12 +17,22 @@
 //! corners, convex and concave, and curves need nothing of their own.
 //! (The directions are those of a plane: a 3D engine would sum over a sphere's.)
 //!
-//! The continuity sum misses the same fluid: moving with the wall, it adds
-//! rho_a (v_a - v_wall) . M0 to the density rate. Without it the given-back pressure would
-//! run away: a particle pushed off the wall into its neighbours is compressed, its pressure
-//! rises and the wall pushes harder; with it, a particle moving off the wall expands and its
-//! push eases, and one moving onto the wall is compressed (measured: a corner particle of the
-//! sloped tank went from 4.9 to 32 kPa in 12 ms without it).
+//! The continuity sum misses the same fluid. Taken as the particle's mirror image in the wall
+//! (its velocity's normal part reversed relative to the wall, as reflection planes' images do),
+//! it adds 2 rho_a ((v_a - v_wall) . n) (n . M0) to the density rate: a particle moving onto a
+//! wall is compressed and one moving off it expands, which is what holds it at its distance.
+//! Under no pressure (p <= 0) a particle leaving the wall is not held back, the wall pulls no
+//! tension: the normal part counts once (on the beach with the full mirror, a swash particle
+//! leaving the bed expanded to a negative density at 8.7 s; with this, the 30 s run).
+//! Measured, two ways that do not hold still water:
+//! - no continuity share: the given-back pressure runs away, a particle pushed off the wall into
+//!   its neighbours is compressed, its pressure rises and the wall pushes harder (a corner
+//!   particle of the sloped tank, 4.9 -> 32 kPa in 12 ms, then 8-12 m/s);
+//! - the fluid beyond moving with the wall, rho_a (v_a - v_wall) . M0: to first order it only
+//!   cancels what the fluid side's sum reports as the particle moves (sum_b V_b grad W = -M0),
+//!   so the particle's distance from the wall is free: still water on the beach of
+//!   `beach-wave` reached 1-2 m/s in 1 s, particles drifting onto the bed (0.05-0.15 m/s with
+//!   the mirror).
 
 use crate::boundary::walls::Walls;
 use sph_engine::prelude::*;
@@ -31,8 +41,9 @@ use std::f64::consts::{PI, TAU};
 /// Rays per particle: the midpoint rule over the directions. Measured against a direct 2D
 /// quadrature for a flat wall (`a_flat_wall_takes_what_a_fine_grid_finds`), the largest error
 /// of M0 over its value at the wall: 0.014 % with 64 rays (0.03 % with 32, 0.7 % with 16).
-/// Still water is quieter with 64 than 32 (the 30-degree wall of `tests/sloped_tank.rs`: the
-/// fastest particle 0.027 against 0.063 m/s with Lennard-Jones pushes, 0.038 against 0.057 with
+/// Still water is quieter with 64 than 32 (the 30-degree wall of `tests/sloped_tank.rs`, with
+/// the fluid beyond moving with the wall in the continuity sum, as first built: the fastest
+/// particle 0.027 against 0.063 m/s with Lennard-Jones pushes, 0.038 against 0.057 with
 /// Monaghan-Kos'): a corner passing from ray to ray moves the sum by less. 64: a ray's bit
 /// fits a u64.
 pub const RAYS: usize = 64;
@@ -190,7 +201,8 @@ impl SupportDeficit {
     /// What the fluid beyond the walls gives back to a particle at `x` moving at `v`, of
     /// pressure `p` and density `rho`: (acceleration, density rate). The fluid there carries p,
     /// continued hydrostatically where `rho0_g` (rho0 g) is given but never below min(p, 0)
-    /// (fluid above a free surface's level is air, not tension), and moves with the wall.
+    /// (fluid above a free surface's level is air, not tension), and moves as the particle's
+    /// mirror image in the wall each ray meets.
     pub fn give_back(
         &self,
         (walls, near): (&Walls, &[usize]),
@@ -216,7 +228,14 @@ impl SupportDeficit {
             };
             let (h0, h1) = self.tables(u);
             f += (own * g0 + p * (g0 - h0) + k * (g1 - h1) + p.min(0.0) * h0) * e;
-            rate += g0 * (v - walls.velocity_at(wall, x)).dot(e);
+            // Its velocity is the particle's mirrored in the wall it lies behind: v - v_b is
+            // twice the normal part of v - v_wall. A particle leaving the wall under no pressure
+            // is not held back (the wall pulls no tension): there the fluid beyond keeps the
+            // wall's normal velocity, once the normal part.
+            let n = walls.segments[wall].normal();
+            let vn = (v - walls.velocity_at(wall, x)).dot(n);
+            let mirror = if vn > 0.0 && p <= 0.0 { 1.0 } else { 2.0 };
+            rate += g0 * mirror * vn * n.dot(e);
         }
         (-f * self.dtheta / rho, rho * rate * self.dtheta)
     }
@@ -368,9 +387,30 @@ mod tests {
             Some(1000.0 * g),
         );
         assert_eq!(a.0, DVec2::ZERO);
-        // Moving onto the floor compresses, off it expands: rho (v . M0).
+        // Moving onto the floor compresses, off it expands, along it nothing: the mirror image
+        // approaches at twice the normal speed, 2 rho v_n (n . M0).
         let v = DVec2::new(0.3, -0.1);
         let (_, rate) = t.give_back((&floor, &[0]), (x, v), (p, rho), PairPressure::Sum, None);
-        assert!((rate - rho * v.dot(d.m0)).abs() < 1e-9 * rate.abs() && rate > 0.0);
+        let want = 2.0 * rho * v.y * d.m0.y;
+        assert!(
+            (rate - want).abs() < 1e-9 * want && rate > 0.0,
+            "{rate} vs {want}"
+        );
+        let along = DVec2::new(0.3, 0.0);
+        let (_, rate) = t.give_back(
+            (&floor, &[0]),
+            (x, along),
+            (p, rho),
+            PairPressure::Sum,
+            None,
+        );
+        assert_eq!(rate, 0.0);
+        // Leaving the floor: under pressure the mirror expands it as fast; under none, the
+        // wall pulls no tension and the rate is half that.
+        let up = DVec2::new(0.0, 0.1);
+        let (_, pressed) = t.give_back((&floor, &[0]), (x, up), (p, rho), PairPressure::Sum, None);
+        let (_, free) = t.give_back((&floor, &[0]), (x, up), (0.0, rho), PairPressure::Sum, None);
+        assert!((pressed - 2.0 * rho * up.y * d.m0.y).abs() < 1e-9 * pressed.abs());
+        assert!(pressed < 0.0 && (free - pressed / 2.0).abs() < 1e-9 * free.abs());
     }
 }
