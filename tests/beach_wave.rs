@@ -9,14 +9,20 @@ use sph_cases::fluid_scene;
 use sph_cases::waves;
 use sph_engine::log::WallOutline;
 
-/// The built-in scene at dx = 2 cm with a one-period ramp, to `t_end`: the level at each of
-/// `gauges` sampled every 0.02 s from `t0` on, and the most fluid particles beyond a wall (the
-/// bed, the flap, the closing wall) at any step.
-fn run(gauges: &[f64], t0: f64, t_end: f64) -> (BeachWave, Vec<(f64, Vec<f64>)>, usize) {
-    let sets = vec![
+/// The built-in scene at dx = 2 cm with a one-period ramp and the settings `extra`, to
+/// `t_end`: the level at each of `gauges` sampled every 0.02 s from `t0` on, and the most fluid
+/// particles beyond a wall (the bed, the flap, the closing wall) at any step.
+fn run(
+    extra: &[(&str, &str)],
+    gauges: &[f64],
+    t0: f64,
+    t_end: f64,
+) -> (BeachWave, Vec<(f64, Vec<f64>)>, usize) {
+    let mut sets = vec![
         ("dx".to_string(), "0.02".to_string()),
         ("ramp_periods".to_string(), "1.0".to_string()),
     ];
+    sets.extend(extra.iter().map(|(k, v)| (k.to_string(), v.to_string())));
     let scene = sph_cases::load::<BeachWave>("beach-wave", &sets).unwrap();
     let p = scene.case.clone();
     let mut sim = BeachWave::build(&scene).unwrap();
@@ -75,19 +81,34 @@ fn period_and_height(series: &[(f64, f64)]) -> (f64, f64) {
 ///   the incident height at 0.55-0.75 m from the flap (Goda & Suzuki) lies within 0.85-1.05 of
 ///   the 2 cm asked of the flap, and the reflected height under 25 % of it. Measured with the
 ///   paper's treatment (type I contours, Lennard-Jones) and the default Wendland C2 kernel at
-///   h = 2 dx: H_I = 1.90 cm (0.95) and K_r = 0.086 at this size, 9 particles per depth; at the
+///   h = 2 dx: H_I = 1.89 cm (0.945) and K_r = 0.087 at this size, 9 particles per depth; at the
 ///   default dx = 1 cm, 0.965 over periods 5-15. With the paper's cubic spline at h = 1.3 dx it
 ///   read 1.64 cm (0.82), outside the band: that kernel loses the wave's height within its first
 ///   half metre (docs/validation/beach-wave.md). A flap that did not move, or turned by the wrong
 ///   angle (degrees for radians), falls outside too;
 /// - the gauge 1 m from the flap (the beach's toe) sees the flap's period within 5 % and a
-///   height within 25 % of 2 cm over 2.8 to 7 s: measured T = 1.419 s (1.4 % long), H = 2.19 cm
+///   height within 25 % of 2 cm over 2.8 to 7 s: measured T = 1.428 s (2.0 % long), H = 2.13 cm
 ///   (the first waves of the train, with the beach's reflection);
 /// - no fluid particle is beyond the bed, the flap or the closing wall at any step.
 #[test]
 fn the_flap_makes_the_incident_wave_of_linear_theory() {
+    incident_wave_under(&[]);
+}
+
+/// The same run and bounds with repulsive walls that give back the pressure of the fluid
+/// beyond them (the treatment that runs the 30 s closest to linear theory at dx = 1 cm: see
+/// docs/validation/beach-wave.md). Measured at this size: H_I = 2.01 cm (1.007), K_r = 0.050;
+/// at 1 m T = 1.399 s, H = 2.10 cm; none beyond a wall. Checked to fail with the push alone
+/// (`wall_pressure: false`): H_I = 1.65 cm (0.83), outside the band.
+#[test]
+fn repulsive_walls_make_the_incident_wave_too() {
+    incident_wave_under(&[("boundary", "repulsive")]);
+}
+
+/// The checks of the two tests above, under the settings `extra`.
+fn incident_wave_under(extra: &[(&str, &str)]) {
     let (x1, x2, toe) = (0.55, 0.75, 1.0);
-    let (p, samples, crossed) = run(&[x1, x2, toe], 2.8, 7.0);
+    let (p, samples, crossed) = run(extra, &[x1, x2, toe], 2.8, 7.0);
     assert_eq!(crossed, 0, "fluid beyond a wall");
     let k = waves::wavenumber(p.period, p.depth, 9.81);
     let gauge = |i: usize, t_end: f64| -> Vec<(f64, f64)> {
