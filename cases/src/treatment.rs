@@ -119,6 +119,16 @@ pub enum RepulsiveLaw {
     MonaghanKos,
 }
 
+impl RepulsiveLaw {
+    /// (in scene files, in words).
+    pub fn names(self) -> (&'static str, &'static str) {
+        match self {
+            RepulsiveLaw::LennardJones => ("lennard_jones", "Lennard-Jones"),
+            RepulsiveLaw::MonaghanKos => ("monaghan_kos", "Monaghan-Kos"),
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Repulsive {
@@ -233,12 +243,8 @@ impl Treatment {
             Treatment::VirtualTypeI(t) if t.lennard_jones.is_some() => "virtual_type_i+lj".into(),
             Treatment::VirtualTypeII(t) => format!("virtual_type_ii({})", t.values.name()),
             Treatment::Repulsive(t) => {
-                let law = match t.law {
-                    RepulsiveLaw::LennardJones => "lennard_jones",
-                    RepulsiveLaw::MonaghanKos => "monaghan_kos",
-                };
                 let only = if t.wall_pressure { "" } else { "+push_only" };
-                format!("repulsive({law}){only}")
+                format!("repulsive({}){only}", t.law.names().0)
             }
             Treatment::Dynamic(t) if t.density == BoundaryDensityModel::GhostNode => {
                 "dynamic(ghost_node)".into()
@@ -258,12 +264,8 @@ impl Treatment {
                 format!("type II ghost layers, {} values", t.values.name())
             }
             Treatment::Repulsive(t) => {
-                let law = match t.law {
-                    RepulsiveLaw::LennardJones => "Lennard-Jones",
-                    RepulsiveLaw::MonaghanKos => "Monaghan-Kos",
-                };
                 let only = if t.wall_pressure { "" } else { ", push only" };
-                format!("repulsive walls ({law}{only})")
+                format!("repulsive walls ({}{only})", t.law.names().1)
             }
             Treatment::Dynamic(t) => match t.density {
                 BoundaryDensityModel::Continuity => "dynamic boundary particles".into(),
