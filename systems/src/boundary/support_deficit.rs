@@ -24,7 +24,8 @@
 //! Under no pressure (p <= 0) a particle leaving the wall is not held back, the wall pulls no
 //! tension: the normal part counts once (on the beach with the full mirror, a swash particle
 //! leaving the bed expanded to a negative density at 8.7 s; with this, the 30 s run).
-//! Measured, two ways that do not hold still water:
+//! (A fluid whose density is a summation takes no rate: it gets the pressure part alone, which
+//! was not tried.) Measured, two ways that do not hold still water:
 //! - no continuity share: the given-back pressure runs away, a particle pushed off the wall into
 //!   its neighbours is compressed, its pressure rises and the wall pushes harder (a corner
 //!   particle of the sloped tank, 4.9 -> 32 kPa in 12 ms, then 8-12 m/s);
