@@ -173,8 +173,9 @@ fn a_piston_wavemaker_makes_the_wave_of_linear_theory() {
 /// test: type II 0.890 (a surface particle then rides the paddle's face, at most 0.06 dx behind
 /// its line from t = 2.3 s: the pressure that keeps fluid off a ghost wall vanishes at the
 /// surface), geometric 0.972,
-/// repulsive walls 0.863 (Lennard-Jones) and 0.781 (Monaghan-Kos): a wall in no sum leaves the
-/// fluid beside it a cut support, which the push balances only on average.
+/// repulsive walls with their wall pressure 0.990 (Lennard-Jones) and 1.002 (Monaghan-Kos), no
+/// fluid behind the paddle (with the push alone 0.863 and 0.781: a wall in no sum leaves the
+/// fluid beside it a cut support, which the push balances only on average).
 #[test]
 fn moving_contours_and_reflection_planes_make_the_wave_of_linear_theory() {
     use sph_cases::waves;
