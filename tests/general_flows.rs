@@ -129,49 +129,70 @@ fn the_elliptical_drop_keeps_its_exact_shape_without_clumping() {
 
 /// Water at rest in a tank with probes and named walls (cases/examples/tank-probes.ron: type II
 /// mirrored ghosts, dx = 2.5 cm), after 0.5 s: each probe reads rho0 g (H - y) within 1 %
-/// (measured 0.5 % low at mid-depth and by the floor, 0.2 % high by the surface), the thrust on
+/// (measured 0.5 % low at mid-depth and by the floor, 0.4 % high by the surface), the thrust on
 /// the left wall is rho0 g H^2 / 2 within 1 % (measured +0.2 %), pointing out of the tank, and
 /// the floor carries the water's weight within 1 % (measured -0.4 %), with no shear on either.
 /// It fails if the wall's normal is taken the wrong way (the thrust then points into the tank).
+/// The same with the second-order fit (`fit: second`), which must read a linear field as well:
+/// measured 0.5 % low at mid-depth and by the floor, 0.2 % low by the surface, thrust -0.5 %,
+/// weight -0.4 %.
 #[test]
 fn probes_and_wall_forces_read_hydrostatics() {
     use sph_cases::fluid_scene::FluidScene;
     use sph_systems::probes::probe_keys;
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../cases/examples");
-    let scene =
-        sph_cases::load::<FluidScene>(&format!("{dir}/tank-probes.ron"), &sets(&[])).unwrap();
-    let p = scene.case.clone();
-    let mut sim = FluidScene::build(&scene).unwrap();
-    sim.run_until(scene.t_end, |_| {}).unwrap();
-    // The last stats step's values (stats every 20 steps).
-    let stats = sim.resources.expect::<Stats>();
-    let (rho, g, h, width) = (1000.0, 9.81, 0.5, 1.0);
-    for (i, &(_, y)) in p.probes.iter().enumerate() {
-        let [kp, ku, kv] = probe_keys(i);
-        let read = stats.get(&kp).unwrap();
-        let exact = rho * g * (h - y);
+    for fit in ["first", "second"] {
+        let scene = sph_cases::load::<FluidScene>(
+            &format!("{dir}/tank-probes.ron"),
+            &sets(&[("fit", fit)]),
+        )
+        .unwrap();
+        let p = scene.case.clone();
+        let mut sim = FluidScene::build(&scene).unwrap();
+        sim.run_until(scene.t_end, |_| {}).unwrap();
+        // The last stats step's values (stats every 20 steps).
+        let stats = sim.resources.expect::<Stats>();
+        let (rho, g, h, width) = (1000.0, 9.81, 0.5, 1.0);
+        for (i, &(_, y)) in p.probes.iter().enumerate() {
+            let [kp, ku, kv] = probe_keys(i);
+            let read = stats.get(&kp).unwrap();
+            let exact = rho * g * (h - y);
+            assert!(
+                (read / exact - 1.0).abs() < 0.01,
+                "{fit}-order fit: probe {i} at y = {y}: {read} Pa, hydrostatic {exact}"
+            );
+            let speed = stats.get(&ku).unwrap().hypot(stats.get(&kv).unwrap());
+            assert!(speed < 0.01, "{fit}-order fit: probe {i} reads {speed} m/s");
+        }
+        let thrust = stats.get("force_left_x").unwrap();
+        let exact = -0.5 * rho * g * h * h;
         assert!(
-            (read / exact - 1.0).abs() < 0.01,
-            "probe {i} at y = {y}: {read} Pa, hydrostatic {exact}"
+            (thrust / exact - 1.0).abs() < 0.01,
+            "{fit}-order fit: left wall: {thrust} N/m, hydrostatic {exact}"
         );
-        let speed = stats.get(&ku).unwrap().hypot(stats.get(&kv).unwrap());
-        assert!(speed < 0.01, "probe {i} reads {speed} m/s");
-    }
-    let thrust = stats.get("force_left_x").unwrap();
-    let exact = -0.5 * rho * g * h * h;
-    assert!(
-        (thrust / exact - 1.0).abs() < 0.01,
-        "left wall: {thrust} N/m, hydrostatic {exact}"
-    );
-    let weight = stats.get("force_floor_y").unwrap();
-    let exact = -rho * g * h * width;
-    assert!(
-        (weight / exact - 1.0).abs() < 0.01,
-        "floor: {weight} N/m, weight {exact}"
-    );
-    for k in ["force_left_viscous_y", "force_floor_viscous_x"] {
-        let shear = stats.get(k).unwrap().abs();
-        assert!(shear < 1e-3 * weight.abs(), "{k} = {shear}");
+        let weight = stats.get("force_floor_y").unwrap();
+        let exact = -rho * g * h * width;
+        assert!(
+            (weight / exact - 1.0).abs() < 0.01,
+            "{fit}-order fit: floor: {weight} N/m, weight {exact}"
+        );
+        for k in ["force_left_viscous_y", "force_floor_viscous_x"] {
+            let shear = stats.get(k).unwrap().abs();
+            assert!(
+                shear < 1e-3 * weight.abs(),
+                "{fit}-order fit: {k} = {shear}"
+            );
+        }
+        eprintln!(
+            "{fit}-order fit: probes {:?}, thrust {:.4}, weight {:.4}",
+            p.probes
+                .iter()
+                .enumerate()
+                .map(|(i, &(_, y))| stats.get(&probe_keys(i)[0]).unwrap() / (rho * g * (h - y)))
+                .collect::<Vec<_>>(),
+            thrust / (-0.5 * rho * g * h * h),
+            weight / (-rho * g * h * width)
+        );
     }
 }
 

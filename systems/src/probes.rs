@@ -2,9 +2,12 @@
 //! a dam-break experiment read them, every `every` steps into the stats channel as
 //! `probe_<i>_p`, `probe_<i>_u` and `probe_<i>_v`.
 //!
-//! Each value is the first-order moving-least-squares fit of the fluid particles within the
-//! kernel's support of the point ([`PointFit`]): exact for a linear field, also on a wall or at
-//! the free surface where a Shepard average is biased by the cut support. The pressure is the
+//! Each value is the moving-least-squares fit of the fluid particles within the kernel's support
+//! of the point, of the first order ([`PointFit::at`], exact for a linear field) or, with
+//! [`FitOrder::Second`], of the second ([`PointFit::second_order_at`], exact for a quadratic
+//! one); both hold on a wall or at the free surface, where a Shepard average is biased by the
+//! cut support. Where a field peaks at a wall (a stagnation point) the first-order fit reads
+//! the peak low by O(h^2): a resolution study should compare the two. The pressure is the
 //! equation of state's (the physical pressure, whichever pressure the momentum equation uses:
 //! the modified pressure and a background pressure are left out). A point with no fluid near
 //! (a dry sensor) reads zero. The fit is of the state after the step: the particles' positions
@@ -14,7 +17,20 @@
 use crate::boundary::mls::{anchored_gradient, PointFit};
 use crate::fluid::FluidParams;
 use crate::neighbours::{NeighbourPlugin, NeighbourState};
+use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
+
+/// The order of the fit with which probes and wall forces read the fluid.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FitOrder {
+    /// First-order moving least squares: exact for linear fields, the least noisy.
+    #[default]
+    First,
+    /// Second-order: exact for quadratic fields; about twice the noise of the first order
+    /// where the support is one-sided (measured round the DFG cylinder).
+    Second,
+}
 
 /// The stats keys of probe i: pressure, velocity x and y.
 pub fn probe_keys(i: usize) -> [String; 3] {
@@ -53,27 +69,28 @@ impl FluidColumns {
         }
     }
 
-    /// The fit at x.
+    /// What a fit reads of the particles.
+    fn columns(&self) -> (&[DVec2], &[bool], &[Mass], &[Density]) {
+        (&self.position, &self.fluid, &self.mass, &self.rho)
+    }
+
+    /// The first-order fit at x.
     pub fn fit(&self, ns: &NeighbourState, x: DVec2) -> PointFit {
-        let columns = (
-            &self.position[..],
-            &self.fluid[..],
-            &self.mass[..],
-            &self.rho[..],
-        );
-        PointFit::at(ns, &ns.kernel, x, columns)
+        PointFit::at(ns, &ns.kernel, x, self.columns())
+    }
+
+    /// The fit of that order at x.
+    pub fn fit_of(&self, order: FitOrder, ns: &NeighbourState, x: DVec2) -> PointFit {
+        match order {
+            FitOrder::First => self.fit(ns, x),
+            FitOrder::Second => PointFit::second_order_at(ns, &ns.kernel, x, self.columns()),
+        }
     }
 
     /// The weights of the second-order gradient at x where the field's value is known
     /// ([`anchored_gradient`]).
     pub fn anchored(&self, ns: &NeighbourState, x: DVec2) -> Option<Vec<(usize, DVec2)>> {
-        let columns = (
-            &self.position[..],
-            &self.fluid[..],
-            &self.mass[..],
-            &self.rho[..],
-        );
-        anchored_gradient(ns, &ns.kernel, x, columns)
+        anchored_gradient(ns, &ns.kernel, x, self.columns())
     }
 }
 
@@ -81,6 +98,7 @@ impl FluidColumns {
 pub struct Probes {
     pub points: Vec<DVec2>,
     pub every: u64,
+    pub fit: FitOrder,
 }
 
 impl Probes {
@@ -92,7 +110,7 @@ impl Probes {
         self.points
             .iter()
             .map(|&x| {
-                let fit = cols.fit(ns, x);
+                let fit = cols.fit_of(self.fit, ns, x);
                 let p = fit.value(|j| params.eos(cols.rho[j].0));
                 let v = DVec2::new(
                     fit.value(|j| cols.velocity[j].0.x),

@@ -4,10 +4,13 @@
 //!   F = sum over sample points s of (-p_s n_s + tau_s . n_s) ds,  tau = mu (grad v + grad v^T),
 //!
 //! n_s the wall's normal into the fluid, mu = rho0 nu, the sample points at the middle of pieces
-//! of the wall line at most dx/2 long, p and grad v at each from the first-order fit of the
-//! fluid particles around it ([`PointFit`], exact for linear fields: the fit reaches the wall
-//! from the fluid's side). At a no-slip wall the fluid's velocity at the wall is the wall's
-//! own, and grad v comes from the second-order fit through it ([`FluidColumns::anchored`],
+//! of the wall line at most dx/2 long, p and grad v at each from the fit of the fluid particles
+//! around it, first-order ([`PointFit::at`], exact for linear fields) or second-order
+//! ([`FitOrder::Second`], exact for quadratic ones): the fit reaches the wall from the fluid's
+//! side. The first-order fit reads the drag of a pressure peaked at the DFG cylinder's front
+//! 7 % low at D/dx = 10, 1.8 % at D/dx = 20; the second-order 2.4 % and 0.3 % (the tests of
+//! [`PointFit::second_order_at`]). At a no-slip wall the fluid's velocity at the wall is the
+//! wall's own, and grad v comes from the second-order fit through it ([`FluidColumns::anchored`],
 //! exact for quadratic profiles): a boundary layer a few spacings thick is curved across the
 //! support, and the first-order fit averages its gradient there (measured round the DFG
 //! cylinder at D/dx = 10: the viscous drag 1.2 against 1.7 with the cubic spline, 0.9 against
@@ -22,7 +25,7 @@ use crate::boundary::motion::Motion;
 use crate::boundary::walls::Segment;
 use crate::fluid::FluidParams;
 use crate::neighbours::{NeighbourPlugin, NeighbourState};
-use crate::probes::FluidColumns;
+use crate::probes::{FitOrder, FluidColumns};
 use sph_engine::prelude::*;
 
 /// One named wall: its segments at rest (the fluid on their left) and its motion.
@@ -55,6 +58,7 @@ pub struct WallForces {
     /// The sample pieces' longest length, m (dx/2).
     pub piece: f64,
     pub every: u64,
+    pub fit: FitOrder,
 }
 
 impl WallForces {
@@ -78,7 +82,7 @@ impl WallForces {
                     for k in 0..n_pieces {
                         let frac = (k as f64 + 0.5) / n_pieces as f64;
                         let x = a + (b - a) * frac;
-                        let fit = cols.fit(ns, x);
+                        let fit = cols.fit_of(self.fit, ns, x);
                         if !fit.is_wet() {
                             continue;
                         }

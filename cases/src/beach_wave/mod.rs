@@ -187,6 +187,7 @@ impl BeachWave {
                 .collect(),
             periodic: Default::default(),
             probes: Vec::new(),
+            fit: Default::default(),
             open: Vec::new(),
         }
     }

@@ -27,6 +27,7 @@ use serde::{Deserialize, Serialize};
 use sph_engine::prelude::*;
 use sph_systems::boundary::motion::Motion;
 use sph_systems::open_boundary::{OpenKind, Profile};
+use sph_systems::probes::FitOrder;
 use std::f64::consts::PI;
 
 /// The benchmark's channel height, cylinder diameter and centre, m.
@@ -60,6 +61,10 @@ pub struct Cylinder {
     pub outlet: Outlet,
     /// The walls' and the cylinder's treatment (no slip).
     pub boundary: Treatment,
+    /// The order of the fit that reads the forces and the probes (`first`, the default, or
+    /// `second`: see docs/validation/general-flows.md for what it changes at D/dx = 10).
+    #[serde(default)]
+    pub fit: FitOrder,
     pub fluid: FluidSettings,
     /// The steady-state test: the coefficients change by less than `steady_rate` (relative, per
     /// second) over the last `steady_window` seconds.
@@ -178,6 +183,7 @@ impl Cylinder {
             gauges: Vec::new(),
             periodic: PeriodicAxes::default(),
             probes: Self::probes(),
+            fit: self.fit,
             open: vec![
                 Open {
                     from: (0.0, h),

@@ -104,6 +104,7 @@ impl EllipticalDrop {
             gauges: Vec::new(),
             periodic: Default::default(),
             probes: Vec::new(),
+            fit: Default::default(),
             open: Vec::new(),
         }
     }

@@ -33,7 +33,7 @@ use sph_systems::boundary::walls::{Segment, Walls};
 use sph_systems::fluid::{FluidParams, Integrator};
 use sph_systems::open_boundary::{OpenBoundary, OpenBoundaryPlugin, OpenKind};
 use sph_systems::outside_count::OutsideCount;
-use sph_systems::probes::Probes;
+use sph_systems::probes::{FitOrder, Probes};
 use sph_systems::wall_force::{ForceWall, WallForces};
 
 /// A rectangle of fluid, filled at ((i + 1/2) dx, (j + 1/2) dx) from `min`, so that the
@@ -150,6 +150,10 @@ pub struct FluidScene {
     /// stats step as `probe_<i>_p`, `probe_<i>_u`, `probe_<i>_v` ([`sph_systems::probes`]).
     #[serde(default)]
     pub probes: Vec<(f64, f64)>,
+    /// The order of the fit with which the probes and the named walls' forces read the fluid:
+    /// `first` (the default) or `second` ([`sph_systems::probes::FitOrder`]).
+    #[serde(default)]
+    pub fit: FitOrder,
     /// Open boundaries (none when absent): inlets and outlets whose buffers of particles let
     /// the fluid in and out ([`sph_systems::open_boundary`]); their mass fluxes are logged as
     /// `open_<i>_mass_flux`.
@@ -836,6 +840,7 @@ pub fn build(p: &FluidScene, dt: f64, stats_every: u64) -> SimResult<Simulation>
             Probes {
                 points: p.probes.iter().map(|&x| v2(x)).collect(),
                 every,
+                fit: p.fit,
             },
         );
     }
@@ -863,6 +868,7 @@ pub fn build(p: &FluidScene, dt: f64, stats_every: u64) -> SimResult<Simulation>
                 walls: named,
                 piece: 0.5 * dx,
                 every,
+                fit: p.fit,
             },
         );
     }

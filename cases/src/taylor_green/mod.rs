@@ -90,6 +90,7 @@ impl TaylorGreen {
                 y: Some((0.0, l)),
             },
             probes: Vec::new(),
+            fit: Default::default(),
             open: Vec::new(),
         }
     }

@@ -114,6 +114,29 @@ fn kernel_terms(kernel: &Kernel, (mass, rho): (&[Mass], &[Density]), terms: &mut
     }
 }
 
+/// The moment matrix M = sum_j w_j e(d_j) e(d_j)^T of a fit's terms (j, w_j, d_j) in the
+/// basis e.
+fn moment_matrix<const N: usize>(
+    terms: &[Term],
+    basis: impl Fn(DVec2) -> [f64; N],
+) -> [[f64; N]; N] {
+    let mut m = [[0.0f64; N]; N];
+    for &(_, w, d) in terms {
+        let e = basis(d);
+        for r in 0..N {
+            for c in 0..N {
+                m[r][c] += w * e[r] * e[c];
+            }
+        }
+    }
+    m
+}
+
+/// The first-order basis (1, d).
+fn linear(d: DVec2) -> [f64; 3] {
+    [1.0, d.x, d.y]
+}
+
 /// The least pivot ratio of a second-order fit's moment matrix ([`Cholesky::new`]).
 const SECOND_ORDER_MIN_PIVOT: f64 = 1e-3;
 
@@ -140,15 +163,7 @@ pub fn anchored_gradient(
         let (a, b) = (d.x / h, d.y / h);
         [a, b, 0.5 * a * a, a * b, 0.5 * b * b]
     };
-    let mut m = [[0.0f64; 5]; 5];
-    for &(_, w, d) in &terms {
-        let e = basis(d);
-        for r in 0..5 {
-            for c in 0..5 {
-                m[r][c] += w * e[r] * e[c];
-            }
-        }
-    }
+    let m = moment_matrix(&terms, basis);
     let chol = Cholesky::new(&m, SECOND_ORDER_MIN_PIVOT)?;
     let rows = [
         chol.solve([1.0, 0.0, 0.0, 0.0, 0.0]),
@@ -169,17 +184,8 @@ pub fn anchored_gradient(
 /// Turns the terms (j, V_j W_j, x_j - x) of a fit about x into its weights, with the
 /// coefficients `coefficients(M)` gives (None: Shepard's weights instead).
 fn fit_weights(terms: &mut [Term], coefficients: impl Fn(&[[f64; 3]; 3]) -> Option<[f64; 3]>) {
-    let mut m = [[0.0f64; 3]; 3];
-    let mut sum = 0.0;
-    for &(_, w, d) in terms.iter() {
-        let e = [1.0, d.x, d.y];
-        for r in 0..3 {
-            for c in 0..3 {
-                m[r][c] += w * e[r] * e[c];
-            }
-        }
-        sum += w;
-    }
+    let m = moment_matrix(terms, linear);
+    let sum: f64 = terms.iter().map(|t| t.1).sum();
     match coefficients(&m) {
         Some(row) => {
             for t in terms.iter_mut() {
@@ -195,15 +201,17 @@ fn fit_weights(terms: &mut [Term], coefficients: impl Fn(&[[f64; 3]; 3]) -> Opti
     }
 }
 
-/// The first-order fit of the fluid about a point: for each fluid particle j near it, its
-/// weights for the field's value at the point and for the field's gradient there, so that
-/// f(x) = sum_j w_j f_j and grad f(x) = sum_j g_j f_j, exact for linear fields.
+/// A fit of the fluid about a point: for each fluid particle j near it, its weights for the
+/// field's value at the point and for the field's gradient there, so that f(x) = sum_j w_j f_j
+/// and grad f(x) = sum_j g_j f_j; exact for linear fields ([`PointFit::at`]) or for quadratic
+/// ones ([`PointFit::second_order_at`]).
 #[derive(Clone, Debug, Default)]
 pub struct PointFit {
     /// (frame index j, w_j, g_j).
     pub weights: Vec<(usize, f64, DVec2)>,
-    /// Whether the fit is linear (false: Shepard's average and no gradient, where the fluid
-    /// around the point is too thin for a fit from one side; empty: no fluid near).
+    /// Whether the fit is linear or of a higher order (false: Shepard's average and no
+    /// gradient, where the fluid around the point is too thin for a fit from one side; empty:
+    /// no fluid near).
     pub linear: bool,
 }
 
@@ -221,17 +229,8 @@ impl PointFit {
         let mut terms = Vec::new();
         near_terms_in(ns, x, positions, fluid, &mut terms);
         kernel_terms(kernel, (mass, rho), &mut terms);
-        let mut m = [[0.0f64; 3]; 3];
-        let mut sum = 0.0;
-        for &(_, w, d) in &terms {
-            let e = [1.0, d.x, d.y];
-            for r in 0..3 {
-                for c in 0..3 {
-                    m[r][c] += w * e[r] * e[c];
-                }
-            }
-            sum += w;
-        }
+        let m = moment_matrix(&terms, linear);
+        let sum: f64 = terms.iter().map(|t| t.1).sum();
         match Inverse3::new(&m, EXTRAPOLATION_MIN_DET) {
             Some(inv) => {
                 // M is symmetric: its inverse's rows are its columns.
@@ -263,6 +262,54 @@ impl PointFit {
                 linear: false,
             },
             None => PointFit::default(),
+        }
+    }
+
+    /// The second-order fit at x: f_j = f(x) + g . d_j + d_j^T H d_j / 2 by least squares over
+    /// the fluid particles within the support, weighted by V_j W_j, d_j = x_j - x; its weights
+    /// give the value f(x) and the gradient g, exact for quadratic fields. Where the fluid near x
+    /// is too thin for the six coefficients ([`SECOND_ORDER_MIN_PIVOT`]), the first-order fit
+    /// ([`PointFit::at`]). At a point on a wall the first-order fit reaches the wall from one
+    /// side and reads a peak low: round the DFG cylinder at D/dx = 10 (Wendland C2, h = 2 dx) a
+    /// pressure peaked at the front stagnation point, falling off over R along the wall and away
+    /// from it, has its drag read 7 % low, 2.4 % by the second-order fit (the tests below).
+    pub fn second_order_at(
+        ns: &NeighbourState,
+        kernel: &Kernel,
+        x: DVec2,
+        columns: (&[DVec2], &[bool], &[Mass], &[Density]),
+    ) -> PointFit {
+        let (positions, fluid, mass, rho) = columns;
+        let mut terms = Vec::new();
+        near_terms_in(ns, x, positions, fluid, &mut terms);
+        kernel_terms(kernel, (mass, rho), &mut terms);
+        // The basis in d / h, so that the matrix's entries are of one scale.
+        let h = kernel.h;
+        let basis = |d: DVec2| {
+            let (a, b) = (d.x / h, d.y / h);
+            [1.0, a, b, 0.5 * a * a, a * b, 0.5 * b * b]
+        };
+        let m = moment_matrix(&terms, basis);
+        let Some(chol) = Cholesky::new(&m, SECOND_ORDER_MIN_PIVOT) else {
+            return PointFit::at(ns, kernel, x, columns);
+        };
+        let unit = |k: usize| {
+            let mut b = [0.0; 6];
+            b[k] = 1.0;
+            chol.solve(b)
+        };
+        let rows = [unit(0), unit(1), unit(2)];
+        let dot = |r: &[f64; 6], e: &[f64; 6]| r.iter().zip(e).map(|(a, b)| a * b).sum::<f64>();
+        PointFit {
+            weights: terms
+                .iter()
+                .map(|&(j, w, d)| {
+                    let e = basis(d);
+                    let g = DVec2::new(dot(&rows[1], &e), dot(&rows[2], &e)) / h;
+                    (j, w * dot(&rows[0], &e), w * g)
+                })
+                .collect(),
+            linear: true,
         }
     }
 
@@ -337,5 +384,130 @@ mod tests {
             "first-order: {du_dy} against {}",
             exact.y
         );
+    }
+
+    /// The lattice's columns for a fit: positions, fluid mask, masses, densities.
+    fn lattice(kernel: Kernel, points: impl Iterator<Item = DVec2>, dx: f64) -> (World, Resources) {
+        let mut world = World::new();
+        for x in points {
+            world.spawn((Position(x), Fluid, Mass(dx * dx), Density(1.0)));
+        }
+        let mut res = Resources::default();
+        res.insert(Stats::default());
+        res.insert(kernel);
+        let mut search = NeighbourSearch::new(kernel, true, 0.0);
+        search.start(&mut world, &mut res).unwrap();
+        (world, res)
+    }
+
+    /// The second-order fit at a point on a wall (a lattice filling y > 0) gives a quadratic
+    /// field's value and gradient there to rounding; the first-order fit reads the value of
+    /// one that peaks there 1.2 % low.
+    #[test]
+    fn the_second_order_fit_is_exact_for_a_quadratic_field_at_a_wall() {
+        let dx = 0.02;
+        let kernel = Kernel::with_support(KernelKind::WendlandC2, 4.0 * dx);
+        // Peaked at the wall point (0.31, 0), falling off over a few h along it and away.
+        let field = |x: DVec2| {
+            let (a, b) = (x.x - 0.31, x.y);
+            10.0 + 0.5 * a - 3.0 * b - 600.0 * a * a + 80.0 * a * b - 400.0 * b * b
+        };
+        let grad = |x: DVec2| {
+            let (a, b) = (x.x - 0.31, x.y);
+            DVec2::new(0.5 - 1200.0 * a + 80.0 * b, -3.0 + 80.0 * a - 800.0 * b)
+        };
+        let points = (0..30).flat_map(|i| {
+            (0..12).map(move |j| DVec2::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx))
+        });
+        let (world, res) = lattice(kernel, points, dx);
+        let ns = res.expect::<NeighbourState>();
+        let fluid = ns.frame.mask::<Fluid>(&world);
+        let mass = ns.frame.gather(&world, Mass(0.0));
+        let rho = ns.frame.gather(&world, Density(0.0));
+        let pos = ns.frame.positions.clone();
+        let cols = (&pos[..], &fluid[..], &mass[..], &rho[..]);
+        let wall = DVec2::new(0.31, 0.0);
+        let fit = PointFit::second_order_at(ns, &kernel, wall, cols);
+        let value = fit.value(|j| field(pos[j]));
+        let g = fit.gradient(|j| field(pos[j]));
+        assert!(
+            (value - field(wall)).abs() < 1e-9,
+            "{value} against {}",
+            field(wall)
+        );
+        assert!(
+            (g - grad(wall)).length() < 1e-7,
+            "{g} against {}",
+            grad(wall)
+        );
+        let first = PointFit::at(ns, &kernel, wall, cols).value(|j| field(pos[j]));
+        assert!(
+            first < 0.99 * field(wall),
+            "first-order: {first} against {}",
+            field(wall)
+        );
+    }
+
+    /// Round a cylinder of D = 10 dx (the DFG cylinder's default; Wendland C2 at h = 2 dx, the
+    /// particles on a lattice outside it), a pressure peaked at the front stagnation point,
+    /// p = ((1 + cos theta) / 2)^3 exp(-(r - R) / R), integrated as the wall force integrates it
+    /// (-p n_x over points dx/2 apart, the fit at each): the second-order fit reads the drag
+    /// 2.4 % low, the first-order one 7.0 % low. At D = 20 dx: 0.3 % and 1.8 %. The bounds
+    /// (3 % and 1 %) are the second-order fit's figures with some margin for the lattice's
+    /// placement; the first-order fit fails both.
+    #[test]
+    fn the_second_order_fit_reads_the_drag_of_a_peaked_pressure_round_a_cylinder() {
+        let r = 0.05;
+        let field = |x: DVec2| {
+            let (d, rr) = (x, x.length());
+            let cos = -d.x / rr;
+            (0.5 * (1.0 + cos)).powi(3) * (-(rr - r) / r).exp()
+        };
+        // The exact drag, by the midpoint rule on 20,000 points.
+        let n_exact = 20_000;
+        let exact: f64 = (0..n_exact)
+            .map(|k| {
+                let t = (k as f64 + 0.5) * std::f64::consts::TAU / n_exact as f64;
+                let n = DVec2::new(t.cos(), t.sin());
+                -field(n * r) * n.x * r * std::f64::consts::TAU / n_exact as f64
+            })
+            .sum();
+        for (d_over_dx, bound) in [(10.0, 0.03), (20.0, 0.01)] {
+            let dx = 2.0 * r / d_over_dx;
+            let kernel = Kernel::with_support(KernelKind::WendlandC2, 4.0 * dx);
+            let m = (0.15 / dx) as i32;
+            let points = (-m..m)
+                .flat_map(|i| (-m..m).map(move |j| DVec2::new(i as f64 + 0.5, j as f64 + 0.5) * dx))
+                .filter(|x| x.length() > r);
+            let (world, res) = lattice(kernel, points, dx);
+            let ns = res.expect::<NeighbourState>();
+            let fluid = ns.frame.mask::<Fluid>(&world);
+            let mass = ns.frame.gather(&world, Mass(0.0));
+            let rho = ns.frame.gather(&world, Density(0.0));
+            let pos = ns.frame.positions.clone();
+            let cols = (&pos[..], &fluid[..], &mass[..], &rho[..]);
+            let n = (std::f64::consts::TAU * r / (0.5 * dx)).ceil() as usize;
+            let drag = |fit: &dyn Fn(DVec2) -> PointFit| -> f64 {
+                (0..n)
+                    .map(|k| {
+                        let t = (k as f64 + 0.5) * std::f64::consts::TAU / n as f64;
+                        let nrm = DVec2::new(t.cos(), t.sin());
+                        let p = fit(nrm * r).value(|j| field(pos[j]));
+                        -p * nrm.x * r * std::f64::consts::TAU / n as f64
+                    })
+                    .sum()
+            };
+            let second = drag(&|x| PointFit::second_order_at(ns, &kernel, x, cols)) / exact - 1.0;
+            let first = drag(&|x| PointFit::at(ns, &kernel, x, cols)) / exact - 1.0;
+            eprintln!("D/dx = {d_over_dx}: second-order {second:+.4}, first-order {first:+.4}");
+            assert!(
+                second.abs() < bound,
+                "D/dx = {d_over_dx}: second-order drag {second:+.4}"
+            );
+            assert!(
+                first.abs() > bound,
+                "D/dx = {d_over_dx}: first-order drag {first:+.4}"
+            );
+        }
     }
 }
