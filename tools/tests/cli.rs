@@ -445,6 +445,62 @@ fn cavity_chart_combines_runs_and_names_bad_fields() {
     assert!(err.contains("n80.csv:2: field `wall_s`"), "{err}");
 }
 
+/// `sph chart cylinder` draws the resolution study from cylinder.csv files run apart: a line per
+/// fit order (files from before the `fit` column are the first-order fit's), diverged runs left
+/// out, the points sorted; a bad value names the file, line and field (exit 2, nothing written).
+#[test]
+fn cylinder_chart_combines_runs_by_fit_and_names_bad_fields() {
+    let dir = temp_dir("chart-cylinder");
+    let old = "dx,d_over_dx,fluid,steps,t_end,steady_since,cd,cl,dp,recirculation,cd_ref,cl_ref,dp_ref,recirculation_ref,wall_s,diverged";
+    let a = dir.join("old.csv");
+    std::fs::write(
+        &a,
+        format!(
+            "{old}\n\
+             0.005,20,35748,3249,2.5,,5.78,0.0015,0.119,0.0878,5.58,0.0107,0.1174,0.0847,776.8,false\n\
+             0.01,10,8932,2500,2.5,,5.589,0.04,0.1183,0.0794,5.58,0.0107,0.1174,0.0847,215.1,false\n\
+             0.02,5,2000,100,0.1,,,,,,5.58,0.0107,0.1174,0.0847,1.0,true\n"
+        ),
+    )
+    .unwrap();
+    let b = dir.join("second.csv");
+    std::fs::write(
+        &b,
+        format!(
+            "{old},fit\n\
+             0.01,10,8932,2500,2.5,,5.9235,-0.09,0.1357,0.0863,5.58,0.0107,0.1174,0.0847,126.3,false,second\n"
+        ),
+    )
+    .unwrap();
+    let out_dir = dir.join("out");
+    let out = chart("cylinder", &[&a, &b], &out_dir);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out_dir.join("convergence.png").exists());
+    let csv = std::fs::read_to_string(out_dir.join("convergence.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(
+        rows,
+        [
+            "first,10,5.589000,0.118300,0.079400",
+            "first,20,5.780000,0.119000,0.087800",
+            "second,10,5.923500,0.135700,0.086300",
+        ],
+        "{csv}"
+    );
+    std::fs::write(
+        &b,
+        format!("{old},fit\n0.01,10,8932,2500,2.5,,high,-0.09,0.1357,0.0863,5.58,0.0107,0.1174,0.0847,126.3,false,second\n"),
+    )
+    .unwrap();
+    let bad_out = dir.join("bad-out");
+    let err = refused_chart("cylinder", &[&a, &b], &bad_out);
+    assert!(err.contains("second.csv:2: field `cd`"), "{err}");
+}
+
 /// `sph chart dam-break` keeps the resolution study's rows of dam-break.csv files (the scene's
 /// two runs and the `dx=` runs that reached 0.4 s; not the failure study's), writes their
 /// differences from the finest geometric run, and names the file, line and field of a bad

@@ -309,6 +309,9 @@ impl Case for Cylinder {
     fn report(run: &RunLog<Self>, out: &mut Outputs) -> Result<(), Failure> {
         report::report_run(run, out)
     }
+    fn chart(csv: &[std::path::PathBuf], out: &std::path::Path) -> Result<Vec<String>, Failure> {
+        report::chart(csv, out)
+    }
     fn sweep(scene: &Scene<Self>, study: &Study) -> Result<(), Failure> {
         report::sweep(scene, study)
     }

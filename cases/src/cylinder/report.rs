@@ -5,14 +5,16 @@
 
 use super::{Cylinder, HEIGHT, WAKE_PROBES, WAKE_STEP};
 use crate::case::{Case, Check, Scene};
+use crate::csv_table::Table;
 use crate::failure::Failure;
 use crate::plot::{self, Axes, FieldPlot, Series, SeriesStyle};
 use crate::reference::dfg_2d1;
 use crate::report::{Outputs, RunLog};
 use crate::study::Study;
 use sph_engine::prelude::*;
-use sph_systems::probes::probe_keys;
+use sph_systems::probes::{probe_keys, FitOrder};
 use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
 
 /// A line piece of a chart, (from, to).
 type Line = ((f64, f64), (f64, f64));
@@ -179,7 +181,7 @@ impl Figures {
     }
 }
 
-const CSV_HEADER: &str = "dx,d_over_dx,fluid,steps,t_end,steady_since,cd,cl,dp,recirculation,cd_ref,cl_ref,dp_ref,recirculation_ref,wall_s,diverged";
+const CSV_HEADER: &str = "dx,d_over_dx,fluid,steps,t_end,steady_since,cd,cl,dp,recirculation,cd_ref,cl_ref,dp_ref,recirculation_ref,wall_s,diverged,fit";
 
 /// The middle of the benchmark's bounds of a quantity.
 fn mid(name: &str) -> f64 {
@@ -188,7 +190,7 @@ fn mid(name: &str) -> f64 {
 
 fn csv_row(f: &Figures) -> String {
     format!(
-        "{},{},{},{},{:.4},{},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{:.1},{}",
+        "{},{},{},{},{:.4},{},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{:.1},{},{}",
         f.params.dx(),
         f.params.d_over_dx,
         f.fluid,
@@ -204,8 +206,17 @@ fn csv_row(f: &Figures) -> String {
         mid("dp"),
         mid("l_a"),
         f.wall_s,
-        f.diverged.is_some()
+        f.diverged.is_some(),
+        fit_name(f.params.fit)
     )
+}
+
+/// The fit's name as the scene spells it.
+fn fit_name(fit: FitOrder) -> &'static str {
+    match fit {
+        FitOrder::First => "first",
+        FitOrder::Second => "second",
+    }
 }
 
 fn print_figures(f: &Figures) {
@@ -456,6 +467,34 @@ pub(super) fn sweep(scene: &Scene<Cylinder>, study: &Study) -> Result<(), Failur
         let _ = writeln!(csv, "{}", csv_row(f));
     }
     out.text("cylinder.csv", &csv)?;
+    let points: Vec<Point> = figures
+        .iter()
+        .map(|f| Point {
+            fit: fit_name(f.params.fit).to_string(),
+            d_over_dx: f.params.d_over_dx,
+            cd: f.cd,
+            dp: f.dp,
+            recirculation: f.recirculation,
+        })
+        .collect();
+    convergence_png(&out.path("convergence.png"), &points)?;
+    let names = out.commit()?;
+    println!("  outputs        {}", names.join(", "));
+    Ok(())
+}
+
+/// One run's figures in the convergence chart.
+struct Point {
+    fit: String,
+    d_over_dx: f64,
+    cd: f64,
+    dp: f64,
+    recirculation: f64,
+}
+
+/// convergence.png: C_D, dp and the recirculation against D / dx beside the benchmark, a line
+/// per fit order.
+fn convergence_png(path: &Path, points: &[Point]) -> Result<(), Failure> {
     let axes = |y: &str| Axes {
         title: String::new(),
         x_label: "D / dx".into(),
@@ -463,32 +502,118 @@ pub(super) fn sweep(scene: &Scene<Cylinder>, study: &Study) -> Result<(), Failur
         log_x: true,
         log_y: false,
     };
-    let pts = |f: fn(&Figures) -> f64| Series {
-        name: "SPH".into(),
-        points: figures.iter().map(|k| (k.params.d_over_dx, f(k))).collect(),
-        style: SeriesStyle::LineMarkers,
+    let mut fits: Vec<&str> = points.iter().map(|p| p.fit.as_str()).collect();
+    fits.sort_unstable();
+    fits.dedup();
+    let series = |f: fn(&Point) -> f64| -> Vec<Series> {
+        fits.iter()
+            .map(|&fit| {
+                let mut pts: Vec<(f64, f64)> = points
+                    .iter()
+                    .filter(|p| p.fit == fit)
+                    .map(|p| (p.d_over_dx, f(p)))
+                    .collect();
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                Series {
+                    name: format!("SPH, {fit}-order fit"),
+                    points: pts,
+                    style: SeriesStyle::LineMarkers,
+                }
+            })
+            .collect()
     };
-    let (lo, hi) = figures.iter().fold((f64::INFINITY, 0.0f64), |(a, b), k| {
-        (a.min(k.params.d_over_dx), b.max(k.params.d_over_dx))
+    let (lo, hi) = points.iter().fold((f64::INFINITY, 0.0f64), |(a, b), k| {
+        (a.min(k.d_over_dx), b.max(k.d_over_dx))
     });
     let bench = |name: &str| Series {
         name: "benchmark".into(),
         points: vec![(lo, mid(name)), (hi, mid(name))],
         style: SeriesStyle::Dashed,
     };
+    let panel = |y: &str, f: fn(&Point) -> f64, name: &str| {
+        let mut s = series(f);
+        s.push(bench(name));
+        (axes(y), s)
+    };
     let panels = vec![
-        (axes("C_D"), vec![pts(|k| k.cd), bench("c_d")]),
-        (axes("dp (Pa)"), vec![pts(|k| k.dp), bench("dp")]),
-        (
-            axes("recirculation (m)"),
-            vec![pts(|k| k.recirculation), bench("l_a")],
-        ),
+        panel("C_D", |k| k.cd, "c_d"),
+        panel("dp (Pa)", |k| k.dp, "dp"),
+        panel("recirculation (m)", |k| k.recirculation, "l_a"),
     ];
-    plot::line_chart_panels(&out.path("convergence.png"), &panels)
-        .map_err(|e| Failure::other(format!("convergence.png: {e}")))?;
-    let names = out.commit()?;
-    println!("  outputs        {}", names.join(", "));
-    Ok(())
+    plot::line_chart_panels(path, &panels)
+        .map_err(|e| Failure::other(format!("convergence.png: {e}")))
+}
+
+/// `sph chart cylinder A.csv B.csv ...`: the sweep's convergence chart (convergence.png, and
+/// convergence.csv of the points) from the rows of any number of runs' cylinder.csv files, so
+/// that a resolution study can be run in pieces (D/dx = 40 takes an hour on two cores); rows
+/// of diverged runs are left out; files from before the `fit` column read as the first-order
+/// fit. Prints the table.
+pub(super) fn chart(csv: &[PathBuf], out: &Path) -> Result<Vec<String>, Failure> {
+    let mut points = Vec::new();
+    for path in csv {
+        let t = Table::read(path)?;
+        let col = |name| t.col(name, "a cylinder.csv");
+        let (d, cd, dp, rec, diverged) = (
+            col("d_over_dx")?,
+            col("cd")?,
+            col("dp")?,
+            col("recirculation")?,
+            col("diverged")?,
+        );
+        let fit = t.names.iter().position(|n| n == "fit");
+        for r in &t.rows {
+            if t.flag(r, diverged)? {
+                continue;
+            }
+            points.push(Point {
+                fit: match fit {
+                    Some(c) => t.text(r, c)?.to_string(),
+                    None => "first".into(),
+                },
+                d_over_dx: t.num(r, d)?,
+                cd: t.num(r, cd)?,
+                dp: t.num(r, dp)?,
+                recirculation: t.num(r, rec)?,
+            });
+        }
+    }
+    if points.is_empty() {
+        return Err(Failure::input(
+            "no row of a run that did not diverge".to_string(),
+        ));
+    }
+    points.sort_by(|a, b| {
+        (&a.fit, a.d_over_dx)
+            .partial_cmp(&(&b.fit, b.d_over_dx))
+            .unwrap()
+    });
+    let rel = |v: f64, name: &str| 100.0 * (v / mid(name) - 1.0);
+    let mut table = String::from("fit,d_over_dx,cd,dp,recirculation\n");
+    println!("| fit | D/dx | C_D | dp (Pa) | recirculation (m) |");
+    println!("|---|---|---|---|---|");
+    for p in &points {
+        let _ = writeln!(
+            table,
+            "{},{},{:.6},{:.6},{:.6}",
+            p.fit, p.d_over_dx, p.cd, p.dp, p.recirculation
+        );
+        println!(
+            "| {} | {} | {:.4} ({:+.1} %) | {:.4} ({:+.1} %) | {:.4} ({:+.1} %) |",
+            p.fit,
+            p.d_over_dx,
+            p.cd,
+            rel(p.cd, "c_d"),
+            p.dp,
+            rel(p.dp, "dp"),
+            p.recirculation,
+            rel(p.recirculation, "l_a")
+        );
+    }
+    let mut outputs = Outputs::new(out, true)?;
+    outputs.text("convergence.csv", &table)?;
+    convergence_png(&outputs.path("convergence.png"), &points)?;
+    outputs.commit()
 }
 
 /// `sph validate`: C_D, dp and the recirculation, means over the last second, against the
