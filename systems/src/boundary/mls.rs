@@ -114,6 +114,27 @@ fn kernel_terms(kernel: &Kernel, (mass, rho): (&[Mass], &[Density]), terms: &mut
     }
 }
 
+/// The terms (j, V_j W_j, x_j - x) of a fit about x: the fluid particles within the support, in
+/// the order of their ids.
+fn fit_terms(
+    ns: &NeighbourState,
+    kernel: &Kernel,
+    x: DVec2,
+    (positions, fluid, mass, rho): (&[DVec2], &[bool], &[Mass], &[Density]),
+) -> Vec<Term> {
+    let mut terms = Vec::new();
+    near_terms_in(ns, x, positions, fluid, &mut terms);
+    kernel_terms(kernel, (mass, rho), &mut terms);
+    terms
+}
+
+/// The second-order part of a fit's basis, (a, b, a^2 / 2, a b, b^2 / 2) with (a, b) = d / h:
+/// in units of h, so that the moment matrix's entries are of one scale.
+fn quadratic(d: DVec2, h: f64) -> [f64; 5] {
+    let (a, b) = (d.x / h, d.y / h);
+    [a, b, 0.5 * a * a, a * b, 0.5 * b * b]
+}
+
 /// The moment matrix M = sum_j w_j e(d_j) e(d_j)^T of a fit's terms (j, w_j, d_j) in the
 /// basis e.
 fn moment_matrix<const N: usize>(
@@ -152,17 +173,11 @@ pub fn anchored_gradient(
     ns: &NeighbourState,
     kernel: &Kernel,
     x: DVec2,
-    (positions, fluid, mass, rho): (&[DVec2], &[bool], &[Mass], &[Density]),
+    columns: (&[DVec2], &[bool], &[Mass], &[Density]),
 ) -> Option<Vec<(usize, DVec2)>> {
-    let mut terms = Vec::new();
-    near_terms_in(ns, x, positions, fluid, &mut terms);
-    kernel_terms(kernel, (mass, rho), &mut terms);
-    // The basis in d / h, so that the matrix's entries are of one scale.
+    let terms = fit_terms(ns, kernel, x, columns);
     let h = kernel.h;
-    let basis = |d: DVec2| {
-        let (a, b) = (d.x / h, d.y / h);
-        [a, b, 0.5 * a * a, a * b, 0.5 * b * b]
-    };
+    let basis = |d: DVec2| quadratic(d, h);
     let m = moment_matrix(&terms, basis);
     let chol = Cholesky::new(&m, SECOND_ORDER_MIN_PIVOT)?;
     let rows = [
@@ -224,11 +239,9 @@ impl PointFit {
         ns: &NeighbourState,
         kernel: &Kernel,
         x: DVec2,
-        (positions, fluid, mass, rho): (&[DVec2], &[bool], &[Mass], &[Density]),
+        columns: (&[DVec2], &[bool], &[Mass], &[Density]),
     ) -> PointFit {
-        let mut terms = Vec::new();
-        near_terms_in(ns, x, positions, fluid, &mut terms);
-        kernel_terms(kernel, (mass, rho), &mut terms);
+        let terms = fit_terms(ns, kernel, x, columns);
         let m = moment_matrix(&terms, linear);
         let sum: f64 = terms.iter().map(|t| t.1).sum();
         match Inverse3::new(&m, EXTRAPOLATION_MIN_DET) {
@@ -279,15 +292,11 @@ impl PointFit {
         x: DVec2,
         columns: (&[DVec2], &[bool], &[Mass], &[Density]),
     ) -> PointFit {
-        let (positions, fluid, mass, rho) = columns;
-        let mut terms = Vec::new();
-        near_terms_in(ns, x, positions, fluid, &mut terms);
-        kernel_terms(kernel, (mass, rho), &mut terms);
-        // The basis in d / h, so that the matrix's entries are of one scale.
+        let terms = fit_terms(ns, kernel, x, columns);
         let h = kernel.h;
         let basis = |d: DVec2| {
-            let (a, b) = (d.x / h, d.y / h);
-            [1.0, a, b, 0.5 * a * a, a * b, 0.5 * b * b]
+            let [a, b, aa, ab, bb] = quadratic(d, h);
+            [1.0, a, b, aa, ab, bb]
         };
         let m = moment_matrix(&terms, basis);
         let Some(chol) = Cholesky::new(&m, SECOND_ORDER_MIN_PIVOT) else {
@@ -344,31 +353,23 @@ mod tests {
         let kernel = Kernel::with_support(KernelKind::WendlandC2, 4.0 * dx);
         let (a, b, c) = (3.0, 40.0, 5.0);
         let field = |x: DVec2| a * x.y - b * x.y * x.y + c * x.x * x.y;
-        let mut world = World::new();
         let mut seed = 11u64;
-        let mut jitter = || {
+        let mut jitter = move || {
             seed = seed
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
             ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.2 * dx
         };
-        for i in 0..30 {
-            for j in 0..12 {
-                let x = DVec2::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx)
-                    + DVec2::new(jitter(), jitter());
-                world.spawn((Position(x), Fluid, Mass(dx * dx), Density(1.0)));
-            }
-        }
-        let mut res = Resources::default();
-        res.insert(Stats::default());
-        res.insert(kernel);
-        let mut search = NeighbourSearch::new(kernel, true, 0.0);
-        search.start(&mut world, &mut res).unwrap();
+        let points: Vec<DVec2> = (0..30)
+            .flat_map(|i| (0..12).map(move |j| (i, j)))
+            .map(|(i, j)| {
+                DVec2::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx)
+                    + DVec2::new(jitter(), jitter())
+            })
+            .collect();
+        let (world, res) = lattice(kernel, points.into_iter(), dx);
         let ns = res.expect::<NeighbourState>();
-        let fluid = ns.frame.mask::<Fluid>(&world);
-        let mass = ns.frame.gather(&world, Mass(0.0));
-        let rho = ns.frame.gather(&world, Density(0.0));
-        let pos = ns.frame.positions.clone();
+        let (pos, fluid, mass, rho) = columns(&world, ns);
         let wall = DVec2::new(0.3, 0.0);
         let g = anchored_gradient(ns, &kernel, wall, (&pos, &fluid, &mass, &rho)).unwrap();
         let grad: DVec2 = g
@@ -386,7 +387,20 @@ mod tests {
         );
     }
 
-    /// The lattice's columns for a fit: positions, fluid mask, masses, densities.
+    /// What a fit reads of the particles: positions, fluid mask, masses, densities.
+    fn columns(
+        world: &World,
+        ns: &NeighbourState,
+    ) -> (Vec<DVec2>, Vec<bool>, Vec<Mass>, Vec<Density>) {
+        (
+            ns.frame.positions.clone(),
+            ns.frame.mask::<Fluid>(world),
+            ns.frame.gather(world, Mass(0.0)),
+            ns.frame.gather(world, Density(0.0)),
+        )
+    }
+
+    /// Fluid particles of mass dx^2 and density 1 at the points, and their neighbour search.
     fn lattice(kernel: Kernel, points: impl Iterator<Item = DVec2>, dx: f64) -> (World, Resources) {
         let mut world = World::new();
         for x in points {
@@ -421,10 +435,7 @@ mod tests {
         });
         let (world, res) = lattice(kernel, points, dx);
         let ns = res.expect::<NeighbourState>();
-        let fluid = ns.frame.mask::<Fluid>(&world);
-        let mass = ns.frame.gather(&world, Mass(0.0));
-        let rho = ns.frame.gather(&world, Density(0.0));
-        let pos = ns.frame.positions.clone();
+        let (pos, fluid, mass, rho) = columns(&world, ns);
         let cols = (&pos[..], &fluid[..], &mass[..], &rho[..]);
         let wall = DVec2::new(0.31, 0.0);
         let fit = PointFit::second_order_at(ns, &kernel, wall, cols);
@@ -481,10 +492,7 @@ mod tests {
                 .filter(|x| x.length() > r);
             let (world, res) = lattice(kernel, points, dx);
             let ns = res.expect::<NeighbourState>();
-            let fluid = ns.frame.mask::<Fluid>(&world);
-            let mass = ns.frame.gather(&world, Mass(0.0));
-            let rho = ns.frame.gather(&world, Density(0.0));
-            let pos = ns.frame.positions.clone();
+            let (pos, fluid, mass, rho) = columns(&world, ns);
             let cols = (&pos[..], &fluid[..], &mass[..], &rho[..]);
             let n = (std::f64::consts::TAU * r / (0.5 * dx)).ceil() as usize;
             let drag = |fit: &dyn Fn(DVec2) -> PointFit| -> f64 {
