@@ -618,7 +618,7 @@ pub(super) fn chart(csv: &[PathBuf], out: &Path) -> Result<Vec<String>, Failure>
 
 /// `sph validate`: C_D, dp and the recirculation, means over the last second, against the
 /// middle of the benchmark's bounds. Full: the built-in 10 s at D/dx = 10 against the issue's
-/// bounds (C_D 3 %, dp 5 %, the recirculation 5 %): measured -0.3 %, +3.5 % and -3.7 %. Quick:
+/// bounds (C_D 3 %, dp 5 %, the recirculation 5 %): measured -0.1 %, +3.5 % and -3.7 %. Quick:
 /// the same channel to 2.5 s (the means over 1.5-2.5 s, the developed start's transient gone by
 /// 0.5 s, the recirculation still growing) within 10 %: measured +0.06 %, +0.8 % and -6.3 % (2 minutes at 2 threads). A background
 /// pressure of 0.1 rho0 c0^2 fails it (the recirculation -23 % at 2.5 s, the channel's profile
