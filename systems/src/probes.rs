@@ -32,6 +32,16 @@ pub enum FitOrder {
     Second,
 }
 
+impl FitOrder {
+    /// The name as a scene spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            FitOrder::First => "first",
+            FitOrder::Second => "second",
+        }
+    }
+}
+
 /// The stats keys of probe i: pressure, velocity x and y.
 pub fn probe_keys(i: usize) -> [String; 3] {
     [

@@ -12,7 +12,7 @@ use crate::reference::dfg_2d1;
 use crate::report::{Outputs, RunLog};
 use crate::study::Study;
 use sph_engine::prelude::*;
-use sph_systems::probes::{probe_keys, FitOrder};
+use sph_systems::probes::probe_keys;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -207,16 +207,8 @@ fn csv_row(f: &Figures) -> String {
         mid("l_a"),
         f.wall_s,
         f.diverged.is_some(),
-        fit_name(f.params.fit)
+        f.params.fit.name()
     )
-}
-
-/// The fit's name as the scene spells it.
-fn fit_name(fit: FitOrder) -> &'static str {
-    match fit {
-        FitOrder::First => "first",
-        FitOrder::Second => "second",
-    }
 }
 
 fn print_figures(f: &Figures) {
@@ -470,7 +462,7 @@ pub(super) fn sweep(scene: &Scene<Cylinder>, study: &Study) -> Result<(), Failur
     let points: Vec<Point> = figures
         .iter()
         .map(|f| Point {
-            fit: fit_name(f.params.fit).to_string(),
+            fit: f.params.fit.name().to_string(),
             d_over_dx: f.params.d_over_dx,
             cd: f.cd,
             dp: f.dp,
