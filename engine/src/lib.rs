@@ -46,7 +46,7 @@ pub mod prelude {
     pub use crate::resources::Resources;
     pub use crate::schedule::{system, Neighbourhood, Stage, System};
     pub use crate::simulation::{
-        Clock, Control, ParticleIds, Passes, Plugin, RunEnd, Simulation, Stats, Substep,
+        Clock, Control, ParticleIds, Passes, Plugin, Restored, RunEnd, Simulation, Stats, Substep,
     };
     pub use glam::DVec2;
     pub use hecs::World;

@@ -34,6 +34,13 @@ impl Stats {
     }
 }
 
+/// A resource present when the particles were restored (from a log's frame) rather than set up:
+/// a system whose `start` would derive state that the frame already holds, as it stood in the
+/// uninterrupted run, keeps the frame's (summation density, which that run computed before the
+/// step's last shift of the particles, not after it).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Restored;
+
 /// How many passes through the stages `Neighbours` to `BoundaryPost` make one time step: 1 for
 /// one-stage integrators (Euler), 2 for the symplectic scheme. Set by the integrator's plugin.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -239,11 +246,13 @@ impl Simulation {
         self.resources.expect::<Stats>()
     }
 
-    /// Replace the particles and the clock, e.g. with a frame read from a log.
+    /// Replace the particles and the clock, e.g. with a frame read from a log (the
+    /// [`Restored`] resource then tells the systems' `start`).
     pub fn restore(&mut self, world: World, clock: Clock) {
         self.world = world;
         *self.clock_mut() = clock;
         self.started = false;
+        self.resources.insert(Restored);
     }
 
     /// Check the requirements of the plugins and systems added, number the particles that

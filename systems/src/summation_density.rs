@@ -36,6 +36,13 @@ impl System for SummationDensity {
         ]
     }
     fn start(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
+        // A restored frame holds the density the run went on with: the sum before the step's
+        // last shift of the particles (shifting, the transport velocity), which the systems
+        // of the next step's first stages read. Summed again here at the shifted positions,
+        // a resumed cylinder parted from its run at the first step (0.002 in density).
+        if res.get::<Restored>().is_some() {
+            return Ok(());
+        }
         self.run(world, res)
     }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {

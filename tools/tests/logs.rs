@@ -95,6 +95,15 @@ fn resumed_still_water_is_bit_identical() {
     );
 }
 
+/// The cylinder: summation density under particle shifting, inlet and outlet. The density is
+/// summed before the step's last shift; summed again at the shifted positions when the resumed
+/// run started, the run parted from the uninterrupted one at its first step (positions 6e-9 m
+/// apart 20 steps on), until summation density kept a restored frame's.
+#[test]
+fn resumed_cylinder_is_bit_identical() {
+    resume_matches("cylinder", &["t_end=0.12", "frame_every=20"], 3);
+}
+
 #[test]
 fn resumed_dam_breaks_are_bit_identical() {
     // Geometric walls (reflections, wall images, free-surface marks) and dynamic boundary
