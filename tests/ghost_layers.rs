@@ -8,9 +8,11 @@ use sph_cases::settings::{
 };
 use sph_engine::prelude::*;
 use sph_systems::boundary::ghost_layers::{GhostLayersPlugin, Slip};
-use sph_systems::boundary::virtual_type_ii::{GhostValues, Side, VirtualTypeIIPlugin};
+use sph_systems::boundary::virtual_type_ii::{
+    GhostContinuity, GhostValues, Side, VirtualTypeIIPlugin,
+};
 use sph_systems::boundary::walls::Segment;
-use sph_systems::fluid::{Integrator, PressureGradient, PressureModel};
+use sph_systems::fluid::{FluidParams, Integrator, PressureGradient, PressureModel};
 
 const DX: f64 = 0.025;
 /// Water depth and floor width, m; the walls rise to `TOP`.
@@ -73,6 +75,11 @@ enum Walls {
 /// a row is CLEAR dx + [0, cos 30 deg) dx away, on average dx/2 for CLEAR = 0.07, as the
 /// lattice is from a wall it is aligned with (its ghosts' first row lies dx/2 outside).
 fn build(walls: &Walls) -> Simulation {
+    build_with(walls, GhostContinuity::Ghost)
+}
+
+/// As [`build`], the mirrored ghosts entering continuity as `continuity` says.
+fn build_with(walls: &Walls, continuity: GhostContinuity) -> Simulation {
     let s = settings();
     let lean = match walls {
         Walls::Layers { lean, .. } => *lean,
@@ -89,7 +96,7 @@ fn build(walls: &Walls) -> Simulation {
         auto_integrator: Integrator::Symplectic,
         auto_time_step: TimeStep::Auto,
         stats_every: 100,
-        fused_continuity: true,
+        fused_continuity: continuity == GhostContinuity::Ghost,
     };
     let plugin = s.plugin(&ctx, 1.0);
     let mut sim = Simulation::new();
@@ -113,6 +120,7 @@ fn build(walls: &Walls) -> Simulation {
                 layers: 3,
                 values: GhostValues::Mirrored,
                 slip: *slip,
+                continuity,
                 fluid: plugin.params,
                 motion: Default::default(),
             })
@@ -125,6 +133,7 @@ fn build(walls: &Walls) -> Simulation {
                 layers: 3,
                 sides: [Side::Wall, Side::Wall, Side::Open, Side::Wall],
                 values: GhostValues::Mirrored,
+                continuity,
                 fluid: plugin.params,
             })
             .unwrap(),
@@ -284,4 +293,55 @@ fn free_slip_reflects_only_the_normal_velocity() {
         }
         assert_eq!((floor, wall, corner), (3 * 16, 3 * 13, 9), "{slip:?}");
     }
+}
+
+/// Mirrored no-slip ghosts reverse the whole velocity, but the analytic continuation of a
+/// no-slip flow reverses only its tangential part: where the velocity varies along the wall,
+/// continuity reads the reversed normal part as a divergence the flow does not have. Under
+/// the divergence-free u = a ((x - W/2) y, -y^2 / 2), zero on the floor, the first row's
+/// drho/dt / (rho a y) (the size of each of its two cancelling derivatives) measured 0.418
+/// (mean of |.| over the middle of the floor) with the ghosts' own velocity, and 0.054 with the
+/// wall's (`continuity: wall`, Adami et al. 2012; what is left is the lattice sum's error of a
+/// cubic spline at 2.6 dx). Asserted: above 0.25 with the former (the defect is there to
+/// remove), below 0.1 and a quarter of it with the latter.
+#[test]
+fn ghosts_enter_continuity_with_their_walls_velocity() {
+    let a = 0.5;
+    let walls = Walls::Layers {
+        lean: 0.0,
+        slip: Slip::NoSlip,
+    };
+    let defect = |continuity| {
+        let mut sim = build_with(&walls, continuity);
+        sim.resources.insert(FluidParams {
+            density_diffusion: 0.0,
+            ..*sim.resources.expect::<FluidParams>()
+        });
+        for (x, v, _) in sim.world.query_mut::<(&Position, &mut Velocity, &Fluid)>() {
+            let (dx, y) = (x.0.x - W / 2.0, x.0.y);
+            v.0 = a * DVec2::new(dx * y, -y * y / 2.0);
+        }
+        sim.start().unwrap();
+        sim.step().unwrap();
+        let (mut sum, mut n) = (0.0, 0);
+        for (x, rho, rate, _) in sim
+            .world
+            .query::<(&Position, &Density, &DensityRate, &Fluid)>()
+            .iter()
+        {
+            if x.0.y < DX && (x.0.x - W / 2.0).abs() < W / 4.0 {
+                sum += (rate.0 / (rho.0 * a * x.0.y)).abs();
+                n += 1;
+            }
+        }
+        assert!(n >= 6, "{n} particles in the first row's middle");
+        sum / n as f64
+    };
+    let (ghost, wall) = (
+        defect(GhostContinuity::Ghost),
+        defect(GhostContinuity::Wall),
+    );
+    eprintln!("first row's |drho/dt| / (rho a y): ghost {ghost:.4}, wall {wall:.4}");
+    assert!(ghost > 0.25, "{ghost}");
+    assert!(wall < 0.1 && wall < ghost / 4.0, "{wall} against {ghost}");
 }

@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! virtual_type_i(spacing_dx: 0.5, lennard_jones: Some(r0_dx: 0.5, strength: Some(1e-2)), wall_viscosity: 1.0)
-//! virtual_type_ii(values: imposed | mirrored | adami, layers: None, lennard_jones: None, slip: no_slip | free_slip)
+//! virtual_type_ii(values: imposed | mirrored | adami, layers: None, lennard_jones: None, slip: no_slip | free_slip, continuity: ghost | wall)
 //! repulsive(law: lennard_jones | monaghan_kos, r0_dx: 0.5, strength: None)
 //! dynamic(layers: 2, density: continuity | ghost_node, wall_viscosity: 1.0)
 //! geometric(restitution: 1.0, images: true)
@@ -15,6 +15,7 @@
 use serde::{Deserialize, Serialize};
 use sph_systems::boundary::dynamic_boundary::BoundaryDensityModel;
 pub use sph_systems::boundary::ghost_layers::Slip;
+pub use sph_systems::boundary::virtual_type_ii::GhostContinuity;
 
 /// A boundary treatment and its settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -106,6 +107,10 @@ pub struct VirtualTypeII {
     /// `no_slip` (the ghosts' velocity the image's reversed) or `free_slip` (only its normal
     /// part reversed): mirrored ghosts on walls of any angle (free-form scenes).
     pub slip: Slip,
+    /// The velocity mirrored ghosts enter continuity with: `ghost` (their own, mirrored) or
+    /// `wall` (their wall's, Adami et al. 2012: no divergence from a velocity that varies
+    /// along a curved no-slip wall).
+    pub continuity: GhostContinuity,
 }
 
 /// The force law of a repulsive wall.
@@ -202,6 +207,12 @@ impl Default for Geometric {
 }
 
 impl Treatment {
+    /// Whether its wall particles enter continuity with another velocity than their own (then
+    /// the continuity rates are computed apart from the momentum pass).
+    pub fn wall_continuity(&self) -> bool {
+        matches!(self, Treatment::VirtualTypeII(t) if t.continuity == GhostContinuity::Wall)
+    }
+
     /// Whether the treatment holds the fluid to the wall's velocity (no slip): wall particles
     /// that carry it into the viscous sums (type I contours, no-slip type II ghosts, dynamic
     /// rows). Reflection planes (their images' velocity reflected) and repulsive walls let the
@@ -241,7 +252,13 @@ impl Treatment {
     pub fn label(&self) -> String {
         match self {
             Treatment::VirtualTypeI(t) if t.lennard_jones.is_some() => "virtual_type_i+lj".into(),
-            Treatment::VirtualTypeII(t) => format!("virtual_type_ii({})", t.values.name()),
+            Treatment::VirtualTypeII(t) => {
+                let wall = match t.continuity {
+                    GhostContinuity::Wall => "+wall_continuity",
+                    GhostContinuity::Ghost => "",
+                };
+                format!("virtual_type_ii({}){wall}", t.values.name())
+            }
             Treatment::Repulsive(t) => {
                 let only = if t.wall_pressure { "" } else { "+push_only" };
                 format!("repulsive({}){only}", t.law.names().0)
@@ -261,7 +278,11 @@ impl Treatment {
                 None => "virtual type I particles on the contour".into(),
             },
             Treatment::VirtualTypeII(t) => {
-                format!("type II ghost layers, {} values", t.values.name())
+                let wall = match t.continuity {
+                    GhostContinuity::Wall => ", the wall's velocity in continuity",
+                    GhostContinuity::Ghost => "",
+                };
+                format!("type II ghost layers, {} values{wall}", t.values.name())
             }
             Treatment::Repulsive(t) => {
                 let only = if t.wall_pressure { "" } else { ", push only" };
@@ -330,6 +351,15 @@ impl Treatment {
                     return Err((
                         "boundary.virtual_type_ii.layers".into(),
                         format!("must be 1 to 8, got {:?}", t.layers),
+                    ));
+                }
+                if t.continuity == GhostContinuity::Wall && t.values != GhostValues::Mirrored {
+                    return Err((
+                        "boundary.virtual_type_ii.continuity".into(),
+                        format!(
+                            "`wall` is for mirrored ghosts (`{}` ghosts: not built)",
+                            t.values.name()
+                        ),
                     ));
                 }
                 lj(&t.lennard_jones, "virtual_type_ii")
@@ -418,5 +448,15 @@ mod tests {
         let t = read("virtual_type_ii(values: adami)").unwrap();
         assert_eq!(t.label(), "virtual_type_ii(adami)");
         assert!(read("dynamic(layer: 1)").is_err());
+        let t = read("virtual_type_ii(values: mirrored, continuity: wall)").unwrap();
+        assert_eq!(t.label(), "virtual_type_ii(mirrored)+wall_continuity");
+        assert!(t.wall_continuity() && t.check().is_ok());
+        // Imposed ghosts are at their wall's velocity already: asking for it is a mistake.
+        let (field, why) = read("virtual_type_ii(continuity: wall)")
+            .unwrap()
+            .check()
+            .unwrap_err();
+        assert_eq!(field, "boundary.virtual_type_ii.continuity");
+        assert!(why.contains("mirrored"), "{why}");
     }
 }

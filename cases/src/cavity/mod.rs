@@ -118,6 +118,7 @@ impl CavityBoundary {
                     strength: None,
                 }),
                 slip: Default::default(),
+                continuity: Default::default(),
             }),
             CavityBoundary::Dynamic => Treatment::Dynamic(treatment::Dynamic::default()),
         }

@@ -720,7 +720,7 @@ impl FluidScene {
             auto_integrator,
             auto_time_step,
             stats_every,
-            fused_continuity: true,
+            fused_continuity: !self.boundary.wall_continuity(),
         }
     }
 
@@ -1059,6 +1059,7 @@ pub fn add_walls(
                         .unwrap_or_else(|| (support_dx - 1e-9).ceil() as usize),
                     values,
                     slip: t.slip,
+                    continuity: t.continuity,
                     fluid,
                     motion,
                 })?;

@@ -220,7 +220,7 @@ impl StillWater {
                 }
             },
             stats_every,
-            fused_continuity: true,
+            fused_continuity: !self.boundary.wall_continuity(),
         }
     }
 
@@ -276,6 +276,10 @@ pub fn build(p: &StillWater, dt: f64, stats_every: u64) -> SimResult<Simulation>
             layers: p.layers(),
             sides: [Side::Wall, Side::Wall, Side::FreeSurface, Side::Wall],
             values: p.ghost_values(),
+            continuity: match &p.boundary {
+                Treatment::VirtualTypeII(t) => t.continuity,
+                _ => Default::default(),
+            },
             fluid,
         })?;
     } else {

@@ -47,7 +47,7 @@
 use crate::boundary::motion::{Motion, Motions, MovingOutline, PrescribedMotion};
 use crate::boundary::moving_ghosts::MovingImage;
 use crate::boundary::virtual_type_ii::{
-    imposed_values, install_mirror_ghosts, GhostMirror, GhostNormal, GhostValues,
+    imposed_values, install_mirror_ghosts, GhostContinuity, GhostMirror, GhostNormal, GhostValues,
 };
 use crate::boundary::walls::{Segment, Walls};
 use crate::fluid::FluidParams;
@@ -104,6 +104,8 @@ pub struct GhostLayersPlugin {
     pub values: GhostValues,
     /// For mirrored values (imposed ghosts are at rest).
     pub slip: Slip,
+    /// For mirrored values: the velocity the ghosts enter continuity with.
+    pub continuity: GhostContinuity,
     pub fluid: FluidParams,
     /// How these walls move ([`Motion::Fixed`] for walls at rest): the ghosts and their images
     /// move with them ([`crate::boundary::moving_ghosts`]). A scene with walls of several
@@ -438,6 +440,7 @@ impl Plugin for GhostLayersPlugin {
         if free_slip {
             sim.registry_mut().register::<GhostNormal>();
         }
+        let wall_velocity = self.continuity.component(sim).filter(|_| mirrored);
         for line in crate::boundary::walls::show_walls(sim, "walls", &self.walls) {
             if let Some(motion) = motion {
                 MovingOutline::add(sim, line, motion)?;
@@ -473,6 +476,9 @@ impl Plugin for GhostLayersPlugin {
                 });
                 if let Some(n) = normal {
                     b.add(GhostNormal(n));
+                }
+                if let Some(w) = wall_velocity {
+                    b.add(w);
                 }
                 if motion.is_some() {
                     b.add(MovingImage {
@@ -516,6 +522,7 @@ mod tests {
             layers,
             values: GhostValues::Imposed,
             slip: Slip::NoSlip,
+            continuity: GhostContinuity::Ghost,
             fluid: FluidParams::default(),
             motion: Motion::Fixed,
         }

@@ -13,6 +13,7 @@ use crate::background_pressure::BackgroundPressure;
 use crate::boundary::ghost_lattice::GhostLattice;
 use crate::boundary::mls::mls_weights;
 use crate::boundary::moving_ghosts::MovingImage;
+use crate::fluid::continuity::WallVelocity;
 use crate::fluid::{FluidParams, PressureModel};
 use crate::neighbours::{NeighbourPlugin, NeighbourState};
 use rayon::prelude::*;
@@ -24,6 +25,28 @@ use sph_engine::prelude::*;
 pub enum GhostValues {
     Imposed,
     Mirrored,
+}
+
+/// The velocity a mirrored ghost enters the continuity equation with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GhostContinuity {
+    /// Its own: the fluid's mirrored, as its viscous sums see it.
+    #[default]
+    Ghost,
+    /// Its wall's ([`WallVelocity`], Adami et al. 2012): zero, or the wall's motion at the
+    /// ghost. Needs the continuity rates computed apart from the momentum pass.
+    Wall,
+}
+
+impl GhostContinuity {
+    /// The component a ghost carries for it, if any; registers it for the logs.
+    pub(crate) fn component(self, sim: &mut Simulation) -> Option<WallVelocity> {
+        (self == GhostContinuity::Wall).then(|| {
+            sim.registry_mut().register::<WallVelocity>();
+            WallVelocity(DVec2::ZERO)
+        })
+    }
 }
 
 /// What lies beyond one side of the rectangle.
@@ -83,6 +106,8 @@ pub struct VirtualTypeIIPlugin {
     /// Bottom, right, top, left.
     pub sides: [Side; 4],
     pub values: GhostValues,
+    /// For mirrored values (imposed ghosts are at the wall's velocity already).
+    pub continuity: GhostContinuity,
     pub fluid: FluidParams,
 }
 
@@ -204,6 +229,7 @@ impl Plugin for VirtualTypeIIPlugin {
         if mirrored {
             sim.registry_mut().register::<GhostMirror>();
         }
+        let wall_velocity = self.continuity.component(sim).filter(|_| mirrored);
         let walls = self.sides.map(|s| s == Side::Wall);
         crate::boundary::walls::show_walls(
             sim,
@@ -221,6 +247,9 @@ impl Plugin for VirtualTypeIIPlugin {
                 .add(Pressure(pr));
             if mirrored {
                 b.add(rule);
+            }
+            if let Some(w) = wall_velocity {
+                b.add(w);
             }
             sim.world.spawn(b.build());
         }
@@ -355,6 +384,21 @@ impl System for MirrorGhosts {
                 });
             }
             frame.scatter(world, &v);
+            // A moving wall's ghosts that enter continuity with their wall's velocity.
+            let wall = frame.mask::<WallVelocity>(world);
+            if img
+                .ghosts
+                .iter()
+                .any(|im| im.moving.is_some() && wall[im.g])
+            {
+                let mut w = frame.gather(world, WallVelocity(DVec2::ZERO));
+                for im in &img.ghosts {
+                    if let (Some(m), true) = (&im.moving, wall[im.g]) {
+                        w[im.g] = WallVelocity(m.ghost_velocity);
+                    }
+                }
+                frame.scatter(world, &w);
+            }
         } else {
             // The fluid's pressure from its density, as the equation of state gives it: the
             // ghosts do not depend on whether that system has run yet in this pass.

@@ -67,6 +67,21 @@ impl System for Momentum {
     fn name(&self) -> &str {
         "momentum"
     }
+    fn start(&mut self, world: &mut World, _: &mut Resources) -> SimResult<()> {
+        // The fused rates take each neighbour's one velocity: a wall particle that enters
+        // continuity with another would be summed with the wrong one, silently.
+        let walls = world
+            .query::<&super::continuity::WallVelocity>()
+            .iter()
+            .len();
+        if self.with_continuity && walls > 0 {
+            return Err(SimError::config(
+                "density_rates",
+                format!("{walls} wall particles enter continuity with their wall's velocity, which the fused rates of the momentum pass cannot take: compute them apart (DensityRates::Separate)"),
+            ));
+        }
+        Ok(())
+    }
     fn run(&mut self, world: &mut World, res: &mut Resources) -> SimResult<()> {
         let ns = res.expect::<NeighbourState>();
         let f = *res.expect::<FluidParams>();

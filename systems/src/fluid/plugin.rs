@@ -361,4 +361,55 @@ mod tests {
         .unwrap();
         sim.step().unwrap();
     }
+
+    /// A wall particle that enters continuity with its wall's velocity: the separate pass
+    /// sums it with that velocity (at rest, the pair's rate is the moving fluid's alone); the
+    /// fused pass of the momentum system, which has one velocity per particle, refuses it by
+    /// name rather than summing it with the other.
+    #[test]
+    fn the_wall_velocity_enters_the_separate_continuity_and_the_fused_one_refuses_it() {
+        use super::super::continuity::WallVelocity;
+        let rate_with = |rates: DensityRates, wall: Option<WallVelocity>| {
+            let mut sim = Simulation::new();
+            let fluid = FluidPlugin::default()
+                .gravity(DVec2::ZERO)
+                .density_rates(rates);
+            let a = DVec2::new(0.5, 0.5);
+            fluid.spawn(&mut sim.world, a, DVec2::new(1.0, 0.0), 1000.0, 0.4);
+            let mut b = hecs::EntityBuilder::new();
+            b.add(Position(a + DVec2::new(0.02, 0.0)))
+                .add(Velocity(DVec2::new(-1.0, 0.0)))
+                .add(Mass(0.4))
+                .add(Density(1000.0))
+                .add(Pressure(0.0));
+            if let Some(w) = wall {
+                b.add(w);
+            }
+            sim.world.spawn(b.build());
+            sim.add_plugin(&fluid).unwrap();
+            sim.add_plugin(&NeighbourPlugin {
+                kernel: Kernel::with_support(KernelKind::Cubic, 0.05),
+                static_particles: false,
+                skin: 0.2,
+            })
+            .unwrap();
+            sim.step()?;
+            let mut q = sim.world.query::<(&DensityRate, &Fluid)>();
+            Ok::<f64, SimError>(q.iter().next().unwrap().0 .0)
+        };
+        let mirrored = rate_with(DensityRates::Separate, None).unwrap();
+        let wall = rate_with(DensityRates::Separate, Some(WallVelocity(DVec2::ZERO))).unwrap();
+        // m (v_a - v_b) . grad W: the approach at 2 m/s, then at 1 m/s.
+        assert!(mirrored > 0.0, "{mirrored}");
+        assert!(
+            (wall / mirrored - 0.5).abs() < 1e-12,
+            "{wall} against {mirrored}"
+        );
+        let fused = rate_with(DensityRates::Fused, Some(WallVelocity(DVec2::ZERO)));
+        let err = fused.unwrap_err().to_string();
+        assert!(
+            err.contains("density_rates") && err.contains("Separate"),
+            "{err}"
+        );
+    }
 }
