@@ -595,3 +595,34 @@ fn dam_break_chart_keeps_the_resolution_study() {
         assert!(err.contains(says), "{err}");
     }
 }
+
+/// Every case whose walls can be mirrored ghosts takes them entering continuity with their
+/// wall's velocity (the continuity rates then computed apart: the dam break's fused rates
+/// refused it at the start, before its context knew); the cavity, whose ghost walls have no
+/// wall velocity for continuity, refuses it by field rather than ignoring it.
+#[test]
+fn ghosts_with_their_walls_velocity_in_continuity_run_in_every_case_that_has_them() {
+    let dir = temp_dir("wall-continuity");
+    let wall = "boundary=virtual_type_ii(values: mirrored, continuity: wall)";
+    let run = |case: &str| {
+        let out = dir.join(case);
+        sph()
+            .args(["run", case, "-q", "--set", wall, "--set", "t_end=0.004"])
+            .args(["--out", out.to_str().unwrap()])
+            .output()
+            .unwrap()
+    };
+    for case in ["still-water", "dam-break", "beach-wave", "cylinder"] {
+        let out = run(case);
+        assert!(
+            out.status.success(),
+            "{case}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let out = run("cavity");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("boundary.virtual_type_ii.continuity"), "{err}");
+    assert!(!dir.join("cavity").exists(), "nothing written");
+}

@@ -236,6 +236,13 @@ impl Cavity {
             ));
         }
         self.boundary.check()?;
+        if self.boundary.wall_continuity() {
+            // The cavity's ghosts (NoSlipWallPlugin) have no wall velocity for continuity yet.
+            return Err((
+                "boundary.virtual_type_ii.continuity".into(),
+                "the cavity's ghost walls take `continuity: ghost` only (`wall`: free-form scenes, still water, the dam break)".into(),
+            ));
+        }
         let support_dx = self.fluid.support_dx;
         if let Some(l) = self.lennard_jones_wall() {
             if l.r0_dx > support_dx {

@@ -268,7 +268,8 @@ impl DamBreak {
             auto_integrator,
             auto_time_step,
             stats_every,
-            fused_continuity: fused,
+            // Ghosts that enter continuity with their wall's velocity need the rates apart.
+            fused_continuity: fused && !self.boundary.wall_continuity(),
         }
     }
 
