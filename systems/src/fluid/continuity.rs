@@ -107,6 +107,21 @@ impl System for Continuity {
         frame.gather_into(world, &mut self.vel, Velocity(DVec2::ZERO));
         frame.gather_into(world, &mut self.rho, Density(f.rho0));
         frame.gather_into(world, &mut self.mass, Mass(0.0));
+        // Before the slides' rule: a sliding wall's ghost then enters at rest, as its
+        // particles do.
+        let walls = frame.mask::<WallVelocity>(world);
+        if walls.contains(&true) {
+            let wall_v = frame.gather(world, WallVelocity(DVec2::ZERO));
+            for ((v, w), _) in self
+                .vel
+                .iter_mut()
+                .zip(&wall_v)
+                .zip(&walls)
+                .filter(|(_, &m)| m)
+            {
+                v.0 = w.0;
+            }
+        }
         if let Some(motions) = res.get::<Motions>().filter(|m| m.slides()) {
             // A sliding wall's particles stay where they are: the continuity equation sees
             // them at rest (their velocity is the slide's for the viscous drag only). With
@@ -123,19 +138,6 @@ impl System for Continuity {
                 if let Some(Motion::Slide { velocity }) = motions.0.get(m.motion as usize) {
                     v.0 -= DVec2::new(velocity.0, velocity.1);
                 }
-            }
-        }
-        let walls = frame.mask::<WallVelocity>(world);
-        if walls.contains(&true) {
-            let wall_v = frame.gather(world, WallVelocity(DVec2::ZERO));
-            for ((v, w), _) in self
-                .vel
-                .iter_mut()
-                .zip(&wall_v)
-                .zip(&walls)
-                .filter(|(_, &m)| m)
-            {
-                v.0 = w.0;
             }
         }
         let sum = ContinuitySum {
